@@ -1,0 +1,9 @@
+"""nacjax: neural adaptive trajectory tracking of flexible-joint robots, in JAX and MJX."""
+
+from nacjax import _xla  # noqa: F401  (sets the XLA:CPU workaround before JAX starts)
+from nacjax._xla import jit
+from nacjax import plants
+
+__version__ = "0.1.0"
+
+__all__ = ["jit", "plants"]

@@ -1,0 +1,28 @@
+"""MJX flexible-joint plants: loading, friction models, variations, stepping."""
+
+from nacjax.plants.friction import (
+    FrictionParams,
+    friction_torque,
+    no_friction,
+    stribeck,
+    viscous_coulomb,
+)
+from nacjax.plants.model import (
+    ModelError,
+    Plant,
+    asset_path,
+    baxter,
+    check_flexible_joint_model,
+    load_mjmodel,
+    load_plant,
+    pendulum,
+)
+from nacjax.plants.step import Measurement, PlantState, model_at, observe, reset, rollout, step
+from nacjax.plants.variation import Variation, batch_size, nominal, randomize, stack
+
+__all__ = [
+    "FrictionParams", "Measurement", "ModelError", "Plant", "PlantState", "Variation",
+    "asset_path", "batch_size", "baxter", "check_flexible_joint_model", "friction_torque",
+    "load_mjmodel", "load_plant", "model_at", "no_friction", "nominal", "observe", "pendulum",
+    "randomize", "reset", "rollout", "stack", "step", "stribeck", "viscous_coulomb",
+]

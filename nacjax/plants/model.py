@@ -1,0 +1,187 @@
+"""Flexible-joint plants: an MJCF model whose joints are driven by springs.
+
+A plant is an MJCF model in which every joint is a hinge (or slide) driven by one
+MuJoCo ``position`` actuator. The actuator's ``kp`` is the series-elastic spring
+``K`` and its control is the motor position ``θ_m``, so MuJoCo integrates the
+outer-loop model of the paper, ``M(θ)θ̈ + C(θ,θ̇)θ̇ + G(θ) = K(θ_m − θ)``.
+
+:class:`Plant` holds the MJX model and the facts the controller needs (spring
+stiffness, joint and velocity limits); sizes are static fields, arrays are leaves.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import math
+import warnings
+from pathlib import Path
+
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from flax import struct
+
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    from mujoco import mjx
+
+
+class ModelError(ValueError):
+    """The MJCF file cannot be used as a flexible-joint plant."""
+
+
+def asset_path(name: str) -> Path:
+    """Path of a model shipped with nacjax (``'baxter_left_arm.xml'``, ``'pendulum.xml'``)."""
+    try:
+        shipped = importlib.resources.files("nacjax.assets") / name
+        if shipped.is_file():
+            return Path(str(shipped))
+    except ModuleNotFoundError:
+        pass
+    return Path(__file__).resolve().parents[2] / "assets" / name
+
+
+@struct.dataclass
+class Plant:
+    """An MJX flexible-joint plant.
+
+    Attributes:
+      model: the MJX model (``mjx.Model``).
+      stiffness: ``(n,)`` spring stiffness ``K`` of each joint, N·m/rad (actuator ``kp``).
+      joint_range: ``(n, 2)`` joint position limits, rad (``±inf`` where unlimited).
+      velocity_limit: ``(n,)`` joint velocity limits, rad/s (``inf`` where not given).
+      payload_radius: radius of the payload sphere (its inertia), m.
+      n_substeps: physics steps per control tick (zero-order hold of ``θ_m``).
+      timestep: physics step, s.
+      payload_body: body id of the payload (``-1``: the model has none).
+      joint_names: names of the ``n`` driven joints, in actuator order.
+      path: the MJCF file the plant was built from.
+    """
+
+    model: mjx.Model
+    stiffness: jnp.ndarray
+    joint_range: jnp.ndarray
+    velocity_limit: jnp.ndarray
+    payload_radius: jnp.ndarray
+    n_substeps: int = struct.field(pytree_node=False)
+    timestep: float = struct.field(pytree_node=False)
+    payload_body: int = struct.field(pytree_node=False)
+    joint_names: tuple[str, ...] = struct.field(pytree_node=False)
+    path: str = struct.field(pytree_node=False)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def control_dt(self) -> float:
+        """Control period, s (``n_substeps * timestep``)."""
+        return self.n_substeps * self.timestep
+
+
+def load_mjmodel(path: str | Path) -> mujoco.MjModel:
+    """Load an MJCF file as a MuJoCo model, with a readable error on failure."""
+    path = Path(path)
+    if not path.is_file():
+        raise ModelError(f"model file not found: {path}")
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as err:
+        raise ModelError(f"cannot load MJCF {path}: {err}") from None
+
+
+def check_flexible_joint_model(m: mujoco.MjModel, path: str | Path = "<model>") -> list[int]:
+    """Check that every joint is driven by one spring; return joint ids in actuator order."""
+    if m.nu == 0:
+        raise ModelError(f"{path}: no actuators; each joint needs a <position> actuator (the spring)")
+    joints = []
+    for i in range(m.nu):
+        name = m.actuator(i).name or f"actuator {i}"
+        is_position = (
+            m.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT
+            and m.actuator_gaintype[i] == mujoco.mjtGain.mjGAIN_FIXED
+            and m.actuator_biastype[i] == mujoco.mjtBias.mjBIAS_AFFINE
+            and m.actuator_biasprm[i, 0] == 0
+            and m.actuator_biasprm[i, 1] == -m.actuator_gainprm[i, 0]
+        )
+        if not is_position:
+            raise ModelError(f"{path}: {name} is not a <position> actuator on a joint")
+        if m.actuator_gainprm[i, 0] <= 0:
+            raise ModelError(f"{path}: {name} has kp = {m.actuator_gainprm[i, 0]}; the spring must be > 0")
+        joints.append(int(m.actuator_trnid[i, 0]))
+    if len(set(joints)) != len(joints):
+        raise ModelError(f"{path}: a joint is driven by more than one actuator")
+    kinds = {int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)}
+    for j in range(m.njnt):
+        if int(m.jnt_type[j]) not in kinds:
+            raise ModelError(f"{path}: joint {m.joint(j).name!r} is not a hinge or slide")
+        if j not in joints:
+            raise ModelError(f"{path}: joint {m.joint(j).name!r} has no <position> actuator")
+    if joints != sorted(joints):
+        raise ModelError(f"{path}: actuators must be listed in joint order")
+    return joints
+
+
+def _velocity_limit(m: mujoco.MjModel) -> np.ndarray:
+    for i in range(m.nnumeric):
+        if m.numeric(i).name == "velocity_limit":
+            data = np.asarray(m.numeric(i).data, dtype=np.float32)
+            if data.shape == (m.nu,) and np.all(data > 0):
+                return data
+            raise ModelError(f"custom numeric velocity_limit must hold {m.nu} positive values, got {data}")
+    return np.full((m.nu,), np.inf, dtype=np.float32)
+
+
+def load_plant(path: str | Path, control_dt: float = 0.01, payload_body: str = "payload",
+               payload_radius: float = 0.03) -> Plant:
+    """Build a :class:`Plant` from an MJCF file.
+
+    Args:
+      path: MJCF whose joints are each driven by a ``position`` actuator (the spring).
+      control_dt: control period in s; a whole multiple of the model's timestep.
+      payload_body: name of a body at the end effector whose mass the plant varies
+        (its mass in the file should be 0); absent means no payload variations.
+      payload_radius: radius of the solid sphere that gives the payload's inertia, m.
+
+    Returns:
+      The plant, with ``control_dt / timestep`` physics substeps per control tick.
+    """
+    m = load_mjmodel(path)
+    check_flexible_joint_model(m, path)
+    if not (math.isfinite(control_dt) and control_dt > 0):
+        raise ModelError(f"control_dt must be > 0, got {control_dt}")
+    ratio = control_dt / m.opt.timestep
+    n_substeps = round(ratio)
+    if n_substeps < 1 or abs(ratio - n_substeps) > 1e-6:
+        raise ModelError(
+            f"control_dt {control_dt} s is not a whole multiple of the timestep {m.opt.timestep} s"
+        )
+    if payload_radius <= 0:
+        raise ModelError(f"payload_radius must be > 0, got {payload_radius}")
+    pid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, payload_body)
+    rng = np.where(m.jnt_limited[:, None].astype(bool), m.jnt_range, [-np.inf, np.inf])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        mx = mjx.put_model(m)
+    return Plant(
+        model=mx,
+        stiffness=jnp.asarray(m.actuator_gainprm[:, 0], dtype=jnp.float32),
+        joint_range=jnp.asarray(rng, dtype=jnp.float32),
+        velocity_limit=jnp.asarray(_velocity_limit(m)),
+        payload_radius=jnp.float32(payload_radius),
+        n_substeps=int(n_substeps),
+        timestep=float(m.opt.timestep),
+        payload_body=int(pid),
+        joint_names=tuple(m.joint(int(m.actuator_trnid[i, 0])).name for i in range(m.nu)),
+        path=str(path),
+    )
+
+
+def baxter(control_dt: float = 0.01) -> Plant:
+    """Baxter's left arm (7 series-elastic joints), ``assets/baxter_left_arm.xml``."""
+    return load_plant(asset_path("baxter_left_arm.xml"), control_dt)
+
+
+def pendulum(control_dt: float = 0.01) -> Plant:
+    """The single flexible-joint pendulum, ``assets/pendulum.xml``."""
+    return load_plant(asset_path("pendulum.xml"), control_dt)

@@ -1,0 +1,125 @@
+"""Stepping a plant: one control tick of MJX physics under a motor-position command.
+
+``step(plant, variation, state, theta_m)`` holds ``θ_m`` (zero-order hold) over
+``plant.n_substeps`` MJX steps. The stages, in a straight line:
+
+1. ``model_at``: write the variation's fields for the current time into the model
+   (spring stiffness, payload mass and inertia once attached);
+2. per substep: friction torque into ``qfrc_applied`` (before/after the switch),
+   ``ctrl = θ_m``, ``mjx.step``.
+
+Events are evaluated at the start of each control tick: a payload or friction
+switch at time ``t`` acts from the first tick that starts at or after ``t``.
+Time is an integer count of physics steps, so long runs do not drift.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from nacjax.plants.friction import friction_torque, select
+from nacjax.plants.model import Plant
+from nacjax.plants.variation import Variation
+
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    from mujoco import mjx
+
+
+@struct.dataclass
+class PlantState:
+    """State of one rollout.
+
+    Attributes:
+      data: the MJX data (``qpos``, ``qvel`` of shape ``(n,)``, …).
+      tick: physics steps taken since reset (int32), so time = ``tick * timestep``.
+    """
+
+    data: mjx.Data
+    tick: jnp.ndarray
+
+    def time(self, plant: Plant) -> jnp.ndarray:
+        return self.tick.astype(jnp.float32) * plant.timestep
+
+
+@struct.dataclass
+class Measurement:
+    """What the controller sees: joint positions ``q`` (rad) and velocities ``qd`` (rad/s)."""
+
+    q: jnp.ndarray
+    qd: jnp.ndarray
+
+
+def _check_vector(name: str, x, n: int) -> jnp.ndarray:
+    x = jnp.asarray(x, dtype=jnp.float32)
+    if x.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},) for this plant, got {x.shape}")
+    return x
+
+
+def reset(plant: Plant, qpos=None, qvel=None) -> PlantState:
+    """Initial state: the given joint positions/velocities (default zero), at rest in time."""
+    n = plant.n_joints
+    data = mjx.make_data(plant.model)
+    q = jnp.zeros(n) if qpos is None else _check_vector("qpos", qpos, n)
+    v = jnp.zeros(n) if qvel is None else _check_vector("qvel", qvel, n)
+    data = data.replace(qpos=q, qvel=v, ctrl=q)
+    return PlantState(data=data, tick=jnp.int32(0))
+
+
+def model_at(plant: Plant, variation: Variation, t) -> mjx.Model:
+    """The MJX model with the variation's fields as they are at time ``t``."""
+    m = plant.model
+    kp = plant.stiffness * variation.stiffness_scale
+    fields = {
+        "actuator_gainprm": m.actuator_gainprm.at[:, 0].set(kp),
+        "actuator_biasprm": m.actuator_biasprm.at[:, 1].set(-kp),
+    }
+    if plant.payload_body >= 0:
+        mass = jnp.where(t >= variation.payload_time, variation.payload_mass, 0.0)
+        inertia = 0.4 * mass * jnp.square(plant.payload_radius)  # solid sphere
+        fields["body_mass"] = m.body_mass.at[plant.payload_body].set(mass)
+        fields["body_inertia"] = m.body_inertia.at[plant.payload_body].set(jnp.full(3, inertia))
+    return m.replace(**fields)
+
+
+def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> PlantState:
+    """Advance one control tick with motor positions ``theta_m`` (rad, shape ``(n,)``)."""
+    theta_m = _check_vector("theta_m", theta_m, plant.n_joints)
+    t = state.time(plant)
+    m = model_at(plant, variation, t)
+    friction = select(t >= variation.friction_switch_time, variation.friction_before, variation.friction_after)
+
+    def substep(data, _):
+        data = data.replace(ctrl=theta_m, qfrc_applied=friction_torque(friction, data.qvel))
+        return mjx.step(m, data), None
+
+    data, _ = jax.lax.scan(substep, state.data, None, length=plant.n_substeps)
+    return PlantState(data=data, tick=state.tick + plant.n_substeps)
+
+
+def observe(plant: Plant, variation: Variation, state: PlantState, key: jax.Array) -> Measurement:
+    """Measured joint positions and velocities, with the variation's sensor noise."""
+    kq, kd = jax.random.split(key)
+    n = plant.n_joints
+    q = state.data.qpos + variation.noise_std_q * jax.random.normal(kq, (n,))
+    qd = state.data.qvel + variation.noise_std_qd * jax.random.normal(kd, (n,))
+    return Measurement(q=q, qd=qd)
+
+
+def rollout(plant: Plant, variation: Variation, state: PlantState, theta_m_seq) -> tuple[PlantState, Measurement]:
+    """Open-loop rollout under a command sequence ``(T, n)``; returns the final state
+    and the noise-free joint state after each tick (``q``, ``qd`` of shape ``(T, n)``)."""
+    theta_m_seq = jnp.asarray(theta_m_seq, dtype=jnp.float32)
+    if theta_m_seq.ndim != 2 or theta_m_seq.shape[1] != plant.n_joints:
+        raise ValueError(f"theta_m_seq must have shape (T, {plant.n_joints}), got {theta_m_seq.shape}")
+
+    def tick(s, u):
+        s = step(plant, variation, s, u)
+        return s, Measurement(q=s.data.qpos, qd=s.data.qvel)
+
+    return jax.lax.scan(tick, state, theta_m_seq)

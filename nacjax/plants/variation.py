@@ -1,0 +1,163 @@
+"""Per-rollout plant variations: payload, friction, stiffness, sensor noise.
+
+A :class:`Variation` is traced data: every leaf can carry a leading batch axis, so
+one compiled program runs many variants under ``jax.vmap``. Events (payload
+attachment, friction switch) are times in the variation, evaluated inside the
+jitted loop, never Python branches. The MJX model itself stays shared: the step
+writes the varied fields (``body_mass``, ``body_inertia``, actuator gains) into it
+at every control tick, which is what the ``in_axes`` idiom of batching model
+fields would do, but also lets a field change at an event time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from nacjax.plants.friction import FrictionParams, no_friction
+from nacjax.plants.model import Plant
+
+
+@struct.dataclass
+class Variation:
+    """Variations of one rollout (add a leading axis to every leaf for a batch).
+
+    Attributes:
+      payload_mass: payload at the end effector from ``payload_time`` on, kg (>= 0).
+      payload_time: time the payload attaches, s.
+      friction_before: friction until ``friction_switch_time``.
+      friction_after: friction from ``friction_switch_time`` on.
+      friction_switch_time: s.
+      stiffness_scale: ``(n,)`` factor on each spring stiffness (> 0).
+      noise_std_q: standard deviation of the position measurement noise, rad.
+      noise_std_qd: standard deviation of the velocity measurement noise, rad/s.
+    """
+
+    payload_mass: jnp.ndarray
+    payload_time: jnp.ndarray
+    friction_before: FrictionParams
+    friction_after: FrictionParams
+    friction_switch_time: jnp.ndarray
+    stiffness_scale: jnp.ndarray
+    noise_std_q: jnp.ndarray
+    noise_std_qd: jnp.ndarray
+
+
+def _scalar(name: str, value, minimum: float = -math.inf, strict: bool = False) -> jnp.ndarray:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    bad = (v <= minimum) if strict else (v < minimum)
+    if math.isnan(v) or bad:
+        rel = ">" if strict else ">="
+        raise ValueError(f"{name} must be {rel} {minimum}, got {v}")
+    return jnp.float32(v)
+
+
+def nominal(
+    plant: Plant,
+    payload_mass: float = 0.0,
+    payload_time: float = 0.0,
+    friction_before: FrictionParams | None = None,
+    friction_after: FrictionParams | None = None,
+    friction_switch_time: float = math.inf,
+    stiffness_scale=1.0,
+    noise_std_q: float = 0.0,
+    noise_std_qd: float = 0.0,
+) -> Variation:
+    """One validated :class:`Variation` (defaults: the model as loaded, no noise).
+
+    Args:
+      plant: the plant the variation applies to.
+      payload_mass: kg, >= 0; needs a payload body in the model when > 0.
+      payload_time: s, when the payload attaches (``inf``: never).
+      friction_before: friction before the switch (default: none).
+      friction_after: friction after the switch (default: same as before).
+      friction_switch_time: s (``inf``: never).
+      stiffness_scale: scalar or ``(n,)``, > 0.
+      noise_std_q: rad, >= 0.
+      noise_std_qd: rad/s, >= 0.
+    """
+    n = plant.n_joints
+    mass = _scalar("payload_mass", payload_mass, 0.0)
+    if float(mass) > 0 and plant.payload_body < 0:
+        raise ValueError(f"payload_mass > 0 but {plant.path} has no payload body")
+    scale = np.asarray(stiffness_scale, dtype=np.float32)
+    if scale.ndim == 0:
+        scale = np.full((n,), scale, dtype=np.float32)
+    if scale.shape != (n,):
+        raise ValueError(f"stiffness_scale must be a scalar or have shape ({n},), got {scale.shape}")
+    if not np.all(scale > 0) or not np.all(np.isfinite(scale)):
+        raise ValueError(f"stiffness_scale must be finite and > 0, got {scale}")
+    before = no_friction(n) if friction_before is None else friction_before
+    after = before if friction_after is None else friction_after
+    for label, f in (("friction_before", before), ("friction_after", after)):
+        if not isinstance(f, FrictionParams):
+            raise ValueError(f"{label} must be FrictionParams, got {type(f).__name__}")
+        if any(np.shape(x) != (n,) for x in jax.tree_util.tree_leaves(f)):
+            raise ValueError(f"{label} must have leaves of shape ({n},)")
+    return Variation(
+        payload_mass=mass,
+        payload_time=_scalar("payload_time", payload_time),
+        friction_before=before,
+        friction_after=after,
+        friction_switch_time=_scalar("friction_switch_time", friction_switch_time),
+        stiffness_scale=jnp.asarray(scale),
+        noise_std_q=_scalar("noise_std_q", noise_std_q, 0.0),
+        noise_std_qd=_scalar("noise_std_qd", noise_std_qd, 0.0),
+    )
+
+
+def stack(variations: list[Variation]) -> Variation:
+    """Stack variations into one batched :class:`Variation` (leading axis)."""
+    if not variations:
+        raise ValueError("stack needs at least one variation")
+    return jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *variations)
+
+
+def batch_size(variation: Variation) -> int | None:
+    """Leading batch size of a variation, ``None`` if it is a single one."""
+    nd = jnp.ndim(variation.payload_mass)
+    return None if nd == 0 else int(variation.payload_mass.shape[0])
+
+
+def randomize(
+    plant: Plant,
+    key: jax.Array,
+    batch: int,
+    base: Variation | None = None,
+    payload_mass_range: tuple[float, float] = (0.0, 1.5),
+    viscous_range: tuple[float, float] = (0.0, 0.5),
+    coulomb_range: tuple[float, float] = (0.0, 0.3),
+    stiffness_scale_range: tuple[float, float] = (0.9, 1.1),
+) -> tuple[Variation, Variation]:
+    """A batch of random variations around ``base``, with its ``vmap`` in_axes.
+
+    Returns:
+      ``(batched, in_axes)``: ``batched`` has a leading axis of size ``batch`` on
+      every leaf, ``in_axes`` is the matching pytree of ``0`` for ``jax.vmap``.
+    """
+    if batch < 1:
+        raise ValueError(f"batch must be >= 1, got {batch}")
+    base = nominal(plant) if base is None else base
+    n = plant.n_joints
+    k_mass, k_visc, k_coul, k_stiff = jax.random.split(key, 4)
+    tile = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch, *jnp.shape(x))), base)
+    # payload mass: U(payload_mass_range) kg (all zero where the model has no payload body)
+    mass = jax.random.uniform(k_mass, (batch,), minval=payload_mass_range[0], maxval=payload_mass_range[1])
+    if plant.payload_body < 0:
+        mass = jnp.zeros_like(mass)
+    # friction after the switch: viscous U(viscous_range) N·m·s/rad, Coulomb U(coulomb_range) N·m
+    visc = jax.random.uniform(k_visc, (batch, n), minval=viscous_range[0], maxval=viscous_range[1])
+    coul = jax.random.uniform(k_coul, (batch, n), minval=coulomb_range[0], maxval=coulomb_range[1])
+    after = tile.friction_after.replace(viscous=visc, coulomb=coul, static=jnp.maximum(coul, tile.friction_after.static))
+    # spring stiffness scale: U(stiffness_scale_range) per joint
+    scale = jax.random.uniform(k_stiff, (batch, n), minval=stiffness_scale_range[0], maxval=stiffness_scale_range[1])
+    batched = tile.replace(payload_mass=mass, friction_after=after, stiffness_scale=scale)
+    in_axes = jax.tree_util.tree_map(lambda _: 0, batched)
+    return batched, in_axes

@@ -1,0 +1,152 @@
+"""MJX plant stepping against MuJoCo C on the same model and commands."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from reference import mujoco_c_rollout, sinusoid_commands
+
+import nacjax
+from nacjax import plants
+
+# MJX runs in float32, MuJoCo C in float64; both integrate the same equations with
+# the same integrator, so they differ by float32 rounding only: measured ~3e-7 rad
+# and ~2e-5 rad/s over 1.5 s of arm motion. The tolerances leave 30x margin for
+# other CPUs and GPUs; a wrong mass, spring, friction or event time moves the
+# trajectory by orders of magnitude more (the event test checks that it does).
+Q_TOL = 1e-5
+QD_TOL = 5e-4
+# With friction the smooth sign tanh(v / 0.01) has a slope of up to 60 N·m·s/rad
+# near zero velocity, which amplifies rounding where a joint reverses: measured
+# ~5e-5 rad over the event run below; same 4x margin rule.
+Q_TOL_FRICTION = 2e-4
+QD_TOL_FRICTION = 1e-2
+
+
+def _run(plant, rollout_fn, commands, variation, qpos0=None):
+    state = plants.reset(plant, qpos0)
+    _, meas = rollout_fn(variation, state, jnp.asarray(commands))
+    return np.asarray(meas.q), np.asarray(meas.qd)
+
+
+@pytest.fixture(scope="module")
+def baxter_case(baxter):
+    n_ticks = 150
+    ranges = np.asarray(baxter.joint_range)
+    cmd = sinusoid_commands(7, n_ticks, baxter.control_dt, amplitude=0.4, seed=3, ranges=ranges)
+    return cmd, cmd[0]
+
+
+def test_baxter_matches_mujoco_c(baxter, baxter_rollout, baxter_case):
+    cmd, q0 = baxter_case
+    v = plants.nominal(baxter)
+    q, qd = _run(baxter, baxter_rollout, cmd, v, q0)
+    q_ref, qd_ref = mujoco_c_rollout(baxter.path, cmd, baxter.n_substeps, qpos0=q0)
+    assert np.abs(q - q_ref).max() < Q_TOL
+    assert np.abs(qd - qd_ref).max() < QD_TOL
+    assert np.abs(q_ref - q_ref[0]).max() > 0.1  # the arm really moved
+
+
+def test_baxter_events_match_mujoco_c(baxter, baxter_rollout, baxter_case):
+    """Payload attached, friction switched and springs scaled mid-run, same in both."""
+    cmd, q0 = baxter_case
+    fb = (0.2, 0.1, 0.1, 1.0, 0.01)
+    fa = (0.4, 0.3, 0.6, 0.1, 0.01)
+    scale = np.linspace(0.9, 1.1, 7)
+    v = plants.nominal(
+        baxter, payload_mass=1.5, payload_time=0.5, stiffness_scale=scale,
+        friction_before=plants.stribeck(7, *fb), friction_after=plants.stribeck(7, *fa),
+        friction_switch_time=0.8,
+    )
+    q, qd = _run(baxter, baxter_rollout, cmd, v, q0)
+    q_ref, qd_ref = mujoco_c_rollout(
+        baxter.path, cmd, baxter.n_substeps, qpos0=q0, payload_mass=1.5, payload_time=0.5,
+        friction_before=fb, friction_after=fa, switch_time=0.8, stiffness_scale=scale,
+    )
+    assert np.abs(q - q_ref).max() < Q_TOL_FRICTION
+    assert np.abs(qd - qd_ref).max() < QD_TOL_FRICTION
+    q_plain, _ = mujoco_c_rollout(baxter.path, cmd, baxter.n_substeps, qpos0=q0)
+    assert np.abs(q_plain - q_ref).max() > 10 * Q_TOL  # the events matter
+
+
+def test_pendulum_matches_mujoco_c(pendulum, pendulum_rollout):
+    cmd = sinusoid_commands(1, 200, pendulum.control_dt, amplitude=1.0, seed=1)
+    f = (0.1, 0.2, 0.2, 1.0, 0.01)
+    v = plants.nominal(pendulum, friction_before=plants.stribeck(1, *f))
+    q, qd = _run(pendulum, pendulum_rollout, cmd, v)
+    q_ref, qd_ref = mujoco_c_rollout(pendulum.path, cmd, pendulum.n_substeps, friction_before=f)
+    assert np.abs(q - q_ref).max() < Q_TOL_FRICTION
+    assert np.abs(qd - qd_ref).max() < QD_TOL_FRICTION
+
+
+def test_batch_of_variants_equals_each_alone(baxter, baxter_rollout, baxter_case):
+    cmd, q0 = baxter_case
+    cmd = jnp.asarray(cmd[:60])
+    vs = [
+        plants.nominal(baxter),
+        plants.nominal(baxter, payload_mass=2.0, payload_time=0.1),
+        plants.nominal(baxter, stiffness_scale=0.7,
+                       friction_before=plants.viscous_coulomb(7, 0.5, 0.3)),
+    ]
+    batched = plants.stack(vs)
+    state = plants.reset(baxter, q0)
+    batched_fn = nacjax.jit(
+        jax.vmap(lambda v, s, u: plants.rollout(baxter, v, s, u), in_axes=(0, None, None))
+    )
+    _, meas = batched_fn(batched, state, cmd)
+    q_b = np.asarray(meas.q)
+    assert q_b.shape == (3, 60, 7)
+    for i, v in enumerate(vs):
+        _, alone = baxter_rollout(v, state, cmd)
+        np.testing.assert_allclose(q_b[i], np.asarray(alone.q), atol=1e-5)
+    for i in range(3):
+        for j in range(i + 1, 3):
+            assert np.abs(q_b[i] - q_b[j]).max() > 1e-3
+
+
+def test_randomize_gives_batched_variations(baxter):
+    batched, in_axes = plants.randomize(baxter, jax.random.PRNGKey(0), 8)
+    assert plants.batch_size(batched) == 8
+    assert batched.stiffness_scale.shape == (8, 7)
+    assert jax.tree_util.tree_structure(in_axes) == jax.tree_util.tree_structure(batched)
+    assert float(jnp.std(batched.payload_mass)) > 0
+
+
+def test_sensor_noise(baxter):
+    v = plants.nominal(baxter, noise_std_q=0.01, noise_std_qd=0.1)
+    s = plants.reset(baxter)
+    keys = jax.random.split(jax.random.PRNGKey(0), 2000)
+    meas = jax.vmap(lambda k: plants.observe(baxter, v, s, k))(keys)
+    assert abs(float(jnp.std(meas.q)) - 0.01) < 1e-3
+    assert abs(float(jnp.std(meas.qd)) - 0.1) < 1e-2
+    clean = plants.observe(baxter, plants.nominal(baxter), s, keys[0])
+    assert float(jnp.abs(clean.q).max()) == 0.0
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"payload_mass": -0.5}, "payload_mass must be >= 0"),
+        ({"stiffness_scale": -1.0}, "stiffness_scale must be finite and > 0"),
+        ({"stiffness_scale": np.ones(3)}, r"stiffness_scale must be a scalar or have shape \(7,\)"),
+        ({"noise_std_q": -1}, "noise_std_q must be >= 0"),
+    ],
+)
+def test_bad_variation_is_rejected(baxter, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        plants.nominal(baxter, **kwargs)
+
+
+def test_bad_friction_is_rejected():
+    with pytest.raises(ValueError, match="friction viscous must be >= 0"):
+        plants.viscous_coulomb(7, viscous=-1.0)
+    with pytest.raises(ValueError, match="static .* must be >= coulomb"):
+        plants.stribeck(7, coulomb=0.5, static=0.1)
+
+
+def test_command_of_wrong_length_is_rejected(baxter):
+    v, s = plants.nominal(baxter), plants.reset(baxter)
+    with pytest.raises(ValueError, match=r"theta_m must have shape \(7,\)"):
+        plants.step(baxter, v, s, jnp.zeros(6))
+    with pytest.raises(ValueError, match=r"theta_m_seq must have shape \(T, 7\)"):
+        plants.rollout(baxter, v, s, jnp.zeros((5, 3)))
