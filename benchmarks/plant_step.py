@@ -35,13 +35,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import nacjax  # noqa: E402  (XLA:CPU workaround before JAX starts)
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from mujoco import rollout as mj_rollout  # noqa: E402
 
+import nacjax  # noqa: E402  (XLA:CPU workaround before JAX starts)
 from nacjax import plants  # noqa: E402
 
 with __import__("warnings").catch_warnings():
@@ -78,6 +78,7 @@ def bench_nacjax(plant, batch, ticks, shape, repeats):
     variation = variation.replace(payload_time=jnp.full((batch,), ticks * plant.control_dt / 2))
     state = plants.reset(plant, jnp.asarray(rng.uniform(-0.1, 0.1, n), jnp.float32))
     if shape == "nested":
+
         def one(v, s, u):
             s, meas = plants.rollout(plant, v, s, u)
             return meas.q[-1]
@@ -92,13 +93,19 @@ def bench_nacjax(plant, batch, ticks, shape, repeats):
 
             d, _ = jax.lax.scan(body, s.data, u_fine)
             return d.qpos
+
     fn = nacjax.jit(jax.vmap(one, in_axes=(0, None, None)))
     c, r, spread = timed(fn, variation, state, cmd, repeats=repeats)
     steps = batch * ticks * plant.n_substeps
     return {
-        "impl": f"nacjax-{shape}", "batch": batch, "physics_steps": ticks * plant.n_substeps,
-        "compile_s": round(c, 3), "run_s": r, "spread_s": spread,
-        "env_steps_per_s": steps / r, "us_per_env_step": r / steps * 1e6,
+        "impl": f"nacjax-{shape}",
+        "batch": batch,
+        "physics_steps": ticks * plant.n_substeps,
+        "compile_s": round(c, 3),
+        "run_s": r,
+        "spread_s": spread,
+        "env_steps_per_s": steps / r,
+        "us_per_env_step": r / steps * 1e6,
         "sim_s_per_wall_s": batch * ticks * plant.control_dt / r,
     }
 
@@ -119,9 +126,17 @@ def bench_mujoco_c(plant, batch, ticks, repeats):
                 mujoco.mj_step(m, d)
             runs.append(time.perf_counter() - t)
         r = float(np.median(runs))
-        rows.append({"impl": "mujoco-c-loop", "batch": 1, "physics_steps": nstep, "run_s": r,
-                     "env_steps_per_s": nstep / r, "us_per_env_step": r / nstep * 1e6,
-                     "sim_s_per_wall_s": ticks * plant.control_dt / r})
+        rows.append(
+            {
+                "impl": "mujoco-c-loop",
+                "batch": 1,
+                "physics_steps": nstep,
+                "run_s": r,
+                "env_steps_per_s": nstep / r,
+                "us_per_env_step": r / nstep * 1e6,
+                "sim_s_per_wall_s": ticks * plant.control_dt / r,
+            }
+        )
     nthread = os.cpu_count()
     datas = [mujoco.MjData(m) for _ in range(nthread)]
     d0 = mujoco.MjData(m)
@@ -136,22 +151,49 @@ def bench_mujoco_c(plant, batch, ticks, repeats):
         mj_rollout.rollout(m, datas, init, ctrl_b, persistent_pool=True)
         runs.append(time.perf_counter() - t)
     r = float(np.median(runs))
-    rows.append({"impl": f"mujoco-c-rollout-{nthread}threads", "batch": batch, "physics_steps": nstep,
-                 "run_s": r, "env_steps_per_s": batch * nstep / r, "us_per_env_step": r / (batch * nstep) * 1e6,
-                 "sim_s_per_wall_s": batch * ticks * plant.control_dt / r})
+    rows.append(
+        {
+            "impl": f"mujoco-c-rollout-{nthread}threads",
+            "batch": batch,
+            "physics_steps": nstep,
+            "run_s": r,
+            "env_steps_per_s": batch * nstep / r,
+            "us_per_env_step": r / (batch * nstep) * 1e6,
+            "sim_s_per_wall_s": batch * ticks * plant.control_dt / r,
+        }
+    )
     return rows
 
 
 def no_fix_rows(args) -> list[dict]:
     """Re-run a small CPU case in a child process with the fusion emitters on."""
     env = dict(os.environ, NACJAX_CPU_FUSION_EMITTERS="1")
-    env["XLA_FLAGS"] = " ".join(f for f in env.get("XLA_FLAGS", "").split() if "fusion_emitters" not in f)
-    cmd = [sys.executable, __file__, "--child-no-fix", "--ticks", str(args.no_fix_ticks),
-           "--batches", *map(str, args.no_fix_batches), "--repeats", "1"]
+    env["XLA_FLAGS"] = " ".join(
+        f for f in env.get("XLA_FLAGS", "").split() if "fusion_emitters" not in f
+    )
+    cmd = [
+        sys.executable,
+        __file__,
+        "--child-no-fix",
+        "--ticks",
+        str(args.no_fix_ticks),
+        "--batches",
+        *map(str, args.no_fix_batches),
+        "--repeats",
+        "1",
+    ]
     try:
-        out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=args.no_fix_timeout)
+        out = subprocess.run(
+            cmd, env=env, capture_output=True, text=True, timeout=args.no_fix_timeout
+        )
     except subprocess.TimeoutExpired:
-        return [{"impl": "nacjax-nested-no-fix", "plant": "baxter", "note": f"did not finish in {args.no_fix_timeout} s"}]
+        return [
+            {
+                "impl": "nacjax-nested-no-fix",
+                "plant": "baxter",
+                "note": f"did not finish in {args.no_fix_timeout} s",
+            }
+        ]
     for line in out.stdout.splitlines():
         if line.startswith("ROWS "):
             return json.loads(line[5:])
@@ -159,20 +201,30 @@ def no_fix_rows(args) -> list[dict]:
 
 
 def markdown(result) -> str:
-    lines = [f"# Plant stepping — {result['device']} — {result['date']}", "",
-             f"Command: `{result['command']}`", "",
-             "| plant | impl | batch | physics steps | compile s | run s | µs/env-step | env-steps/s | sim-s/wall-s |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"# Plant stepping — {result['device']} — {result['date']}",
+        "",
+        f"Command: `{result['command']}`",
+        "",
+        "| plant | impl | batch | physics steps | compile s | run s | µs/env-step | env-steps/s | sim-s/wall-s |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in result["rows"]:
         if "run_s" not in r:
-            lines.append(f"| {r.get('plant', '')} | {r['impl']} | | | | | {r.get('note', '')} | | |")
+            lines.append(
+                f"| {r.get('plant', '')} | {r['impl']} | | | | | {r.get('note', '')} | | |"
+            )
             continue
         lines.append(
             f"| {r['plant']} | {r['impl']} | {r['batch']} | {r['physics_steps']} | {r.get('compile_s', '')} | "
             f"{r['run_s']:.4f} | {r['us_per_env_step']:.2f} | {r['env_steps_per_s']:.3g} | {r['sim_s_per_wall_s']:.3g} |"
         )
     if result.get("ratios"):
-        lines += ["", "Ratios (env-steps/s, nacjax nested at its largest batch over the MuJoCo C baseline):", ""]
+        lines += [
+            "",
+            "Ratios (env-steps/s, nacjax nested at its largest batch over the MuJoCo C baseline):",
+            "",
+        ]
         for k, v in result["ratios"].items():
             lines.append(f"- {k}: {v:.3g}")
     return "\n".join(lines) + "\n"
@@ -181,8 +233,18 @@ def markdown(result) -> str:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     on_cpu = jax.default_backend() == "cpu"
-    ap.add_argument("--batches", type=int, nargs="+", default=[1, 16, 64, 256] if on_cpu else [1, 16, 256, 1024, 4096, 16384])
-    ap.add_argument("--ticks", type=int, default=50, help="control ticks per rollout (10 physics steps each on Baxter)")
+    ap.add_argument(
+        "--batches",
+        type=int,
+        nargs="+",
+        default=[1, 16, 64, 256] if on_cpu else [1, 16, 256, 1024, 4096, 16384],
+    )
+    ap.add_argument(
+        "--ticks",
+        type=int,
+        default=50,
+        help="control ticks per rollout (10 physics steps each on Baxter)",
+    )
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--plants", nargs="+", default=["baxter", "pendulum"])
     ap.add_argument("--shapes", nargs="+", default=["nested", "flat"], choices=["nested", "flat"])
@@ -211,13 +273,19 @@ def main(argv=None):
                 r = bench_nacjax(plant, b, args.ticks, shape, args.repeats)
                 r["plant"] = name
                 rows.append(r)
-                print(f"{name:9s} {r['impl']:14s} batch {b:6d}: {r['us_per_env_step']:9.2f} us/env-step "
-                      f"(compile {r['compile_s']:.1f} s)", flush=True)
+                print(
+                    f"{name:9s} {r['impl']:14s} batch {b:6d}: {r['us_per_env_step']:9.2f} us/env-step "
+                    f"(compile {r['compile_s']:.1f} s)",
+                    flush=True,
+                )
         for b in (1, max(args.batches)):
             for r in bench_mujoco_c(plant, b, args.ticks, args.repeats):
                 r["plant"] = name
                 rows.append(r)
-                print(f"{name:9s} {r['impl']:14s} batch {r['batch']:6d}: {r['us_per_env_step']:9.2f} us/env-step", flush=True)
+                print(
+                    f"{name:9s} {r['impl']:14s} batch {r['batch']:6d}: {r['us_per_env_step']:9.2f} us/env-step",
+                    flush=True,
+                )
     if on_cpu:
         for r in no_fix_rows(args):
             rows.append(r)
@@ -225,19 +293,31 @@ def main(argv=None):
 
     ratios = {}
     for name in args.plants:
-        ours = [r for r in rows if r.get("plant") == name and r["impl"] == "nacjax-nested" and "run_s" in r]
+        ours = [
+            r
+            for r in rows
+            if r.get("plant") == name and r["impl"] == "nacjax-nested" and "run_s" in r
+        ]
         best = max(ours, key=lambda r: r["env_steps_per_s"])
         for r in rows:
             if r.get("plant") == name and r["impl"].startswith("mujoco-c") and "run_s" in r:
                 ratios[f"{name}: nacjax-nested@{best['batch']} / {r['impl']}@{r['batch']}"] = (
-                    best["env_steps_per_s"] / r["env_steps_per_s"])
+                    best["env_steps_per_s"] / r["env_steps_per_s"]
+                )
     today = dt.date.today().isoformat()
     result = {
-        "date": today, "device": device_name(), "backend": jax.default_backend(),
-        "jax": jax.__version__, "mujoco": mujoco.__version__, "python": platform.python_version(),
-        "cpu_count": os.cpu_count(), "xla_flags": os.environ.get("XLA_FLAGS", ""),
-        "command": "python " + " ".join([Path(sys.argv[0]).as_posix().split(str(ROOT) + "/")[-1], *sys.argv[1:]]),
-        "rows": rows, "ratios": ratios,
+        "date": today,
+        "device": device_name(),
+        "backend": jax.default_backend(),
+        "jax": jax.__version__,
+        "mujoco": mujoco.__version__,
+        "python": platform.python_version(),
+        "cpu_count": os.cpu_count(),
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
+        "command": "python "
+        + " ".join([Path(sys.argv[0]).as_posix().split(str(ROOT) + "/")[-1], *sys.argv[1:]]),
+        "rows": rows,
+        "ratios": ratios,
     }
     args.out.mkdir(parents=True, exist_ok=True)
     stem = args.out / f"{today}-{result['device']}-plant_step"

@@ -1,8 +1,10 @@
 """nacjax: neural adaptive trajectory tracking of flexible-joint robots, in JAX and MJX."""
 
-from nacjax import _xla  # noqa: F401  (sets the XLA:CPU workaround before JAX starts)
+from nacjax import (
+    _xla,  # noqa: F401  (sets the XLA:CPU workaround before JAX starts)
+    plants,
+)
 from nacjax._xla import jit
-from nacjax import plants
 
 __version__ = "0.1.0"
 

@@ -31,11 +31,25 @@ OUT = ROOT / "assets" / "baxter_left_arm.xml"
 
 ARM_JOINTS = ("left_s0", "left_s1", "left_e0", "left_e1", "left_w0", "left_w1", "left_w2")
 # Series-elastic spring stiffness, N·m/rad (RPI baxter-arm-dynamic-model).
-STIFFNESS = {"left_s0": 843.0, "left_s1": 843.0, "left_e0": 843.0, "left_e1": 843.0,
-             "left_w0": 250.0, "left_w1": 250.0, "left_w2": 250.0}
+STIFFNESS = {
+    "left_s0": 843.0,
+    "left_s1": 843.0,
+    "left_e0": 843.0,
+    "left_e1": 843.0,
+    "left_w0": 250.0,
+    "left_w1": 250.0,
+    "left_w2": 250.0,
+}
 # Joint velocity limits, rad/s (same source; the URDF's 1.5-4 rad/s are conservative).
-VELOCITY_LIMIT = {"left_s0": 2.5, "left_s1": 2.5, "left_e0": 2.5, "left_e1": 2.5,
-                  "left_w0": 5.0, "left_w1": 5.0, "left_w2": 5.0}
+VELOCITY_LIMIT = {
+    "left_s0": 2.5,
+    "left_s1": 2.5,
+    "left_e0": 2.5,
+    "left_e1": 2.5,
+    "left_w0": 5.0,
+    "left_w1": 5.0,
+    "left_w2": 5.0,
+}
 # Joint damping: a damping ratio of 0.1 on each joint's own spring mode at the zero
 # pose, c_i = 2 * 0.1 * sqrt(K_i * M_ii(0)). The URDF's 0.7 N·m·s/rad leaves the
 # shoulder ringing at a damping ratio of 0.006 for tens of seconds; the RPI model
@@ -64,7 +78,14 @@ def _vec(v) -> str:
 def rpy_to_matrix(rpy) -> np.ndarray:
     """URDF fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
     r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
     rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
     ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
     rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
@@ -156,10 +177,10 @@ def _geoms(link, ind: str) -> list[str]:
         pos, rot = _origin(col)
         quat = matrix_to_quat(rot)
         attrs = f'pos="{_vec(pos)}" quat="{_vec(quat)}"'
-        name = f'{link.get("name")}_geom{k}'
+        name = f"{link.get('name')}_geom{k}"
         if g.find("cylinder") is not None:
             c = g.find("cylinder")
-            size = f'{_f(float(c.get("radius")))} {_f(float(c.get("length")) / 2)}'
+            size = f"{_f(float(c.get('radius')))} {_f(float(c.get('length')) / 2)}"
             out.append(f'{ind}<geom name="{name}" type="cylinder" size="{size}" {attrs}/>')
         elif g.find("box") is not None:
             half = [float(x) / 2 for x in g.find("box").get("size").split()]
@@ -180,7 +201,7 @@ def _body(name, links, children, joint, pos, rot, depth, damping) -> list[str]:
         jn = joint.get("name")
         axis = [float(x) for x in joint.find("axis").get("xyz").split()]
         lim = joint.find("limit")
-        rng = f'{_f(float(lim.get("lower")))} {_f(float(lim.get("upper")))}'
+        rng = f"{_f(float(lim.get('lower')))} {_f(float(lim.get('upper')))}"
         lines.append(
             f'{ind}  <joint name="{jn}" type="hinge" axis="{_vec(axis)}" range="{rng}" '
             f'damping="{_f(damping.get(jn, 0.0))}"/>'
@@ -189,7 +210,9 @@ def _body(name, links, children, joint, pos, rot, depth, damping) -> list[str]:
     if name == GRIPPER:
         lines.append(f'{ind}  <site name="gripper" size="0.01"/>')
         lines.append(f'{ind}  <body name="payload">')
-        lines.append(f'{ind}    <geom name="payload_geom" type="sphere" size="0.03" rgba="0.9 0.6 0.1 0.5"/>')
+        lines.append(
+            f'{ind}    <geom name="payload_geom" type="sphere" size="0.03" rgba="0.9 0.6 0.1 0.5"/>'
+        )
         lines.append(f"{ind}  </body>")
     for j in children.get(name, []):
         child = j.find("child").get("link")

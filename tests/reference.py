@@ -17,9 +17,20 @@ def friction_np(qvel, b, fc, fs, vs, veps):
     return -(b * qvel + level * np.tanh(qvel / veps))
 
 
-def mujoco_c_rollout(path, commands, n_substeps, *, qpos0=None, payload_mass=0.0,
-                     payload_time=np.inf, payload_radius=0.03, friction_before=None,
-                     friction_after=None, switch_time=np.inf, stiffness_scale=1.0):
+def mujoco_c_rollout(
+    path,
+    commands,
+    n_substeps,
+    *,
+    qpos0=None,
+    payload_mass=0.0,
+    payload_time=np.inf,
+    payload_radius=0.03,
+    friction_before=None,
+    friction_after=None,
+    switch_time=np.inf,
+    stiffness_scale=1.0,
+):
     """Roll MuJoCo C out under ``commands (T, n)``; return q, qd after each tick (float64)."""
     m = mujoco.MjModel.from_xml_path(str(path))
     d = mujoco.MjData(m)
@@ -55,5 +66,9 @@ def sinusoid_commands(n_joints, n_ticks, dt, amplitude=0.3, seed=0, ranges=None)
     t = np.arange(n_ticks)[:, None] * dt
     freq = rng.uniform(0.2, 0.8, n_joints)
     phase = rng.uniform(0, 2 * np.pi, n_joints)
-    centre = np.zeros(n_joints) if ranges is None else np.clip(0.0, ranges[:, 0] + 0.3, ranges[:, 1] - 0.3)
+    centre = (
+        np.zeros(n_joints)
+        if ranges is None
+        else np.clip(0.0, ranges[:, 0] + 0.3, ranges[:, 1] - 0.3)
+    )
     return centre + amplitude * np.sin(2 * np.pi * freq * t + phase)

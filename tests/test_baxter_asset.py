@@ -112,7 +112,8 @@ def test_comparison_detects_a_changed_link_mass(pin_model):
 def test_generator_reproduces_committed_asset():
     out = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "make_baxter_mjcf.py"), "--check"],
-        capture_output=True, text=True,
+        capture_output=True,
+        text=True,
     )
     assert out.returncode == 0, out.stdout + out.stderr
 
@@ -122,8 +123,16 @@ def test_generator_rejects_urdf_without_left_arm(tmp_path):
     bad = tmp_path / "no_left.urdf"
     bad.write_text(text)
     out = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "make_baxter_mjcf.py"), "--urdf", str(bad),
-         "--out", str(tmp_path / "x.xml")], capture_output=True, text=True,
+        [
+            sys.executable,
+            str(ROOT / "scripts" / "make_baxter_mjcf.py"),
+            "--urdf",
+            str(bad),
+            "--out",
+            str(tmp_path / "x.xml"),
+        ],
+        capture_output=True,
+        text=True,
     )
     assert out.returncode == 2
     assert "has no left arm: missing left_w1" in out.stderr
@@ -166,6 +175,7 @@ def test_timestep_is_stable():
 def test_timestep_error_is_first_order_and_small():
     """A smooth 0.5 Hz command: the 1 ms trajectory is within 5e-3 rad (measured
     2.7e-3) of a 10x finer step, and halving the step halves the gap."""
+
     def cmd(t):
         return 0.3 * np.sin(2 * np.pi * 0.5 * t)
 
@@ -179,9 +189,14 @@ def test_timestep_error_is_first_order_and_small():
 
 @pytest.mark.parametrize(
     "content, match",
-    [(None, "model file not found"), ("<mujoco><worldbody>", "cannot load MJCF"),
-     ("<mujoco><worldbody><body><joint type='hinge'/><geom size='.1' mass='1'/></body></worldbody></mujoco>",
-      "no actuators")],
+    [
+        (None, "model file not found"),
+        ("<mujoco><worldbody>", "cannot load MJCF"),
+        (
+            "<mujoco><worldbody><body><joint type='hinge'/><geom size='.1' mass='1'/></body></worldbody></mujoco>",
+            "no actuators",
+        ),
+    ],
 )
 def test_bad_model_path_gives_clear_error(tmp_path, content, match):
     path = tmp_path / "model.xml"
@@ -192,8 +207,10 @@ def test_bad_model_path_gives_clear_error(tmp_path, content, match):
 
 
 def test_motor_actuator_is_rejected(tmp_path):
-    xml = MJCF.read_text().replace('<position name="left_s0" joint="left_s0" kp="843"/>',
-                                   '<motor name="left_s0" joint="left_s0"/>')
+    xml = MJCF.read_text().replace(
+        '<position name="left_s0" joint="left_s0" kp="843"/>',
+        '<motor name="left_s0" joint="left_s0"/>',
+    )
     path = tmp_path / "motor.xml"
     path.write_text(xml)
     with pytest.raises(plants.ModelError, match="left_s0 is not a <position> actuator"):

@@ -78,8 +78,13 @@ def test_friction_models_differ_as_predicted(pendulum, pendulum_rollout):
     """
     cmd = _commands(200, pendulum.control_dt)
     for a, b in [("none", "viscous_coulomb"), ("viscous_coulomb", "stribeck")]:
-        gap_mjx = _mjx(pendulum, pendulum_rollout, cmd, FRICTIONS[a]) - _mjx(pendulum, pendulum_rollout, cmd, FRICTIONS[b])
-        gap_ode = ode_reference(cmd, 0.01, FRICTIONS[a])[:, 0] - ode_reference(cmd, 0.01, FRICTIONS[b])[:, 0]
+        gap_mjx = _mjx(pendulum, pendulum_rollout, cmd, FRICTIONS[a]) - _mjx(
+            pendulum, pendulum_rollout, cmd, FRICTIONS[b]
+        )
+        gap_ode = (
+            ode_reference(cmd, 0.01, FRICTIONS[a])[:, 0]
+            - ode_reference(cmd, 0.01, FRICTIONS[b])[:, 0]
+        )
         assert np.abs(gap_ode).max() > 1e-3
         assert np.abs(gap_mjx - gap_ode).max() < 0.15 * np.abs(gap_ode).max()
 

@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 import nacjax
-from nacjax import plants
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")

@@ -9,7 +9,10 @@ One parametric family covers both models of the paper's pendulum study:
 
 ``tanh(v / v_eps)`` is a smooth sign, so the torque is differentiable and the
 plant can be stepped by an explicit integrator; ``v_eps`` (rad/s) sets the width of
-the transition through zero velocity. Friction is applied to MJX through
+the transition through zero velocity. Friction is integrated explicitly, so its
+slope must stay inside the step's stable range: ``dt · F_s / (v_eps · I) < 2`` for
+the lightest link inertia ``I`` (Baxter's wrist, ~0.01 kg·m² effective, with
+``dt = 1 ms`` and ``F_s = 0.6 N·m`` needs ``v_eps > 0.03 rad/s``; default 0.05). Friction is applied to MJX through
 ``qfrc_applied`` (a frictionloss that is zero at ``put_model`` time creates no
 constraint rows, so MJX's own friction cannot be switched on inside a rollout).
 
@@ -59,8 +62,9 @@ def _per_joint(name: str, value, n: int, positive: bool = False) -> np.ndarray:
     return arr
 
 
-def stribeck(n: int, viscous=0.0, coulomb=0.0, static=None, stribeck_velocity=0.1,
-             smoothing_velocity=0.01) -> FrictionParams:
+def stribeck(
+    n: int, viscous=0.0, coulomb=0.0, static=None, stribeck_velocity=0.1, smoothing_velocity=0.05
+) -> FrictionParams:
     """Stribeck friction for ``n`` joints (scalars broadcast to every joint).
 
     Args:
@@ -81,10 +85,12 @@ def stribeck(n: int, viscous=0.0, coulomb=0.0, static=None, stribeck_velocity=0.
         raise ValueError(f"friction static ({fs}) must be >= coulomb ({fc})")
     vs = _per_joint("stribeck_velocity", stribeck_velocity, n, positive=True)
     ve = _per_joint("smoothing_velocity", smoothing_velocity, n, positive=True)
-    return FrictionParams(jnp.asarray(b), jnp.asarray(fc), jnp.asarray(fs), jnp.asarray(vs), jnp.asarray(ve))
+    return FrictionParams(
+        jnp.asarray(b), jnp.asarray(fc), jnp.asarray(fs), jnp.asarray(vs), jnp.asarray(ve)
+    )
 
 
-def viscous_coulomb(n: int, viscous=0.0, coulomb=0.0, smoothing_velocity=0.01) -> FrictionParams:
+def viscous_coulomb(n: int, viscous=0.0, coulomb=0.0, smoothing_velocity=0.05) -> FrictionParams:
     """Viscous plus (smoothed) Coulomb friction: :func:`stribeck` with ``F_s = F_c``."""
     return stribeck(n, viscous, coulomb, None, 1.0, smoothing_velocity)
 

@@ -93,7 +93,9 @@ def load_mjmodel(path: str | Path) -> mujoco.MjModel:
 def check_flexible_joint_model(m: mujoco.MjModel, path: str | Path = "<model>") -> list[int]:
     """Check that every joint is driven by one spring; return joint ids in actuator order."""
     if m.nu == 0:
-        raise ModelError(f"{path}: no actuators; each joint needs a <position> actuator (the spring)")
+        raise ModelError(
+            f"{path}: no actuators; each joint needs a <position> actuator (the spring)"
+        )
     joints = []
     for i in range(m.nu):
         name = m.actuator(i).name or f"actuator {i}"
@@ -107,7 +109,9 @@ def check_flexible_joint_model(m: mujoco.MjModel, path: str | Path = "<model>") 
         if not is_position:
             raise ModelError(f"{path}: {name} is not a <position> actuator on a joint")
         if m.actuator_gainprm[i, 0] <= 0:
-            raise ModelError(f"{path}: {name} has kp = {m.actuator_gainprm[i, 0]}; the spring must be > 0")
+            raise ModelError(
+                f"{path}: {name} has kp = {m.actuator_gainprm[i, 0]}; the spring must be > 0"
+            )
         joints.append(int(m.actuator_trnid[i, 0]))
     if len(set(joints)) != len(joints):
         raise ModelError(f"{path}: a joint is driven by more than one actuator")
@@ -128,12 +132,18 @@ def _velocity_limit(m: mujoco.MjModel) -> np.ndarray:
             data = np.asarray(m.numeric(i).data, dtype=np.float32)
             if data.shape == (m.nu,) and np.all(data > 0):
                 return data
-            raise ModelError(f"custom numeric velocity_limit must hold {m.nu} positive values, got {data}")
+            raise ModelError(
+                f"custom numeric velocity_limit must hold {m.nu} positive values, got {data}"
+            )
     return np.full((m.nu,), np.inf, dtype=np.float32)
 
 
-def load_plant(path: str | Path, control_dt: float = 0.01, payload_body: str = "payload",
-               payload_radius: float = 0.03) -> Plant:
+def load_plant(
+    path: str | Path,
+    control_dt: float = 0.01,
+    payload_body: str = "payload",
+    payload_radius: float = 0.03,
+) -> Plant:
     """Build a :class:`Plant` from an MJCF file.
 
     Args:

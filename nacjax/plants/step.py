@@ -62,12 +62,13 @@ def _check_vector(name: str, x, n: int) -> jnp.ndarray:
 
 
 def reset(plant: Plant, qpos=None, qvel=None) -> PlantState:
-    """Initial state: the given joint positions/velocities (default zero), at rest in time."""
+    """Initial state at time 0: joint positions/velocities (default zero), with the
+    derived quantities (mass matrix, …) computed for that configuration."""
     n = plant.n_joints
     data = mjx.make_data(plant.model)
     q = jnp.zeros(n) if qpos is None else _check_vector("qpos", qpos, n)
     v = jnp.zeros(n) if qvel is None else _check_vector("qvel", qvel, n)
-    data = data.replace(qpos=q, qvel=v, ctrl=q)
+    data = mjx.forward(plant.model, data.replace(qpos=q, qvel=v, ctrl=q))  # qM etc. valid at t = 0
     return PlantState(data=data, tick=jnp.int32(0))
 
 
@@ -92,7 +93,9 @@ def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> Plan
     theta_m = _check_vector("theta_m", theta_m, plant.n_joints)
     t = state.time(plant)
     m = model_at(plant, variation, t)
-    friction = select(t >= variation.friction_switch_time, variation.friction_before, variation.friction_after)
+    friction = select(
+        t >= variation.friction_switch_time, variation.friction_before, variation.friction_after
+    )
 
     def substep(data, _):
         data = data.replace(ctrl=theta_m, qfrc_applied=friction_torque(friction, data.qvel))
@@ -111,12 +114,16 @@ def observe(plant: Plant, variation: Variation, state: PlantState, key: jax.Arra
     return Measurement(q=q, qd=qd)
 
 
-def rollout(plant: Plant, variation: Variation, state: PlantState, theta_m_seq) -> tuple[PlantState, Measurement]:
+def rollout(
+    plant: Plant, variation: Variation, state: PlantState, theta_m_seq
+) -> tuple[PlantState, Measurement]:
     """Open-loop rollout under a command sequence ``(T, n)``; returns the final state
     and the noise-free joint state after each tick (``q``, ``qd`` of shape ``(T, n)``)."""
     theta_m_seq = jnp.asarray(theta_m_seq, dtype=jnp.float32)
     if theta_m_seq.ndim != 2 or theta_m_seq.shape[1] != plant.n_joints:
-        raise ValueError(f"theta_m_seq must have shape (T, {plant.n_joints}), got {theta_m_seq.shape}")
+        raise ValueError(
+            f"theta_m_seq must have shape (T, {plant.n_joints}), got {theta_m_seq.shape}"
+        )
 
     def tick(s, u):
         s = step(plant, variation, s, u)

@@ -91,7 +91,9 @@ def nominal(
     if scale.ndim == 0:
         scale = np.full((n,), scale, dtype=np.float32)
     if scale.shape != (n,):
-        raise ValueError(f"stiffness_scale must be a scalar or have shape ({n},), got {scale.shape}")
+        raise ValueError(
+            f"stiffness_scale must be a scalar or have shape ({n},), got {scale.shape}"
+        )
     if not np.all(scale > 0) or not np.all(np.isfinite(scale)):
         raise ValueError(f"stiffness_scale must be finite and > 0, got {scale}")
     before = no_friction(n) if friction_before is None else friction_before
@@ -149,15 +151,21 @@ def randomize(
     k_mass, k_visc, k_coul, k_stiff = jax.random.split(key, 4)
     tile = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch, *jnp.shape(x))), base)
     # payload mass: U(payload_mass_range) kg (all zero where the model has no payload body)
-    mass = jax.random.uniform(k_mass, (batch,), minval=payload_mass_range[0], maxval=payload_mass_range[1])
+    mass = jax.random.uniform(
+        k_mass, (batch,), minval=payload_mass_range[0], maxval=payload_mass_range[1]
+    )
     if plant.payload_body < 0:
         mass = jnp.zeros_like(mass)
     # friction after the switch: viscous U(viscous_range) N·m·s/rad, Coulomb U(coulomb_range) N·m
     visc = jax.random.uniform(k_visc, (batch, n), minval=viscous_range[0], maxval=viscous_range[1])
     coul = jax.random.uniform(k_coul, (batch, n), minval=coulomb_range[0], maxval=coulomb_range[1])
-    after = tile.friction_after.replace(viscous=visc, coulomb=coul, static=jnp.maximum(coul, tile.friction_after.static))
+    after = tile.friction_after.replace(
+        viscous=visc, coulomb=coul, static=jnp.maximum(coul, tile.friction_after.static)
+    )
     # spring stiffness scale: U(stiffness_scale_range) per joint
-    scale = jax.random.uniform(k_stiff, (batch, n), minval=stiffness_scale_range[0], maxval=stiffness_scale_range[1])
+    scale = jax.random.uniform(
+        k_stiff, (batch, n), minval=stiffness_scale_range[0], maxval=stiffness_scale_range[1]
+    )
     batched = tile.replace(payload_mass=mass, friction_after=after, stiffness_scale=scale)
     in_axes = jax.tree_util.tree_map(lambda _: 0, batched)
     return batched, in_axes

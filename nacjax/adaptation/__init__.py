@@ -1,0 +1,32 @@
+"""Adaptation laws for the output layer, optax-style ``(init, update)`` pairs."""
+
+from nacjax.adaptation.config import AdaptationConfig, AdaptationGains, adaptation_gains, build_law
+from nacjax.adaptation.laws import (
+    AdaptationLaw,
+    adapt,
+    apply_gain,
+    chain,
+    check_gain_matrix,
+    dead_zone,
+    gradient_law,
+    inverse_gain_quadratic,
+    projection,
+    sigma_modification,
+)
+
+__all__ = [
+    "AdaptationConfig",
+    "AdaptationGains",
+    "AdaptationLaw",
+    "adapt",
+    "adaptation_gains",
+    "apply_gain",
+    "build_law",
+    "chain",
+    "check_gain_matrix",
+    "dead_zone",
+    "gradient_law",
+    "inverse_gain_quadratic",
+    "projection",
+    "sigma_modification",
+]

@@ -1,0 +1,214 @@
+"""Adaptation laws for the output layer ``â``, as optax-style ``(init, update)`` pairs.
+
+The paper's law (eq. 7) is ``â̇ = −P Yᵀ s``. A law here maps the running estimate
+of ``â̇`` to a new one, so laws chain like optax transformations::
+
+    law = chain(gradient_law(P=0.05), sigma_modification(0.01), projection(radius=50.0))
+    state = law.init(a0)
+    a_dot, state = law.update(jnp.zeros_like(a0), state, a_hat, signals, dt)
+
+and :func:`adapt` takes one control step: ``â ← â + Δt · â̇`` (explicit Euler at
+the control rate, with ``â̇`` evaluated at the start of the tick from that tick's
+``Y`` and ``s``). Projection acts on that Euler step, so the estimate after the
+step is inside the ball exactly.
+
+Hyperparameters may be concrete numbers (validated when the law is built) or
+traced arrays, so a batch of gain sets runs in one compiled program: build the
+law inside the traced function from the batched values.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+class AdaptationLaw(NamedTuple):
+    """``init(a0) -> state``; ``update(a_dot, state, a_hat, signals, dt) -> (a_dot, state)``."""
+
+    init: Callable
+    update: Callable
+
+
+class EmptyState(NamedTuple):
+    """State of a law that keeps none."""
+
+
+class AnchorState(NamedTuple):
+    """The initial estimate ``a0``, which σ-modification and projection pull toward."""
+
+    a0: jnp.ndarray
+
+
+def _concrete(x):
+    try:
+        return np.asarray(x, dtype=np.float64)
+    except Exception:  # a tracer
+        return None
+
+
+def check_gain_matrix(P, n_features: int | None = None) -> None:
+    """Reject a non-positive scalar, a non-symmetric or non-positive-definite matrix."""
+    p = _concrete(P)
+    if p is None:
+        return
+    if not np.all(np.isfinite(p)):
+        raise ValueError(f"adaptation gain P must be finite, got {p}")
+    if p.ndim == 0:
+        if p <= 0:
+            raise ValueError(f"adaptation gain P must be > 0, got {float(p)}")
+        return
+    if p.ndim == 1:
+        if np.any(p <= 0):
+            raise ValueError("adaptation gain P (diagonal) must be > 0 everywhere")
+        shape_ok = n_features is None or p.shape == (n_features,)
+    elif p.ndim == 2:
+        if p.shape[0] != p.shape[1] or not np.allclose(
+            p, p.T, atol=1e-8 * max(1.0, np.abs(p).max())
+        ):
+            raise ValueError(f"adaptation gain P must be a symmetric matrix, got shape {p.shape}")
+        if np.linalg.eigvalsh(p).min() <= 0:
+            raise ValueError(
+                "adaptation gain P must be positive definite (smallest eigenvalue <= 0)"
+            )
+        shape_ok = n_features is None or p.shape == (n_features, n_features)
+    else:
+        raise ValueError(
+            f"adaptation gain P must be a scalar, a vector or a matrix, got ndim {p.ndim}"
+        )
+    if not shape_ok:
+        raise ValueError(f"adaptation gain P has shape {p.shape}, the network has N = {n_features}")
+
+
+def apply_gain(P, x):
+    """``P x`` for a scalar, diagonal (vector) or full-matrix ``P``."""
+    P = jnp.asarray(P)
+    return P @ x if P.ndim == 2 else P * x
+
+
+def inverse_gain_quadratic(P, x):
+    """``xᵀ P⁻¹ x`` for a scalar, diagonal or full-matrix ``P``."""
+    P = jnp.asarray(P)
+    if P.ndim == 2:
+        return x @ jnp.linalg.solve(P, x)
+    return jnp.sum(x * x / P)
+
+
+def gradient_law(P) -> AdaptationLaw:
+    """The paper's law, ``â̇ = −P Yᵀ s`` (eq. 7).
+
+    Args:
+      P: adaptation gain: a scalar > 0, a positive ``(N,)`` diagonal, or a symmetric
+        positive-definite ``(N, N)`` matrix. The paper's Baxter value is 0.05.
+
+    Returns:
+      An :class:`AdaptationLaw` that ignores the incoming ``a_dot`` (it is the
+      first link of a chain) and returns ``−P Yᵀ s``.
+    """
+    check_gain_matrix(P)
+
+    def init(a0):
+        return EmptyState()
+
+    def update(a_dot, state, a_hat, signals, dt):
+        del a_dot, a_hat, dt
+        return -apply_gain(P, signals.Y.T @ signals.s), state
+
+    return AdaptationLaw(init, update)
+
+
+def sigma_modification(sigma) -> AdaptationLaw:
+    """σ-modification: ``â̇ ← â̇ − σ (â − a0)``, a leak toward the initial estimate
+    that bounds ``â`` under persistent disturbances (Ioannou & Kokotovic).
+
+    Args:
+      sigma: leak rate, 1/s, >= 0.
+    """
+    s = _concrete(sigma)
+    if s is not None and (not np.all(np.isfinite(s)) or np.any(s < 0)):
+        raise ValueError(f"sigma must be finite and >= 0, got {s}")
+
+    def init(a0):
+        return AnchorState(a0=jnp.asarray(a0))
+
+    def update(a_dot, state, a_hat, signals, dt):
+        return a_dot - sigma * (a_hat - state.a0), state
+
+    return AdaptationLaw(init, update)
+
+
+def dead_zone(width) -> AdaptationLaw:
+    """Dead zone: no adaptation while ``‖s‖₂ <= width``, so noise and small
+    modelling errors cannot make ``â`` drift.
+
+    Args:
+      width: rad/s, >= 0.
+    """
+    w = _concrete(width)
+    if w is not None and (not np.isfinite(w) or w < 0):
+        raise ValueError(f"dead-zone width must be finite and >= 0, got {w}")
+
+    def init(a0):
+        return EmptyState()
+
+    def update(a_dot, state, a_hat, signals, dt):
+        return jnp.where(jnp.linalg.norm(signals.s) <= width, jnp.zeros_like(a_dot), a_dot), state
+
+    return AdaptationLaw(init, update)
+
+
+def projection(radius) -> AdaptationLaw:
+    """Parameter projection onto the ball ``‖â − a0‖₂ <= radius``.
+
+    The Euler step ``â + Δt â̇`` is projected onto the ball and ``â̇`` replaced by
+    the step that reaches the projected point, so ``â`` never leaves the ball.
+
+    Args:
+      radius: > 0, in the units of ``a``.
+    """
+    r = _concrete(radius)
+    if r is not None and (not np.isfinite(r) or r <= 0):
+        raise ValueError(f"projection radius must be finite and > 0, got {r}")
+
+    def init(a0):
+        return AnchorState(a0=jnp.asarray(a0))
+
+    def update(a_dot, state, a_hat, signals, dt):
+        target = a_hat + dt * a_dot - state.a0
+        norm = jnp.linalg.norm(target)
+        scale = jnp.where(norm > radius, radius / jnp.maximum(norm, 1e-30), 1.0)
+        return (state.a0 + scale * target - a_hat) / dt, state
+
+    return AdaptationLaw(init, update)
+
+
+def chain(*laws: AdaptationLaw) -> AdaptationLaw:
+    """Compose laws left to right, as ``optax.chain``."""
+
+    def init(a0):
+        return tuple(law.init(a0) for law in laws)
+
+    def update(a_dot, state, a_hat, signals, dt):
+        new_state = []
+        for law, s in zip(laws, state, strict=True):
+            a_dot, s = law.update(a_dot, s, a_hat, signals, dt)
+            new_state.append(s)
+        return a_dot, tuple(new_state)
+
+    return AdaptationLaw(init, update)
+
+
+def adapt(law: AdaptationLaw, state, a_hat, signals, dt, active=True):
+    """One control step of adaptation: ``â ← â + Δt â̇`` where ``active``.
+
+    Returns:
+      ``(a_hat, state, a_dot)``.
+    """
+    a_dot, new_state = law.update(jnp.zeros_like(a_hat), state, a_hat, signals, dt)
+    a_dot = jnp.where(active, a_dot, jnp.zeros_like(a_dot))
+    new_state = jax.tree_util.tree_map(lambda n, o: jnp.where(active, n, o), new_state, state)
+    return a_hat + dt * a_dot, new_state, a_dot

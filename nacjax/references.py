@@ -1,0 +1,97 @@
+"""Desired trajectories: sums of sinusoids (analytic derivatives) and Schroeder multisines."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from nacjax.controllers.base import Reference
+
+
+@struct.dataclass
+class Sinusoids:
+    """``θ_d,i(t) = offset_i + Σ_k amplitude_ik sin(2π frequency_ik t + phase_ik)``.
+
+    ``amplitude``, ``frequency`` (Hz), ``phase`` (rad): ``(n, K)``; ``offset``: ``(n,)``.
+    Derivatives are analytic, so ``θ̇_d`` and ``θ̈_d`` are exact.
+    """
+
+    amplitude: jnp.ndarray
+    frequency: jnp.ndarray
+    phase: jnp.ndarray
+    offset: jnp.ndarray
+
+    def __call__(self, t) -> Reference:
+        w = 2 * jnp.pi * self.frequency
+        arg = w * t + self.phase
+        q = self.offset + jnp.sum(self.amplitude * jnp.sin(arg), axis=-1)
+        qd = jnp.sum(self.amplitude * w * jnp.cos(arg), axis=-1)
+        qdd = -jnp.sum(self.amplitude * w * w * jnp.sin(arg), axis=-1)
+        return Reference(q=q, qd=qd, qdd=qdd)
+
+
+def sinusoids(amplitude, frequency, phase=None, offset=None) -> Sinusoids:
+    """Validated :class:`Sinusoids`; 1-D inputs mean one harmonic per joint."""
+    amp = np.atleast_1d(np.asarray(amplitude, np.float32))
+    freq = np.atleast_1d(np.asarray(frequency, np.float32))
+    if amp.ndim == 1:
+        amp = amp[:, None]
+    if freq.ndim == 1:
+        freq = freq[:, None]
+    amp, freq = np.broadcast_arrays(amp, freq)
+    n = amp.shape[0]
+    ph = (
+        np.zeros_like(amp)
+        if phase is None
+        else np.broadcast_to(np.asarray(phase, np.float32).reshape(n, -1), amp.shape)
+    )
+    off = (
+        np.zeros(n, np.float32)
+        if offset is None
+        else np.broadcast_to(np.asarray(offset, np.float32), (n,))
+    )
+    for name, x in (("amplitude", amp), ("frequency", freq), ("phase", ph), ("offset", off)):
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"reference {name} must be finite")
+    if np.any(freq < 0):
+        raise ValueError("reference frequency must be >= 0")
+    return Sinusoids(jnp.asarray(amp), jnp.asarray(freq), jnp.asarray(ph), jnp.asarray(off))
+
+
+def random_sinusoids(
+    key_seed: int, joint_range, n_harmonics: int = 2, freq_range=(0.05, 0.4), fill: float = 0.5
+) -> Sinusoids:
+    """Random multi-joint sinusoids inside ``joint_range`` ``(n, 2)``.
+
+    Each joint is centred in its range and its amplitudes sum to ``fill`` times
+    the half-range, so the trajectory stays inside the limits.
+    """
+    rng = np.random.default_rng(key_seed)
+    jr = np.asarray(joint_range, np.float64)
+    n = jr.shape[0]
+    half = np.where(np.isfinite(jr).all(1), (jr[:, 1] - jr[:, 0]) / 2, np.pi / 2)
+    centre = np.where(np.isfinite(jr).all(1), jr.mean(1), 0.0)
+    w = rng.uniform(0.5, 1.0, (n, n_harmonics))
+    amp = fill * half[:, None] * w / w.sum(1, keepdims=True)
+    freq = rng.uniform(*freq_range, (n, n_harmonics))
+    phase = rng.uniform(0, 2 * np.pi, (n, n_harmonics))
+    return sinusoids(amp, freq, phase, centre)
+
+
+def schroeder_multisine(
+    n_samples: int, dt: float, amplitude: float, f_min: float, f_max: float, n_freqs: int = 20
+) -> np.ndarray:
+    """A Schroeder-phase multisine of ``n_samples`` at step ``dt`` (low crest factor).
+
+    Phases ``φ_k = −π k (k − 1) / K`` (Schroeder, 1970); the signal is scaled so
+    that its peak is ``amplitude``.
+    """
+    if n_samples < 2 or dt <= 0 or not (0 < f_min < f_max):
+        raise ValueError("schroeder_multisine needs n_samples >= 2, dt > 0, 0 < f_min < f_max")
+    t = np.arange(n_samples) * dt
+    f = np.linspace(f_min, f_max, n_freqs)
+    k = np.arange(1, n_freqs + 1)
+    phase = -np.pi * k * (k - 1) / n_freqs
+    x = np.sum(np.sin(2 * np.pi * f[:, None] * t[None] + phase[:, None]), axis=0)
+    return amplitude * x / np.abs(x).max()

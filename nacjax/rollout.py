@@ -1,0 +1,191 @@
+"""The fast loop: one jitted ``lax.scan`` over control ticks, physics substeps inside.
+
+Each tick, in a straight line: measure (with the variation's sensor noise), the
+reference at ``t``, one controller step (command, saturation, adaptation where
+the schedule says so), then ``plant.step`` holds the command over the physics
+substeps. Everything a sweep varies is in :class:`RolloutInputs` (traced); what
+changes a shape or a code path is in :class:`LoopConfig` (static).
+
+    run = make_rollout(plant, controller, LoopConfig(n_ticks=500))
+    final, log = jax.jit(jax.vmap(run))(batched_inputs)
+
+The log has one entry per tick (after the tick's physics), see :class:`Log`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from nacjax.adaptation import inverse_gain_quadratic
+from nacjax.controllers import Controller, ControllerState, Gains
+from nacjax.networks import NetworkParams
+from nacjax.plants import Plant, PlantState, Variation, observe, reset, step
+from nacjax.references import Sinusoids
+
+with __import__("warnings").catch_warnings():
+    __import__("warnings").simplefilter("ignore")
+    from mujoco import mjx
+
+
+@struct.dataclass
+class RolloutInputs:
+    """Traced inputs of one rollout (add a leading axis to every leaf for a batch).
+
+    Attributes:
+      gains: controller gains.
+      variation: plant variation (payload, friction, stiffness, noise).
+      reference: desired trajectory.
+      net: network parameters; ``net.a`` is the initial estimate ``â(0)``.
+      adapt_on_time: adaptation of ``â`` is on from this time (s); before, ``â`` is fixed.
+      q0: ``(n,)`` initial joint positions, rad (at rest).
+      key: PRNG key for the sensor noise.
+      a_true: ``(N,)`` true output layer, for the Lyapunov value (zeros if unknown).
+    """
+
+    gains: Gains
+    variation: Variation
+    reference: Sinusoids
+    net: NetworkParams
+    adapt_on_time: jnp.ndarray
+    q0: jnp.ndarray
+    key: jax.Array
+    a_true: jnp.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class LoopConfig:
+    """Static shape of the fast loop.
+
+    Attributes:
+      n_ticks: control ticks to run.
+      lyapunov: log ``V = ½ sᵀ M s + ½ ãᵀ k_p P⁻¹ ã`` (needs ``a_true`` and one
+        stiffness ``k_p`` for all joints; otherwise only the ``½ sᵀ M s`` part).
+    """
+
+    n_ticks: int
+    lyapunov: bool = False
+
+    def __post_init__(self):
+        if not isinstance(self.n_ticks, int) or self.n_ticks < 1:
+            raise ValueError(f"n_ticks must be an integer >= 1, got {self.n_ticks!r}")
+
+
+class Carry(NamedTuple):
+    """The loop's carry: plant state, controller state, PRNG key."""
+
+    plant: PlantState
+    ctrl: ControllerState
+    key: jax.Array
+
+
+@struct.dataclass
+class Log:
+    """Per-tick log, each field with a leading time axis.
+
+    All at the start of the tick, time ``t`` (s): ``q``, ``qd`` (true joint state),
+    ``q_d`` (reference), ``theta_m`` (the command sent for this tick), ``e = q − q_d``,
+    ``s = ė + Λe`` (true, without sensor noise), ``a_norm`` (``‖â‖``), ``V`` (Lyapunov
+    value, NaN where undefined), ``saturated`` (a limit bit this tick), ``adapting``.
+    """
+
+    t: jnp.ndarray
+    q: jnp.ndarray
+    qd: jnp.ndarray
+    q_d: jnp.ndarray
+    theta_m: jnp.ndarray
+    e: jnp.ndarray
+    s: jnp.ndarray
+    a_norm: jnp.ndarray
+    V: jnp.ndarray
+    saturated: jnp.ndarray
+    adapting: jnp.ndarray
+
+
+def initial_carry(plant: Plant, controller: Controller, inputs: RolloutInputs) -> Carry:
+    state = reset(plant, inputs.q0)
+    return Carry(plant=state, ctrl=controller.init(inputs.net.a, inputs.q0), key=inputs.key)
+
+
+def _uniform_stiffness(plant: Plant):
+    k = np.asarray(plant.stiffness)
+    return float(k[0]) if np.allclose(k, k[0]) else None
+
+
+def lyapunov_value(plant: Plant, data, s, a_tilde, P, kp) -> jnp.ndarray:
+    """``½ sᵀ M(θ) s + ½ k_p ãᵀ P⁻¹ ã`` (the second term only where ``kp`` is known)."""
+    M = mjx.full_m(plant.model, data)
+    v = 0.5 * s @ M @ s
+    if kp is None:
+        return v
+    return v + 0.5 * kp * inverse_gain_quadratic(P, a_tilde)
+
+
+def make_tick(plant: Plant, controller: Controller, config: LoopConfig):
+    """The scan body ``(carry, inputs, regressor_params, tick_index) -> (carry, Log)``."""
+    kp = _uniform_stiffness(plant)
+    dt = plant.control_dt
+
+    def tick(carry: Carry, inputs: RolloutInputs, regressor_params, k):
+        key, k_obs = jax.random.split(carry.key)
+        t = k.astype(jnp.float32) * dt
+        meas = observe(plant, inputs.variation, carry.plant, k_obs)
+        ref = inputs.reference(t)
+        active = t >= inputs.adapt_on_time
+        a_before = carry.ctrl.a_hat
+        theta_m, ctrl, info = controller.step(
+            inputs.gains, regressor_params, carry.ctrl, meas.q, meas.qd, ref, active
+        )
+        q, qd = carry.plant.data.qpos, carry.plant.data.qvel
+        e = q - ref.q
+        s = qd - ref.qd + inputs.gains.adaptive.lam * e
+        if config.lyapunov and controller.kind == "adaptive":
+            V = lyapunov_value(
+                plant, carry.plant.data, s, a_before - inputs.a_true, inputs.gains.adaptation.P, kp
+            )
+        else:
+            V = jnp.float32(jnp.nan)
+        pstate = step(plant, inputs.variation, carry.plant, theta_m)
+        log = Log(
+            t=t,
+            q=q,
+            qd=qd,
+            q_d=ref.q,
+            theta_m=theta_m,
+            e=e,
+            s=s,
+            a_norm=jnp.linalg.norm(a_before),
+            V=V,
+            saturated=jnp.any(info.saturated),
+            adapting=active,
+        )
+        return Carry(plant=pstate, ctrl=ctrl, key=key), log
+
+    return tick
+
+
+def make_rollout(plant: Plant, controller: Controller, config: LoopConfig):
+    """A pure function ``inputs -> (final Carry, Log)`` running ``config.n_ticks`` ticks.
+
+    ``jax.jit`` it (``nacjax.jit`` on the CPU) and ``jax.vmap`` it for a batch.
+    """
+    if abs(controller.dt - plant.control_dt) > 1e-9:
+        raise ValueError(
+            f"controller dt {controller.dt} s differs from the plant's control period {plant.control_dt} s"
+        )
+    tick = make_tick(plant, controller, config)
+
+    def run(inputs: RolloutInputs):
+        carry = initial_carry(plant, controller, inputs)
+
+        def body(c, k):
+            return tick(c, inputs, inputs.net.regressor, k)
+
+        return jax.lax.scan(body, carry, jnp.arange(config.n_ticks, dtype=jnp.int32))
+
+    return run

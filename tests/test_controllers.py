@@ -1,0 +1,157 @@
+"""Controllers and adaptation laws: finite, shape-correct, jit and vmap; clear errors."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import nacjax
+from nacjax import adaptation, controllers, networks, plants, references, rollout
+
+LAWS = {
+    "paper": (),
+    "sigma": ("sigma",),
+    "dead_zone": ("dead_zone",),
+    "projection": ("projection",),
+    "all": ("sigma", "dead_zone", "projection"),
+}
+
+
+def _setup(n, switching, law):
+    net = networks.RegressorNetwork(
+        networks.NetworkConfig(n_joints=n, width=16, conv_width=8, n_features=12)
+    )
+    params = net.init(jax.random.PRNGKey(n))
+    ctrl = controllers.make_controller(
+        net,
+        switching=switching,
+        adaptation=adaptation.AdaptationConfig(LAWS[law]),
+        limits=controllers.CommandLimits(
+            lower=-jnp.ones(n), upper=jnp.ones(n), max_step=0.05 * jnp.ones(n)
+        ),
+    )
+    gains = controllers.Gains(
+        pd=controllers.pd_gains(n),
+        adaptive=controllers.adaptive_gains(n, lam=2.0, ks=0.1, k=0.01),
+        adaptation=adaptation.adaptation_gains(P=0.5, sigma=0.1, dead_zone=0.01, radius=0.5),
+    )
+    return net, params, ctrl, gains
+
+
+@pytest.mark.parametrize("n", [1, 7])
+@pytest.mark.parametrize("switching", ["sign", "saturation"])
+@pytest.mark.parametrize("law", list(LAWS))
+def test_step_is_finite_and_shape_correct_under_jit_and_vmap(n, switching, law):
+    net, params, ctrl, gains = _setup(n, switching, law)
+    state = ctrl.init(params.a, jnp.zeros(n))
+    B = 5
+    key = jax.random.PRNGKey(0)
+    q, qd, qdes = (jax.random.normal(k, (B, n)) for k in jax.random.split(key, 3))
+    ref = controllers.Reference(q=qdes, qd=jnp.zeros((B, n)), qdd=jnp.ones((B, n)))
+
+    def one(q, qd, ref):
+        return ctrl.step(gains, params.regressor, state, q, qd, ref, True)
+
+    theta_m, new_state, info = jax.jit(jax.vmap(one))(q, qd, ref)
+    assert theta_m.shape == (B, n)
+    assert new_state.a_hat.shape == (B, 12)
+    assert info.signals.Y.shape == (B, n, 12)
+    for leaf in jax.tree_util.tree_leaves((theta_m, new_state, info)):
+        assert np.all(np.isfinite(np.asarray(leaf, dtype=np.float64)))
+    assert np.all(np.abs(np.asarray(theta_m)) <= 0.05 + 1e-6)  # rate limit from the last command 0
+    if "projection" in LAWS[law]:
+        assert np.all(
+            np.linalg.norm(np.asarray(new_state.a_hat) - np.asarray(params.a), axis=-1)
+            <= 0.5 + 1e-5
+        )
+
+
+def test_adaptation_law_is_the_papers():
+    """One step of the default law is â + Δt (−P Yᵀ s), and nothing when off."""
+    net, params, _, gains = _setup(3, "sign", "paper")
+    ctrl = controllers.make_controller(net, dt=0.01)
+    state = ctrl.init(params.a, jnp.zeros(3))
+    q, qd = jnp.array([0.1, -0.2, 0.05]), jnp.array([0.3, 0.0, -0.1])
+    ref = controllers.Reference(q=jnp.zeros(3), qd=jnp.zeros(3), qdd=jnp.zeros(3))
+    _, new, info = ctrl.step(gains, params.regressor, state, q, qd, ref, True)
+    s = qd + 2.0 * q
+    np.testing.assert_allclose(info.signals.s, s, rtol=1e-6)
+    expected = params.a - 0.01 * 0.5 * info.signals.Y.T @ s
+    np.testing.assert_allclose(new.a_hat, expected, rtol=1e-5, atol=1e-7)
+    _, off, _ = ctrl.step(gains, params.regressor, state, q, qd, ref, False)
+    np.testing.assert_array_equal(off.a_hat, params.a)
+
+
+def test_matrix_gain_equals_scalar_times_identity():
+    net, params, ctrl, gains = _setup(2, "saturation", "paper")
+    state = ctrl.init(params.a, jnp.zeros(2))
+    ref = controllers.Reference(q=jnp.zeros(2), qd=jnp.zeros(2), qdd=jnp.zeros(2))
+    args = (jnp.array([0.2, 0.1]), jnp.array([0.1, -0.3]), ref, True)
+    _, a1, _ = ctrl.step(gains, params.regressor, state, *args)
+    g2 = gains.replace(adaptation=adaptation.adaptation_gains(P=0.5 * np.eye(12)))
+    _, a2, _ = ctrl.step(g2, params.regressor, state, *args)
+    np.testing.assert_allclose(a1.a_hat, a2.a_hat, rtol=1e-6)
+
+
+def test_saturation_is_reported():
+    limits = controllers.CommandLimits(
+        lower=-jnp.ones(2), upper=jnp.ones(2), max_step=jnp.full(2, 0.1)
+    )
+    out, active = controllers.saturate(limits, jnp.array([5.0, 0.05]), jnp.zeros(2))
+    np.testing.assert_allclose(out, [0.1, 0.05])
+    np.testing.assert_array_equal(active, [True, False])
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: controllers.pd_gains(7, k1=-0.2), "gain K1 must be >= 0"),
+        (
+            lambda: controllers.pd_gains(7, k2=np.ones(3)),
+            r"gain K2 must be a scalar or have shape \(7,\)",
+        ),
+        (lambda: controllers.adaptive_gains(7, lam=0.0), "gain Lambda must be > 0"),
+        (lambda: controllers.adaptive_gains(7, ks=np.nan), "gain Ks must be finite"),
+        (lambda: adaptation.adaptation_gains(P=-1.0), "P must be > 0"),
+        (lambda: adaptation.adaptation_gains(P=np.diag([1.0, -1.0])), "positive definite"),
+        (lambda: adaptation.adaptation_gains(P=np.array([[1.0, 2.0], [0.0, 1.0]])), "symmetric"),
+        (lambda: adaptation.adaptation_gains(sigma=-0.1), "sigma must be"),
+        (lambda: adaptation.adaptation_gains(radius=0.0), "radius must be"),
+        (lambda: adaptation.AdaptationConfig(("leaky",)), "unknown adaptation modification"),
+        (lambda: controllers.make_controller(None, kind="lqr"), "controller kind must be one of"),
+        (lambda: controllers.make_controller(None, switching="tanh"), "switching must be one of"),
+    ],
+)
+def test_bad_gains_give_clear_errors(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+def test_pd_tracks_a_slow_sinusoid_on_baxter(baxter):
+    """Closed-loop PD on the arm: bounded error.
+
+    K1 is the paper's 0.2; K2 is 0: through the 100 Hz zero-order hold, derivative
+    action of K2 >= 0.01 (k_p K2 against the light elbow and wrist links) makes the
+    simulated arm unstable; see the README's note on the paper's gains."""
+    ctrl = controllers.make_controller(
+        None, kind="pd", limits=controllers.limits_from_plant(baxter), dt=baxter.control_dt
+    )
+    ref = references.random_sinusoids(0, baxter.joint_range, freq_range=(0.1, 0.2), fill=0.3)
+    q0 = ref(0.0).q
+    inputs = rollout.RolloutInputs(
+        gains=controllers.default_gains(7).replace(pd=controllers.pd_gains(7, 0.2, 0.0)),
+        variation=plants.nominal(baxter),
+        reference=ref,
+        net=networks.NetworkParams(regressor={}, a=jnp.zeros(1)),
+        adapt_on_time=jnp.float32(0),
+        q0=q0,
+        key=jax.random.PRNGKey(0),
+        a_true=jnp.zeros(1),
+    )
+    run = nacjax.jit(rollout.make_rollout(baxter, ctrl, rollout.LoopConfig(n_ticks=300)))
+    _, log = run(inputs)
+    e = np.abs(np.asarray(log.e))
+    assert np.all(np.isfinite(e))
+    assert e.max() < 0.15  # gravity sag (G / 1.2 k_p ~ 0.06 rad on s1) plus lag
+    assert not np.asarray(log.saturated).any()
+    assert np.abs(np.asarray(log.q_d) - np.asarray(log.q_d)[0]).max() > 0.05  # it moved

@@ -1,0 +1,70 @@
+"""The paper's stability claim, checked numerically on the pendulum.
+
+With the true regressor of the rigid pendulum (``nacjax.networks.true_regressor``)
+in place of the network, ``V = ½ I s² + ½ k_p ãᵀ P⁻¹ ã`` must not increase along
+the closed loop, and the tracking error must go to zero. The controller runs at
+100 Hz with a zero-order hold while the plant integrates at 2 kHz, so ``V`` can
+rise by a discretisation error within a tick: measured at most 4.5e-4 of ``V(0)``
+per tick; the test allows 2e-3 of ``V(0)`` and requires a net decrease.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import nacjax
+from nacjax import controllers, networks, plants, references, rollout
+from nacjax.adaptation import adaptation_gains
+
+PER_TICK_TOL = 2e-3  # of V(0)
+
+
+@pytest.fixture(scope="module")
+def lyapunov_run(pendulum):
+    net, params = networks.pendulum_true_regressor(0.5**2 / 12 + 0.25**2, 1.0, 0.25, 50.0)
+    ctrl = controllers.make_controller(net, switching="saturation", dt=pendulum.control_dt)
+    gains = controllers.Gains(
+        pd=controllers.pd_gains(1),
+        adaptive=controllers.adaptive_gains(1, lam=5.0, ks=0.05, k=0.0),
+        adaptation=adaptation_gains(P=0.2),
+    )
+    inputs = rollout.RolloutInputs(
+        gains=gains,
+        variation=plants.nominal(pendulum),
+        reference=references.sinusoids([0.5], [0.3]),
+        net=params.replace(a=params.a * jnp.array([1.5, 0.5, 1.0, 0.0])),  # a wrong â(0)
+        adapt_on_time=jnp.float32(0.0),
+        q0=jnp.zeros(1),
+        key=jax.random.PRNGKey(0),
+        a_true=params.a,
+    )
+    run = nacjax.jit(
+        rollout.make_rollout(pendulum, ctrl, rollout.LoopConfig(n_ticks=3000, lyapunov=True))
+    )
+    return run, inputs
+
+
+def test_lyapunov_function_does_not_increase(lyapunov_run):
+    run, inputs = lyapunov_run
+    _, log = run(inputs)
+    V = np.asarray(log.V)
+    assert np.all(np.isfinite(V))
+    assert np.max(np.diff(V)) <= PER_TICK_TOL * V[0]
+    assert V[-1] < 0.7 * V[0]
+
+
+def test_tracking_error_goes_to_zero_with_adaptation(lyapunov_run):
+    run, inputs = lyapunov_run
+    _, log = run(inputs)
+    e = np.abs(np.asarray(log.e)[:, 0])
+    assert e[-500:].max() < 2e-3  # last 5 s
+    assert e[-500:].max() < 0.1 * e[:300].max()
+
+
+def test_without_adaptation_a_wrong_estimate_keeps_an_error(lyapunov_run):
+    run, inputs = lyapunov_run
+    _, log = run(inputs.replace(adapt_on_time=jnp.float32(1e9)))
+    e = np.abs(np.asarray(log.e)[:, 0])
+    assert e[-500:].max() > 2e-2
+    assert float(np.asarray(log.a_norm)[0]) == pytest.approx(float(np.asarray(log.a_norm)[-1]))

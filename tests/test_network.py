@@ -1,0 +1,69 @@
+"""The regressor network: shapes, the (regressor, a) split, any number of joints."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from nacjax import networks
+
+
+@pytest.mark.parametrize("n", [1, 3, 7])
+def test_shapes_and_output(n):
+    net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=n))
+    params = net.init(jax.random.PRNGKey(0))
+    x = [jnp.full((n,), v) for v in (0.1, 0.2, 0.3, 0.4)]
+    Y = jax.jit(net.regressor)(params.regressor, *x)
+    assert Y.shape == (n, 200)
+    np.testing.assert_allclose(net.apply(params, *x), Y @ params.a, rtol=1e-6)
+    assert params.a.shape == (200,)
+
+
+def test_paper_layer_sizes():
+    """Table I of the paper: learnable sizes of the 7-joint network."""
+    net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=7))
+    w = net.init(jax.random.PRNGKey(0)).regressor["weights"]
+    assert w["fc1"]["kernel"].shape == (14, 100)
+    assert w["fc2"]["kernel"].shape == (100, 100)
+    assert w["fc3"]["kernel"].shape == (100, 7)
+    assert w["conv1"]["kernel"].shape == (3, 100)
+    assert w["conv2"]["kernel"].shape == (100, 200)
+    counts = networks.count_parameters(net.init(jax.random.PRNGKey(0)))
+    assert counts == {
+        "regressor": 14 * 100 + 100 + 100 * 100 + 100 + 700 + 7 + 300 + 100 + 20000 + 200,
+        "a": 200,
+    }
+
+
+def test_convolutions_are_shared_across_joints():
+    """Swapping two joints' per-joint channels swaps their rows of Y (same 1×1 conv)."""
+    net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=3))
+    params = net.init(jax.random.PRNGKey(1))
+    r = params.regressor
+    q = jnp.array([0.1, -0.2, 0.3])
+    qd2 = jnp.array([0.0, 0.1, 0.2])
+    qd1 = jnp.array([0.5, -0.5, 0.25])
+    qdd = jnp.array([1.0, 2.0, -1.0])
+    Y = net.regressor(r, qd1, q, qd2, qdd)
+    # Same FC input, but swap joints 0 and 2 of the per-joint channels and of fc3's output rows
+    w = jax.tree_util.tree_map(lambda x: x, r["weights"])
+    w["fc3"]["kernel"] = w["fc3"]["kernel"][:, ::-1]
+    w["fc3"]["bias"] = w["fc3"]["bias"][::-1]
+    Y2 = net.regressor({**r, "weights": w}, qd1[::-1], q, qd2, qdd[::-1])
+    np.testing.assert_allclose(Y2, Y[::-1], rtol=1e-5, atol=1e-6)
+
+
+def test_regressor_params_do_not_contain_a():
+    net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=2))
+    params = net.init(jax.random.PRNGKey(0))
+    x = [jnp.ones(2)] * 4
+    g = jax.grad(lambda reg: jnp.sum(net.regressor(reg, *x)))(params.regressor)
+    assert all(np.all(np.isfinite(leaf)) for leaf in jax.tree_util.tree_leaves(g))
+    ga = jax.grad(lambda a: jnp.sum(net.apply(params.replace(a=a), *x)))(params.a)
+    assert ga.shape == (200,)
+
+
+@pytest.mark.parametrize("bad", [{"n_joints": 0}, {"n_features": -1}, {"activation": "cosine"}])
+def test_bad_config(bad):
+    with pytest.raises(ValueError, match="NetworkConfig"):
+        networks.NetworkConfig(**bad)
