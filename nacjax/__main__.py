@@ -1,0 +1,3 @@
+from nacjax.cli import main
+
+raise SystemExit(main())
