@@ -43,10 +43,7 @@ from mujoco import rollout as mj_rollout  # noqa: E402
 
 import nacjax  # noqa: E402  (XLA:CPU workaround before JAX starts)
 from nacjax import plants  # noqa: E402
-
-with __import__("warnings").catch_warnings():
-    __import__("warnings").simplefilter("ignore")
-    from mujoco import mjx  # noqa: E402
+from nacjax._mjx import mjx  # noqa: E402
 
 
 def device_name() -> str:

@@ -22,15 +22,12 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from nacjax._mjx import mjx  # noqa: E402
 from nacjax.adaptation import inverse_gain_quadratic
 from nacjax.controllers import Controller, ControllerState, Gains
 from nacjax.networks import NetworkParams
 from nacjax.plants import Plant, PlantState, Variation, observe, reset, step
 from nacjax.references import Sinusoids
-
-with __import__("warnings").catch_warnings():
-    __import__("warnings").simplefilter("ignore")
-    from mujoco import mjx
 
 
 @struct.dataclass

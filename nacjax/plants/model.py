@@ -21,9 +21,7 @@ import mujoco
 import numpy as np
 from flax import struct
 
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore")
-    from mujoco import mjx
+from nacjax._mjx import mjx
 
 
 class ModelError(ValueError):

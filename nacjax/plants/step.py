@@ -15,19 +15,14 @@ Time is an integer count of physics steps, so long runs do not drift.
 
 from __future__ import annotations
 
-import warnings
-
 import jax
 import jax.numpy as jnp
 from flax import struct
 
+from nacjax._mjx import mjx
 from nacjax.plants.friction import friction_torque, select
 from nacjax.plants.model import Plant
 from nacjax.plants.variation import Variation
-
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore")
-    from mujoco import mjx
 
 
 @struct.dataclass

@@ -85,7 +85,7 @@ def nominal(
     """
     n = plant.n_joints
     mass = _scalar("payload_mass", payload_mass, 0.0)
-    if float(mass) > 0 and plant.payload_body < 0:
+    if float(payload_mass) > 0 and plant.payload_body < 0:
         raise ValueError(f"payload_mass > 0 but {plant.path} has no payload body")
     scale = np.asarray(stiffness_scale, dtype=np.float32)
     if scale.ndim == 0:

@@ -1,0 +1,45 @@
+"""Learning: excitation, data collection, acceleration, offline training, checkpoints."""
+
+from nacjax.learning.acceleration import (
+    acceleration,
+    finite_difference_acceleration,
+    spline_acceleration,
+)
+from nacjax.learning.dataset import Dataset, DatasetError, collect
+from nacjax.learning.excitation import (
+    MultisineExcitation,
+    SinusoidExcitation,
+    multisine_commands,
+    sinusoid_commands,
+)
+from nacjax.learning.recipe import (
+    NETWORK_DEFAULTS,
+    PLANTS,
+    excitation_for,
+    load_target_plant,
+    train_plant,
+)
+from nacjax.learning.train import TrainConfig, TrainResult, evaluate, split, train
+
+__all__ = [
+    "NETWORK_DEFAULTS",
+    "PLANTS",
+    "Dataset",
+    "DatasetError",
+    "excitation_for",
+    "load_target_plant",
+    "train_plant",
+    "MultisineExcitation",
+    "SinusoidExcitation",
+    "TrainConfig",
+    "TrainResult",
+    "acceleration",
+    "collect",
+    "evaluate",
+    "finite_difference_acceleration",
+    "multisine_commands",
+    "sinusoid_commands",
+    "spline_acceleration",
+    "split",
+    "train",
+]

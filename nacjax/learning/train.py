@@ -1,0 +1,227 @@
+"""Offline training of the regressor network (paper: "Network Training for Initialization").
+
+Inputs ``(θ̇, θ, θ̇, θ̈)`` measured, target the commanded ``θ_m``; Adam at 1e-3,
+random batches of 256, MSE plus L2 on all weights, 5 epochs by default.
+
+Split by trajectory: the trajectories are shuffled with the seed and the first
+``ceil(test_fraction · n_traj)`` are the test set, so no test sample shares a
+trajectory with a training sample. A single trajectory (the pendulum's multisine)
+is split in time instead: its last ``test_fraction`` is the test set.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from tqdm.auto import tqdm
+
+from nacjax import _xla
+from nacjax.learning.dataset import Dataset, DatasetError
+from nacjax.networks import InputStats, NetworkParams, RegressorNetwork
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """Offline training settings (paper values as defaults).
+
+    Attributes:
+      epochs: passes over the training set (5).
+      learning_rate: Adam step size (1e-3).
+      batch_size: samples per step (256).
+      l2: weight of the L2 penalty on all weights (the paper's "L2 regularization").
+      test_fraction: share of trajectories (or of time, for one trajectory) held out.
+      seed: PRNG seed for initialisation, split and batches.
+    """
+
+    epochs: int = 5
+    learning_rate: float = 1e-3
+    batch_size: int = 256
+    l2: float = 1e-6
+    test_fraction: float = 0.2
+    seed: int = 0
+
+    def __post_init__(self):
+        if not (isinstance(self.epochs, int) and self.epochs >= 1):
+            raise ValueError(f"epochs must be an integer >= 1, got {self.epochs!r}")
+        if not (self.learning_rate > 0):
+            raise ValueError(f"learning_rate must be > 0, got {self.learning_rate}")
+        if not (isinstance(self.batch_size, int) and self.batch_size >= 1):
+            raise ValueError(f"batch_size must be an integer >= 1, got {self.batch_size!r}")
+        if not (self.l2 >= 0):
+            raise ValueError(f"l2 must be >= 0, got {self.l2}")
+        if not (0 < self.test_fraction < 1):
+            raise ValueError(f"test_fraction must be in (0, 1), got {self.test_fraction}")
+
+
+def split(ds: Dataset, test_fraction: float, seed: int):
+    """``(train, test)`` lists of ``(trajectory, start, stop)`` slices."""
+    n_traj, T = ds.q.shape[:2]
+    if n_traj == 1:
+        cut = int(round(T * (1 - test_fraction)))
+        return [(0, 0, cut)], [(0, cut, T)]
+    order = np.random.default_rng(seed).permutation(n_traj)
+    n_test = max(1, math.ceil(test_fraction * n_traj))
+    if n_test >= n_traj:
+        raise DatasetError(
+            f"{n_traj} trajectories leave none for training at test_fraction {test_fraction}"
+        )
+    return [(int(i), 0, T) for i in sorted(order[n_test:])], [
+        (int(i), 0, T) for i in sorted(order[:n_test])
+    ]
+
+
+def samples(ds: Dataset, slices):
+    """Inputs ``(M, 4, n)`` as ``(θ̇, θ, θ̇, θ̈)`` and targets ``(M, n)``."""
+    x = [
+        np.stack([ds.qd[i, a:b], ds.q[i, a:b], ds.qd[i, a:b], ds.qdd[i, a:b]], axis=1)
+        for i, a, b in slices
+    ]
+    y = [ds.theta_m[i, a:b] for i, a, b in slices]
+    return np.concatenate(x).astype(np.float32), np.concatenate(y).astype(np.float32)
+
+
+def input_stats(x) -> InputStats:
+    std = x.std(axis=0)
+    return InputStats(
+        mean=jnp.asarray(x.mean(axis=0)), std=jnp.asarray(np.where(std > 1e-6, std, 1.0))
+    )
+
+
+def _trainable(params: NetworkParams):
+    return {"weights": params.regressor["weights"], "a": params.a}
+
+
+def _with(params: NetworkParams, trainable) -> NetworkParams:
+    return NetworkParams(
+        regressor={**params.regressor, "weights": trainable["weights"]}, a=trainable["a"]
+    )
+
+
+def make_loss(network: RegressorNetwork, base: NetworkParams, l2: float):
+    def predict(trainable, x):
+        p = _with(base, trainable)
+        return jax.vmap(lambda xi: network.apply(p, xi[0], xi[1], xi[2], xi[3]))(x)
+
+    def loss(trainable, x, y):
+        mse = jnp.mean(jnp.square(predict(trainable, x) - y))
+        reg = sum(jnp.sum(jnp.square(w)) for w in jax.tree_util.tree_leaves(trainable))
+        return mse + l2 * reg, mse
+
+    return loss, predict
+
+
+def evaluate(network: RegressorNetwork, params: NetworkParams, x, y) -> dict:
+    """Test MSE and per-joint normalised RMS error (RMS error / RMS of the target's variation)."""
+    pred = np.asarray(
+        _xla.jit(jax.vmap(lambda xi: network.apply(params, xi[0], xi[1], xi[2], xi[3])))(x)
+    )
+    err = pred - y
+    spread = y.std(axis=0)
+    return {
+        "mse": float(np.mean(err**2)),
+        "rmse_per_joint": np.sqrt(np.mean(err**2, axis=0)).tolist(),
+        "normalised_error_per_joint": (
+            np.sqrt(np.mean(err**2, axis=0)) / np.where(spread > 0, spread, 1)
+        ).tolist(),
+    }
+
+
+@dataclasses.dataclass
+class TrainResult:
+    params: NetworkParams
+    opt_state: object
+    report: dict
+
+
+def train(
+    network: RegressorNetwork,
+    ds: Dataset,
+    cfg: TrainConfig = TrainConfig(),
+    progress: bool = True,
+    init: NetworkParams | None = None,
+) -> TrainResult:
+    """Train ``network`` on ``ds``; returns the parameters, Adam state and a report."""
+    ds.validate()
+    if ds.n_joints != network.config.n_joints:
+        raise DatasetError(
+            f"data set has {ds.n_joints} joints, the network {network.config.n_joints}"
+        )
+    train_sl, test_sl = split(ds, cfg.test_fraction, cfg.seed)
+    x_tr, y_tr = samples(ds, train_sl)
+    x_te, y_te = samples(ds, test_sl)
+    if len(x_tr) < cfg.batch_size:
+        raise DatasetError(
+            f"{len(x_tr)} training samples, fewer than one batch of {cfg.batch_size}"
+        )
+    key = jax.random.PRNGKey(cfg.seed)
+    k_init, key = jax.random.split(key)
+    params = init if init is not None else network.init(k_init, stats=input_stats(x_tr))
+    loss, _ = make_loss(network, params, cfg.l2)
+    opt = optax.adam(cfg.learning_rate)
+    trainable = _trainable(params)
+    opt_state = opt.init(trainable)
+    xd, yd = jnp.asarray(x_tr), jnp.asarray(y_tr)
+    steps_per_epoch = len(x_tr) // cfg.batch_size
+    # steps per compiled call: the largest divisor of an epoch up to 50, so every
+    # call has one shape and every sample is seen once per epoch
+    chunk = max(d for d in range(1, min(50, steps_per_epoch) + 1) if steps_per_epoch % d == 0)
+
+    @_xla.jit
+    def run_steps(trainable, opt_state, idx):
+        def body(carry, b):
+            tr, st = carry
+            (total, mse), g = jax.value_and_grad(loss, has_aux=True)(tr, xd[b], yd[b])
+            upd, st = opt.update(g, st, tr)
+            return (optax.apply_updates(tr, upd), st), mse
+
+        (trainable, opt_state), mses = jax.lax.scan(body, (trainable, opt_state), idx)
+        return trainable, opt_state, mses
+
+    t0 = time.perf_counter()
+    history = []
+    bar = tqdm(
+        total=cfg.epochs * steps_per_epoch,
+        desc="train",
+        unit="step",
+        disable=not progress,
+        mininterval=1.0,
+    )
+    for epoch in range(cfg.epochs):
+        key, k_perm = jax.random.split(key)
+        perm = np.asarray(jax.random.permutation(k_perm, len(x_tr)))[
+            : steps_per_epoch * cfg.batch_size
+        ]
+        batches = perm.reshape(steps_per_epoch, cfg.batch_size)
+        running = []
+        for start in range(0, steps_per_epoch, chunk):
+            idx = batches[start : start + chunk]
+            trainable, opt_state, mses = run_steps(trainable, opt_state, jnp.asarray(idx))
+            running.extend(np.asarray(mses).tolist())
+            bar.update(chunk)
+            bar.set_postfix(epoch=epoch + 1, loss=f"{np.mean(running[-chunk:]):.3e}")
+        history.append(float(np.mean(running)))
+    bar.close()
+    train_s = time.perf_counter() - t0
+    params = _with(params, trainable)
+    report = {
+        "epochs": cfg.epochs,
+        "steps": cfg.epochs * steps_per_epoch,
+        "train_seconds": train_s,
+        "train_samples": len(x_tr),
+        "test_samples": len(x_te),
+        "train_trajectories": sorted({s[0] for s in train_sl}),
+        "test_trajectories": sorted({s[0] for s in test_sl}),
+        "split": "by trajectory"
+        if ds.q.shape[0] > 1
+        else "in time (last part of the one trajectory)",
+        "epoch_train_mse": history,
+        "test": evaluate(network, params, x_te, y_te),
+        "device": jax.devices()[0].device_kind,
+    }
+    return TrainResult(params=params, opt_state=opt_state, report=report)

@@ -1,0 +1,237 @@
+"""Data collection, acceleration, split, training, checkpoints, the train command."""
+
+import json
+import subprocess
+import sys
+
+import jax
+import numpy as np
+import pytest
+
+from nacjax import checkpoint, learning, networks
+
+
+def test_spline_acceleration_matches_analytic_signal():
+    dt = 0.01
+    t = np.arange(500) * dt
+    w = 2 * np.pi * np.array([0.3, 1.1])
+    qd = np.cos(w * t[:, None])  # (T, 2)
+    exact = -w * np.sin(w * t[:, None])
+    spline = learning.spline_acceleration(qd, dt)
+    fd = learning.finite_difference_acceleration(qd, dt)
+    inner = slice(5, -5)
+    # cubic spline: O(dt^4) in the interior; central differences: O(dt^2)
+    assert np.abs(spline[inner] - exact[inner]).max() < 1e-4
+    assert np.abs(fd[inner] - exact[inner]).max() < 1e-2
+    assert np.abs(spline[inner] - exact[inner]).max() < np.abs(fd[inner] - exact[inner]).max() / 10
+
+
+def test_excitation_stays_inside_joint_limits(baxter):
+    cmd = learning.sinusoid_commands(
+        baxter.joint_range, 0.01, learning.SinusoidExcitation(n_traj=30)
+    )
+    jr = np.asarray(baxter.joint_range)
+    assert cmd.shape == (30, 2500, 7)
+    assert np.all(cmd >= jr[:, 0] + 0.1 - 1e-6) and np.all(cmd <= jr[:, 1] - 0.1 + 1e-6)
+    # different magnitudes and frequencies per trajectory
+    spans = cmd.max(1) - cmd.min(1)
+    assert spans.std(axis=0).min() > 0.05
+
+
+def test_multisine_is_schroeder(pendulum):
+    x = learning.multisine_commands(pendulum.control_dt)[0, :, 0]
+    assert x.shape == (6000,)
+    assert np.abs(x).max() == pytest.approx(1.2, rel=1e-5)
+    crest = np.abs(x).max() / np.sqrt(np.mean(x**2))
+    assert crest < 2.5  # Schroeder phases keep the crest factor low (random phases: ~3-4)
+
+
+@pytest.fixture(scope="module")
+def small_baxter_data(baxter):
+    cmd = learning.sinusoid_commands(
+        baxter.joint_range,
+        baxter.control_dt,
+        learning.SinusoidExcitation(n_traj=5, n_samples=150, seed=3),
+    )
+    return learning.collect(baxter, cmd), cmd
+
+
+def test_collection_is_batched_and_deterministic(baxter, small_baxter_data):
+    ds, cmd = small_baxter_data
+    assert ds.q.shape == (5, 150, 7)
+    ds.validate(baxter.joint_range)
+    again = learning.collect(baxter, cmd)
+    for name in ("q", "qd", "qdd", "theta_m"):
+        np.testing.assert_array_equal(getattr(ds, name), getattr(again, name))
+    # each trajectory equals its own single-trajectory collection
+    alone = learning.collect(baxter, cmd[2:3])
+    np.testing.assert_allclose(alone.q[0], ds.q[2], atol=1e-6)
+
+
+def test_split_by_trajectory(small_baxter_data):
+    ds, _ = small_baxter_data
+    train, test = learning.split(ds, 0.2, seed=0)
+    tr, te = {s[0] for s in train}, {s[0] for s in test}
+    assert tr.isdisjoint(te) and tr | te == set(range(5))
+    assert len(te) == 1
+    assert learning.split(ds, 0.2, seed=0) == (train, test)
+    assert learning.split(ds, 0.2, seed=1) != (train, test)
+
+
+def test_single_trajectory_is_split_in_time():
+    ds = learning.Dataset(
+        *(np.zeros((1, 100, 1), np.float32) for _ in range(4)), dt=0.01, config={}
+    )
+    train, test = learning.split(ds, 0.2, seed=0)
+    assert train == [(0, 0, 80)] and test == [(0, 80, 100)]
+
+
+def test_training_is_deterministic_and_learns(small_baxter_data):
+    ds, _ = small_baxter_data
+    net = networks.RegressorNetwork(
+        networks.NetworkConfig(n_joints=7, width=32, conv_width=16, n_features=24)
+    )
+    cfg = learning.TrainConfig(epochs=3, batch_size=64, seed=1)
+    a = learning.train(net, ds, cfg, progress=False)
+    b = learning.train(net, ds, cfg, progress=False)
+    for x, y in zip(
+        jax.tree_util.tree_leaves(a.params), jax.tree_util.tree_leaves(b.params), strict=True
+    ):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    hist = a.report["epoch_train_mse"]
+    assert hist[-1] < hist[0]
+    assert len(a.report["test"]["normalised_error_per_joint"]) == 7
+
+
+def test_checkpoint_round_trip_is_bit_identical(tmp_path):
+    net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=3, n_features=16))
+    params = net.init(jax.random.PRNGKey(4))
+    import optax
+
+    opt = optax.adam(1e-3).init({"weights": params.regressor["weights"], "a": params.a})
+    checkpoint.save(tmp_path / "ck", net.config, params, opt, {"note": "x"})
+    net2, p2, o2, cfg = checkpoint.restore(tmp_path / "ck", with_opt_state=True)
+    assert net2.config == net.config and cfg["note"] == "x"
+    for x, y in zip(jax.tree_util.tree_leaves(params), jax.tree_util.tree_leaves(p2), strict=True):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    assert jax.tree_util.tree_structure(o2) == jax.tree_util.tree_structure(opt)
+
+
+def test_checkpoint_errors(tmp_path):
+    net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=2, n_features=8))
+    checkpoint.save(tmp_path / "ck", net.config, net.init(jax.random.PRNGKey(0)))
+    with pytest.raises(checkpoint.CheckpointError, match="holds a network"):
+        checkpoint.restore(tmp_path / "ck", expect=networks.NetworkConfig(n_joints=7))
+    with pytest.raises(checkpoint.CheckpointError, match="checkpoint not found"):
+        checkpoint.restore(tmp_path / "missing")
+    (tmp_path / "ck" / "config.json").write_text("{not json")
+    with pytest.raises(checkpoint.CheckpointError, match="corrupt"):
+        checkpoint.restore(tmp_path / "ck")
+
+
+def test_checkpoint_with_wrong_shapes_inside_is_refused(tmp_path):
+    small = networks.RegressorNetwork(networks.NetworkConfig(n_joints=2, n_features=8))
+    checkpoint.save(tmp_path / "ck", small.config, small.init(jax.random.PRNGKey(0)))
+    cfg = json.loads((tmp_path / "ck" / "config.json").read_text())
+    cfg["network"]["n_features"] = 9  # config and stored arrays disagree
+    (tmp_path / "ck" / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(checkpoint.CheckpointError, match="cannot restore"):
+        checkpoint.restore(tmp_path / "ck")
+
+
+def test_interrupted_save_leaves_nothing_that_loads(tmp_path, monkeypatch):
+    net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=2, n_features=8))
+    p0 = net.init(jax.random.PRNGKey(0))
+    checkpoint.save(tmp_path / "ck", net.config, p0)
+    import orbax.checkpoint as ocp
+
+    def boom(self, *a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ocp.StandardCheckpointer, "wait_until_finished", boom)
+    with pytest.raises(KeyboardInterrupt):
+        checkpoint.save(tmp_path / "ck", net.config, net.init(jax.random.PRNGKey(1)))
+    with pytest.raises(KeyboardInterrupt):
+        checkpoint.save(tmp_path / "fresh", net.config, p0)
+    monkeypatch.undo()
+    _, p, _ = checkpoint.restore(tmp_path / "ck")  # the old one, intact
+    np.testing.assert_array_equal(np.asarray(p.a), np.asarray(p0.a))
+    with pytest.raises(checkpoint.CheckpointError):
+        checkpoint.restore(tmp_path / "fresh")
+    assert not [x for x in tmp_path.iterdir() if x.name.startswith(".")]
+
+
+@pytest.mark.parametrize("fault", ["empty", "nan", "limits"])
+def test_bad_datasets_are_refused(baxter, small_baxter_data, fault):
+    ds, _ = small_baxter_data
+    bad = learning.Dataset(
+        ds.theta_m.copy(), ds.q.copy(), ds.qd.copy(), ds.qdd.copy(), ds.dt, ds.config
+    )
+    if fault == "empty":
+        bad = learning.Dataset(
+            *(np.zeros((0, 10, 7), np.float32) for _ in range(4)), dt=0.01, config={}
+        )
+        match = "non-empty"
+    elif fault == "nan":
+        bad.qd[1, 5, 2] = np.nan
+        match = "NaN"
+    else:
+        bad.q[0, :, 3] = 5.0
+        match = "leaves the joint limits on joint 3"
+    with pytest.raises(learning.DatasetError, match=match):
+        bad.validate(baxter.joint_range)
+
+
+def test_dataset_file_round_trip_and_errors(tmp_path, small_baxter_data):
+    ds, _ = small_baxter_data
+    path = ds.save(tmp_path / "d.npz")
+    back = learning.Dataset.load(path)
+    np.testing.assert_array_equal(back.q, ds.q)
+    assert back.config == ds.config
+    with pytest.raises(learning.DatasetError, match="not found"):
+        learning.Dataset.load(tmp_path / "none.npz")
+    (tmp_path / "bad.npz").write_bytes(b"garbage")
+    with pytest.raises(learning.DatasetError, match="cannot read"):
+        learning.Dataset.load(tmp_path / "bad.npz")
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "nacjax", *args], capture_output=True, text=True)
+
+
+def test_train_command_end_to_end(tmp_path):
+    out = tmp_path / "pend"
+    r = _cli(
+        "train",
+        "--plant",
+        "pendulum",
+        "--out",
+        str(out),
+        "--epochs",
+        "1",
+        "--n-samples",
+        "1200",
+        "--no-progress",
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "test MSE" in r.stdout
+    report = json.loads((out / "report.json").read_text())
+    assert report["epochs"] == 1 and report["split"].startswith("in time")
+    net, params, cfg = checkpoint.restore(out / "network")
+    assert net.config.n_joints == 1
+    assert learning.Dataset.load(out / "dataset.npz").q.shape == (1, 1200, 1)
+
+
+def test_train_command_help_and_bad_input(tmp_path):
+    r = _cli("train", "--help")
+    assert r.returncode == 0 and "--model" in r.stdout
+    bad = tmp_path / "m.xml"
+    bad.write_text(
+        "<mujoco><worldbody><body><joint type='hinge'/><geom size='.1' mass='1'/></body></worldbody>"
+        "<actuator><motor joint='0'/></actuator></mujoco>"
+    )
+    r = _cli("train", "--model", str(bad), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2
+    assert "error:" in r.stderr and "Traceback" not in r.stderr
+    r = _cli("train", "--plant", "pendulum", "--epochs", "0")
+    assert r.returncode == 2 and "epochs must be an integer >= 1" in r.stderr
