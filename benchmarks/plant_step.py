@@ -88,7 +88,10 @@ def bench_nacjax(plant, batch, ticks, shape, repeats):
             def body(d, ui):
                 return mjx.step(model, d.replace(ctrl=ui)), None
 
-            d, _ = jax.lax.scan(body, s.data, u_fine)
+            # a per-rollout start, so that vmap really batches the physics (a
+            # rollout that ignored its batched input would be computed once)
+            d0 = s.data.replace(qpos=s.data.qpos + 0.01 * (v.stiffness_scale - 1.0))
+            d, _ = jax.lax.scan(body, d0, u_fine)
             return d.qpos
 
     fn = nacjax.jit(jax.vmap(one, in_axes=(0, None, None)))
@@ -219,7 +222,7 @@ def markdown(result) -> str:
     if result.get("ratios"):
         lines += [
             "",
-            "Ratios (env-steps/s, nacjax nested at its largest batch over the MuJoCo C baseline):",
+            "Ratios (env-steps/s, nacjax nested at its fastest batch over each MuJoCo C baseline):",
             "",
         ]
         for k, v in result["ratios"].items():

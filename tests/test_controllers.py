@@ -155,3 +155,19 @@ def test_pd_tracks_a_slow_sinusoid_on_baxter(baxter):
     assert e.max() < 0.15  # gravity sag (G / 1.2 k_p ~ 0.06 rad on s1) plus lag
     assert not np.asarray(log.saturated).any()
     assert np.abs(np.asarray(log.q_d) - np.asarray(log.q_d)[0]).max() > 0.05  # it moved
+
+
+def test_saturation_is_on_by_default_for_a_plant(baxter):
+    ctrl = controllers.make_controller(None, kind="pd", plant=baxter)
+    assert ctrl.dt == baxter.control_dt
+    np.testing.assert_allclose(ctrl.limits.lower, np.asarray(baxter.joint_range)[:, 0])
+    np.testing.assert_allclose(
+        ctrl.limits.max_step, np.asarray(baxter.velocity_limit) * baxter.control_dt
+    )
+    state = ctrl.init(jnp.zeros(1), jnp.zeros(7))
+    ref = controllers.Reference(q=jnp.full(7, 3.0), qd=jnp.zeros(7), qdd=jnp.zeros(7))
+    theta_m, _, info = ctrl.step(
+        controllers.default_gains(7), None, state, jnp.zeros(7), jnp.zeros(7), ref
+    )
+    assert bool(info.saturated.all())
+    assert np.all(np.abs(np.asarray(theta_m)) <= np.asarray(ctrl.limits.max_step) + 1e-7)

@@ -235,3 +235,54 @@ def test_train_command_help_and_bad_input(tmp_path):
     assert "error:" in r.stderr and "Traceback" not in r.stderr
     r = _cli("train", "--plant", "pendulum", "--epochs", "0")
     assert r.returncode == 2 and "epochs must be an integer >= 1" in r.stderr
+
+
+TWO_LINK = """
+<mujoco model="two_link">
+  <option timestep="0.001"/>
+  <worldbody>
+    <body name="l1">
+      <joint name="j1" type="hinge" axis="0 1 0" range="-1.5 1.5" damping="0.5"/>
+      <geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.02" mass="1"/>
+      <body name="l2" pos="0 0 -0.3">
+        <joint name="j2" type="hinge" axis="0 1 0" range="-2 2" damping="0.3"/>
+        <geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.02" mass="0.5"/>
+        <body name="payload" pos="0 0 -0.3"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <position joint="j1" kp="100"/>
+    <position joint="j2" kp="60"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def test_train_command_on_a_users_own_arm(tmp_path):
+    """``--model``: excitation scaled to the model's joint limits, network sized to it."""
+    model = tmp_path / "two_link.xml"
+    model.write_text(TWO_LINK)
+    out = tmp_path / "out"
+    r = _cli(
+        "train",
+        "--model",
+        str(model),
+        "--out",
+        str(out),
+        "--epochs",
+        "1",
+        "--n-traj",
+        "5",
+        "--n-samples",
+        "200",
+        "--batch-size",
+        "64",
+        "--no-progress",
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    net, _, cfg = checkpoint.restore(out / "network")
+    assert net.config.n_joints == 2
+    ds = learning.Dataset.load(out / "dataset.npz")
+    assert ds.theta_m.shape == (5, 200, 2)
+    assert ds.theta_m[..., 0].max() <= 1.4 + 1e-6 and ds.theta_m[..., 1].min() >= -1.9 - 1e-6

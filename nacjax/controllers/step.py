@@ -146,14 +146,25 @@ def make_controller(
     switching: str = "sign",
     adaptation: AdaptationConfig | None = None,
     limits: CommandLimits | None = None,
-    dt: float = 0.01,
+    dt: float | None = None,
+    plant=None,
 ) -> Controller:
-    """Build a :class:`Controller` (see the module docstring for an example)."""
+    """Build a :class:`Controller` (see the module docstring for an example).
+
+    With ``plant``, the control period defaults to the plant's and the command is
+    saturated to its joint limits and velocity limits unless ``limits`` is given
+    (pass ``limits=no_limits(n)`` to switch saturation off).
+    """
+    if plant is not None:
+        from nacjax.controllers.saturation import limits_from_plant
+
+        limits = limits_from_plant(plant) if limits is None else limits
+        dt = plant.control_dt if dt is None else dt
     return Controller(
         network=network,
         kind=kind,
         switching=switching,
         adaptation=adaptation or AdaptationConfig(),
         limits=limits,
-        dt=dt,
+        dt=0.01 if dt is None else dt,
     )
