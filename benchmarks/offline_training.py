@@ -31,7 +31,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import nacjax  # noqa: E402
-from nacjax import checkpoint, controllers, networks, plants, references, rollout  # noqa: E402
+from nacjax import checkpoint, controllers, plants, references, rollout  # noqa: E402
 from nacjax.metrics import per_joint_norms  # noqa: E402
 
 
@@ -55,16 +55,8 @@ def main() -> int:
     ctrl = controllers.make_controller(
         None, kind="pd", limits=controllers.limits_from_plant(plant), dt=plant.control_dt
     )
-    inputs = rollout.RolloutInputs(
-        gains=controllers.default_gains(7).replace(pd=controllers.pd_gains(7, 0.2, 0.0)),
-        variation=plants.nominal(plant),
-        reference=ref,
-        net=networks.NetworkParams(regressor={}, a=jnp.zeros(1)),
-        adapt_on_time=jnp.float32(0),
-        q0=R.q[0],
-        key=jax.random.PRNGKey(0),
-        a_true=jnp.zeros(1),
-    )
+    pd = controllers.default_gains(7).replace(pd=controllers.pd_gains(7, 0.2, 0.0))
+    inputs = rollout.make_inputs(plant, ref, pd)
     _, log = nacjax.jit(rollout.make_rollout(plant, ctrl, rollout.LoopConfig(n_ticks=n_ticks)))(
         inputs
     )

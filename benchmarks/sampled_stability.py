@@ -25,7 +25,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -58,16 +57,7 @@ def main() -> int:
             ctrl = controllers.make_controller(
                 net if kind == "adaptive" else None, kind=kind, plant=plant, switching="saturation"
             )
-            inputs = rollout.RolloutInputs(
-                gains=gains,
-                variation=plants.nominal(plant),
-                reference=ref,
-                net=params,
-                adapt_on_time=jnp.float32(1e9),
-                q0=ref(0.0).q,
-                key=jax.random.PRNGKey(0),
-                a_true=jnp.zeros(200),
-            )
+            inputs = rollout.make_inputs(plant, ref, gains, net=params, adapt_on_time=1e9)
             run = nacjax.jit(
                 rollout.make_rollout(
                     plant, ctrl, rollout.LoopConfig(n_ticks=round(10 / control_dt))

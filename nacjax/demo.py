@@ -34,14 +34,12 @@ def pendulum_demo(seconds: float = 20.0):
         adaptation=adaptation_gains(P=0.2),
     )
     wrong = params.replace(a=params.a * jnp.array([1.5, 0.5, 1.0, 0.0]))
-    base = rollout.RolloutInputs(
-        gains=gains,
-        variation=plants.nominal(plant),
-        reference=references.sinusoids([0.5], [0.3]),
+    base = rollout.make_inputs(
+        plant,
+        references.sinusoids([0.5], [0.3]),
+        gains,
         net=wrong,
-        adapt_on_time=jnp.float32(0.0),
         q0=jnp.zeros(1),
-        key=jax.random.PRNGKey(0),
         a_true=params.a,
     )
     both = jax.tree_util.tree_map(
@@ -63,15 +61,8 @@ def baxter_pd_demo(seconds: float = 10.0):
         None, kind="pd", limits=controllers.limits_from_plant(plant), dt=plant.control_dt
     )
     ref = references.random_sinusoids(0, plant.joint_range, freq_range=(0.1, 0.2), fill=0.3)
-    inputs = rollout.RolloutInputs(
-        gains=controllers.default_gains(7).replace(pd=controllers.pd_gains(7, 0.2, 0.0)),
-        variation=plants.nominal(plant),
-        reference=ref,
-        net=networks.NetworkParams(regressor={}, a=jnp.zeros(1)),
-        adapt_on_time=jnp.float32(0),
-        q0=ref(0.0).q,
-        key=jax.random.PRNGKey(0),
-        a_true=jnp.zeros(1),
+    inputs = rollout.make_inputs(
+        plant, ref, controllers.default_gains(7).replace(pd=controllers.pd_gains(7, 0.2, 0.0))
     )
     run = _xla.jit(
         rollout.make_rollout(

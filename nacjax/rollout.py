@@ -55,6 +55,37 @@ class RolloutInputs:
     a_true: jnp.ndarray
 
 
+def make_inputs(
+    plant: Plant,
+    reference: Sinusoids,
+    gains: Gains | None = None,
+    variation: Variation | None = None,
+    net: NetworkParams | None = None,
+    adapt_on_time: float = 0.0,
+    q0=None,
+    seed: int = 0,
+    a_true=None,
+) -> RolloutInputs:
+    """:class:`RolloutInputs` with defaults: the paper's gains for ``plant``, the nominal
+    plant, no network (enough for the PD baseline), start at rest at the reference's
+    initial position, ``a_true`` unknown (zeros)."""
+    from nacjax.controllers import default_gains
+    from nacjax.plants import nominal
+
+    n = plant.n_joints
+    net = NetworkParams(regressor={}, a=jnp.zeros(1)) if net is None else net
+    return RolloutInputs(
+        gains=default_gains(n) if gains is None else gains,
+        variation=nominal(plant) if variation is None else variation,
+        reference=reference,
+        net=net,
+        adapt_on_time=jnp.float32(adapt_on_time),
+        q0=reference(0.0).q if q0 is None else jnp.asarray(q0, jnp.float32),
+        key=jax.random.PRNGKey(seed),
+        a_true=jnp.zeros_like(net.a) if a_true is None else jnp.asarray(a_true, jnp.float32),
+    )
+
+
 @dataclasses.dataclass(frozen=True)
 class LoopConfig:
     """Static shape of the fast loop.

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import nacjax
-from nacjax import adaptation, controllers, networks, plants, references, rollout
+from nacjax import adaptation, controllers, networks, references, rollout
 
 LAWS = {
     "paper": (),
@@ -138,15 +138,11 @@ def test_pd_tracks_a_slow_sinusoid_on_baxter(baxter):
     )
     ref = references.random_sinusoids(0, baxter.joint_range, freq_range=(0.1, 0.2), fill=0.3)
     q0 = ref(0.0).q
-    inputs = rollout.RolloutInputs(
-        gains=controllers.default_gains(7).replace(pd=controllers.pd_gains(7, 0.2, 0.0)),
-        variation=plants.nominal(baxter),
-        reference=ref,
-        net=networks.NetworkParams(regressor={}, a=jnp.zeros(1)),
-        adapt_on_time=jnp.float32(0),
+    inputs = rollout.make_inputs(
+        baxter,
+        ref,
+        controllers.default_gains(7).replace(pd=controllers.pd_gains(7, 0.2, 0.0)),
         q0=q0,
-        key=jax.random.PRNGKey(0),
-        a_true=jnp.zeros(1),
     )
     run = nacjax.jit(rollout.make_rollout(baxter, ctrl, rollout.LoopConfig(n_ticks=300)))
     _, log = run(inputs)

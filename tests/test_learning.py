@@ -239,6 +239,7 @@ def test_train_command_help_and_bad_input(tmp_path):
 
 TWO_LINK = """
 <mujoco model="two_link">
+  <compiler angle="radian"/>
   <option timestep="0.001"/>
   <worldbody>
     <body name="l1">

@@ -8,13 +8,12 @@ rise by a discretisation error within a tick: measured at most 4.5e-4 of ``V(0)`
 per tick; the test allows 2e-3 of ``V(0)`` and requires a net decrease.
 """
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import nacjax
-from nacjax import controllers, networks, plants, references, rollout
+from nacjax import controllers, networks, references, rollout
 from nacjax.adaptation import adaptation_gains
 
 PER_TICK_TOL = 2e-3  # of V(0)
@@ -29,14 +28,13 @@ def lyapunov_run(pendulum):
         adaptive=controllers.adaptive_gains(1, lam=5.0, ks=0.05, k=0.0),
         adaptation=adaptation_gains(P=0.2),
     )
-    inputs = rollout.RolloutInputs(
-        gains=gains,
-        variation=plants.nominal(pendulum),
-        reference=references.sinusoids([0.5], [0.3]),
-        net=params.replace(a=params.a * jnp.array([1.5, 0.5, 1.0, 0.0])),  # a wrong â(0)
-        adapt_on_time=jnp.float32(0.0),
+    wrong = params.replace(a=params.a * jnp.array([1.5, 0.5, 1.0, 0.0]))  # a wrong â(0)
+    inputs = rollout.make_inputs(
+        pendulum,
+        references.sinusoids([0.5], [0.3]),
+        gains,
+        net=wrong,
         q0=jnp.zeros(1),
-        key=jax.random.PRNGKey(0),
         a_true=params.a,
     )
     run = nacjax.jit(
