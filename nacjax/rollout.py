@@ -155,7 +155,7 @@ def lyapunov_value(plant: Plant, data, s, a_tilde, P, kp) -> jnp.ndarray:
 
 
 def make_tick(plant: Plant, controller: Controller, config: LoopConfig):
-    """The scan body ``(carry, inputs, regressor_params, tick_index) -> (carry, Log)``."""
+    """The scan body ``(carry, inputs, regressor_params, k) -> (carry, Log, (measurement, θ_m))``."""
     kp = _uniform_stiffness(plant)
     dt = plant.control_dt
 
@@ -192,7 +192,7 @@ def make_tick(plant: Plant, controller: Controller, config: LoopConfig):
             saturated=jnp.any(info.saturated),
             adapting=active,
         )
-        return Carry(plant=pstate, ctrl=ctrl, key=key), log
+        return Carry(plant=pstate, ctrl=ctrl, key=key), log, (meas, theta_m)
 
     return tick
 
@@ -212,7 +212,8 @@ def make_rollout(plant: Plant, controller: Controller, config: LoopConfig):
         carry = initial_carry(plant, controller, inputs)
 
         def body(c, k):
-            return tick(c, inputs, inputs.net.regressor, k)
+            c, log, _ = tick(c, inputs, inputs.net.regressor, k)
+            return c, log
 
         return jax.lax.scan(body, carry, jnp.arange(config.n_ticks, dtype=jnp.int32))
 

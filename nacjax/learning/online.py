@@ -1,0 +1,184 @@
+"""Online regressor learning on the slow time scale (paper: "Online Backpropagation").
+
+Three pure pieces, all usable inside a jitted loop:
+
+* a fixed-capacity ring :class:`Buffer` of ``(θ_m, θ, θ̇)`` recorded at the
+  control rate while data collection is on (:func:`buffer_push`);
+* :func:`spline_acceleration_jax`: ``θ̈`` at the samples as the derivative of the
+  natural cubic spline through ``θ̇`` (a tridiagonal solve: non-causal, as the
+  paper's spline, but in JAX);
+* :func:`slow_update`: a few Adam steps on the regressor's internal weights with
+  the output layer ``a`` frozen, minimising the MSE of ``θ_m = Y(θ̇, θ, θ̇, θ̈) a``
+  on the buffer plus a pull toward the pre-update weights and/or L2.
+
+A non-finite result is rejected: the previous weights are kept.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import optax
+from flax import struct
+
+
+@struct.dataclass
+class Buffer:
+    """Ring buffer of the last ``capacity`` samples; arrays ``(capacity, n)``.
+
+    ``count`` is the number of samples written so far (int32); slot ``count % capacity``
+    is written next.
+    """
+
+    theta_m: jnp.ndarray
+    q: jnp.ndarray
+    qd: jnp.ndarray
+    count: jnp.ndarray
+
+    @property
+    def capacity(self) -> int:
+        return self.q.shape[0]
+
+
+def buffer_init(capacity: int, n: int) -> Buffer:
+    if capacity < 8:
+        raise ValueError(f"buffer capacity must be >= 8 samples, got {capacity}")
+    z = jnp.zeros((capacity, n), jnp.float32)
+    return Buffer(theta_m=z, q=z, qd=z, count=jnp.int32(0))
+
+
+def buffer_push(buf: Buffer, theta_m, q, qd, active) -> Buffer:
+    """Write one sample where ``active`` (traced bool); otherwise return ``buf`` unchanged."""
+    i = buf.count % buf.capacity
+
+    def put(a, x):
+        return a.at[i].set(jnp.where(active, x, a[i]))
+
+    return Buffer(
+        theta_m=put(buf.theta_m, theta_m),
+        q=put(buf.q, q),
+        qd=put(buf.qd, qd),
+        count=buf.count + jnp.where(active, 1, 0).astype(jnp.int32),
+    )
+
+
+def buffer_ordered(buf: Buffer):
+    """``(theta_m, q, qd, valid)`` oldest first; ``valid`` ``(capacity,)`` marks written slots."""
+    cap = buf.capacity
+    start = jnp.where(buf.count >= cap, buf.count % cap, 0)
+    idx = (start + jnp.arange(cap)) % cap
+    valid = jnp.arange(cap) < jnp.minimum(buf.count, cap)
+    return buf.theta_m[idx], buf.q[idx], buf.qd[idx], valid
+
+
+def spline_acceleration_jax(qd, dt: float):
+    """Derivative at the knots of the natural cubic spline through ``qd`` ``(T, n)``.
+
+    The knot slopes ``m`` of a cubic spline with spacing ``h`` solve
+    ``m_{i-1} + 4 m_i + m_{i+1} = 3 (y_{i+1} − y_{i-1}) / h`` inside and
+    ``2 m_0 + m_1 = 3 (y_1 − y_0) / h`` (and mirrored) at natural ends.
+    """
+    T = qd.shape[0]
+    rhs = jnp.concatenate(
+        [
+            3 * (qd[1:2] - qd[0:1]) / dt,
+            3 * (qd[2:] - qd[:-2]) / dt,
+            3 * (qd[-1:] - qd[-2:-1]) / dt,
+        ]
+    )
+    d = jnp.full((T,), 4.0).at[0].set(2.0).at[-1].set(2.0)
+    dl = jnp.ones((T,)).at[0].set(0.0)
+    du = jnp.ones((T,)).at[-1].set(0.0)
+    return jax.lax.linalg.tridiagonal_solve(dl, d, du, rhs)
+
+
+@dataclasses.dataclass(frozen=True)
+class SlowUpdateConfig:
+    """One slow regressor update.
+
+    Attributes:
+      steps: Adam steps per update.
+      batch_size: samples per step, drawn from the valid part of the buffer.
+      learning_rate: Adam step size.
+      prox: weight of ``‖w − w_before‖²`` (stay near the pre-update weights).
+      l2: weight of ``‖w‖²``.
+      edge: samples ignored at each end of the recorded window (spline end effects).
+    """
+
+    steps: int = 50
+    batch_size: int = 256
+    learning_rate: float = 1e-3
+    prox: float = 1e-3
+    l2: float = 0.0
+    edge: int = 5
+
+    def __post_init__(self):
+        if self.steps < 0 or self.batch_size < 1 or self.edge < 0:
+            raise ValueError("SlowUpdateConfig needs steps >= 0, batch_size >= 1, edge >= 0")
+        if not (self.learning_rate > 0 and self.prox >= 0 and self.l2 >= 0):
+            raise ValueError("SlowUpdateConfig needs learning_rate > 0, prox >= 0, l2 >= 0")
+
+
+def buffer_samples(buf: Buffer, dt: float, edge: int):
+    """Chronological inputs ``(C, 4, n)``, targets ``(C, n)`` and a mask of usable samples."""
+    theta_m, q, qd, valid = buffer_ordered(buf)
+    first = jnp.argmax(valid)  # index of the oldest written sample
+    # before the first sample, repeat it so the spline sees a flat start, not zeros
+    qd_filled = jnp.where(valid[:, None], qd, qd[first])
+    qdd = spline_acceleration_jax(qd_filled, dt)
+    i = jnp.arange(buf.capacity)
+    usable = valid & (i >= first + edge) & (i < buf.capacity - edge)
+    x = jnp.stack([qd, q, qd, qdd], axis=1)
+    return x, theta_m, usable
+
+
+def slow_update(network, cfg: SlowUpdateConfig, regressor_params, a, buf: Buffer, dt: float, key):
+    """Train the regressor's weights on the buffer with ``a`` frozen.
+
+    Returns:
+      ``(new_regressor_params, info)``: ``info`` has the buffer MSE before and after
+      and whether the update was accepted (finite).
+    """
+    x, y, usable = buffer_samples(buf, dt, cfg.edge)
+    w0 = regressor_params["weights"]
+    stats = regressor_params["stats"]
+
+    def mse_on(w, idx, weights):
+        p = {"weights": w, "stats": stats}
+        pred = jax.vmap(lambda xi: network.regressor(p, xi[0], xi[1], xi[2], xi[3]) @ a)(x[idx])
+        err = jnp.sum(jnp.square(pred - y[idx]), axis=-1)
+        return jnp.sum(weights * err) / jnp.maximum(jnp.sum(weights), 1.0) / y.shape[-1]
+
+    def loss(w, idx, weights):
+        sq = lambda t: sum(jnp.sum(jnp.square(leaf)) for leaf in jax.tree_util.tree_leaves(t))  # noqa: E731
+        diff = jax.tree_util.tree_map(lambda u, v: u - v, w, w0)
+        return mse_on(w, idx, weights) + cfg.prox * sq(diff) + cfg.l2 * sq(w)
+
+    opt = optax.adam(cfg.learning_rate)
+    prob = usable.astype(jnp.float32) / jnp.maximum(jnp.sum(usable), 1)
+    all_idx = jnp.arange(buf.capacity)
+
+    def step(carry, k):
+        w, st = carry
+        idx = jax.random.choice(k, buf.capacity, (cfg.batch_size,), p=prob)
+        g = jax.grad(loss)(w, idx, jnp.ones(cfg.batch_size))
+        upd, st = opt.update(g, st, w)
+        return (optax.apply_updates(w, upd), st), None
+
+    keys = jax.random.split(key, cfg.steps)
+    (w1, _), _ = jax.lax.scan(step, (w0, opt.init(w0)), keys)
+    ok = jnp.all(
+        jnp.asarray([jnp.all(jnp.isfinite(leaf)) for leaf in jax.tree_util.tree_leaves(w1)])
+    )
+    ok = ok & (jnp.sum(usable) > 0)
+    w_new = jax.tree_util.tree_map(lambda n, o: jnp.where(ok, n, o), w1, w0)
+    mask = usable.astype(jnp.float32)
+    info = {
+        "mse_before": mse_on(w0, all_idx, mask),
+        "mse_after": mse_on(w_new, all_idx, mask),
+        "accepted": ok,
+        "samples": jnp.sum(usable),
+    }
+    return {"weights": w_new, "stats": stats}, info

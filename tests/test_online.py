@@ -1,0 +1,135 @@
+"""Online learning: the buffer, the JAX spline, the slow update, the slow loop."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.interpolate import CubicSpline
+
+import nacjax
+from nacjax import checkpoint, controllers, plants, references, rollout
+from nacjax.learning import online
+from nacjax.online_rollout import OnlineConfig, make_learning_rollout, online_schedule
+
+
+def test_buffer_wraps_around_and_records_only_while_collecting():
+    buf = online.buffer_init(8, 1)
+    for v in range(11):
+        buf = online.buffer_push(buf, jnp.full(1, v), jnp.full(1, v), jnp.full(1, v), True)
+        buf = online.buffer_push(buf, jnp.full(1, -1), jnp.full(1, -1), jnp.full(1, -1), False)
+    th, q, qd, valid = online.buffer_ordered(buf)
+    np.testing.assert_array_equal(np.asarray(q)[:, 0], np.arange(3, 11))
+    assert bool(valid.all()) and int(buf.count) == 11
+    part = online.buffer_init(8, 1)
+    for v in range(3):
+        part = online.buffer_push(part, jnp.full(1, v), jnp.full(1, v), jnp.full(1, v), True)
+    _, q, _, valid = online.buffer_ordered(part)
+    np.testing.assert_array_equal(np.asarray(valid), [True] * 3 + [False] * 5)
+    np.testing.assert_array_equal(np.asarray(q)[:3, 0], [0, 1, 2])
+
+
+def test_jax_spline_matches_scipy_natural_spline():
+    dt = 0.01
+    t = np.arange(300) * dt
+    qd = np.stack([np.sin(2 * np.pi * 0.7 * t), np.cos(2 * np.pi * 1.3 * t) * t], axis=1)
+    ours = np.asarray(online.spline_acceleration_jax(jnp.asarray(qd, jnp.float32), dt))
+    ref = CubicSpline(t, qd, axis=0, bc_type="natural").derivative()(t)
+    # float32 right-hand side 3 (y_{i+1} - y_{i-1}) / h: ~1e-5 relative rounding
+    np.testing.assert_allclose(ours, ref, atol=2e-3 * np.abs(ref).max())
+
+
+@pytest.fixture(scope="module")
+def pendulum_net():
+    return checkpoint.shipped("pendulum")
+
+
+def _pendulum_setup(pendulum, pendulum_net, seconds, period, first, latency=0.0):
+    net, params, _ = pendulum_net
+    ctrl = controllers.make_controller(net, plant=pendulum, switching="saturation")
+    gains = controllers.default_gains(1, lam=5.0, ks=0.05, k=0.0).replace(
+        adaptation=controllers.default_gains(1).adaptation.replace(P=jnp.float32(0.01))
+    )
+    variation = plants.nominal(
+        pendulum,
+        friction_before=plants.viscous_coulomb(1, 0.05, 0.05),
+        friction_after=plants.stribeck(1, 0.3, 0.3, 0.8, 0.2),
+        friction_switch_time=0.5,
+    )
+    inputs = rollout.make_inputs(
+        pendulum,
+        references.sinusoids([0.6], [0.4]),
+        gains,
+        variation,
+        net=params,
+        adapt_on_time=1.0,
+        q0=jnp.zeros(1),
+    )
+    n_ticks = round(seconds / pendulum.control_dt)
+    loop = rollout.LoopConfig(n_ticks=n_ticks)
+    cfg = OnlineConfig(
+        block_ticks=50,
+        buffer_capacity=300,
+        update=online.SlowUpdateConfig(steps=20, batch_size=64, learning_rate=3e-4),
+    )
+    run = nacjax.jit(make_learning_rollout(pendulum, ctrl, loop, cfg))
+    schedule = online_schedule(
+        collect_on_time=1.0, first_update_time=first, period=period, latency=latency
+    )
+    return ctrl, loop, inputs, run, schedule
+
+
+def test_learning_run_with_no_update_equals_the_plain_run(pendulum, pendulum_net):
+    ctrl, loop, inputs, run, schedule = _pendulum_setup(pendulum, pendulum_net, 3.0, 1.0, np.inf)
+    _, log_learn, updates = run(inputs, schedule)
+    _, log_plain = nacjax.jit(rollout.make_rollout(pendulum, ctrl, loop))(inputs)
+    assert not bool(np.asarray(updates["due"]).any())
+    for a, b in zip(
+        jax.tree_util.tree_leaves(log_learn), jax.tree_util.tree_leaves(log_plain), strict=True
+    ):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_updates_happen_on_schedule_and_leave_a_untouched(pendulum, pendulum_net):
+    _, _, inputs, run, schedule = _pendulum_setup(
+        pendulum, pendulum_net, 4.0, 1.0, 2.5, latency=0.3
+    )
+    final, log, updates = run(inputs, schedule)
+    due_times = np.asarray(updates["time"])[np.asarray(updates["due"])]
+    np.testing.assert_allclose(due_times, [2.5, 3.5])
+    assert bool(np.asarray(updates["accepted"])[np.asarray(updates["due"])].all())
+    # the update lowered the buffer error it was trained on
+    before, after = np.asarray(updates["mse_before"]), np.asarray(updates["mse_after"])
+    sel = np.asarray(updates["due"])
+    assert np.all(after[sel] < before[sel])
+    # the regressor changed, the output layer is the fast law's alone (P = 0.01)
+    w0 = jax.tree_util.tree_leaves(inputs.net.regressor["weights"])
+    w1 = jax.tree_util.tree_leaves(final.active["weights"])
+    assert any(
+        not np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(w0, w1, strict=True)
+    )
+    assert np.all(np.isfinite(np.asarray(log.e)))
+
+
+def test_slow_update_never_touches_a(pendulum, pendulum_net):
+    """With the fast law off, â stays at its initial value through every update,
+    while the regressor's weights change."""
+    _, _, inputs, run, schedule = _pendulum_setup(pendulum, pendulum_net, 3.0, 1.0, 2.0)
+    inputs = inputs.replace(adapt_on_time=jnp.float32(jnp.inf))
+    final, _, updates = run(inputs, schedule)
+    assert int(np.asarray(updates["due"]).sum()) == 2
+    np.testing.assert_array_equal(np.asarray(final.fast.ctrl.a_hat), np.asarray(inputs.net.a))
+    np.testing.assert_array_equal(
+        np.asarray(final.active["stats"].std), np.asarray(inputs.net.regressor["stats"].std)
+    )
+    w0 = jax.tree_util.tree_leaves(inputs.net.regressor["weights"])
+    w1 = jax.tree_util.tree_leaves(final.active["weights"])
+    assert any(
+        not np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(w0, w1, strict=True)
+    )
+
+
+def test_bad_schedule_is_rejected():
+    with pytest.raises(ValueError, match="before collect_on_time"):
+        online_schedule(collect_on_time=10.0, first_update_time=5.0)
+    with pytest.raises(ValueError, match="period must be > 0"):
+        online_schedule(period=0.0)
