@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -94,6 +95,26 @@ def main() -> int:
     mujoco.mj_fullM(m, d, full)
     sens = {k: np.diag(np.asarray(v)).tolist() for k, v in jac.items()}
     sens["true M_ii/k_p"] = (np.diag(full) / m.actuator_gainprm[:, 0]).tolist()
+    # The pendulum network, at rest at q = 0.2: in training θ̇₁ ≡ θ̇₂, so only the sum of
+    # the two sensitivities is determined by the data; in the controller θ̇₁ = θ̇_r ≠ θ̇.
+    pnet, pparams, _ = checkpoint.shipped("pendulum")
+    one = jnp.ones(1)
+    pend = {
+        name: float(
+            jax.grad(
+                lambda v, i=i: pnet.apply(
+                    pparams,
+                    *[v * one if j == i else x * one for j, x in enumerate((0.1, 0.2, 0.1, 0.0))],
+                )[0]
+            )((0.1, 0.2, 0.1, 0.0)[i])
+        )
+        for i, name in enumerate(
+            ("d_theta_m/d_qd1", "d_theta_m/d_q", "d_theta_m/d_qd2", "d_theta_m/d_qdd")
+        )
+    }
+    pend["true: d/d_q = 1 + m g l_c cos(q) / k_p"] = 1 + 9.81 * 0.25 * float(np.cos(0.2)) / 50
+    pend["true: d/d_qdd = I / k_p"] = (0.5**2 / 12 + 0.25**2) / 50
+    sens_pendulum = pend
     today = dt.date.today().isoformat()
     device = f"cpu-{os.cpu_count()}core"
     result = {
@@ -129,6 +150,13 @@ def main() -> int:
     ]
     for k, v in sens.items():
         lines.append(f"| {k} | " + " | ".join(f"{x:.2e}" for x in v) + " |")
+    lines += [
+        "",
+        "Shipped pendulum network at q = 0.2, θ̇₁ = θ̇₂ = 0.1 (the two velocity slots carry the same",
+        "signal in training):",
+        "",
+    ]
+    lines += [f"- {k}: {v:.4g}" for k, v in sens_pendulum.items()]
     stem.with_suffix(".md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
