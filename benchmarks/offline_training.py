@@ -11,6 +11,7 @@ sinusoid (seed 123, not one of the 30 training trajectories), compares on Baxter
   ``â`` fixed).
 
     python benchmarks/offline_training.py
+    python benchmarks/offline_training.py --network results/train-baxter-5ep/network --tag 5ep
 
 Writes ``benchmarks/results/<date>-<device>-offline_training.json`` and ``.md``.
 """
@@ -35,9 +36,18 @@ from nacjax import checkpoint, controllers, plants, references, rollout  # noqa:
 from nacjax.metrics import per_joint_norms  # noqa: E402
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--network", help="a Baxter checkpoint (default: the shipped network)")
+    ap.add_argument("--tag", default="", help="suffix for the result file names")
+    args = ap.parse_args(argv)
     plant = plants.baxter()
-    net, params, _ = checkpoint.shipped("baxter")
+    if args.network:
+        net, params, net_cfg = checkpoint.restore(args.network)
+    else:
+        net, params, net_cfg = checkpoint.shipped("baxter")
     ref = references.random_sinusoids(123, plant.joint_range, freq_range=(0.05, 0.3), fill=0.4)
     n_ticks = 2000
     t = jnp.arange(n_ticks) * plant.control_dt
@@ -80,7 +90,11 @@ def main() -> int:
     result = {
         "date": today,
         "device": device,
-        "command": "python benchmarks/offline_training.py",
+        "command": " ".join(
+            ["python benchmarks/offline_training.py", *(sys.argv[1:] if argv is None else argv)]
+        ),
+        "network": args.network or "assets/networks/baxter (shipped)",
+        "network_epochs": net_cfg.get("train", {}).get("epochs"),
         "training": reports,
         "reference": "random_sinusoids(seed=123, freq 0.05-0.3 Hz, fill 0.4), 20 s",
         "joints": list(plant.joint_names),
@@ -90,7 +104,7 @@ def main() -> int:
     }
     out = ROOT / "benchmarks" / "results"
     out.mkdir(parents=True, exist_ok=True)
-    stem = out / f"{today}-{device}-offline_training"
+    stem = out / f"{today}-{device}-offline_training{'-' + args.tag if args.tag else ''}"
     stem.with_suffix(".json").write_text(json.dumps(result, indent=1))
     lines = [
         f"# Offline training and feedforward tracking — {device} — {today}",
@@ -109,6 +123,8 @@ def main() -> int:
     lines += [
         "",
         "Baxter, unseen sinusoid, 20 s: ℓ₂ (ℓ∞) of the tracking error per joint, rad",
+        "",
+        f"Network: {result['network']}, {result['network_epochs']} epochs.",
         "",
         "| joint | PD (K₁ = 0.2, K₂ = 0) | network feedforward |",
         "|---|---|---|",
