@@ -10,7 +10,7 @@ import nacjax
 from nacjax import plants
 
 # MJX runs in float32, MuJoCo C in float64; both integrate the same equations with
-# the same integrator, so they differ by float32 rounding only: measured ~3e-7 rad
+# the same integrator, so they differ by float32 rounding only: measured ~2e-7 rad
 # and ~2e-5 rad/s over 1.5 s of arm motion. The tolerances leave 30x margin for
 # other CPUs and GPUs; a wrong mass, spring, friction or event time moves the
 # trajectory by orders of magnitude more (the event test checks that it does).
