@@ -36,7 +36,7 @@ def _set_env_flag() -> None:
 
 
 def jit(fun=None, **kwargs):
-    """``jax.jit`` with the CPU fusion emitters off (a no-op option on GPU)."""
+    """``jax.jit`` with the CPU fusion emitters off (a CPU-only option; not yet run on a GPU backend)."""
     import jax
 
     if fun is None:
