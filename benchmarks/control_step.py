@@ -75,13 +75,18 @@ def numpy_step(
     e, edot = q - qdes, qd - qdes_d
     s = edot + lam * e
     qd_r, qdd_r = qdes_d - lam * e, qdes_dd - lam * edot
-    x = (np.stack([qd_r, q, qd, qdd_r]) - stats_mean) / stats_std
-    h = np.tanh(np.concatenate([x[1], x[2]]) @ w["fc1"]["kernel"] + w["fc1"]["bias"])
-    h = np.tanh(h @ w["fc2"]["kernel"] + w["fc2"]["bias"])
-    h = h @ w["fc3"]["kernel"] + w["fc3"]["bias"]
-    ch = np.stack([h, x[0], x[3]], axis=-1)
-    ch = np.tanh(ch @ w["conv1"]["kernel"] + w["conv1"]["bias"])
-    Y = np.tanh(ch @ w["conv2"]["kernel"] + w["conv2"]["bias"])
+
+    def regressor(v1, v2):
+        x = (np.stack([v1, q, v2, qdd_r]) - stats_mean) / stats_std
+        h = np.tanh(np.concatenate([x[1], x[2]]) @ w["fc1"]["kernel"] + w["fc1"]["bias"])
+        h = np.tanh(h @ w["fc2"]["kernel"] + w["fc2"]["bias"])
+        h = h @ w["fc3"]["kernel"] + w["fc3"]["bias"]
+        ch = np.stack([h, x[0], x[3]], axis=-1)
+        ch = np.tanh(ch @ w["conv1"]["kernel"] + w["conv1"]["bias"])
+        return np.tanh(ch @ w["conv2"]["kernel"] + w["conv2"]["bias"])
+
+    # the network is symmetric in its two velocity slots (NetworkConfig.symmetric_velocity)
+    Y = 0.5 * (regressor(qd_r, qd) + regressor(qd, qd_r))
     cmd = Y @ a_hat - ks * s - k * np.sign(s)
     cmd = np.clip(cmd, np.maximum(lo, last - step), np.minimum(hi, last + step))
     a_new = a_hat - dt * P * (Y.T @ s)

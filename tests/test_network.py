@@ -37,7 +37,7 @@ def test_paper_layer_sizes():
 
 def test_convolutions_are_shared_across_joints():
     """Swapping two joints' per-joint channels swaps their rows of Y (same 1×1 conv)."""
-    net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=3))
+    net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=3, symmetric_velocity=False))
     params = net.init(jax.random.PRNGKey(1))
     r = params.regressor
     q = jnp.array([0.1, -0.2, 0.3])
@@ -51,6 +51,28 @@ def test_convolutions_are_shared_across_joints():
     w["fc3"]["bias"] = w["fc3"]["bias"][::-1]
     Y2 = net.regressor({**r, "weights": w}, qd1[::-1], q, qd2, qdd[::-1])
     np.testing.assert_allclose(Y2, Y[::-1], rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("n", [1, 3])
+def test_symmetric_velocity_slots_split_the_sensitivity_evenly(n):
+    """With ``symmetric_velocity`` Y is unchanged by exchanging θ̇₁ and θ̇₂, so at
+    θ̇₁ = θ̇₂ (all training data) each slot carries exactly half of the summed
+    sensitivity; the plain network splits it arbitrarily."""
+    key = jax.random.PRNGKey(3)
+    rng = np.random.default_rng(0)
+    q, v, qdd = (jnp.asarray(rng.normal(size=n), jnp.float32) for _ in range(3))
+    v2 = jnp.asarray(rng.normal(size=n), jnp.float32)
+    for sym in (True, False):
+        net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=n, symmetric_velocity=sym))
+        p = net.init(key)
+        f = lambda a, b, net=net, p=p: net.apply(p, a, q, b, qdd)  # noqa: E731
+        j1 = jax.jacobian(f, argnums=0)(v, v)
+        j2 = jax.jacobian(f, argnums=1)(v, v)
+        if sym:
+            np.testing.assert_allclose(f(v, v2), f(v2, v), rtol=1e-5, atol=1e-6)
+            np.testing.assert_allclose(j1, j2, rtol=1e-4, atol=1e-6)
+        else:
+            assert not np.allclose(j1, j2, rtol=1e-2)
 
 
 def test_regressor_params_do_not_contain_a():

@@ -15,6 +15,14 @@ Inputs are ``(θ̇₁, θ, θ̇₂, θ̈)``: in training all measured (``θ̇₁
 the controller ``θ̇₁ = θ̇_r``, ``θ̈ = θ̈_r`` and ``θ̇₂ = θ̇`` (paper eq. 3, 6). Each
 input is normalised by fixed statistics held in the parameters (not trained).
 
+Because the training data always have ``θ̇₁ = θ̇₂``, they fix only the *sum* of the
+network's sensitivities to the two velocity slots; how an unconstrained network
+splits it is arbitrary, and a split such as (−0.2, +0.21) turns into positive
+feedback on ``s`` once the controller feeds ``θ̇₁ = θ̇ − s``. With
+``symmetric_velocity`` (the default) ``Y`` is the average over exchanging the two
+slots, ``½ (Y(θ̇₁, θ, θ̇₂, θ̈) + Y(θ̇₂, θ, θ̇₁, θ̈))``: identical on the training data,
+and at ``θ̇₁ = θ̇₂`` each slot gets exactly half the sum.
+
 Parameters split cleanly into ``NetworkParams(regressor, a)``: the fast adaptation
 touches only ``a``, the slow update only ``regressor``.
 """
@@ -50,6 +58,8 @@ class NetworkConfig:
       conv_width: hidden channels of the first 1×1 convolution (100).
       n_features: ``N``, columns of ``Y`` and length of ``a`` (200).
       activation: name in ``ACTIVATIONS`` (hidden layers and the last layer of ``Y``).
+      symmetric_velocity: average ``Y`` over exchanging ``θ̇₁`` and ``θ̇₂`` (module
+        docstring); costs a second forward pass.
     """
 
     n_joints: int = 7
@@ -57,6 +67,7 @@ class NetworkConfig:
     conv_width: int = 100
     n_features: int = 200
     activation: str = "tanh"
+    symmetric_velocity: bool = True
 
     def __post_init__(self):
         for name in ("n_joints", "width", "conv_width", "n_features"):
@@ -141,8 +152,14 @@ class RegressorNetwork:
     def regressor(self, regressor_params: dict, qd1, q, qd2, qdd) -> jnp.ndarray:
         """``Y(θ̇₁, θ, θ̇₂, θ̈)``, shape ``(n, N)``; inputs of shape ``(n,)``."""
         stats = regressor_params["stats"]
-        x = (jnp.stack([qd1, q, qd2, qdd]) - stats.mean) / stats.std
-        return self.module.apply({"params": regressor_params["weights"]}, x)
+        variables = {"params": regressor_params["weights"]}
+        if not self.config.symmetric_velocity:
+            x = (jnp.stack([qd1, q, qd2, qdd]) - stats.mean) / stats.std
+            return self.module.apply(variables, x)
+        # both orders in one batched pass
+        x = jnp.stack([jnp.stack([qd1, q, qd2, qdd]), jnp.stack([qd2, q, qd1, qdd])])
+        x = (x - stats.mean) / stats.std
+        return jnp.mean(jax.vmap(lambda xi: self.module.apply(variables, xi))(x), axis=0)
 
     def apply(self, params: NetworkParams, qd1, q, qd2, qdd) -> jnp.ndarray:
         """``θ_m = Y a``, shape ``(n,)``."""
