@@ -11,6 +11,8 @@ different loop).
 
     run = make_learning_rollout(plant, controller, LoopConfig(n_ticks), OnlineConfig())
     final, log, updates = jax.jit(run)(inputs, schedule)
+    # or a batch (leading axis on every input leaf), one compiled program:
+    run_b = make_learning_rollout(plant, controller, loop, online, batched=True)
 """
 
 from __future__ import annotations
@@ -23,7 +25,15 @@ import jax.numpy as jnp
 from flax import struct
 
 from nacjax.controllers import Controller
-from nacjax.learning.online import Buffer, SlowUpdateConfig, buffer_init, buffer_push, slow_update
+from nacjax.learning.online import (
+    Buffer,
+    SlowUpdateConfig,
+    SlowUpdateGains,
+    buffer_init,
+    buffer_push,
+    slow_update,
+    slow_update_gains,
+)
 from nacjax.plants import Plant
 from nacjax.rollout import Carry, LoopConfig, RolloutInputs, initial_carry, make_tick
 
@@ -37,16 +47,24 @@ class OnlineSchedule:
       first_update_time: the first update starts here (``inf``: never, system II).
       period: time between update starts (the slow period, e.g. 25 s).
       latency: an update's weights take effect this long after it starts.
+      update: the slow update's learning rate and regularisation.
     """
 
     collect_on_time: jnp.ndarray
     first_update_time: jnp.ndarray
     period: jnp.ndarray
     latency: jnp.ndarray
+    update: SlowUpdateGains
 
 
 def online_schedule(
-    collect_on_time=0.0, first_update_time=jnp.inf, period=25.0, latency=0.0
+    collect_on_time=0.0,
+    first_update_time=jnp.inf,
+    period=25.0,
+    latency=0.0,
+    learning_rate=1e-3,
+    prox=1e-3,
+    l2=0.0,
 ) -> OnlineSchedule:
     """A validated schedule (events in order, period > 0, latency >= 0)."""
     vals = [float(v) for v in (collect_on_time, first_update_time, period, latency)]
@@ -55,16 +73,65 @@ def online_schedule(
     if vals[1] < vals[0]:
         raise ValueError(f"first_update_time {vals[1]} s is before collect_on_time {vals[0]} s")
     f = jnp.float32
-    return OnlineSchedule(f(vals[0]), f(vals[1]), f(vals[2]), f(vals[3]))
+    return OnlineSchedule(
+        f(vals[0]), f(vals[1]), f(vals[2]), f(vals[3]), slow_update_gains(learning_rate, prox, l2)
+    )
 
 
 @dataclasses.dataclass(frozen=True)
 class OnlineConfig:
-    """Static shape of the slow loop: slow tick, buffer size, update settings."""
+    """Static shape of the slow loop.
+
+    Attributes:
+      block_ticks: control ticks per slow tick; update times are multiples of it.
+      buffer_capacity: samples the buffer holds (the last ones are kept).
+      buffer_stride: record every this many control ticks (e.g. 5 at 500 Hz gives
+        the paper's 100 Hz data).
+      update: the update's static settings (steps, batch size, edge).
+      log: ``'full'``: the per-tick :class:`~nacjax.rollout.Log`; ``'blocks'``: only a
+        :class:`BlockLog` per block (what a sweep needs, memory independent of the
+        horizon's tick count).
+      metric_stride: with ``'blocks'``, the error sums use every this-many-th tick
+        (e.g. 5 at 500 Hz: the 100 Hz samples of the paper's norms).
+    """
 
     block_ticks: int = 100
     buffer_capacity: int = 2500
+    buffer_stride: int = 1
     update: SlowUpdateConfig = SlowUpdateConfig()
+    log: str = "full"
+    metric_stride: int = 1
+
+    def __post_init__(self):
+        if self.log not in ("full", "blocks"):
+            raise ValueError(f"OnlineConfig.log must be 'full' or 'blocks', got {self.log!r}")
+        for name in ("block_ticks", "buffer_capacity", "buffer_stride", "metric_stride"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 1:
+                raise ValueError(f"OnlineConfig.{name} must be an integer >= 1, got {v!r}")
+
+
+@struct.dataclass
+class BlockLog:
+    """Per block of ticks: ``e_sq`` ``(n,)`` sum of ``e²`` over the metric ticks,
+    ``e_abs_max`` ``(n,)``, ``a_norm`` at the block's end, ``finite`` (no NaN/Inf)."""
+
+    e_sq: jnp.ndarray
+    e_abs_max: jnp.ndarray
+    a_norm: jnp.ndarray
+    finite: jnp.ndarray
+
+
+def summarize_block(log, ks, metric_stride: int) -> BlockLog:
+    """A :class:`BlockLog` from one block's per-tick log (ticks ``ks``)."""
+    use = (ks % metric_stride == 0)[:, None]
+    e = log.e
+    return BlockLog(
+        e_sq=jnp.sum(jnp.where(use, jnp.square(e), 0.0), axis=0),
+        e_abs_max=jnp.max(jnp.abs(e), axis=0),
+        a_norm=log.a_norm[-1],
+        finite=jnp.all(jnp.isfinite(e)) & jnp.all(jnp.isfinite(log.theta_m)),
+    )
 
 
 class LearnCarry(NamedTuple):
@@ -81,9 +148,19 @@ def _tree_where(c, a, b):
 
 
 def make_learning_rollout(
-    plant: Plant, controller: Controller, loop: LoopConfig, online: OnlineConfig
+    plant: Plant,
+    controller: Controller,
+    loop: LoopConfig,
+    online: OnlineConfig,
+    batched: bool = False,
 ):
-    """A pure function ``(inputs, schedule) -> (LearnCarry, Log, update_log)``."""
+    """A pure function ``(inputs, schedule) -> (LearnCarry, Log, update_log)``.
+
+    With ``batched``, every leaf of ``inputs`` and ``schedule`` has a leading batch
+    axis and so do the outputs. The fast blocks run under ``vmap``; the update is
+    computed only in blocks where some rollout of the batch is due (a ``lax.cond``
+    outside the ``vmap``: a ``cond`` under ``vmap`` would run the update every block).
+    """
     if loop.n_ticks % online.block_ticks:
         raise ValueError(
             f"n_ticks {loop.n_ticks} must be a multiple of block_ticks {online.block_ticks}"
@@ -91,9 +168,23 @@ def make_learning_rollout(
     tick = make_tick(plant, controller, loop)
     dt = plant.control_dt
     n_blocks = loop.n_ticks // online.block_ticks
+    bt = online.block_ticks
 
-    def run(inputs: RolloutInputs, schedule: OnlineSchedule):
-        carry = LearnCarry(
+    def to_tick(time):  # first tick at or after ``time``; far future (or inf) -> 2**30
+        ticks = jnp.ceil(jnp.minimum(time / dt, 2.0**30) - 1e-6)
+        return ticks.astype(jnp.int32)
+
+    def ticks_of(schedule: OnlineSchedule):
+        return {
+            "collect": to_tick(schedule.collect_on_time),
+            "first": to_tick(schedule.first_update_time),
+            "period": jnp.maximum(jnp.round(schedule.period / dt), 1).astype(jnp.int32),
+            "latency": jnp.round(schedule.latency / dt).astype(jnp.int32),
+            "never": ~jnp.isfinite(schedule.first_update_time),
+        }
+
+    def init(inputs: RolloutInputs):
+        return LearnCarry(
             fast=initial_carry(plant, controller, inputs),
             buffer=buffer_init(online.buffer_capacity, plant.n_joints),
             active=inputs.net.regressor,
@@ -101,56 +192,94 @@ def make_learning_rollout(
             apply_tick=jnp.int32(2**30),
             key=jax.random.fold_in(inputs.key, 1),
         )
-        collect_tick = jnp.ceil(schedule.collect_on_time / dt - 1e-6)
-        first_tick = jnp.ceil(jnp.minimum(schedule.first_update_time, 1e9) / dt - 1e-6).astype(
-            jnp.int32
-        )
-        period_ticks = jnp.maximum(jnp.round(schedule.period / dt), 1).astype(jnp.int32)
-        latency_ticks = jnp.round(schedule.latency / dt).astype(jnp.int32)
-        never = ~jnp.isfinite(schedule.first_update_time)
 
+    def fast_block(lc: LearnCarry, inputs: RolloutInputs, ticks, b):
         def fast_tick(lc: LearnCarry, k):
             reg = _tree_where(k >= lc.apply_tick, lc.pending, lc.active)
             fast, log, (meas, theta_m) = tick(lc.fast, inputs, reg, k)
-            buf = buffer_push(lc.buffer, theta_m, meas.q, meas.qd, k >= collect_tick)
+            since = k - ticks["collect"]
+            record = (since >= 0) & (since % online.buffer_stride == 0)
+            buf = buffer_push(lc.buffer, theta_m, meas.q, meas.qd, record)
             return lc._replace(fast=fast, buffer=buf, active=reg), log
 
+        ks = b * bt + jnp.arange(bt, dtype=jnp.int32)
+        lc, log = jax.lax.scan(fast_tick, lc, ks)
+        if online.log == "blocks":
+            return lc, summarize_block(log, ks, online.metric_stride)
+        return lc, log
+
+    def is_due(ticks, end):
+        since = end - ticks["first"]
+        return (~ticks["never"]) & (since >= 0) & (since % ticks["period"] == 0)
+
+    def do_update(lc: LearnCarry, key, schedule: OnlineSchedule):
+        return slow_update(
+            controller.network,
+            online.update,
+            lc.active,
+            lc.fast.ctrl.a_hat,
+            lc.buffer,
+            dt * online.buffer_stride,
+            key,
+            schedule.update,
+        )
+
+    def skip_update(lc: LearnCarry):
+        zero = jnp.float32(0.0)
+        return lc.active, {
+            "mse_before": zero,
+            "mse_after": zero,
+            "accepted": jnp.bool_(False),
+            "samples": jnp.int32(0),
+        }
+
+    def run_batch(inputs: RolloutInputs, schedule: OnlineSchedule):
+        carry = jax.vmap(init)(inputs)
+        ticks = jax.vmap(ticks_of)(schedule)
+
         def block(lc: LearnCarry, b):
-            ks = b * online.block_ticks + jnp.arange(online.block_ticks, dtype=jnp.int32)
-            lc, logs = jax.lax.scan(fast_tick, lc, ks)
-            end = (b + 1) * online.block_ticks
-            since = end - first_tick
-            due = (~never) & (since >= 0) & (since % period_ticks == 0)
-            key, k_up = jax.random.split(lc.key)
-
-            def do(_):
-                return slow_update(
-                    controller.network,
-                    online.update,
-                    lc.active,
-                    lc.fast.ctrl.a_hat,
-                    lc.buffer,
-                    dt,
-                    k_up,
-                )
-
-            def skip(_):
-                zero = jnp.float32(0.0)
-                return lc.active, {
-                    "mse_before": zero,
-                    "mse_after": zero,
-                    "accepted": jnp.bool_(False),
-                    "samples": jnp.int32(0),
-                }
-
-            new_reg, info = jax.lax.cond(due, do, skip, None)
-            pending = _tree_where(due, new_reg, lc.pending)
-            apply_tick = jnp.where(due, end + latency_ticks, lc.apply_tick)
-            info = {**info, "due": due, "time": end.astype(jnp.float32) * dt}
+            lc, logs = jax.vmap(fast_block, in_axes=(0, 0, 0, None))(lc, inputs, ticks, b)
+            end = (b + 1) * bt
+            # an update at the very end could never act: not run
+            due = jax.vmap(is_due, in_axes=(0, None))(ticks, end) & (end < loop.n_ticks)
+            keys = jax.vmap(jax.random.split)(lc.key)
+            key, k_up = keys[:, 0], keys[:, 1]
+            new_reg, info = jax.lax.cond(
+                jnp.any(due),
+                lambda: jax.vmap(do_update)(lc, k_up, schedule),
+                lambda: jax.vmap(skip_update)(lc),
+            )
+            pending = jax.vmap(_tree_where)(due, new_reg, lc.pending)
+            latency = ticks["latency"]
+            apply_tick = jnp.where(due, end + latency, lc.apply_tick)
+            info = {
+                **info,
+                "accepted": info["accepted"] & due,
+                "due": due,
+                "tick": jnp.broadcast_to(end, due.shape),  # exact; time = tick * dt
+                "time": jnp.broadcast_to(end.astype(jnp.float32) * dt, due.shape),
+            }
             return lc._replace(pending=pending, apply_tick=apply_tick, key=key), (logs, info)
 
         carry, (logs, updates) = jax.lax.scan(block, carry, jnp.arange(n_blocks, dtype=jnp.int32))
-        logs = jax.tree_util.tree_map(lambda x: x.reshape((loop.n_ticks,) + x.shape[2:]), logs)
+        # full: (blocks, batch, block_ticks, ...) -> (batch, ticks, ...);
+        # blocks and updates: (blocks, batch, ...) -> (batch, blocks, ...)
+        if online.log == "full":
+            logs = jax.tree_util.tree_map(
+                lambda x: jnp.moveaxis(x, 0, 1).reshape((x.shape[1], loop.n_ticks) + x.shape[3:]),
+                logs,
+            )
+        else:
+            logs = jax.tree_util.tree_map(lambda x: jnp.moveaxis(x, 0, 1), logs)
+        updates = jax.tree_util.tree_map(lambda x: jnp.moveaxis(x, 0, 1), updates)
         return carry, logs, updates
+
+    if batched:
+        return run_batch
+
+    def run(inputs: RolloutInputs, schedule: OnlineSchedule):
+        expand = lambda t: jax.tree_util.tree_map(lambda x: x[None], t)  # noqa: E731
+        out = run_batch(expand(inputs), expand(schedule))
+        return jax.tree_util.tree_map(lambda x: x[0], out)
 
     return run

@@ -11,7 +11,8 @@ Three pure pieces, all usable inside a jitted loop:
   the output layer ``a`` frozen, minimising the MSE of ``θ_m = Y(θ̇, θ, θ̇, θ̈) a``
   on the buffer plus a pull toward the pre-update weights and/or L2.
 
-A non-finite result is rejected: the previous weights are kept.
+A non-finite result, or one that fits the buffer worse than before, is rejected:
+the previous weights are kept.
 """
 
 from __future__ import annotations
@@ -105,6 +106,8 @@ class SlowUpdateConfig:
       prox: weight of ``‖w − w_before‖²`` (stay near the pre-update weights).
       l2: weight of ``‖w‖²``.
       edge: samples ignored at each end of the recorded window (spline end effects).
+      require_improvement: reject an update whose weights fit the buffer worse than
+        the previous ones (the previous weights are kept, as for a non-finite result).
     """
 
     steps: int = 50
@@ -113,12 +116,36 @@ class SlowUpdateConfig:
     prox: float = 1e-3
     l2: float = 0.0
     edge: int = 5
+    require_improvement: bool = True
 
     def __post_init__(self):
         if self.steps < 0 or self.batch_size < 1 or self.edge < 0:
             raise ValueError("SlowUpdateConfig needs steps >= 0, batch_size >= 1, edge >= 0")
         if not (self.learning_rate > 0 and self.prox >= 0 and self.l2 >= 0):
             raise ValueError("SlowUpdateConfig needs learning_rate > 0, prox >= 0, l2 >= 0")
+
+
+@struct.dataclass
+class SlowUpdateGains:
+    """The traced hyperparameters of a slow update (a sweep may batch them).
+
+    ``learning_rate`` (> 0), ``prox`` and ``l2`` (>= 0) as in :class:`SlowUpdateConfig`.
+    """
+
+    learning_rate: jnp.ndarray
+    prox: jnp.ndarray
+    l2: jnp.ndarray
+
+
+def slow_update_gains(learning_rate=1e-3, prox=1e-3, l2=0.0) -> SlowUpdateGains:
+    """Validated :class:`SlowUpdateGains`."""
+    if not (float(learning_rate) > 0 and float(prox) >= 0 and float(l2) >= 0):
+        raise ValueError(
+            f"slow update needs learning_rate > 0, prox >= 0, l2 >= 0; got "
+            f"{learning_rate}, {prox}, {l2}"
+        )
+    f = jnp.float32
+    return SlowUpdateGains(f(learning_rate), f(prox), f(l2))
 
 
 def buffer_samples(buf: Buffer, dt: float, edge: int):
@@ -134,13 +161,27 @@ def buffer_samples(buf: Buffer, dt: float, edge: int):
     return x, theta_m, usable
 
 
-def slow_update(network, cfg: SlowUpdateConfig, regressor_params, a, buf: Buffer, dt: float, key):
+def slow_update(
+    network,
+    cfg: SlowUpdateConfig,
+    regressor_params,
+    a,
+    buf: Buffer,
+    dt: float,
+    key,
+    gains: SlowUpdateGains | None = None,
+):
     """Train the regressor's weights on the buffer with ``a`` frozen.
+
+    ``dt`` is the spacing of the buffer's samples; ``gains`` (traced) override the
+    learning rate and regularisation weights of ``cfg``.
 
     Returns:
       ``(new_regressor_params, info)``: ``info`` has the buffer MSE before and after
       and whether the update was accepted (finite).
     """
+    if gains is None:
+        gains = slow_update_gains(cfg.learning_rate, cfg.prox, cfg.l2)
     x, y, usable = buffer_samples(buf, dt, cfg.edge)
     w0 = regressor_params["weights"]
     stats = regressor_params["stats"]
@@ -154,9 +195,9 @@ def slow_update(network, cfg: SlowUpdateConfig, regressor_params, a, buf: Buffer
     def loss(w, idx, weights):
         sq = lambda t: sum(jnp.sum(jnp.square(leaf)) for leaf in jax.tree_util.tree_leaves(t))  # noqa: E731
         diff = jax.tree_util.tree_map(lambda u, v: u - v, w, w0)
-        return mse_on(w, idx, weights) + cfg.prox * sq(diff) + cfg.l2 * sq(w)
+        return mse_on(w, idx, weights) + gains.prox * sq(diff) + gains.l2 * sq(w)
 
-    opt = optax.adam(cfg.learning_rate)
+    opt = optax.adam(gains.learning_rate)
     prob = usable.astype(jnp.float32) / jnp.maximum(jnp.sum(usable), 1)
     all_idx = jnp.arange(buf.capacity)
 
@@ -173,10 +214,13 @@ def slow_update(network, cfg: SlowUpdateConfig, regressor_params, a, buf: Buffer
         jnp.asarray([jnp.all(jnp.isfinite(leaf)) for leaf in jax.tree_util.tree_leaves(w1)])
     )
     ok = ok & (jnp.sum(usable) > 0)
-    w_new = jax.tree_util.tree_map(lambda n, o: jnp.where(ok, n, o), w1, w0)
     mask = usable.astype(jnp.float32)
+    mse_before = mse_on(w0, all_idx, mask)
+    if cfg.require_improvement:
+        ok = ok & (mse_on(w1, all_idx, mask) <= mse_before)
+    w_new = jax.tree_util.tree_map(lambda n, o: jnp.where(ok, n, o), w1, w0)
     info = {
-        "mse_before": mse_on(w0, all_idx, mask),
+        "mse_before": mse_before,
         "mse_after": mse_on(w_new, all_idx, mask),
         "accepted": ok,
         "samples": jnp.sum(usable),
