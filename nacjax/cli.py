@@ -55,6 +55,76 @@ def _train(args) -> int:
     return 0
 
 
+def _experiment(args) -> int:
+    from nacjax.experiments import parse_set, run_experiment
+
+    out = args.out or Path("results") / args.name
+    metrics = run_experiment(args.name, out, parse_set(args.set), progress=not args.quiet)
+    print((out / "table.md").read_text())
+    bad = [
+        k
+        for k, v in {**metrics.get("systems", {}), **metrics.get("controllers", {})}.items()
+        if v.get("diverged")
+    ]
+    if bad:
+        print(f"warning: diverged: {', '.join(bad)}", file=sys.stderr)
+    print(f"results in {out}/")
+    return 0
+
+
+def _sweep(args) -> int:
+    from nacjax.experiments import parse_set
+    from nacjax.sweep import run_sweep
+
+    dist = None
+    if args.distributed:
+        dist = {
+            "coordinator_address": args.coordinator,
+            "num_processes": args.num_processes,
+            "process_id": args.process_id,
+        }
+    out = args.out or Path("results") / f"sweep-{args.scenario}"
+    summary = run_sweep(
+        args.scenario,
+        args.grid,
+        out,
+        chunk=args.chunk,
+        base_overrides=parse_set(args.set),
+        resume=args.resume,
+        progress=not args.no_progress,
+        distributed=dist,
+        heatmap=tuple(args.heatmap) if args.heatmap else None,
+    )
+    if summary:
+        print(
+            json.dumps(
+                {
+                    k: summary[k]
+                    for k in ("n_points", "n_compilations", "n_diverged", "wall_s", "best")
+                },
+                indent=1,
+            )
+        )
+        print(f"results in {out}/")
+    return 0
+
+
+def _bench(args) -> int:
+    from nacjax.bench import run_bench
+
+    r = run_bench(
+        args.out,
+        batches=args.batches,
+        repeats=args.repeats,
+        baseline_batch=args.baseline_batch,
+        quick=args.quick,
+    )
+    from nacjax.bench.suite import markdown
+
+    print(markdown(r))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="nacjax", description="Neural adaptive tracking of flexible-joint robots."
@@ -94,6 +164,72 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.set_defaults(func=_train)
+
+    from nacjax.experiments.paper import SCENARIOS
+
+    ex = sub.add_parser(
+        "experiment",
+        help="run one of the paper's scenarios",
+        description="Run a paper scenario (the paper's values as defaults; config.json "
+        "lists where they differ and why) and write config.json, metrics.json, table.md "
+        "and figures.",
+    )
+    ex.add_argument("name", choices=sorted(SCENARIOS))
+    ex.add_argument("--out", type=Path, help="output folder (default results/NAME)")
+    ex.add_argument(
+        "--set",
+        action="append",
+        metavar="FIELD=VALUE",
+        help="override a config field (repeatable), e.g. --set duration_s=30",
+    )
+    ex.add_argument("--quiet", action="store_true", help="no progress messages")
+    ex.set_defaults(func=_experiment)
+
+    sw = sub.add_parser(
+        "sweep",
+        help="run a grid over a scenario's fields as one compiled program",
+        description="Run the product grid of GRID.json (field name -> list of values) over "
+        "a scenario, batched under vmap and sharded over every local device; writes "
+        "results.csv, results.json, summary.json and figures.",
+    )
+    sw.add_argument(
+        "--scenario", default="baxter-exp2", choices=["baxter-exp2", "pendulum-friction"]
+    )
+    sw.add_argument("--grid", required=True, help="JSON file: field name -> list of values")
+    sw.add_argument("--out", type=Path, help="output folder (default results/sweep-SCENARIO)")
+    sw.add_argument("--chunk", type=int, default=64, help="grid points per batch (default 64)")
+    sw.add_argument(
+        "--set", action="append", metavar="FIELD=VALUE", help="override a base config field"
+    )
+    sw.add_argument("--resume", action="store_true", help="finish an interrupted sweep in --out")
+    sw.add_argument("--heatmap", nargs=2, metavar=("X", "Y"), help="grid axes of the heat map")
+    sw.add_argument("--no-progress", action="store_true")
+    sw.add_argument("--distributed", action="store_true", help="run under jax.distributed")
+    sw.add_argument("--coordinator", help="coordinator address host:port (with --distributed)")
+    sw.add_argument("--num-processes", type=int, dest="num_processes")
+    sw.add_argument("--process-id", type=int, dest="process_id")
+    sw.set_defaults(func=_sweep)
+
+    be = sub.add_parser(
+        "bench",
+        help="throughput, latency and scaling against MuJoCo C + NumPy on this machine",
+        description="Time the baxter-exp2 program (events x1/5) at several batch sizes, the "
+        "MuJoCo C + NumPy baselines, one slow update, offline training per epoch, the "
+        "FLOP/byte floor and scaling; writes OUT/<date>-<device>-bench.{json,md,png}.",
+    )
+    be.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    be.add_argument(
+        "--batches", type=int, nargs="+", help="default: 1 16 (CPU), 1 16 256 4096 16384 (GPU)"
+    )
+    be.add_argument("--repeats", type=int, default=3)
+    be.add_argument(
+        "--baseline-batch",
+        type=int,
+        dest="baseline_batch",
+        help="threaded baseline batch (default 4 x cores)",
+    )
+    be.add_argument("--quick", action="store_true", help="5 s baselines, no scaling tables")
+    be.set_defaults(func=_bench)
     return ap
 
 
@@ -104,7 +240,7 @@ def main(argv=None) -> int:
     except (
         ValueError,
         FileNotFoundError,
-    ) as err:  # includes ModelError, DatasetError, CheckpointError
+    ) as err:  # includes ModelError, DatasetError, CheckpointError, ConfigError, SweepError
         print(f"nacjax {args.command}: error: {err}", file=sys.stderr)
         return 2
 

@@ -19,20 +19,26 @@ def error_figure(
     title: str,
     t_min: float = 0.0,
     events: dict[str, float] | None = None,
+    log_y: bool = False,
+    max_points: int = 6000,
 ) -> Path:
     """Absolute tracking error per joint over time, one line per system/controller.
 
     ``curves`` maps a label to an ``(T, n)`` error array; one panel per joint in ``joints``
-    (names of columns ``0..n-1``).
+    (names of columns ``0..n-1``). Long logs are thinned to about ``max_points``.
     """
     t = np.asarray(t)
     keep = t >= t_min
+    step = max(1, int(keep.sum()) // max_points)
+    keep = keep & (np.arange(t.size) % step == 0)
     n = len(joints)
     fig, axes = plt.subplots(n, 1, figsize=(8, 1.6 * n + 0.8), sharex=True, squeeze=False)
     for j, ax in enumerate(axes[:, 0]):
         for label, err in curves.items():
             ax.plot(t[keep], np.abs(np.asarray(err)[keep, j]), lw=0.9, label=label)
         ax.set_ylabel(f"|e| {joints[j]}\n(rad)", fontsize=8)
+        if log_y:
+            ax.set_yscale("log")
         ax.grid(alpha=0.3)
         for name, te in (events or {}).items():
             ax.axvline(te, color="k", lw=0.6, ls=":")
@@ -41,6 +47,103 @@ def error_figure(
     axes[0, 0].legend(fontsize=8, loc="upper right")
     axes[-1, 0].set_xlabel("time (s)")
     fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def tracking_figure(
+    path: Path,
+    t,
+    q_d,
+    curves: dict[str, np.ndarray],
+    joints: list[int],
+    names: list[str],
+    title: str,
+    max_points: int = 6000,
+) -> Path:
+    """Desired against actual positions (top) and the errors (bottom) of some joints."""
+    t, q_d = np.asarray(t), np.asarray(q_d)
+    sel = slice(None, None, max(1, t.size // max_points))
+    fig, axes = plt.subplots(2, len(joints), figsize=(4 * len(joints), 5), sharex=True)
+    axes = np.asarray(axes).reshape(2, len(joints))
+    for c, j in enumerate(joints):
+        axes[0, c].plot(t[sel], q_d[sel, j], "k--", lw=1.0, label="desired")
+        for label, q in curves.items():
+            q = np.asarray(q)
+            axes[0, c].plot(t[sel], q[sel, j], lw=0.9, label=label)
+            axes[1, c].plot(t[sel], q[sel, j] - q_d[sel, j], lw=0.9, label=label)
+        axes[0, c].set_title(f"joint {j + 1} ({names[j]})", fontsize=9)
+        axes[0, c].set_ylabel("position (rad)", fontsize=8)
+        axes[1, c].set_ylabel("error (rad)", fontsize=8)
+        axes[1, c].set_xlabel("time (s)")
+        for ax in axes[:, c]:
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def ratio_figure(path: Path, table: list[dict], ratio_key: str, by: str | None) -> Path:
+    """Last-window error against the update period, one curve per ``by`` value
+    (mean over the other grid axes; diverged points drawn as crosses at the top)."""
+    groups: dict = {}
+    for row in table:
+        groups.setdefault(row.get(by) if by else "all", []).append(row)
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    top = max((r["frobenius"][-1] for r in table if not r["diverged"]), default=1.0)
+    for label, rows in sorted(groups.items(), key=lambda kv: str(kv[0])):
+        xs = sorted({r[ratio_key] for r in rows})
+        ys, bad = [], []
+        for x in xs:
+            vals = [r["frobenius"][-1] for r in rows if r[ratio_key] == x and not r["diverged"]]
+            ys.append(np.mean(vals) if vals else np.nan)
+            if any(r["diverged"] for r in rows if r[ratio_key] == x):
+                bad.append(x)
+        name = f"{by} = {label}" if by else "all points"
+        (line,) = ax.plot(xs, ys, "o-", ms=3, label=name)
+        if bad:
+            ax.plot(bad, [top * 1.1] * len(bad), "x", color=line.get_color())
+    ax.set_xscale("log")
+    ax.set_xlabel(f"{ratio_key} (regressor update period, s)")
+    ax.set_ylabel("Frobenius norm of the error, last window (rad)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title("Error after learning against the update period (x: diverged)", fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def heatmap_figure(path: Path, table: list[dict], x_key: str, y_key: str) -> Path:
+    """Mean last-window error over two grid axes (diverged points excluded, marked x)."""
+    xs = sorted({r[x_key] for r in table}, key=float)
+    ys = sorted({r[y_key] for r in table}, key=float)
+    grid = np.full((len(ys), len(xs)), np.nan)
+    bad = np.zeros_like(grid, dtype=bool)
+    for i, y in enumerate(ys):
+        for j, x in enumerate(xs):
+            rows = [r for r in table if r[x_key] == x and r[y_key] == y]
+            vals = [r["frobenius"][-1] for r in rows if not r["diverged"]]
+            grid[i, j] = np.mean(vals) if vals else np.nan
+            bad[i, j] = any(r["diverged"] for r in rows)
+    fig, ax = plt.subplots(figsize=(1.0 + 0.6 * len(xs), 1.2 + 0.5 * len(ys)))
+    im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
+    ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs], fontsize=7, rotation=45)
+    ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys], fontsize=7)
+    for i, j in zip(*np.nonzero(bad), strict=True):
+        ax.text(j, i, "x", ha="center", va="center", color="red")
+    ax.set_xlabel(x_key)
+    ax.set_ylabel(y_key)
+    fig.colorbar(im, ax=ax, label="last-window Frobenius (rad)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)

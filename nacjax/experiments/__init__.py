@@ -1,0 +1,37 @@
+"""The paper's scenarios as configs: ``pendulum-friction``, ``baxter-exp1``, ``baxter-exp2``.
+
+from nacjax import experiments
+metrics = experiments.run_experiment("baxter-exp2", "results/baxter-exp2")
+cfg = experiments.get_config("baxter-exp2", {"payload_kg": 1.0})
+"""
+
+from nacjax.experiments.common import ConfigError, parse_set, with_overrides
+from nacjax.experiments.paper import (
+    DEVIATIONS,
+    SCENARIOS,
+    BaxterExp1,
+    BaxterExp2,
+    PendulumFriction,
+)
+from nacjax.experiments.program import batch_inputs, group_by_static, program, run_configs
+from nacjax.experiments.run import get_config, run_experiment, run_two_systems
+from nacjax.experiments.scenario import Scenario
+
+__all__ = [
+    "DEVIATIONS",
+    "SCENARIOS",
+    "BaxterExp1",
+    "BaxterExp2",
+    "ConfigError",
+    "PendulumFriction",
+    "Scenario",
+    "batch_inputs",
+    "get_config",
+    "group_by_static",
+    "parse_set",
+    "program",
+    "run_configs",
+    "run_experiment",
+    "run_two_systems",
+    "with_overrides",
+]

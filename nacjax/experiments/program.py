@@ -1,0 +1,73 @@
+"""From a scenario config to one compiled program and its batched inputs.
+
+:func:`program` builds (and caches, per static key) the jitted, vmapped rollout
+of a scenario; :func:`batch_inputs` turns a list of configs that share the static
+key into stacked traced inputs. One call of the program runs all of them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import jax
+
+from nacjax import _xla
+from nacjax.experiments.common import ConfigError, stack_trees, static_key
+from nacjax.online_rollout import make_learning_rollout
+from nacjax.rollout import make_rollout
+
+
+def group_by_static(configs: list) -> dict[tuple, list[int]]:
+    """Indices of ``configs`` grouped by their static key (one program per group)."""
+    groups: dict[tuple, list[int]] = {}
+    for i, c in enumerate(configs):
+        groups.setdefault(static_key(c, type(c).TRACED), []).append(i)
+    return groups
+
+
+@functools.lru_cache(maxsize=16)
+def _program(key: tuple, cls, log: str):
+    config = cls(**dict(key))  # traced fields take their defaults: only statics matter
+    plant = config.make_plant()
+    controller = config.make_controller(plant)
+    if config.learning:
+        online = dataclasses.replace(config.online(), log=log, metric_stride=config.metric_stride())
+        run = make_learning_rollout(plant, controller, config.loop(), online, batched=True)
+        return plant, controller, _xla.jit(run)
+    if log != "full":
+        raise ConfigError(f"{config.name}: only learning scenarios have a block log")
+    one = make_rollout(plant, controller, config.loop())
+
+    def run(inputs, schedule):
+        del schedule
+        carry, logs = one(inputs)
+        return carry, logs, None
+
+    return plant, controller, _xla.jit(jax.vmap(run))
+
+
+def program(config, log: str = "full"):
+    """``(plant, controller, fn)``; ``fn(batched_inputs, batched_schedule)`` -> ``(carry, logs, updates)``.
+
+    ``log='blocks'`` (learning scenarios): per-block error sums instead of the
+    per-tick log (see :class:`nacjax.online_rollout.BlockLog`).
+    """
+    return _program(static_key(config, type(config).TRACED), type(config), log)
+
+
+def batch_inputs(configs: list):
+    """Stacked ``(RolloutInputs, OnlineSchedule)`` of configs that share one program."""
+    if len(group_by_static(configs)) != 1:
+        raise ConfigError("batch_inputs needs configs with the same static fields")
+    plant, _, _ = program(configs[0])
+    pairs = [c.traced_inputs(plant) for c in configs]
+    return stack_trees([p[0] for p in pairs]), stack_trees([p[1] for p in pairs])
+
+
+def run_configs(configs: list):
+    """Run configs sharing a program as one batch: ``(plant, carry, logs, updates)``."""
+    plant, _, fn = program(configs[0])
+    inputs, schedule = batch_inputs(configs)
+    carry, logs, updates = fn(inputs, schedule)
+    return plant, carry, logs, updates

@@ -1,0 +1,250 @@
+"""``nacjax experiment NAME``: run a paper scenario, write its results.
+
+Writes to ``results/NAME/`` (or ``--out``): ``config.json`` (every field, the
+deviations from the paper and why), ``metrics.json`` (every number of the
+tables), ``table.md`` and PNG figures. Files are written atomically, so an
+interrupted run leaves the previous results or none, never half a file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from nacjax.experiments.common import (
+    config_dict,
+    diverged,
+    index_tree,
+    with_overrides,
+    write_atomic,
+    write_json,
+)
+from nacjax.experiments.paper import DEVIATIONS, SCENARIOS
+from nacjax.experiments.program import run_configs
+from nacjax.metrics import per_joint_norms, window_frobenius
+
+
+def get_config(name: str, overrides: dict | None = None):
+    if name not in SCENARIOS:
+        raise ValueError(f"unknown scenario {name!r}; choose from {', '.join(SCENARIOS)}")
+    return with_overrides(SCENARIOS[name](), overrides or {})
+
+
+def _say(progress, msg):
+    if progress:
+        print(msg, flush=True)
+
+
+def _timed_run(configs, progress, label):
+    t0 = time.perf_counter()
+    _say(progress, f"{label}: compiling and running {len(configs)} rollout(s) …")
+    plant, carry, logs, updates = run_configs(configs)
+    jax.block_until_ready(logs)
+    _say(progress, f"{label}: done in {time.perf_counter() - t0:.1f} s")
+    return plant, logs, updates, time.perf_counter() - t0
+
+
+def _update_rows(updates, i, control_hz):
+    if updates is None:
+        return []
+    u = jax.tree_util.tree_map(np.asarray, index_tree(updates, i))
+    rows = []
+    for j in np.flatnonzero(u["due"]):
+        rows.append(
+            {
+                "start_s": float(u["tick"][j]) / control_hz,
+                "mse_before": float(u["mse_before"][j]),
+                "mse_after": float(u["mse_after"][j]),
+                "accepted": bool(u["accepted"][j]),
+                "samples": int(u["samples"][j]),
+            }
+        )
+    return rows
+
+
+def _improvement(a, b):
+    return [
+        float(100.0 * (x - y) / x) if x > 0 else float("nan") for x, y in zip(a, b, strict=True)
+    ]
+
+
+def _fmt(xs, p=4):
+    return " | ".join(f"{x:.{p}f}" for x in xs)
+
+
+def run_two_systems(config, progress=True):
+    """Systems I (``online_learning``) and II (not) of ``config``, in one batch."""
+    configs = [
+        dataclasses.replace(config, online_learning=True),
+        dataclasses.replace(config, online_learning=False),
+    ]
+    plant, logs, updates, wall = _timed_run(configs, progress, config.name)
+    t = np.asarray(logs.t[0])
+    e = np.asarray(logs.e)
+    ts, _ = config.samples(t, e[0])
+    es = [config.samples(t, e[i])[1] for i in range(2)]
+    windows = config.windows()
+    systems = {}
+    for i, label in enumerate(("I", "II")):
+        sel = [(ts >= a) & (ts < b) for a, b in windows]
+        systems[label] = {
+            "frobenius": window_frobenius(ts, es[i], windows),
+            "mean_abs": [float(np.mean(np.abs(es[i][m]))) if m.any() else 0.0 for m in sel],
+            "max_abs": [float(np.max(np.abs(es[i][m]))) if m.any() else 0.0 for m in sel],
+            "diverged": diverged(es[i], config.divergence_bound),
+            "a_norm_end": float(np.asarray(logs.a_norm)[i, -1]),
+            "updates": _update_rows(updates, i, config.control_hz),
+        }
+    return plant, t, e, windows, systems, wall
+
+
+def _pendulum_friction(config, out: Path, progress):
+    from nacjax.plotting import error_figure
+
+    plant, t, e, windows, systems, wall = run_two_systems(config, progress)
+    metrics = {"windows": windows, "systems": systems, "wall_s": wall}
+    lines = [
+        f"# {config.name}",
+        "",
+        "Mean absolute tracking error (rad) per window, systems I (online learning) and II (none):",
+        "",
+        "| system | " + " | ".join(f"[{a:g},{b:g}] s" for a, b in windows) + " |",
+        "|---|" + "---|" * len(windows),
+    ]
+    for s in ("I", "II"):
+        lines.append(f"| {s} | {_fmt(systems[s]['mean_abs'])} |")
+    lines += ["", "Frobenius norm per window (rad):", ""]
+    for s in ("I", "II"):
+        lines.append(f"| {s} | {_fmt(systems[s]['frobenius'], 3)} |")
+    error_figure(
+        out / "tracking_error.png",
+        t,
+        {"I: online learning": e[0], "II: no online learning": e[1]},
+        list(plant.joint_names),
+        "Pendulum: absolute tracking error (t < 2 s not shown)",
+        t_min=2.0,
+        events={
+            "friction": config.friction_switch_s,
+            "adapt": config.adapt_on_s,
+            **{
+                f"u{j + 1}": u["start_s"] + config.latency_s
+                for j, u in enumerate(systems["I"]["updates"][:3])
+            },
+        },
+        log_y=True,
+    )
+    return metrics, lines
+
+
+def _baxter_exp2(config, out: Path, progress):
+    from nacjax.plotting import error_figure
+
+    plant, t, e, windows, systems, wall = run_two_systems(config, progress)
+    metrics = {"joints": list(plant.joint_names), "windows": windows, "systems": systems}
+    metrics["wall_s"] = wall
+    lines = [
+        f"# {config.name}",
+        "",
+        "Frobenius norm of the 7-joint tracking error (rad) per window:",
+        "",
+        "| system | " + " | ".join(f"[{a:g},{b:g}] s" for a, b in windows) + " |",
+        "|---|" + "---|" * len(windows),
+    ]
+    for s in ("I", "II"):
+        lines.append(f"| {s} | {_fmt(systems[s]['frobenius'], 3)} |")
+    error_figure(
+        out / "tracking_error.png",
+        t,
+        {"I: online learning": e[0], "II: no online learning": e[1]},
+        list(plant.joint_names),
+        "Baxter, 0.6 kg payload: absolute tracking error",
+        events={"payload": config.payload_s, "adapt": config.adapt_on_s},
+    )
+    return metrics, lines
+
+
+def _baxter_exp1(config, out: Path, progress):
+    from nacjax.plotting import tracking_figure
+
+    runs = {}
+    for kind in ("pd", "adaptive"):
+        c = dataclasses.replace(config, controller=kind)
+        plant, logs, _, wall = _timed_run([c], progress, f"{config.name} {kind}")
+        runs[kind] = (logs, wall)
+    t = np.asarray(runs["pd"][0].t[0])
+    controllers = {}
+    for kind, (logs, wall) in runs.items():
+        ts, es = config.samples(t, np.asarray(logs.e[0]))
+        controllers[kind] = {
+            **per_joint_norms(es),
+            "diverged": diverged(es, config.divergence_bound),
+            "wall_s": wall,
+        }
+    imp = {
+        k: _improvement(controllers["pd"][k], controllers["adaptive"][k]) for k in ("l2", "linf")
+    }
+    metrics = {
+        "joints": list(plant.joint_names),
+        "controllers": controllers,
+        "improvement_percent": imp,
+        "samples": int(len(ts)),
+    }
+    lines = [
+        f"# {config.name}",
+        "",
+        f"Tracking error per joint over {len(ts)} samples at {config.metric_hz:g} Hz (rad):",
+        "",
+        "| joint | PD ℓ2 | PD ℓ∞ | adaptive ℓ2 | adaptive ℓ∞ | ℓ2 improvement % | ℓ∞ improvement % |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for j, name in enumerate(plant.joint_names):
+        p, a = controllers["pd"], controllers["adaptive"]
+        lines.append(
+            f"| {name} | {p['l2'][j]:.4f} | {p['linf'][j]:.4f} | {a['l2'][j]:.4f} | "
+            f"{a['linf'][j]:.4f} | {imp['l2'][j]:.1f} | {imp['linf'][j]:.1f} |"
+        )
+    lines.append(f"| mean | | | | | {np.nanmean(imp['l2']):.1f} | {np.nanmean(imp['linf']):.1f} |")
+    logs_pd, logs_ad = runs["pd"][0], runs["adaptive"][0]
+    tracking_figure(
+        out / "tracking.png",
+        t,
+        np.asarray(logs_pd.q_d[0]),
+        {"PD": np.asarray(logs_pd.q[0]), "adaptive": np.asarray(logs_ad.q[0])},
+        [0, 2, 4],
+        list(plant.joint_names),
+        "Baxter: unseen sinusoid, PD baseline against the adaptive controller",
+    )
+    return metrics, lines
+
+
+RUNNERS = {
+    "pendulum-friction": _pendulum_friction,
+    "baxter-exp1": _baxter_exp1,
+    "baxter-exp2": _baxter_exp2,
+}
+
+
+def run_experiment(name: str, out: str | Path | None = None, overrides=None, progress=True):
+    """Run scenario ``name`` (with field ``overrides``) and write its results to ``out``."""
+    config = get_config(name, overrides)
+    out = Path(out) if out is not None else Path("results") / name
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(
+        out / "config.json",
+        {
+            "scenario": name,
+            "config": config_dict(config),
+            "deviations_from_paper": DEVIATIONS[name],
+            "jax": jax.__version__,
+            "device": str(jax.devices()[0].device_kind),
+            "date": time.strftime("%Y-%m-%d"),
+        },
+    )
+    metrics, lines = RUNNERS[name](config, out, progress)
+    write_json(out / "metrics.json", metrics)
+    write_atomic(out / "table.md", "\n".join(lines) + "\n")
+    return metrics

@@ -1,0 +1,129 @@
+"""The paper's scenarios: config checks, and short runs of each end to end.
+
+The short runs keep each scenario's event structure, compressed in time, so
+the files, the table shapes and the schedule are checked without the full
+horizons (those run in ``nacjax experiment``; results under ``results/``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from nacjax import experiments as ex
+from nacjax.cli import main as cli_main
+
+SHORT_PENDULUM = {
+    "duration_s": 6.0,
+    "friction_switch_s": 1.0,
+    "adapt_on_s": 2.0,
+    "collect_on_s": 2.0,
+    "first_update_s": 3.0,
+    "slow_period_s": 1.0,
+    "latency_s": 0.5,
+    "buffer_s": 1.0,
+    "update_steps": 20,
+}
+
+SHORT_EXP2 = {
+    "duration_s": 2.5,
+    "window_s": 0.5,
+    "payload_s": 0.5,
+    "adapt_on_s": 1.0,
+    "collect_on_s": 1.0,
+    "first_update_s": 1.5,
+    "slow_period_s": 0.5,
+    "buffer_s": 0.5,
+    "update_steps": 10,
+}
+
+
+@pytest.mark.parametrize(
+    "name,overrides,match",
+    [
+        ("baxter-exp2", {"bogus": 1}, "unknown field"),
+        ("baxter-exp2", {"P": -1.0}, "P must be finite and > 0"),
+        ("baxter-exp2", {"lam": "[1, 2]"}, "lam needs 1 or 7 values"),
+        ("baxter-exp2", {"collect_on_s": 80.0}, "events out of order"),
+        ("baxter-exp2", {"slow_period_s": 0.3}, "multiple of block_s"),
+        ("pendulum-friction", {"static_after": 0.1}, "static_after must be >= coulomb_after"),
+        ("pendulum-friction", {"update_steps": "many"}, "cannot read"),
+    ],
+)
+def test_bad_config_is_refused_with_the_field_named(name, overrides, match):
+    with pytest.raises(ex.ConfigError, match=match):
+        cfg = ex.get_config(name, overrides)
+        if name == "baxter-exp2":
+            cfg.gains(7)
+
+
+def test_unknown_scenario_and_bad_set_give_one_line_errors(capsys, tmp_path):
+    with pytest.raises(SystemExit):
+        cli_main(["experiment", "nope"])
+    assert "invalid choice" in capsys.readouterr().err
+    assert cli_main(["experiment", "baxter-exp2", "--out", str(tmp_path), "--set", "P"]) == 2
+    assert "--set needs NAME=VALUE" in capsys.readouterr().err
+
+
+def test_paper_defaults_are_the_papers_where_not_listed_as_deviations():
+    c = ex.BaxterExp2()
+    assert c.lam == (3.0, 6.0, 3.0, 20.0, 10.0, 10.0, 10.0)
+    assert c.ks == (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01)
+    assert (c.k1, c.k2, c.payload_kg, c.payload_s, c.adapt_on_s) == (0.2, 0.1, 0.6, 25.0, 50.0)
+    assert (c.first_update_s, c.slow_period_s, c.duration_s) == (75.0, 25.0, 125.0)
+    assert {"control_hz", "k", "P"} <= set(ex.DEVIATIONS["baxter-exp2"])
+    p = ex.PendulumFriction()
+    assert (p.friction_switch_s, p.adapt_on_s, p.first_update_s, p.slow_period_s) == (
+        5.0,
+        15.0,
+        21.0,
+        6.0,
+    )
+    assert p.first_update_s + p.latency_s == 21.5
+
+
+def test_pendulum_friction_short_run(tmp_path):
+    m = ex.run_experiment("pendulum-friction", tmp_path, SHORT_PENDULUM, progress=False)
+    for f in ("config.json", "metrics.json", "table.md", "tracking_error.png"):
+        assert (tmp_path / f).stat().st_size > 0
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert saved["windows"] == m["windows"]
+    sys1, sys2 = saved["systems"]["I"], saved["systems"]["II"]
+    # updates start at 3, 4, 5 s (none at the final block), none for system II
+    assert [u["start_s"] for u in sys1["updates"]] == [3.0, 4.0, 5.0]
+    assert sys2["updates"] == []
+    # both systems are the same rollout until the first update takes effect (3.5 s)
+    n_same = sum(1 for a, b in m["windows"] if b <= 3.0)
+    assert sys1["frobenius"][:n_same] == sys2["frobenius"][:n_same]
+    assert not sys1["diverged"] and not sys2["diverged"]
+    cfg = json.loads((tmp_path / "config.json").read_text())
+    assert cfg["config"]["duration_s"] == 6.0 and "gains" in cfg["deviations_from_paper"]
+
+
+def test_baxter_exp2_short_run_has_the_issue_shape(tmp_path):
+    m = ex.run_experiment("baxter-exp2", tmp_path, SHORT_EXP2, progress=False)
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert saved["windows"] == [[0.0, 0.5], [0.5, 1.0], [1.0, 1.5], [1.5, 2.0], [2.0, 2.5]]
+    for s in ("I", "II"):
+        f = saved["systems"][s]["frobenius"]
+        assert len(f) == 5 and all(math.isfinite(x) and x > 0 for x in f)
+    assert saved["systems"]["I"]["frobenius"][:3] == saved["systems"]["II"]["frobenius"][:3]
+    assert [u["start_s"] for u in m["systems"]["I"]["updates"]] == [1.5, 2.0]
+    assert (tmp_path / "tracking_error.png").stat().st_size > 0
+
+
+def test_baxter_exp1_short_run_through_the_cli(tmp_path, capsys):
+    rc = cli_main(
+        ["experiment", "baxter-exp1", "--out", str(tmp_path), "--quiet", "--set", "duration_s=0.5"]
+    )
+    assert rc == 0
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert len(m["joints"]) == 7
+    for c in ("pd", "adaptive"):
+        assert len(m["controllers"][c]["l2"]) == 7 and len(m["controllers"][c]["linf"]) == 7
+        assert np.all(np.isfinite(m["controllers"][c]["l2"]))
+    assert m["samples"] == 50  # 0.5 s at the 100 Hz metric rate
+    assert "ℓ2 improvement" in capsys.readouterr().out
