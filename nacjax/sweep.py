@@ -1,0 +1,419 @@
+"""Sweeps: a grid over a scenario's fields, as few compiled programs as possible.
+
+    nacjax sweep --scenario baxter-exp2 --grid grid.json --out results/sweep-exp2
+
+``grid.json`` maps config field names to lists of values; the grid is their
+product. Every traced field (update period, payload, gains, seeds, …) is a batch
+axis of one program: the grid points are stacked and run under ``vmap`` in
+chunks of ``--chunk`` points, each chunk's batch axis sharded over every local
+device (a 1-D ``jax.sharding.Mesh``, ``NamedSharding``). Points that differ in a
+static field (horizon, buffer size, update steps) form separate groups, one
+program each; ``summary.json`` counts them.
+
+Several hosts: start the same command on each with ``--distributed`` (and
+``--coordinator``, ``--num-processes``, ``--process-id`` unless the cluster sets
+them); process ``p`` runs every ``P``-th chunk on its own devices and process 0
+gathers the rows and writes the results.
+
+Nothing is lost on interruption: each finished chunk is written atomically
+under ``DIR/chunks/``; ``--resume`` reruns only the missing ones (the grid and
+base config must be the ones the directory was started with), and a lock file
+refuses a second sweep into the same directory.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import dataclasses
+import hashlib
+import io
+import itertools
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from nacjax.experiments.common import (
+    ConfigError,
+    config_dict,
+    field_names,
+    with_overrides,
+    write_atomic,
+    write_json,
+)
+from nacjax.experiments.paper import SCENARIOS
+from nacjax.experiments.program import batch_inputs, group_by_static, program
+
+RATIO_FIELD = "slow_period_s"
+
+
+class SweepError(ValueError):
+    """Bad grid, or an output directory that holds another sweep."""
+
+
+# ---- the grid ---------------------------------------------------------------------
+def load_grid(grid, scenario: str) -> dict[str, list]:
+    """A grid from a JSON path or dict, checked against the scenario's fields."""
+    if scenario not in SCENARIOS:
+        raise SweepError(f"unknown scenario {scenario!r}; choose from {', '.join(SCENARIOS)}")
+    cls = SCENARIOS[scenario]
+    if not cls.learning:
+        raise SweepError(
+            f"{scenario} has no online learning to sweep; use baxter-exp2 or pendulum-friction"
+        )
+    if not isinstance(grid, dict):
+        try:
+            grid = json.loads(Path(grid).read_text())
+        except FileNotFoundError:
+            raise SweepError(f"grid file {grid} not found") from None
+        except json.JSONDecodeError as err:
+            raise SweepError(f"grid file {grid} is not valid JSON: {err}") from None
+    if not isinstance(grid, dict) or not grid:
+        raise SweepError("the grid must be a JSON object mapping field names to lists")
+    names = field_names(cls)
+    out = {}
+    for k, v in grid.items():
+        if k not in names:
+            raise SweepError(
+                f"grid field {k!r} is not a field of {scenario}; known: {', '.join(names)}"
+            )
+        vals = v if isinstance(v, list) else [v]
+        if not vals:
+            raise SweepError(f"grid field {k!r} has no values")
+        out[k] = vals
+    return out
+
+
+def grid_points(grid: dict[str, list]) -> list[dict]:
+    keys = list(grid)
+    return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*grid.values())]
+
+
+def point_config(base, point: dict):
+    """The config of one grid point. When the update period varies and the first
+    update time is not itself swept, the first update follows the period
+    (``collect_on_s + slow_period_s``), as in the paper's schedule."""
+    cfg = with_overrides(base, point)
+    if RATIO_FIELD in point and "first_update_s" not in point:
+        cfg = dataclasses.replace(cfg, first_update_s=cfg.collect_on_s + cfg.slow_period_s)
+    return cfg
+
+
+# ---- running ----------------------------------------------------------------------
+def _mesh():
+    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+    devices = np.array(jax.local_devices())
+    mesh = Mesh(devices, ("batch",))
+    return len(devices), NamedSharding(mesh, PartitionSpec("batch"))
+
+
+def _run_chunk(configs, sharding, windows):
+    """Window metrics of a chunk of configs that share one program."""
+    plant, _, fn = program(configs[0], log="blocks")
+    inputs, schedule = batch_inputs(configs)
+    inputs, schedule = jax.device_put((inputs, schedule), sharding)
+    _, blocks, updates = fn(inputs, schedule)
+    blocks = jax.tree_util.tree_map(np.asarray, blocks)
+    updates = jax.tree_util.tree_map(np.asarray, updates)
+    base = configs[0]
+    block_s = base.block_s
+    n_blocks = blocks.e_sq.shape[1]
+    t_end = (np.arange(n_blocks) + 1) * block_s
+    rows = []
+    for i, cfg in enumerate(configs):
+        frob = []
+        for a, b in windows:
+            sel = (t_end > a + 1e-9) & (t_end <= b + 1e-9)
+            frob.append(float(np.sqrt(np.sum(blocks.e_sq[i, sel]))))
+        finite = bool(np.all(blocks.finite[i]))
+        e_max = float(np.max(blocks.e_abs_max[i]))
+        due = updates["due"][i]
+        rows.append(
+            {
+                "frobenius": frob,
+                "max_abs_error": e_max,
+                "a_norm_end": float(blocks.a_norm[i, -1]),
+                "n_updates": int(due.sum()),
+                "n_accepted": int((updates["accepted"][i] & due).sum()),
+                "diverged": (not finite)
+                or (not math.isfinite(e_max))
+                or e_max > cfg.divergence_bound,
+            }
+        )
+    return rows
+
+
+def _chunks(indices, size):
+    return [indices[i : i + size] for i in range(0, len(indices), size)]
+
+
+@contextlib.contextmanager
+def _lock(out: Path):
+    lock = out / ".lock"
+    try:
+        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        raise SweepError(
+            f"{out} is in use by another sweep (remove {lock} if that sweep is no longer running)"
+        ) from None
+    try:
+        os.write(fd, str(os.getpid()).encode())
+        os.close(fd)
+        yield
+    finally:
+        lock.unlink(missing_ok=True)
+
+
+def _fingerprint(scenario, base, grid, chunk) -> str:
+    blob = json.dumps(
+        {"scenario": scenario, "base": config_dict(base), "grid": grid, "chunk": chunk},
+        sort_keys=True,
+        default=str,
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _distributed_setup(args: dict | None):
+    if not args:
+        return 0, 1
+    with contextlib.suppress(AttributeError, ValueError):
+        jax.config.update("jax_cpu_collectives_implementation", "gloo")
+    kw = {k: v for k, v in args.items() if v is not None}
+    if not jax.distributed.is_initialized():
+        jax.distributed.initialize(**kw)
+    return jax.process_index(), jax.process_count()
+
+
+def _gather_rows(rows_by_chunk: dict[int, list], n_chunks: int, pid: int, nproc: int):
+    """Every process's chunk rows, on every process (rows travel as JSON bytes)."""
+    if nproc == 1:
+        return rows_by_chunk
+    from jax.experimental import multihost_utils
+
+    blob = json.dumps({str(k): v for k, v in rows_by_chunk.items()}).encode()
+    size = multihost_utils.process_allgather(np.asarray([len(blob)], np.int64))
+    buf = np.zeros(int(size.max()), np.uint8)
+    buf[: len(blob)] = np.frombuffer(blob, np.uint8)
+    allb = multihost_utils.process_allgather(buf)
+    merged = {}
+    for p in range(nproc):
+        part = bytes(allb[p][: int(size[p][0])]).decode()
+        merged.update({int(k): v for k, v in json.loads(part).items()})
+    return merged
+
+
+def run_sweep(
+    scenario: str,
+    grid,
+    out,
+    chunk: int = 64,
+    base_overrides: dict | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    distributed: dict | None = None,
+    heatmap: tuple[str, str] | None = None,
+) -> dict:
+    """Run the sweep and write ``results.csv``, ``results.json``, ``summary.json`` and figures."""
+    t0 = time.perf_counter()
+    grid = load_grid(grid, scenario)
+    if not (isinstance(chunk, int) and chunk >= 1):
+        raise SweepError(f"chunk must be an integer >= 1, got {chunk!r}")
+    base = with_overrides(SCENARIOS[scenario](), base_overrides or {})
+    points = grid_points(grid)
+    try:
+        configs = [point_config(base, p) for p in points]
+    except ConfigError as err:
+        raise SweepError(f"a grid point is not a valid config: {err}") from None
+    pid, nproc = _distributed_setup(distributed)
+    # checkpoint restores are collective under jax.distributed: every process loads
+    # every network of the grid here, in the same order, before splitting the work
+    for cfg in {c.network: c for c in configs}.values():
+        cfg.network_and_params()
+    n_dev, sharding = _mesh()
+    size = int(math.ceil(chunk / n_dev) * n_dev)  # every device gets the same share
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    fp = _fingerprint(scenario, base, grid, size)
+    chunk_dir = out / "chunks"
+    with _lock(out) if pid == 0 else contextlib.nullcontext():
+        manifest = out / "sweep.json"
+        if pid == 0:
+            if manifest.exists():
+                old = json.loads(manifest.read_text())
+                if old.get("fingerprint") != fp:
+                    raise SweepError(
+                        f"{out} holds results of a different sweep; choose another --out"
+                    )
+                if not resume:
+                    raise SweepError(f"{out} already holds this sweep; add --resume to finish it")
+            elif chunk_dir.exists() and any(chunk_dir.iterdir()):
+                raise SweepError(f"{out}/chunks has files of an unknown sweep")
+            write_json(
+                manifest,
+                {
+                    "fingerprint": fp,
+                    "scenario": scenario,
+                    "grid": grid,
+                    "base": config_dict(base),
+                    "chunk": size,
+                },
+            )
+        chunk_dir.mkdir(exist_ok=True)
+        groups = group_by_static(configs)
+        windows = base.windows()  # the base's windows for every point: one set of columns
+        plan = []  # (chunk id, indices)
+        for idx in groups.values():
+            for c in _chunks(idx, size):
+                plan.append((len(plan), c))
+        mine = [(cid, idx) for cid, idx in plan if cid % nproc == pid]
+        done: dict[int, list] = {}
+        ran = 0
+        bar = _progress(len(mine), progress and pid == 0)
+        for cid, idx in mine:
+            path = chunk_dir / f"chunk-{cid:05d}.json"
+            if path.exists():
+                try:
+                    saved = json.loads(path.read_text())
+                    if saved.get("fingerprint") == fp and saved.get("indices") == idx:
+                        done[cid] = saved["rows"]
+                        bar.update(1)
+                        continue
+                except (json.JSONDecodeError, KeyError):
+                    pass  # a damaged chunk file is recomputed
+            padded = idx + [idx[-1]] * (size - len(idx))
+            rows = _run_chunk([configs[i] for i in padded], sharding, windows)[: len(idx)]
+            write_json(path, {"fingerprint": fp, "indices": idx, "rows": rows})
+            done[cid] = rows
+            ran += 1
+            bar.update(1)
+        bar.close()
+        done = _gather_rows(done, len(plan), pid, nproc)
+        if pid != 0:
+            return {}
+        rows = [None] * len(points)
+        for cid, idx in plan:
+            for i, r in zip(idx, done[cid], strict=True):
+                rows[i] = r
+        summary = _write_results(
+            out, scenario, base, grid, points, configs, rows, len(groups), time.perf_counter() - t0
+        )
+        summary.update(
+            {"chunks_run": ran, "chunk_size": size, "devices": n_dev, "processes": nproc}
+        )
+        write_json(out / "summary.json", summary)
+        _figures(out, grid, points, rows, heatmap)
+        return summary
+
+
+class _NoBar:
+    def update(self, n):
+        pass
+
+    def close(self):
+        pass
+
+
+def _progress(total, on):
+    if not on:
+        return _NoBar()
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc="sweep chunks", unit="chunk")
+
+
+# ---- results ----------------------------------------------------------------------
+def _write_results(out, scenario, base, grid, points, configs, rows, n_groups, wall):
+    windows = base.windows()
+    wnames = [f"frob_{a:g}_{b:g}" for a, b in windows]
+    keys = list(grid)
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(
+        [
+            *keys,
+            "ratio",
+            *wnames,
+            "max_abs_error",
+            "a_norm_end",
+            "n_updates",
+            "n_accepted",
+            "diverged",
+        ]
+    )
+    table = []
+    for p, c, r in zip(points, configs, rows, strict=True):
+        ratio = c.slow_period_s * c.control_hz
+        w.writerow(
+            [
+                *(p[k] for k in keys),
+                f"{ratio:g}",
+                *(f"{x:.6g}" for x in r["frobenius"]),
+                f"{r['max_abs_error']:.6g}",
+                f"{r['a_norm_end']:.6g}",
+                r["n_updates"],
+                r["n_accepted"],
+                int(r["diverged"]),
+            ]
+        )
+        table.append({**p, "ratio": ratio, **r})
+    write_atomic(out / "results.csv", buf.getvalue())
+    write_json(out / "results.json", {"windows": windows, "rows": table})
+    ok = [t for t in table if not t["diverged"]]
+    best = min(ok, key=lambda t: t["frobenius"][-1]) if ok else None
+    summary = {
+        "scenario": scenario,
+        "n_points": len(points),
+        "n_compilations": n_groups,
+        "n_diverged": sum(t["diverged"] for t in table),
+        "wall_s": wall,
+        "windows": windows,
+        "best": {k: v for k, v in best.items() if k in (*grid, "ratio", "frobenius")}
+        if best
+        else {},
+        "device": jax.devices()[0].device_kind,
+        "date": time.strftime("%Y-%m-%d"),
+    }
+    if "payload_kg" in grid and RATIO_FIELD in grid:
+        summary["best_ratio_per_payload"] = _best_per(table, "payload_kg")
+    return summary
+
+
+def _mean_last(table, by: str, key: str = RATIO_FIELD):
+    """``{by value: {ratio value: (mean last-window error, diverged count)}}`` over the other axes."""
+    acc: dict = {}
+    for t in table:
+        d = acc.setdefault(t[by], {}).setdefault(t[key], [])
+        d.append(math.inf if t["diverged"] else t["frobenius"][-1])
+    return acc
+
+
+def _best_per(table, by: str):
+    out = {}
+    for v, per in _mean_last(table, by).items():
+        means = {k: float(np.mean(x)) for k, x in per.items()}
+        kbest = min(means, key=means.get)
+        out[str(v)] = {RATIO_FIELD: kbest, "mean_last_window_frobenius": means[kbest]}
+    return out
+
+
+def _figures(out, grid, points, rows, heatmap):
+    from nacjax.plotting import heatmap_figure, ratio_figure
+
+    table = [{**p, **r} for p, r in zip(points, rows, strict=True)]
+    if RATIO_FIELD in grid:
+        by = "payload_kg" if "payload_kg" in grid else None
+        ratio_figure(out / "error_vs_ratio.png", table, RATIO_FIELD, by)
+    axes = heatmap or _default_heatmap(grid)
+    if axes:
+        heatmap_figure(out / f"heatmap_{axes[0]}_{axes[1]}.png", table, *axes)
+
+
+def _default_heatmap(grid):
+    multi = [k for k, v in grid.items() if len(v) > 1]
+    return tuple(multi[:2]) if len(multi) >= 2 else None
