@@ -17,15 +17,29 @@ nacjax turns the emitters off for every program on the CPU:
 
 Set ``NACJAX_CPU_FUSION_EMITTERS=1`` to keep the emitters (for benchmarking the
 difference). ``tests/test_xla_canary.py`` fails loudly if the fix stops working.
+jaxlib 0.11 no longer knows the flag (XLA aborts on an unknown flag in
+``XLA_FLAGS``), so from that version on nothing is set.
 """
 
 from __future__ import annotations
 
 import functools
+import importlib.metadata
 import os
 
 FLAG = "xla_cpu_use_fusion_emitters"
-ENABLED = os.environ.get("NACJAX_CPU_FUSION_EMITTERS", "0") != "1"
+
+
+def _flag_known() -> bool:
+    """Whether the installed jaxlib still has the flag (it was retired in 0.11)."""
+    try:
+        major, minor = (int(x) for x in importlib.metadata.version("jaxlib").split(".")[:2])
+    except (importlib.metadata.PackageNotFoundError, ValueError):
+        return False
+    return (major, minor) < (0, 11)
+
+
+ENABLED = os.environ.get("NACJAX_CPU_FUSION_EMITTERS", "0") != "1" and _flag_known()
 COMPILER_OPTIONS = {FLAG: False} if ENABLED else {}
 
 

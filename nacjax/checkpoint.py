@@ -39,8 +39,11 @@ def _ocp():
 
 
 def _abstract(tree):
+    # restored onto this process's first device, also under jax.distributed (where
+    # orbax's default placement would span every process's devices)
+    local = jax.sharding.SingleDeviceSharding(jax.local_devices()[0])
     return jax.tree_util.tree_map(
-        lambda x: jax.ShapeDtypeStruct(np.shape(x), np.asarray(x).dtype), tree
+        lambda x: jax.ShapeDtypeStruct(np.shape(x), np.asarray(x).dtype, sharding=local), tree
     )
 
 

@@ -16,6 +16,7 @@ import math
 import warnings
 from pathlib import Path
 
+import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
@@ -170,7 +171,8 @@ def load_plant(
     rng = np.where(m.jnt_limited[:, None].astype(bool), m.jnt_range, [-np.inf, np.inf])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        mx = mjx.put_model(m)
+        # on this process's first device (under jax.distributed, not process 0's)
+        mx = mjx.put_model(m, device=jax.local_devices()[0])
     return Plant(
         model=mx,
         stiffness=jnp.asarray(m.actuator_gainprm[:, 0], dtype=jnp.float32),
