@@ -1,0 +1,499 @@
+"""``nacjax bench``: throughput, latency and scaling on whatever device JAX finds.
+
+The workload is ``baxter-exp2`` with its events compressed fivefold
+(:data:`SHORT_EXP2`: a 25 s rollout whose payload, adaptation, collection and
+two slow updates keep the paper's order), so a row costs seconds, not minutes.
+Every timing: compile apart (``lower().compile()``), a warm-up call, then the
+median of ``repeats`` calls with ``block_until_ready``. Baselines run in the same
+process on the same machine's CPU (see :mod:`nacjax.bench.baselines`).
+
+Writes ``<out>/<date>-<device>-bench.json``, ``.md`` and ``-throughput.png``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from nacjax.experiments import get_config, program
+from nacjax.experiments.program import batch_inputs
+
+SHORT_EXP2 = {
+    "duration_s": 25.0,
+    "payload_s": 5.0,
+    "adapt_on_s": 10.0,
+    "collect_on_s": 10.0,
+    "first_update_s": 15.0,
+    "slow_period_s": 5.0,
+    "buffer_s": 5.0,
+    "window_s": 5.0,
+}
+
+
+def device_name() -> str:
+    d = jax.devices()[0]
+    if d.platform == "cpu":
+        return f"cpu-{os.cpu_count()}core"
+    return d.device_kind.replace(" ", "-")
+
+
+def timed(fn, *args, repeats=3):
+    """``(compile_s, median_s, spread_s)`` of a jitted ``fn`` on ``args``."""
+    t = time.perf_counter()
+    compiled = fn.lower(*args).compile()
+    compile_s = time.perf_counter() - t
+    jax.block_until_ready(compiled(*args))
+    runs = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        jax.block_until_ready(compiled(*args))
+        runs.append(time.perf_counter() - t)
+    return compile_s, float(np.median(runs)), float(np.max(runs) - np.min(runs)), compiled
+
+
+def _config(kind: str, overrides: dict | None = None):
+    """The benchmark workload: ``'learning'`` (adaptive + slow updates), ``'adaptive'``
+    (no updates: system II), ``'pd'`` (the exp1 program with the PD controller)."""
+    ov = {**SHORT_EXP2, **(overrides or {})}
+    if kind == "pd":
+        ov = {k: v for k, v in ov.items() if k in ("duration_s",)}
+        return get_config("baxter-exp1", {**ov, "controller": "pd"})
+    cfg = get_config("baxter-exp2", ov)
+    return dataclasses.replace(cfg, online_learning=(kind == "learning"))
+
+
+def rollout_row(kind: str, batch: int, repeats: int, overrides=None) -> dict:
+    cfg = _config(kind, overrides)
+    log = "blocks" if cfg.learning else "full"
+    plant, _, fn = program(cfg, log=log)
+    inputs, schedule = batch_inputs([cfg] * batch)
+    c, r, spread, _ = timed(fn, inputs, schedule, repeats=repeats)
+    steps = batch * cfg.n_ticks * plant.n_substeps
+    return {
+        "workload": kind,
+        "batch": batch,
+        "sim_s": cfg.duration_s,
+        "control_hz": cfg.control_hz,
+        "compile_s": round(c, 2),
+        "run_s": r,
+        "spread_s": spread,
+        "env_steps_per_s": steps / r,
+        "sim_s_per_wall_s": batch * cfg.duration_s / r,
+    }
+
+
+def baseline_rows(batch_threaded: int, seconds: float) -> list[dict]:
+    from nacjax.bench.baselines import run_baseline
+
+    cfg = _config(
+        "learning", {"duration_s": seconds} if seconds != SHORT_EXP2["duration_s"] else None
+    )
+    plant, controller, _ = program(cfg, log="blocks")
+    net, params = cfg.network_and_params()
+    rows = []
+    warm = dataclasses.replace(  # a 1 s run with one update: compiles the update
+        cfg, duration_s=1.0, collect_on_s=0.0, adapt_on_s=0.0, first_update_s=0.5, slow_period_s=0.5
+    )
+    for kind, batch in (("sequential", 1), ("threaded", batch_threaded)):
+        run_baseline(warm, plant, net, params, batch, kind)  # warm-up: jit of the slow update
+        wall, _ = run_baseline(cfg, plant, net, params, batch, kind)
+        steps = batch * cfg.n_ticks * plant.n_substeps
+        rows.append(
+            {
+                "workload": f"mujoco-c+numpy-{kind}",
+                "batch": batch,
+                "threads": 1 if kind == "sequential" else os.cpu_count(),
+                "sim_s": cfg.duration_s,
+                "run_s": wall,
+                "env_steps_per_s": steps / wall,
+                "sim_s_per_wall_s": batch * cfg.duration_s / wall,
+            }
+        )
+    return rows
+
+
+def slow_update_row(repeats: int) -> dict:
+    """One slow update on a full 2500-sample buffer (the paper's 25 s at 100 Hz)."""
+    from nacjax.learning.online import buffer_init, buffer_push, slow_update
+
+    cfg = get_config("baxter-exp2")
+    net, params = cfg.network_and_params()
+    online = cfg.online()
+    rng = np.random.default_rng(0)
+    buf = buffer_init(online.buffer_capacity, 7)
+    n = online.buffer_capacity
+    buf = buf.replace(
+        theta_m=jnp.asarray(rng.normal(size=(n, 7)) * 0.3, jnp.float32),
+        q=jnp.asarray(rng.normal(size=(n, 7)) * 0.3, jnp.float32),
+        qd=jnp.asarray(rng.normal(size=(n, 7)) * 0.3, jnp.float32),
+        count=jnp.int32(n),
+    )
+    del buffer_push
+    fn = jax.jit(lambda reg, a, b, k: slow_update(net, online.update, reg, a, b, 0.01, k))
+    c, r, spread, _ = timed(
+        fn, params.regressor, params.a, buf, jax.random.PRNGKey(0), repeats=repeats
+    )
+    return {
+        "what": "slow update, 2500-sample buffer",
+        "steps": online.update.steps,
+        "batch_size": online.update.batch_size,
+        "compile_s": round(c, 2),
+        "run_s": r,
+        "spread_s": spread,
+    }
+
+
+def training_epoch_row() -> dict:
+    """Offline training time per epoch on a data set of the paper's size (30 × 2500)."""
+    from nacjax.learning import Dataset, TrainConfig, train
+    from nacjax.networks import NetworkConfig, RegressorNetwork
+
+    rng = np.random.default_rng(0)
+    n_traj, T, n = 30, 2500, 7
+    t = np.arange(T) * 0.01
+    q = 0.3 * np.sin(2 * np.pi * rng.uniform(0.05, 0.3, (n_traj, 1, n)) * t[None, :, None])
+    ds = Dataset(
+        theta_m=(q * 1.05).astype(np.float32),
+        q=q.astype(np.float32),
+        qd=np.gradient(q, 0.01, axis=1).astype(np.float32),
+        qdd=np.gradient(np.gradient(q, 0.01, axis=1), 0.01, axis=1).astype(np.float32),
+        dt=0.01,
+        config={"synthetic": True},
+    )
+    rows = {}
+    for epochs in (1, 3):
+        t0 = time.perf_counter()
+        train(
+            RegressorNetwork(NetworkConfig(n_joints=n)),
+            ds,
+            TrainConfig(epochs=epochs),
+            progress=False,
+        )
+        rows[epochs] = time.perf_counter() - t0
+    return {
+        "what": "offline training, 30 x 2500 samples, Baxter network",
+        "s_per_epoch": (rows[3] - rows[1]) / 2,
+        "first_epoch_with_compile_s": rows[1],
+    }
+
+
+def floor_row() -> dict:
+    """FLOPs and bytes of one Baxter env-step from XLA's cost analysis: one ``mjx.step``
+    plus one controller step (network, adaptation, saturation) spread over the
+    tick's physics substeps. Loop-free functions, so the counts are per call."""
+    from nacjax._mjx import mjx
+    from nacjax.plants import reset
+
+    cfg = _config("adaptive")
+    plant, controller, _ = program(cfg, log="blocks")
+    inputs, _ = batch_inputs([cfg])
+    one = jax.tree_util.tree_map(lambda x: x[0], inputs)
+    data = reset(plant, one.q0).data
+    ctrl_state = controller.init(one.net.a, one.q0)
+    ref = one.reference(jnp.float32(0.0))
+
+    def cost(fn, *args):
+        c = jax.jit(fn).lower(*args).compile().cost_analysis()
+        c = c[0] if isinstance(c, list) else c
+        return float(c.get("flops", float("nan"))), float(c.get("bytes accessed", float("nan")))
+
+    f_phys, b_phys = cost(lambda d: mjx.step(plant.model, d), data)
+    f_ctrl, b_ctrl = cost(
+        lambda st, q, qd: controller.step(one.gains, one.net.regressor, st, q, qd, ref, True)[0],
+        ctrl_state,
+        one.q0,
+        jnp.zeros_like(one.q0),
+    )
+    n = plant.n_substeps
+    return {
+        "flops_per_env_step": f_phys + f_ctrl / n,
+        "bytes_per_env_step": b_phys + b_ctrl / n,
+        "physics_flops": f_phys,
+        "controller_flops_per_tick": f_ctrl,
+        "note": "one mjx.step + one controller step / substeps, XLA cost analysis of one rollout; "
+        "bytes are XLA's bytes accessed, an upper bound on the traffic a fused batch needs",
+    }
+
+
+def ceilings() -> dict:
+    """Measured ceilings: a large float32 matmul (FLOP/s) and a copy (bytes/s)."""
+    n = 4096 if jax.devices()[0].platform != "cpu" else 1024
+    a = jnp.ones((n, n), jnp.float32)
+    mm = jax.jit(lambda x: x @ x)
+    _, r, _, _ = timed(mm, a, repeats=5)
+    big = jnp.ones((64 * 2**20,), jnp.float32)
+    cp = jax.jit(lambda x: x * 1.0001)
+    _, rc, _, _ = timed(cp, big, repeats=5)
+    return {"matmul_flops_per_s": 2 * n**3 / r, "copy_bytes_per_s": 2 * big.size * 4 / rc}
+
+
+def scaling_rows(repeats: int, on_gpu: bool) -> dict:
+    out = {"horizon": [], "network_width": [], "joints": []}
+    b = 256 if on_gpu else 4
+    for d in (5.0, 10.0, 25.0):
+        ov = {"duration_s": d} if d != 25.0 else {}
+        if d < 25.0:
+            ov.update(
+                {
+                    "payload_s": d / 5,
+                    "adapt_on_s": 2 * d / 5,
+                    "collect_on_s": 2 * d / 5,
+                    "first_update_s": 3 * d / 5,
+                    "slow_period_s": d / 5,
+                    "buffer_s": d / 5,
+                    "window_s": d / 5,
+                }
+            )
+        r = rollout_row("learning", b, repeats, ov)
+        out["horizon"].append(
+            {"sim_s": d, "batch": b, "run_s": r["run_s"], "compile_s": r["compile_s"]}
+        )
+    for kind, name in (("pendulum", "pendulum (1 joint)"), ("baxter", "baxter (7 joints)")):
+        cfg = (
+            get_config(
+                "pendulum-friction",
+                {
+                    "duration_s": 5.0,
+                    "friction_switch_s": 1.0,
+                    "adapt_on_s": 1.0,
+                    "collect_on_s": 1.0,
+                    "first_update_s": 2.0,
+                    "slow_period_s": 1.0,
+                    "buffer_s": 1.0,
+                },
+            )
+            if kind == "pendulum"
+            else _config(
+                "learning",
+                {
+                    "duration_s": 5.0,
+                    "payload_s": 1.0,
+                    "adapt_on_s": 1.0,
+                    "collect_on_s": 1.0,
+                    "first_update_s": 2.0,
+                    "slow_period_s": 1.0,
+                    "buffer_s": 1.0,
+                    "window_s": 1.0,
+                },
+            )
+        )
+        plant, _, fn = program(cfg, log="blocks")
+        inputs, schedule = batch_inputs([cfg] * b)
+        c, r, _, _ = timed(fn, inputs, schedule, repeats=repeats)
+        out["joints"].append(
+            {
+                "plant": name,
+                "batch": b,
+                "sim_s": 5.0,
+                "control_hz": cfg.control_hz,
+                "run_s": r,
+                "compile_s": round(c, 2),
+                "ticks_per_s": b * cfg.n_ticks / r,
+            }
+        )
+    return out
+
+
+def _sections(batches, repeats, baseline_batch, quick, on_gpu):
+    """``(name, thunk)`` in priority order: a run cut short keeps the first ones."""
+    out = [("rollouts", lambda: [_safe_row("learning", b, repeats) for b in batches])]
+    base_s = 5.0 if quick else SHORT_EXP2["duration_s"]
+    out.append(("baselines", lambda: baseline_rows(baseline_batch, base_s)))
+    out.append(("slow_update", lambda: slow_update_row(repeats)))
+    out.append(("floor", floor_row))
+    out.append(("ceilings", ceilings))
+    others = batches[-1:] if quick else batches[:: max(1, len(batches) // 2)]
+    out.append(
+        (
+            "rollouts_other",
+            lambda: [_safe_row(k, b, repeats) for k in ("adaptive", "pd") for b in others],
+        )
+    )
+    out.append(("training", training_epoch_row))
+    if not quick:
+        out.append(("scaling", lambda: scaling_rows(repeats, on_gpu)))
+    return out
+
+
+def _safe_row(kind, b, repeats):
+    try:
+        row = rollout_row(kind, b, repeats)
+    except Exception as err:  # out of memory at the largest batches
+        row = {"workload": kind, "batch": b, "error": str(err).splitlines()[0][:200]}
+    print(json.dumps(row), flush=True)
+    return row
+
+
+def _derived(result):
+    ok = [r for r in result.get("rollouts", []) if r.get("workload") == "learning" and "run_s" in r]
+    if not ok or not result.get("baselines"):
+        return
+    best = max(ok, key=lambda r: r["env_steps_per_s"])
+    base = {r["workload"]: r for r in result["baselines"]}
+    result["ratios"] = {
+        f"nacjax learning @{best['batch']} / {k}": best["env_steps_per_s"] / v["env_steps_per_s"]
+        for k, v in base.items()
+    }
+    one = next((r for r in ok if r["batch"] == 1), None)
+    if one:
+        seq = base["mujoco-c+numpy-sequential"]
+        result["ratios"]["one rollout: nacjax time / sequential time"] = (
+            seq["env_steps_per_s"] / one["env_steps_per_s"]
+        )
+    if "floor" in result and "ceilings" in result:
+        f, c = result["floor"], result["ceilings"]
+        f["achieved_flops_fraction"] = (
+            f["flops_per_env_step"] * best["env_steps_per_s"] / c["matmul_flops_per_s"]
+        )
+        f["achieved_bytes_fraction"] = (
+            f["bytes_per_env_step"] * best["env_steps_per_s"] / c["copy_bytes_per_s"]
+        )
+
+
+def run_bench(
+    out: Path,
+    batches=None,
+    repeats: int = 3,
+    baseline_batch: int | None = None,
+    quick: bool = False,
+) -> dict:
+    """Run every section, rewriting the result files after each (a run cut short keeps
+    what it measured)."""
+    on_gpu = jax.devices()[0].platform != "cpu"
+    if batches is None:
+        batches = [1, 16, 256, 4096, 16384] if on_gpu else [1, 16]
+    result = {
+        "date": dt.date.today().isoformat(),
+        "device": device_name(),
+        "backend": jax.default_backend(),
+        "jax": jax.__version__,
+        "python": platform.python_version(),
+        "cpu_count": os.cpu_count(),
+        "workload": {"scenario": "baxter-exp2", "overrides": SHORT_EXP2},
+        "command": "nacjax bench"
+        + (" --quick" if quick else "")
+        + f" --batches {' '.join(map(str, batches))} --repeats {repeats}",
+        "rollouts": [],
+        "baselines": [],
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    stem = out / f"{result['date']}-{result['device']}-bench"
+    for name, thunk in _sections(
+        batches, repeats, baseline_batch or os.cpu_count() * 4, quick, on_gpu
+    ):
+        t0 = time.perf_counter()
+        try:
+            value = thunk()
+        except Exception as err:  # one failing section leaves the others' numbers
+            result.setdefault("errors", {})[name] = f"{type(err).__name__}: {err}"[:300]
+            print(f"[bench] {name} failed: {err}", flush=True)
+            continue
+        if name == "rollouts_other":
+            result["rollouts"] += value
+        else:
+            result[name] = value
+        result.setdefault("section_wall_s", {})[name] = time.perf_counter() - t0
+        _derived(result)
+        stem.with_suffix(".json").write_text(json.dumps(result, indent=1))
+        stem.with_suffix(".md").write_text(markdown(result))
+        print(f"[bench] {name} done in {time.perf_counter() - t0:.0f} s", flush=True)
+    _plot(stem.with_name(stem.name + "-throughput.png"), result)
+    return result
+
+
+def markdown(r: dict) -> str:
+    lines = [
+        f"# nacjax bench — {r['device']} — {r['date']}",
+        "",
+        f"jax {r['jax']}, {r['cpu_count']} CPU cores. Workload: baxter-exp2, events ×1/5 "
+        "(25 s rollouts, payload, adaptation, two slow updates), 500 Hz control, 1 kHz physics.",
+        "",
+        "| workload | batch | compile s | run s | env-steps/s | sim-s / wall-s |",
+        "|---|---|---|---|---|---|",
+    ]
+    for x in r["rollouts"] + r["baselines"]:
+        if "run_s" not in x:
+            lines.append(f"| {x['workload']} | {x['batch']} | | {x.get('error', '')} | | |")
+            continue
+        lines.append(
+            f"| {x['workload']} | {x['batch']} | {x.get('compile_s', '')} | {x['run_s']:.3f} | "
+            f"{x['env_steps_per_s']:.3g} | {x['sim_s_per_wall_s']:.3g} |"
+        )
+    if "ratios" in r:
+        lines += ["", "Ratios:", ""] + [f"- {k}: {v:.3g}" for k, v in r["ratios"].items()]
+    lines.append("")
+    if "slow_update" in r:
+        su = r["slow_update"]
+        lines.append(
+            f"Slow update (2500 samples, {su['steps']} Adam steps of {su['batch_size']}): "
+            f"{su['run_s'] * 1e3:.1f} ms (compile {su['compile_s']} s)"
+        )
+    if "training" in r:
+        lines.append(
+            f"Offline training: {r['training']['s_per_epoch']:.2f} s per epoch (30 × 2500 samples)"
+        )
+    if "achieved_flops_fraction" in r.get("floor", {}):
+        fl, ce = r["floor"], r["ceilings"]
+        lines.append(
+            f"Floor: {fl['flops_per_env_step']:.3g} FLOP and {fl['bytes_per_env_step']:.3g} bytes "
+            f"per env-step (XLA cost analysis); ceilings {ce['matmul_flops_per_s']:.3g} FLOP/s "
+            f"(matmul), {ce['copy_bytes_per_s']:.3g} B/s (copy); achieved "
+            f"{fl['achieved_flops_fraction']:.2%} of the FLOP ceiling, "
+            f"{fl['achieved_bytes_fraction']:.2%} of the bandwidth"
+        )
+    if "scaling" in r:
+        lines += ["", "| horizon (sim s) | batch | run s |", "|---|---|---|"]
+        lines += [
+            f"| {x['sim_s']} | {x['batch']} | {x['run_s']:.3f} |" for x in r["scaling"]["horizon"]
+        ]
+        lines += ["", "| plant | batch | control ticks/s |", "|---|---|---|"]
+        lines += [
+            f"| {x['plant']} | {x['batch']} | {x['ticks_per_s']:.3g} |"
+            for x in r["scaling"]["joints"]
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def _plot(path: Path, r: dict):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for kind in ("learning", "adaptive", "pd"):
+        rows = [x for x in r["rollouts"] if x["workload"] == kind and "run_s" in x]
+        if rows:
+            ax.plot(
+                [x["batch"] for x in rows],
+                [x["env_steps_per_s"] for x in rows],
+                "o-",
+                label=f"nacjax {kind}",
+            )
+    for x in r["baselines"]:
+        ax.axhline(
+            x["env_steps_per_s"],
+            ls="--",
+            lw=0.8,
+            label=f"{x['workload']} (batch {x['batch']})",
+            color="gray" if "sequential" in x["workload"] else "k",
+        )
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("batch (rollouts)")
+    ax.set_ylabel("env-steps/s (physics steps)")
+    ax.set_title(f"Throughput, {r['device']}", fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
