@@ -119,7 +119,8 @@ class Log:
     All at the start of the tick, time ``t`` (s): ``q``, ``qd`` (true joint state),
     ``q_d`` (reference), ``theta_m`` (the command sent for this tick), ``e = q − q_d``,
     ``s = ė + Λe`` (true, without sensor noise), ``a_norm`` (``‖â‖``), ``V`` (Lyapunov
-    value, NaN where undefined), ``saturated`` (a limit bit this tick), ``adapting``.
+    value, NaN where undefined), ``saturated`` (a limit bit this tick), ``adapting``,
+    ``fault`` (the controller's fault bits this tick, ``controllers.FAULT_BITS``; 0 = none).
     """
 
     t: jnp.ndarray
@@ -133,6 +134,7 @@ class Log:
     V: jnp.ndarray
     saturated: jnp.ndarray
     adapting: jnp.ndarray
+    fault: jnp.ndarray
 
 
 def initial_carry(plant: Plant, controller: Controller, inputs: RolloutInputs) -> Carry:
@@ -191,6 +193,7 @@ def make_tick(plant: Plant, controller: Controller, config: LoopConfig):
             V=V,
             saturated=jnp.any(info.saturated),
             adapting=active,
+            fault=info.fault,
         )
         return Carry(plant=pstate, ctrl=ctrl, key=key), log, (meas, theta_m)
 

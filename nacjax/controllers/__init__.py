@@ -11,6 +11,7 @@ from nacjax.controllers.neural_adaptive import (
 from nacjax.controllers.pd import PDGains, pd_command, pd_gains
 from nacjax.controllers.saturation import CommandLimits, limits_from_plant, no_limits, saturate
 from nacjax.controllers.step import (
+    FAULT_BITS,
     Controller,
     ControllerState,
     Gains,
@@ -20,6 +21,7 @@ from nacjax.controllers.step import (
 )
 
 __all__ = [
+    "FAULT_BITS",
     "SWITCHING",
     "AdaptiveGains",
     "CommandLimits",

@@ -10,6 +10,13 @@ its ``step`` is what a real-time loop calls every tick::
 Order inside a step: the command from the controller law, saturation to the
 position and rate limits, then one Euler step of the adaptation law (``â`` used
 by the next tick), only where ``adapt`` is true.
+
+Faults never reach the plant. A non-finite measurement or reference, or a
+non-finite command (e.g. from non-finite weights), makes the step hold the last
+good command (clipped to the position limits) and leave ``â`` and the law's state
+as they were; a non-finite ``â`` update is likewise not applied. Each is a bit of
+``StepInfo.fault`` (:data:`FAULT_BITS`); the next step with good inputs computes a
+command again (rate-limited from the held one).
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, NamedTuple
 
+import jax
 import jax.numpy as jnp
 from flax import struct
 
@@ -32,6 +40,22 @@ from nacjax.controllers.pd import PDGains, pd_command, pd_gains
 from nacjax.controllers.saturation import CommandLimits, no_limits, saturate
 
 KINDS = ("adaptive", "pd")
+# StepInfo.fault bits
+FAULT_MEASUREMENT, FAULT_REFERENCE, FAULT_COMMAND, FAULT_ADAPTATION = 1, 2, 4, 8
+FAULT_BITS = {
+    "measurement": FAULT_MEASUREMENT,
+    "reference": FAULT_REFERENCE,
+    "command": FAULT_COMMAND,
+    "adaptation": FAULT_ADAPTATION,
+}
+
+
+def _all_finite(*xs):
+    return jnp.all(jnp.asarray([jnp.all(jnp.isfinite(x)) for x in xs]))
+
+
+def _tree_where(c, a, b):
+    return jax.tree_util.tree_map(lambda x, y: jnp.where(c, x, y), a, b)
 
 
 @struct.dataclass
@@ -60,11 +84,13 @@ class ControllerState(NamedTuple):
 
 @struct.dataclass
 class StepInfo:
-    """What a step computed: its :class:`Signals`, the saturation flags ``(n,)`` and ``â̇``."""
+    """What a step computed: its :class:`Signals`, the saturation flags ``(n,)``, ``â̇``
+    and ``fault`` (int32, an OR of :data:`FAULT_BITS`; 0 when all was well)."""
 
     signals: Signals
     saturated: jnp.ndarray
     a_dot: jnp.ndarray
+    fault: jnp.ndarray
 
 
 @dataclasses.dataclass(frozen=True)
@@ -128,16 +154,37 @@ class Controller:
                 self.switching,
             )
         limits = no_limits(q.shape[0]) if self.limits is None else self.limits
+        meas_ok = _all_finite(q, qd)
+        ref_ok = _all_finite(ref.q, ref.qd, ref.qdd)
         theta_m, saturated = saturate(limits, cmd, state.last_command)
+        cmd_ok = _all_finite(theta_m)
+        inputs_ok = meas_ok & ref_ok
+        good = inputs_ok & cmd_ok
+        hold = jnp.clip(state.last_command, limits.lower, limits.upper)
+        theta_m = jnp.where(good, theta_m, hold)
+        saturated = jnp.where(good, saturated, True)
         if self.kind == "adaptive":
             law = build_law(self.adaptation, gains.adaptation)
-            a_hat, law_state, a_dot = adapt(
+            a_new, law_new, a_dot = adapt(
                 law, state.adapt_state, state.a_hat, signals, self.dt, adapt_active
             )
+            a_ok = _all_finite(a_new)
+            keep = good & a_ok
+            a_hat = jnp.where(keep, a_new, state.a_hat)
+            law_state = _tree_where(keep, law_new, state.adapt_state)
+            a_dot = jnp.where(keep, a_dot, 0.0)
         else:
+            a_ok = jnp.bool_(True)
             a_hat, law_state, a_dot = state.a_hat, state.adapt_state, jnp.zeros_like(state.a_hat)
+        fault = (
+            jnp.where(meas_ok, 0, FAULT_MEASUREMENT)
+            | jnp.where(ref_ok, 0, FAULT_REFERENCE)
+            | jnp.where(cmd_ok | ~inputs_ok, 0, FAULT_COMMAND)
+            | jnp.where(a_ok | ~good, 0, FAULT_ADAPTATION)
+        ).astype(jnp.int32)
         new_state = ControllerState(a_hat=a_hat, adapt_state=law_state, last_command=theta_m)
-        return theta_m, new_state, StepInfo(signals=signals, saturated=saturated, a_dot=a_dot)
+        info = StepInfo(signals=signals, saturated=saturated, a_dot=a_dot, fault=fault)
+        return theta_m, new_state, info
 
 
 def make_controller(
