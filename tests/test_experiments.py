@@ -127,3 +127,10 @@ def test_baxter_exp1_short_run_through_the_cli(tmp_path, capsys):
         assert np.all(np.isfinite(m["controllers"][c]["l2"]))
     assert m["samples"] == 50  # 0.5 s at the 100 Hz metric rate
     assert "ℓ2 improvement" in capsys.readouterr().out
+
+
+def test_the_same_experiment_twice_is_bit_identical(tmp_path):
+    a = ex.run_experiment("pendulum-friction", tmp_path / "a", SHORT_PENDULUM, progress=False)
+    b = ex.run_experiment("pendulum-friction", tmp_path / "b", SHORT_PENDULUM, progress=False)
+    a.pop("wall_s"), b.pop("wall_s")
+    assert a == b
