@@ -167,3 +167,24 @@ def test_resume_reruns_only_missing_chunks_and_refuses_clashes(single, tmp_path)
     (out / ".lock").write_text("123")
     with pytest.raises(SweepError, match="in use"):
         run_sweep("pendulum-friction", GRID, out, chunk=4, base_overrides=BASE, resume=True)
+
+
+def test_unstable_gain_sets_are_marked_and_spoil_nothing(tmp_path):
+    """A huge adaptation gain (P = 1e6) drives the error past the divergence bound:
+    exactly those rows are marked diverged, and the other rows equal a sweep
+    without them."""
+    base = {**BASE, "divergence_bound": 1.0}
+    mixed = {"P": [0.01, 1e6], "seed": [0, 1]}
+    clean = {"P": [0.01], "seed": [0, 1]}
+    s1 = run_sweep(
+        "pendulum-friction", mixed, tmp_path / "m", chunk=4, base_overrides=base, progress=False
+    )
+    s2 = run_sweep(
+        "pendulum-friction", clean, tmp_path / "c", chunk=4, base_overrides=base, progress=False
+    )
+    rows = _rows(tmp_path / "m")
+    assert [r["diverged"] for r in rows] == [r["P"] == 1e6 for r in rows]
+    assert s1["n_diverged"] == 2 and s2["n_diverged"] == 0
+    stable = [r for r in rows if r["P"] == 0.01]
+    assert stable == _rows(tmp_path / "c")
+    assert s1["best"]["P"] == 0.01
