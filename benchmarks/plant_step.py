@@ -44,27 +44,7 @@ from mujoco import rollout as mj_rollout  # noqa: E402
 import nacjax  # noqa: E402  (XLA:CPU workaround before JAX starts)
 from nacjax import plants  # noqa: E402
 from nacjax._mjx import mjx  # noqa: E402
-
-
-def device_name() -> str:
-    d = jax.devices()[0]
-    if d.platform == "cpu":
-        return f"cpu-{os.cpu_count()}core"
-    return d.device_kind.replace(" ", "-")
-
-
-def timed(fn, *args, repeats=3):
-    """(compile_s, median run_s, spread) of a jitted fn."""
-    t = time.perf_counter()
-    compiled = fn.lower(*args).compile()
-    compile_s = time.perf_counter() - t
-    jax.block_until_ready(compiled(*args))  # warm-up
-    runs = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        jax.block_until_ready(compiled(*args))
-        runs.append(time.perf_counter() - t)
-    return compile_s, float(np.median(runs)), float(np.max(runs) - np.min(runs))
+from nacjax.bench.suite import device_name, timed  # noqa: E402
 
 
 def bench_nacjax(plant, batch, ticks, shape, repeats):
@@ -95,7 +75,7 @@ def bench_nacjax(plant, batch, ticks, shape, repeats):
             return d.qpos
 
     fn = nacjax.jit(jax.vmap(one, in_axes=(0, None, None)))
-    c, r, spread = timed(fn, variation, state, cmd, repeats=repeats)
+    c, r, spread, _ = timed(fn, variation, state, cmd, repeats=repeats)
     steps = batch * ticks * plant.n_substeps
     return {
         "impl": f"nacjax-{shape}",

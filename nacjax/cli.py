@@ -118,6 +118,7 @@ def _bench(args) -> int:
         repeats=args.repeats,
         baseline_batch=args.baseline_batch,
         quick=args.quick,
+        sections=args.sections,
     )
     from nacjax.bench.suite import markdown
 
@@ -229,6 +230,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="threaded baseline batch (default 4 x cores)",
     )
     be.add_argument("--quick", action="store_true", help="5 s baselines, no scaling tables")
+    be.add_argument(
+        "--sections",
+        nargs="+",
+        help="run only these: rollouts baselines slow_update floor ceilings rollouts_other "
+        "training scaling",
+    )
     be.set_defaults(func=_bench)
     return ap
 

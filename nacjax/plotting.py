@@ -11,6 +11,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def error_figure(
     path: Path,
     t,
@@ -47,11 +55,7 @@ def error_figure(
     axes[0, 0].legend(fontsize=8, loc="upper right")
     axes[-1, 0].set_xlabel("time (s)")
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def tracking_figure(
@@ -83,11 +87,7 @@ def tracking_figure(
             ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def ratio_figure(path: Path, table: list[dict], ratio_key: str, by: str | None) -> Path:
@@ -116,11 +116,7 @@ def ratio_figure(path: Path, table: list[dict], ratio_key: str, by: str | None) 
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     ax.set_title("Error after learning against the update period (x: diverged)", fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def heatmap_figure(path: Path, table: list[dict], x_key: str, y_key: str) -> Path:
@@ -144,8 +140,4 @@ def heatmap_figure(path: Path, table: list[dict], x_key: str, y_key: str) -> Pat
     ax.set_xlabel(x_key)
     ax.set_ylabel(y_key)
     fig.colorbar(im, ax=ax, label="last-window Frobenius (rad)")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)

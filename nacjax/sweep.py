@@ -190,7 +190,7 @@ def _distributed_setup(args: dict | None):
     return jax.process_index(), jax.process_count()
 
 
-def _gather_rows(rows_by_chunk: dict[int, list], n_chunks: int, pid: int, nproc: int):
+def _gather_rows(rows_by_chunk: dict[int, list], pid: int, nproc: int):
     """Every process's chunk rows, on every process (rows travel as JSON bytes)."""
     if nproc == 1:
         return rows_by_chunk
@@ -293,7 +293,7 @@ def run_sweep(
             ran += 1
             bar.update(1)
         bar.close()
-        done = _gather_rows(done, len(plan), pid, nproc)
+        done = _gather_rows(done, pid, nproc)
         if pid != 0:
             return {}
         rows = [None] * len(points)

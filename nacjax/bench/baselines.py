@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
+from nacjax.controllers import Reference
 from nacjax.learning.online import Buffer, slow_update
 
 
@@ -79,9 +80,23 @@ class NumpyController:
         return cmd.astype(np.float32), e
 
 
-def _reference_np(ref, t):
-    r = ref(jnp.float32(t))
-    return jax.tree_util.tree_map(lambda x: np.asarray(x, np.float32), r)
+def _numpy_reference(ref):
+    """The sinusoid reference as a NumPy function of time (float32), as a user's loop has it:
+    evaluating the JAX one op by op would add ~0.2 ms of dispatch per tick."""
+    amp, freq, phase, offset = (
+        np.asarray(x, np.float32) for x in (ref.amplitude, ref.frequency, ref.phase, ref.offset)
+    )
+    w = np.float32(2 * np.pi) * freq
+
+    def at(t):
+        arg = w * np.float32(t) + phase
+        return Reference(
+            q=offset + np.sum(amp * np.sin(arg), axis=-1),
+            qd=np.sum(amp * w * np.cos(arg), axis=-1),
+            qdd=-np.sum(amp * w * w * np.sin(arg), axis=-1),
+        )
+
+    return at
 
 
 def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: int | None = None):
@@ -91,6 +106,7 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
     n_ticks = cfg.n_ticks
     dt = 1.0 / cfg.control_hz
     ref = cfg.reference(plant)
+    ref_at = _numpy_reference(ref)
     ctrl = NumpyController(cfg, plant, params, batch)
     q0 = np.asarray(cfg.initial_position(plant, ref), np.float64)
     online = cfg.online()
@@ -102,11 +118,8 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
     key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), 1)
     regs = None
     pay_body = plant.payload_body
-    if kind == "sequential":
-        datas = [mujoco.MjData(m)]
-    else:
-        nthread = nthread or os.cpu_count()
-        datas = [mujoco.MjData(m) for _ in range(nthread)]
+    if kind != "sequential":  # one MjData per rollout thread
+        datas = [mujoco.MjData(m) for _ in range(nthread or os.cpu_count())]
     d = mujoco.MjData(m)
     d.qpos[:] = q0
     d.ctrl[:] = q0
@@ -129,7 +142,7 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
             m.body_inertia[pay_body] = 0.4 * cfg.payload_kg * float(r) ** 2
         q = state[:, 1 : 1 + m.nq].astype(np.float32)
         qd = state[:, 1 + m.nq : 1 + m.nq + m.nv].astype(np.float32)
-        r_t = _reference_np(ref, t)
+        r_t = ref_at(t)
         cmd, e = ctrl(q, qd, r_t, last, adapt=t >= cfg.adapt_on_s)
         errs[:, k] = e
         if k >= collect_tick and (k - collect_tick) % stride == 0:

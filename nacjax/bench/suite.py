@@ -123,7 +123,7 @@ def baseline_rows(batch_threaded: int, seconds: float) -> list[dict]:
 
 def slow_update_row(repeats: int) -> dict:
     """One slow update on a full 2500-sample buffer (the paper's 25 s at 100 Hz)."""
-    from nacjax.learning.online import buffer_init, buffer_push, slow_update
+    from nacjax.learning.online import buffer_init, slow_update
 
     cfg = get_config("baxter-exp2")
     net, params = cfg.network_and_params()
@@ -137,7 +137,6 @@ def slow_update_row(repeats: int) -> dict:
         qd=jnp.asarray(rng.normal(size=(n, 7)) * 0.3, jnp.float32),
         count=jnp.int32(n),
     )
-    del buffer_push
     fn = jax.jit(lambda reg, a, b, k: slow_update(net, online.update, reg, a, b, 0.01, k))
     c, r, spread, _ = timed(
         fn, params.regressor, params.a, buf, jax.random.PRNGKey(0), repeats=repeats
@@ -237,7 +236,7 @@ def ceilings() -> dict:
 
 
 def scaling_rows(repeats: int, on_gpu: bool) -> dict:
-    out = {"horizon": [], "network_width": [], "joints": []}
+    out = {"horizon": [], "joints": []}
     b = 256 if on_gpu else 4
     for d in (5.0, 10.0, 25.0):
         ov = {"duration_s": d} if d != 25.0 else {}
@@ -365,8 +364,9 @@ def run_bench(
     repeats: int = 3,
     baseline_batch: int | None = None,
     quick: bool = False,
+    sections: list[str] | None = None,
 ) -> dict:
-    """Run every section, rewriting the result files after each (a run cut short keeps
+    """Run every section (or only ``sections``), rewriting the result files after each (a run cut short keeps
     what it measured)."""
     on_gpu = jax.devices()[0].platform != "cpu"
     if batches is None:
@@ -381,7 +381,9 @@ def run_bench(
         "workload": {"scenario": "baxter-exp2", "overrides": SHORT_EXP2},
         "command": "nacjax bench"
         + (" --quick" if quick else "")
-        + f" --batches {' '.join(map(str, batches))} --repeats {repeats}",
+        + f" --batches {' '.join(map(str, batches))} --repeats {repeats}"
+        + (f" --baseline-batch {baseline_batch}" if baseline_batch else "")
+        + (f" --sections {' '.join(sections)}" if sections else ""),
         "rollouts": [],
         "baselines": [],
     }
@@ -390,6 +392,8 @@ def run_bench(
     for name, thunk in _sections(
         batches, repeats, baseline_batch or os.cpu_count() * 4, quick, on_gpu
     ):
+        if sections and name not in sections:
+            continue
         t0 = time.perf_counter()
         try:
             value = thunk()

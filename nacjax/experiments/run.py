@@ -76,6 +76,17 @@ def _fmt(xs, p=4):
     return " | ".join(f"{x:.{p}f}" for x in xs)
 
 
+def _window_table(title: str, windows, systems, key: str, digits: int) -> list[str]:
+    """A Markdown table of ``systems[s][key]`` per window for systems I and II."""
+    lines = [
+        title,
+        "",
+        "| system | " + " | ".join(f"[{a:g},{b:g}] s" for a, b in windows) + " |",
+        "|---|" + "---|" * len(windows),
+    ]
+    return lines + [f"| {s} | {_fmt(systems[s][key], digits)} |" for s in ("I", "II")]
+
+
 def run_two_systems(config, progress=True):
     """Systems I (``online_learning``) and II (not) of ``config``, in one batch."""
     configs = [
@@ -107,19 +118,17 @@ def _pendulum_friction(config, out: Path, progress):
 
     plant, t, e, windows, systems, wall = run_two_systems(config, progress)
     metrics = {"windows": windows, "systems": systems, "wall_s": wall}
-    lines = [
-        f"# {config.name}",
-        "",
+    lines = [f"# {config.name}", ""]
+    lines += _window_table(
         "Mean absolute tracking error (rad) per window, systems I (online learning) and II (none):",
-        "",
-        "| system | " + " | ".join(f"[{a:g},{b:g}] s" for a, b in windows) + " |",
-        "|---|" + "---|" * len(windows),
-    ]
-    for s in ("I", "II"):
-        lines.append(f"| {s} | {_fmt(systems[s]['mean_abs'])} |")
-    lines += ["", "Frobenius norm per window (rad):", ""]
-    for s in ("I", "II"):
-        lines.append(f"| {s} | {_fmt(systems[s]['frobenius'], 3)} |")
+        windows,
+        systems,
+        "mean_abs",
+        4,
+    )
+    lines += [""] + _window_table(
+        "Frobenius norm per window (rad):", windows, systems, "frobenius", 3
+    )
     error_figure(
         out / "tracking_error.png",
         t,
@@ -146,16 +155,14 @@ def _baxter_exp2(config, out: Path, progress):
     plant, t, e, windows, systems, wall = run_two_systems(config, progress)
     metrics = {"joints": list(plant.joint_names), "windows": windows, "systems": systems}
     metrics["wall_s"] = wall
-    lines = [
-        f"# {config.name}",
-        "",
+    lines = [f"# {config.name}", ""]
+    lines += _window_table(
         "Frobenius norm of the 7-joint tracking error (rad) per window:",
-        "",
-        "| system | " + " | ".join(f"[{a:g},{b:g}] s" for a, b in windows) + " |",
-        "|---|" + "---|" * len(windows),
-    ]
-    for s in ("I", "II"):
-        lines.append(f"| {s} | {_fmt(systems[s]['frobenius'], 3)} |")
+        windows,
+        systems,
+        "frobenius",
+        3,
+    )
     error_figure(
         out / "tracking_error.png",
         t,

@@ -11,7 +11,6 @@ import dataclasses
 import math
 from typing import ClassVar
 
-import jax.numpy as jnp
 import numpy as np
 
 from nacjax import controllers, plants
@@ -242,11 +241,3 @@ class Scenario:
         """The log's ``(t, e)`` at the metric rate (every ``metric_stride``-th tick)."""
         k = self.metric_stride()
         return np.asarray(t)[::k], np.asarray(e, dtype=np.float64)[::k]
-
-
-def as_tuple(v) -> tuple[float, ...]:
-    return tuple(float(x) for x in np.atleast_1d(np.asarray(v, dtype=float)))
-
-
-def jnp_f32(x):
-    return jnp.asarray(x, jnp.float32)
