@@ -124,6 +124,26 @@ def test_randomize_gives_batched_variations(baxter):
     assert float(jnp.std(batched.payload_mass)) > 0
 
 
+def test_payload_schedule_changes_the_mass_at_each_event(baxter):
+    """A schedule of three payloads: none before the first, then each from its time on."""
+    times, masses = [1.0, 2.5, 4.0], [0.6, 0.0, 1.2]
+    v = plants.nominal(baxter, payload_mass=masses, payload_time=times)
+
+    def expected(t):  # piecewise constant, written out
+        return 0.0 if t < 1.0 else 0.6 if t < 2.5 else 0.0 if t < 4.0 else 1.2
+
+    ts = np.array([0.0, 0.999, 1.0, 2.0, 2.5, 3.9, 4.0, 100.0], np.float32)
+    got = jax.vmap(lambda t: plants.model_at(baxter, v, t).body_mass[baxter.payload_body])(ts)
+    np.testing.assert_allclose(np.asarray(got), [expected(t) for t in ts], rtol=1e-6)
+    # a one-event schedule is the scalar form
+    one = plants.nominal(baxter, payload_mass=[0.6], payload_time=[1.0])
+    scalar = plants.nominal(baxter, payload_mass=0.6, payload_time=1.0)
+    for t in ts:
+        assert float(plants.payload_at(one, t)) == float(plants.payload_at(scalar, t))
+    batched, _ = plants.randomize(baxter, jax.random.PRNGKey(1), 4, base=v)
+    assert batched.payload_mass.shape == (4, 3) and plants.batch_size(batched) == 4
+
+
 def test_sensor_noise(baxter):
     v = plants.nominal(baxter, noise_std_q=0.01, noise_std_qd=0.1)
     s = plants.reset(baxter)
@@ -139,6 +159,9 @@ def test_sensor_noise(baxter):
     "kwargs, match",
     [
         ({"payload_mass": -0.5}, "payload_mass must be >= 0"),
+        ({"payload_mass": [0.5, 1.0], "payload_time": [1.0]}, "of the same length"),
+        ({"payload_mass": [0.5, 1.0], "payload_time": [2.0, 1.0]}, "strictly increasing"),
+        ({"payload_mass": [0.5, -1.0], "payload_time": [1.0, 2.0]}, "payload_mass must be >= 0"),
         ({"stiffness_scale": -1.0}, "stiffness_scale must be finite and > 0"),
         ({"stiffness_scale": np.ones(3)}, r"stiffness_scale must be a scalar or have shape \(7,\)"),
         ({"noise_std_q": -1}, "noise_std_q must be >= 0"),

@@ -18,7 +18,14 @@ from nacjax.plants.model import (
     pendulum,
 )
 from nacjax.plants.step import Measurement, PlantState, model_at, observe, reset, rollout, step
-from nacjax.plants.variation import Variation, batch_size, nominal, randomize, stack
+from nacjax.plants.variation import (
+    Variation,
+    batch_size,
+    nominal,
+    payload_at,
+    randomize,
+    stack,
+)
 
 __all__ = [
     "FrictionParams",
@@ -38,6 +45,7 @@ __all__ = [
     "no_friction",
     "nominal",
     "observe",
+    "payload_at",
     "pendulum",
     "randomize",
     "reset",

@@ -22,7 +22,7 @@ from flax import struct
 from nacjax._mjx import mjx
 from nacjax.plants.friction import friction_torque, select
 from nacjax.plants.model import Plant
-from nacjax.plants.variation import Variation
+from nacjax.plants.variation import Variation, payload_at
 
 
 @struct.dataclass
@@ -76,7 +76,7 @@ def model_at(plant: Plant, variation: Variation, t) -> mjx.Model:
         "actuator_biasprm": m.actuator_biasprm.at[:, 1].set(-kp),
     }
     if plant.payload_body >= 0:
-        mass = jnp.where(t >= variation.payload_time, variation.payload_mass, 0.0)
+        mass = payload_at(variation, t)
         inertia = 0.4 * mass * jnp.square(plant.payload_radius)  # solid sphere
         fields["body_mass"] = m.body_mass.at[plant.payload_body].set(mass)
         fields["body_inertia"] = m.body_inertia.at[plant.payload_body].set(jnp.full(3, inertia))

@@ -27,8 +27,9 @@ class Variation:
     """Variations of one rollout (add a leading axis to every leaf for a batch).
 
     Attributes:
-      payload_mass: payload at the end effector from ``payload_time`` on, kg (>= 0).
-      payload_time: time the payload attaches, s.
+      payload_mass: payload at the end effector from ``payload_time`` on, kg (>= 0);
+        a scalar, or ``(K,)`` for a schedule: mass ``k`` from ``payload_time[k]`` on.
+      payload_time: time the payload attaches, s (``(K,)``, increasing, for a schedule).
       friction_before: friction until ``friction_switch_time``.
       friction_after: friction from ``friction_switch_time`` on.
       friction_switch_time: s.
@@ -59,10 +60,39 @@ def _scalar(name: str, value, minimum: float = -math.inf, strict: bool = False) 
     return jnp.float32(v)
 
 
+def _payload(mass, time) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """Validated payload mass and time: two scalars, or a schedule of two ``(K,)``."""
+    if np.ndim(mass) == 0 and np.ndim(time) == 0:
+        return _scalar("payload_mass", mass, 0.0), _scalar("payload_time", time)
+    try:
+        m = np.asarray(mass, dtype=np.float64).reshape(-1)
+        t = np.asarray(time, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError("payload_mass and payload_time must be numbers or sequences") from None
+    if m.size == 0 or m.shape != t.shape:
+        raise ValueError(
+            f"a payload schedule needs payload_mass and payload_time of the same length >= 1, "
+            f"got {m.size} and {t.size}"
+        )
+    if np.isnan(m).any() or (m < 0).any():
+        raise ValueError(f"payload_mass must be >= 0, got {m.tolist()}")
+    if np.isnan(t).any() or (np.diff(t) <= 0).any():
+        raise ValueError(f"payload_time must be strictly increasing, got {t.tolist()}")
+    return jnp.asarray(m, jnp.float32), jnp.asarray(t, jnp.float32)
+
+
+def payload_at(variation: Variation, t) -> jnp.ndarray:
+    """The payload mass in effect at time ``t`` (one rollout's variation)."""
+    times = jnp.atleast_1d(variation.payload_time)
+    masses = jnp.atleast_1d(variation.payload_mass)
+    last = jnp.sum(t >= times) - 1  # the latest event at or before t; -1: none yet
+    return jnp.where(last >= 0, masses[jnp.maximum(last, 0)], 0.0)
+
+
 def nominal(
     plant: Plant,
-    payload_mass: float = 0.0,
-    payload_time: float = 0.0,
+    payload_mass=0.0,
+    payload_time=0.0,
     friction_before: FrictionParams | None = None,
     friction_after: FrictionParams | None = None,
     friction_switch_time: float = math.inf,
@@ -74,8 +104,11 @@ def nominal(
 
     Args:
       plant: the plant the variation applies to.
-      payload_mass: kg, >= 0; needs a payload body in the model when > 0.
-      payload_time: s, when the payload attaches (``inf``: never).
+      payload_mass: kg, >= 0; needs a payload body in the model when > 0. A sequence
+        gives a schedule (the payload changes at each of ``payload_time``; none before
+        the first).
+      payload_time: s, when the payload attaches (``inf``: never); a sequence of
+        increasing times, as long as ``payload_mass``, for a schedule.
       friction_before: friction before the switch (default: none).
       friction_after: friction after the switch (default: same as before).
       friction_switch_time: s (``inf``: never).
@@ -84,8 +117,8 @@ def nominal(
       noise_std_qd: rad/s, >= 0.
     """
     n = plant.n_joints
-    mass = _scalar("payload_mass", payload_mass, 0.0)
-    if float(payload_mass) > 0 and plant.payload_body < 0:
+    mass, when = _payload(payload_mass, payload_time)
+    if float(jnp.max(mass)) > 0 and plant.payload_body < 0:
         raise ValueError(f"payload_mass > 0 but {plant.path} has no payload body")
     scale = np.asarray(stiffness_scale, dtype=np.float32)
     if scale.ndim == 0:
@@ -105,7 +138,7 @@ def nominal(
             raise ValueError(f"{label} must have leaves of shape ({n},)")
     return Variation(
         payload_mass=mass,
-        payload_time=_scalar("payload_time", payload_time),
+        payload_time=when,
         friction_before=before,
         friction_after=after,
         friction_switch_time=_scalar("friction_switch_time", friction_switch_time),
@@ -124,8 +157,8 @@ def stack(variations: list[Variation]) -> Variation:
 
 def batch_size(variation: Variation) -> int | None:
     """Leading batch size of a variation, ``None`` if it is a single one."""
-    nd = jnp.ndim(variation.payload_mass)
-    return None if nd == 0 else int(variation.payload_mass.shape[0])
+    nd = jnp.ndim(variation.friction_switch_time)  # a scalar per rollout
+    return None if nd == 0 else int(variation.friction_switch_time.shape[0])
 
 
 def randomize(
@@ -152,7 +185,10 @@ def randomize(
     tile = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch, *jnp.shape(x))), base)
     # payload mass: U(payload_mass_range) kg (all zero where the model has no payload body)
     mass = jax.random.uniform(
-        k_mass, (batch,), minval=payload_mass_range[0], maxval=payload_mass_range[1]
+        k_mass,
+        (batch, *jnp.shape(base.payload_mass)),
+        minval=payload_mass_range[0],
+        maxval=payload_mass_range[1],
     )
     if plant.payload_body < 0:
         mass = jnp.zeros_like(mass)
