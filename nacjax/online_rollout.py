@@ -18,10 +18,12 @@ different loop).
 from __future__ import annotations
 
 import dataclasses
+import sys
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import optax
 from flax import struct
 
 from nacjax.controllers import Controller
@@ -93,6 +95,8 @@ class OnlineConfig:
         horizon's tick count).
       metric_stride: with ``'blocks'``, the error sums use every this-many-th tick
         (e.g. 5 at 500 Hz: the 100 Hz samples of the paper's norms).
+      progress: print the simulated time reached to stderr about every 5 % of the
+        run (a host callback per block; for long runs).
     """
 
     block_ticks: int = 100
@@ -101,6 +105,7 @@ class OnlineConfig:
     update: SlowUpdateConfig = SlowUpdateConfig()
     log: str = "full"
     metric_stride: int = 1
+    progress: bool = False
 
     def __post_init__(self):
         if self.log not in ("full", "blocks"):
@@ -132,6 +137,18 @@ def summarize_block(log, ks, metric_stride: int) -> BlockLog:
         a_norm=log.a_norm[-1],
         finite=jnp.all(jnp.isfinite(e)) & jnp.all(jnp.isfinite(log.theta_m)),
     )
+
+
+def _report_progress(b, n_blocks: int, block_s: float) -> None:
+    done = int(b) + 1
+    n_blocks = int(n_blocks)
+    if done % max(1, n_blocks // 20) == 0 or done == n_blocks:
+        t, total = done * float(block_s), int(n_blocks) * float(block_s)
+        print(
+            f"  {t:.0f} / {total:.0f} s simulated ({100 * done / n_blocks:.0f} %)",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 class LearnCarry(NamedTuple):
@@ -231,6 +248,7 @@ def make_learning_rollout(
             "mse_after": zero,
             "accepted": jnp.bool_(False),
             "samples": jnp.int32(0),
+            "weight_change": zero,
         }
 
     def run_batch(inputs: RolloutInputs, schedule: OnlineSchedule):
@@ -239,6 +257,8 @@ def make_learning_rollout(
 
         def block(lc: LearnCarry, b):
             lc, logs = jax.vmap(fast_block, in_axes=(0, 0, 0, None))(lc, inputs, ticks, b)
+            if online.progress:
+                jax.debug.callback(_report_progress, b, n_blocks, bt * dt)
             end = (b + 1) * bt
             # an update at the very end could never act: not run
             due = jax.vmap(is_due, in_axes=(0, None))(ticks, end) & (end < loop.n_ticks)
@@ -258,6 +278,8 @@ def make_learning_rollout(
                 "due": due,
                 "tick": jnp.broadcast_to(end, due.shape),  # exact; time = tick * dt
                 "time": jnp.broadcast_to(end.astype(jnp.float32) * dt, due.shape),
+                # the regressor in use at the block's end (its internal weights)
+                "regressor_norm": jax.vmap(optax.tree.norm)(lc.active["weights"]),
             }
             return lc._replace(pending=pending, apply_tick=apply_tick, key=key), (logs, info)
 

@@ -141,3 +141,28 @@ def heatmap_figure(path: Path, table: list[dict], x_key: str, y_key: str) -> Pat
     ax.set_ylabel(y_key)
     fig.colorbar(im, ax=ax, label="last-window Frobenius (rad)")
     return _save(fig, path)
+
+
+def soak_figure(path: Path, laws: dict[str, dict], title: str) -> Path:
+    """Error per window, ‖â‖ and the regressor's weight norm over a long run, one line
+    per adaptation law; payload changes as dotted lines (``laws[name]`` is the soak's
+    ``metrics.json``)."""
+    fig, axes = plt.subplots(3, 1, figsize=(8, 6.5), sharex=True)
+    labels = ("Frobenius per window (rad)", "‖â‖", "regressor weight norm")
+    for name, m in laws.items():
+        end = [b / 60 for _, b in m["windows"]]
+        for ax, key in zip(axes, ("frobenius", "a_norm", "regressor_norm"), strict=True):
+            ax.plot(end, m[key], "-", lw=1.0, marker="o", ms=2, label=name)
+    first = next(iter(laws.values()))
+    events = first["payload_events"]
+    for ax, label in zip(axes, labels, strict=True):
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(alpha=0.3)
+        for ts, kg in zip(events["time_s"], events["mass_kg"], strict=True):
+            ax.axvline(ts / 60, color="k", lw=0.5, ls=":")
+            if ax is axes[0]:
+                ax.text(ts / 60, ax.get_ylim()[1], f"{kg:.1f} kg", fontsize=6, ha="left")
+    axes[0].legend(fontsize=8, loc="upper left")
+    axes[-1].set_xlabel("time (min)")
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)

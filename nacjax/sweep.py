@@ -46,8 +46,9 @@ from nacjax.experiments.common import (
     write_atomic,
     write_json,
 )
-from nacjax.experiments.paper import SCENARIOS
 from nacjax.experiments.program import batch_inputs, group_by_static, program
+from nacjax.experiments.registry import SCENARIOS
+from nacjax.metrics import block_window_frobenius
 
 RATIO_FIELD = "slow_period_s"
 
@@ -122,15 +123,9 @@ def _run_chunk(configs, sharding, windows):
     blocks = jax.tree_util.tree_map(np.asarray, blocks)
     updates = jax.tree_util.tree_map(np.asarray, updates)
     base = configs[0]
-    block_s = base.block_s
-    n_blocks = blocks.e_sq.shape[1]
-    t_end = (np.arange(n_blocks) + 1) * block_s
     rows = []
     for i, cfg in enumerate(configs):
-        frob = []
-        for a, b in windows:
-            sel = (t_end > a + 1e-9) & (t_end <= b + 1e-9)
-            frob.append(float(np.sqrt(np.sum(blocks.e_sq[i, sel]))))
+        frob = block_window_frobenius(blocks.e_sq[i], base.block_s, windows)
         finite = bool(np.all(blocks.finite[i]))
         e_max = float(np.max(blocks.e_abs_max[i]))
         due = updates["due"][i]
@@ -153,15 +148,36 @@ def _chunks(indices, size):
     return [indices[i : i + size] for i in range(0, len(indices), size)]
 
 
+def _holder(lock: Path) -> int | None:
+    """The pid that holds ``lock`` if that process is still running, else ``None``."""
+    try:
+        pid = int(lock.read_text().strip())
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return None  # its sweep was killed: the lock is stale
+    except (OSError, ValueError):
+        return -1  # unreadable, or a process we may not signal: treat as held
+    return pid
+
+
 @contextlib.contextmanager
 def _lock(out: Path):
+    """One sweep per output folder: a lock file holding the pid; a lock left by a
+    killed sweep (its pid no longer running on this machine) is taken over."""
     lock = out / ".lock"
-    try:
-        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-    except FileExistsError:
-        raise SweepError(
-            f"{out} is in use by another sweep (remove {lock} if that sweep is no longer running)"
-        ) from None
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            break
+        except FileExistsError:
+            if _holder(lock) is not None:
+                raise SweepError(
+                    f"{out} is in use by another sweep (remove {lock} if that sweep is no "
+                    "longer running)"
+                ) from None
+            lock.unlink(missing_ok=True)
+    else:
+        raise SweepError(f"cannot take the lock {lock}")
     try:
         os.write(fd, str(os.getpid()).encode())
         os.close(fd)

@@ -1,4 +1,5 @@
-"""The paper's scenarios as configs: ``pendulum-friction``, ``baxter-exp1``, ``baxter-exp2``.
+"""Scenarios as configs: the paper's ``pendulum-friction``, ``baxter-exp1``, ``baxter-exp2``,
+and ``baxter-soak`` (an hour of exp2 with changing payloads).
 
 from nacjax import experiments
 metrics = experiments.run_experiment("baxter-exp2", "results/baxter-exp2")
@@ -6,22 +7,19 @@ cfg = experiments.get_config("baxter-exp2", {"payload_kg": 1.0})
 """
 
 from nacjax.experiments.common import ConfigError, parse_set, with_overrides
-from nacjax.experiments.paper import (
-    DEVIATIONS,
-    SCENARIOS,
-    BaxterExp1,
-    BaxterExp2,
-    PendulumFriction,
-)
+from nacjax.experiments.paper import BaxterExp1, BaxterExp2, PendulumFriction
 from nacjax.experiments.program import batch_inputs, group_by_static, program, run_configs
+from nacjax.experiments.registry import DEVIATIONS, SCENARIOS
 from nacjax.experiments.run import get_config, run_experiment, run_two_systems
 from nacjax.experiments.scenario import Scenario
+from nacjax.experiments.soak import BaxterSoak
 
 __all__ = [
     "DEVIATIONS",
     "SCENARIOS",
     "BaxterExp1",
     "BaxterExp2",
+    "BaxterSoak",
     "ConfigError",
     "PendulumFriction",
     "Scenario",

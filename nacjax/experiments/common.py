@@ -13,8 +13,6 @@ import dataclasses
 import itertools
 import json
 import math
-import os
-import tempfile
 import typing
 from pathlib import Path
 
@@ -23,6 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from nacjax import checkpoint
+from nacjax.storage import write_text_atomic
 
 
 class ConfigError(ValueError):
@@ -157,15 +156,7 @@ def diverged(e, bound: float) -> bool:
 
 def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_text_atomic(path, text)
 
 
 def write_json(path: Path, obj) -> None:

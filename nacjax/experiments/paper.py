@@ -1,7 +1,7 @@
 """The paper's three scenarios as configs, the paper's values as defaults.
 
 Where this plant cannot use a published value, the default differs and says
-why in :data:`DEVIATIONS` (written into every ``config.json``).
+why in :data:`PAPER_DEVIATIONS` (written into every ``config.json``).
 """
 
 from __future__ import annotations
@@ -242,8 +242,8 @@ class BaxterExp2(_Baxter):
         return [[a, b] for a, b in itertools.pairwise(edges)]
 
 
-SCENARIOS = {c.name: c for c in (PendulumFriction, BaxterExp1, BaxterExp2)}
-DEVIATIONS = {
+PAPER_SCENARIOS = {c.name: c for c in (PendulumFriction, BaxterExp1, BaxterExp2)}
+PAPER_DEVIATIONS = {
     "pendulum-friction": PENDULUM_DEVIATIONS,
     "baxter-exp1": BAXTER_DEVIATIONS,
     "baxter-exp2": BAXTER_DEVIATIONS,

@@ -27,12 +27,14 @@ def group_by_static(configs: list) -> dict[tuple, list[int]]:
 
 
 @functools.lru_cache(maxsize=16)
-def _program(key: tuple, cls, log: str):
+def _program(key: tuple, cls, log: str, progress: bool):
     config = cls(**dict(key))  # traced fields take their defaults: only statics matter
     plant = config.make_plant()
     controller = config.make_controller(plant)
     if config.learning:
-        online = dataclasses.replace(config.online(), log=log, metric_stride=config.metric_stride())
+        online = dataclasses.replace(
+            config.online(), log=log, metric_stride=config.metric_stride(), progress=progress
+        )
         run = make_learning_rollout(plant, controller, config.loop(), online, batched=True)
         return plant, controller, _xla.jit(run)
     if log != "full":
@@ -47,13 +49,14 @@ def _program(key: tuple, cls, log: str):
     return plant, controller, _xla.jit(jax.vmap(run))
 
 
-def program(config, log: str = "full"):
+def program(config, log: str = "full", progress: bool = False):
     """``(plant, controller, fn)``; ``fn(batched_inputs, batched_schedule)`` -> ``(carry, logs, updates)``.
 
     ``log='blocks'`` (learning scenarios): per-block error sums instead of the
-    per-tick log (see :class:`nacjax.online_rollout.BlockLog`).
+    per-tick log (see :class:`nacjax.online_rollout.BlockLog`). ``progress``: the
+    program prints the simulated time reached as it runs (learning scenarios).
     """
-    return _program(static_key(config, type(config).TRACED), type(config), log)
+    return _program(static_key(config, type(config).TRACED), type(config), log, progress)
 
 
 def batch_inputs(configs: list):

@@ -1,4 +1,4 @@
-"""``nacjax experiment NAME``: run a paper scenario, write its results.
+"""``nacjax experiment NAME``: run a scenario, write its results.
 
 Writes to ``results/NAME/`` (or ``--out``): ``config.json`` (every field, the
 deviations from the paper and why), ``metrics.json`` (every number of the
@@ -23,9 +23,14 @@ from nacjax.experiments.common import (
     write_atomic,
     write_json,
 )
-from nacjax.experiments.paper import DEVIATIONS, SCENARIOS
-from nacjax.experiments.program import run_configs
-from nacjax.metrics import per_joint_norms, window_frobenius
+from nacjax.experiments.program import batch_inputs, program, run_configs
+from nacjax.experiments.registry import DEVIATIONS, SCENARIOS
+from nacjax.metrics import (
+    at_window_ends,
+    block_window_frobenius,
+    per_joint_norms,
+    window_frobenius,
+)
 
 
 def get_config(name: str, overrides: dict | None = None):
@@ -228,10 +233,58 @@ def _baxter_exp1(config, out: Path, progress):
     return metrics, lines
 
 
+def _baxter_soak(config, out: Path, progress):
+    from nacjax.plotting import soak_figure
+
+    t0 = time.perf_counter()
+    _say(progress, f"{config.name}: compiling and running {config.duration_s:g} s …")
+    plant, _, fn = program(config, log="blocks", progress=progress)
+    inputs, schedule = batch_inputs([config])
+    _, blocks, updates = fn(inputs, schedule)
+    blocks = jax.tree_util.tree_map(lambda x: np.asarray(x)[0], blocks)
+    updates = jax.tree_util.tree_map(lambda x: np.asarray(x)[0], updates)
+    wall = time.perf_counter() - t0
+    _say(progress, f"{config.name}: done in {wall:.1f} s")
+    windows = config.windows()
+    times, masses = config.payload_schedule()
+    e_max = float(np.max(blocks.e_abs_max))
+    due = updates["due"]
+    metrics = {
+        "joints": list(plant.joint_names),
+        "windows": windows,
+        "law": config.modifications or "paper",
+        "frobenius": block_window_frobenius(blocks.e_sq, config.block_s, windows),
+        "a_norm": at_window_ends(blocks.a_norm, config.block_s, windows),
+        "regressor_norm": at_window_ends(updates["regressor_norm"], config.block_s, windows),
+        "payload_events": {"time_s": times.tolist(), "mass_kg": masses.tolist()},
+        "max_abs_error": e_max,
+        "diverged": (not bool(np.all(blocks.finite))) or e_max > config.divergence_bound,
+        "updates": {
+            "run": int(due.sum()),
+            "accepted": int((updates["accepted"] & due).sum()),
+            "weight_change": updates["weight_change"][due].tolist(),
+        },
+        "wall_s": wall,
+    }
+    f = metrics["frobenius"]
+    lines = [
+        f"# {config.name} ({metrics['law']} law, {config.duration_s / 60:.1f} min)",
+        "",
+        f"Frobenius error per {config.window_s:g} s window: first {f[0]:.2f}, "
+        f"median {np.median(f):.2f}, max {max(f):.2f}, last {f[-1]:.2f} rad; "
+        f"‖â‖ {metrics['a_norm'][0]:.3f} → {metrics['a_norm'][-1]:.3f}; regressor weight norm "
+        f"{metrics['regressor_norm'][0]:.2f} → {metrics['regressor_norm'][-1]:.2f}; "
+        f"updates {metrics['updates']['accepted']}/{metrics['updates']['run']} accepted.",
+    ]
+    soak_figure(out / "soak.png", {metrics["law"]: metrics}, config.name)
+    return metrics, lines
+
+
 RUNNERS = {
     "pendulum-friction": _pendulum_friction,
     "baxter-exp1": _baxter_exp1,
     "baxter-exp2": _baxter_exp2,
+    "baxter-soak": _baxter_soak,
 }
 
 

@@ -178,7 +178,8 @@ def slow_update(
 
     Returns:
       ``(new_regressor_params, info)``: ``info`` has the buffer MSE before and after
-      and whether the update was accepted (finite).
+      and whether the update was accepted (finite), and ``weight_change``, the global
+      norm of the change of the weights (0 if rejected).
     """
     if gains is None:
         gains = slow_update_gains(cfg.learning_rate, cfg.prox, cfg.l2)
@@ -224,5 +225,6 @@ def slow_update(
         "mse_after": mse_on(w_new, all_idx, mask),
         "accepted": ok,
         "samples": jnp.sum(usable),
+        "weight_change": optax.tree.norm(jax.tree_util.tree_map(jnp.subtract, w_new, w0)),
     }
     return {"weights": w_new, "stats": stats}, info

@@ -1,0 +1,72 @@
+"""Files that are whole or absent: atomic writes (a temporary file in the same folder,
+flushed and renamed into place) and ``.npz`` reads that never unpickle.
+
+A run killed mid-write leaves the previous file or none, never half of one; a file
+that is damaged anyway (a disk error, a copy cut short) reads as absent.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+
+def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary file, ``fsync`` and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_text_atomic(path: str | Path, text: str) -> Path:
+    return write_bytes_atomic(path, text.encode())
+
+
+def save_npz(path: str | Path, meta: dict | None = None, **arrays) -> Path:
+    """``arrays`` (and a JSON ``meta`` dict) as one ``.npz``, atomically."""
+    buf = io.BytesIO()
+    if meta is not None:
+        arrays["__meta__"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    np.savez(buf, **arrays)
+    return write_bytes_atomic(path, buf.getvalue())
+
+
+def load_npz(path: str | Path) -> tuple[dict, dict] | None:
+    """``(arrays, meta)`` of a file written by :func:`save_npz`; ``None`` if the file is
+    missing or cannot be read whole (never unpickles)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        meta = json.loads(bytes(arrays.pop("__meta__", np.zeros(0, np.uint8))).decode() or "{}")
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        return None
+    return arrays, meta
+
+
+def fingerprint(*parts) -> str:
+    """A short hash of JSON-able parts and arrays: what a saved partial result was made from."""
+    h = hashlib.sha256()
+    for p in parts:
+        if isinstance(p, np.ndarray):
+            h.update(str((p.dtype, p.shape)).encode())
+            h.update(np.ascontiguousarray(p).tobytes())
+        else:
+            h.update(json.dumps(p, sort_keys=True, default=str).encode())
+    return h.hexdigest()[:16]
