@@ -43,6 +43,7 @@ def _train(args) -> int:
         n_traj=args.n_traj,
         n_samples=args.n_samples,
         progress=not args.no_progress,
+        resume=args.resume,
     )
     test = report["test"]
     print(
@@ -52,6 +53,27 @@ def _train(args) -> int:
     print(
         f"collection {report['collect_seconds']:.1f} s, training {report['train_seconds']:.1f} s; saved to {out}/"
     )
+    return 0
+
+
+def _collect(args) -> int:
+    from nacjax.learning import collect_plant
+
+    if (args.plant is None) == (args.model is None):
+        raise ValueError("give exactly one of --plant or --model")
+    name = args.plant or Path(args.model).stem
+    out = args.out or Path("results") / f"data-{name}"
+    _, ds = collect_plant(
+        out,
+        plant=args.plant,
+        model=args.model,
+        seed=args.seed or 0,
+        n_traj=args.n_traj,
+        n_samples=args.n_samples,
+        resume=args.resume,
+        progress=not args.no_progress,
+    )
+    print(f"{ds.q.shape[0]} trajectories x {ds.q.shape[1]} samples; saved to {out}/dataset.npz")
     return 0
 
 
@@ -164,9 +186,29 @@ def build_parser() -> argparse.ArgumentParser:
         "--n-samples", type=int, dest="n_samples", help="samples per trajectory (2500 / 6000)"
     )
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tr.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     tr.set_defaults(func=_train)
 
-    from nacjax.experiments.paper import SCENARIOS
+    co = sub.add_parser(
+        "collect",
+        help="collect excitation data only (train on it later with train --data)",
+        description="Command excitation trajectories to the plant and save "
+        "dataset.npz; chunks of trajectories are saved as they finish, so --resume "
+        "continues an interrupted collection.",
+    )
+    co.add_argument("--plant", choices=["baxter", "pendulum"], help="a shipped plant")
+    co.add_argument("--model", help="or any MJCF whose joints are driven by position actuators")
+    co.add_argument("--out", type=Path, help="output folder (default results/data-PLANT)")
+    co.add_argument("--seed", type=int)
+    co.add_argument("--n-traj", type=int, dest="n_traj", help="excitation trajectories")
+    co.add_argument("--n-samples", type=int, dest="n_samples", help="samples per trajectory")
+    co.add_argument("--no-progress", action="store_true", help="no progress bar")
+    co.add_argument(
+        "--resume", action="store_true", help="continue an interrupted collection in --out"
+    )
+    co.set_defaults(func=_collect)
+
+    from nacjax.experiments.registry import SCENARIOS
 
     ex = sub.add_parser(
         "experiment",
@@ -250,6 +292,14 @@ def main(argv=None) -> int:
     ) as err:  # includes ModelError, DatasetError, CheckpointError, ConfigError, SweepError
         print(f"nacjax {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        again = (
+            " Run the same command with --resume to continue." if hasattr(args, "resume") else ""
+        )
+        print(
+            f"nacjax {args.command}: interrupted; what finished is saved.{again}", file=sys.stderr
+        )
+        return 130
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ import sys
 import jax
 import numpy as np
 import pytest
+from models import TWO_LINK
 
 from nacjax import checkpoint, learning, networks
 
@@ -235,29 +236,6 @@ def test_train_command_help_and_bad_input(tmp_path):
     assert "error:" in r.stderr and "Traceback" not in r.stderr
     r = _cli("train", "--plant", "pendulum", "--epochs", "0")
     assert r.returncode == 2 and "epochs must be an integer >= 1" in r.stderr
-
-
-TWO_LINK = """
-<mujoco model="two_link">
-  <compiler angle="radian"/>
-  <option timestep="0.001"/>
-  <worldbody>
-    <body name="l1">
-      <joint name="j1" type="hinge" axis="0 1 0" range="-1.5 1.5" damping="0.5"/>
-      <geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.02" mass="1"/>
-      <body name="l2" pos="0 0 -0.3">
-        <joint name="j2" type="hinge" axis="0 1 0" range="-2 2" damping="0.3"/>
-        <geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.02" mass="0.5"/>
-        <body name="payload" pos="0 0 -0.3"/>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>
-    <position joint="j1" kp="100"/>
-    <position joint="j2" kp="60"/>
-  </actuator>
-</mujoco>
-"""
 
 
 def test_train_command_on_a_users_own_arm(tmp_path):

@@ -164,9 +164,17 @@ def test_resume_reruns_only_missing_chunks_and_refuses_clashes(single, tmp_path)
     # another sweep into the same folder is refused; so is a folder in use
     with pytest.raises(SweepError, match="different sweep"):
         run_sweep("pendulum-friction", {"seed": [0]}, out, base_overrides=BASE, progress=False)
-    (out / ".lock").write_text("123")
+    (out / ".lock").write_text(str(os.getpid()))  # a sweep that is still running
     with pytest.raises(SweepError, match="in use"):
         run_sweep("pendulum-friction", GRID, out, chunk=4, base_overrides=BASE, resume=True)
+    # a lock left by a sweep that was killed (its process is gone) is taken over
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    (out / ".lock").write_text(str(gone.pid))
+    s = run_sweep(
+        "pendulum-friction", GRID, out, chunk=4, base_overrides=BASE, resume=True, progress=False
+    )
+    assert s["chunks_run"] == 0 and not (out / ".lock").exists()
 
 
 def test_unstable_gain_sets_are_marked_and_spoil_nothing(tmp_path):

@@ -15,6 +15,8 @@ from nacjax.learning.excitation import (
 from nacjax.learning.recipe import (
     NETWORK_DEFAULTS,
     PLANTS,
+    UnfinishedRunError,
+    collect_plant,
     excitation_for,
     load_target_plant,
     train_plant,
@@ -22,6 +24,8 @@ from nacjax.learning.recipe import (
 from nacjax.learning.train import TrainConfig, TrainResult, evaluate, split, train
 
 __all__ = [
+    "UnfinishedRunError",
+    "collect_plant",
     "NETWORK_DEFAULTS",
     "PLANTS",
     "Dataset",

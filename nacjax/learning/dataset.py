@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import tempfile
+import zipfile
 from pathlib import Path
 
 import jax
@@ -19,6 +18,7 @@ import numpy as np
 
 from nacjax import _xla, plants
 from nacjax.learning.acceleration import acceleration
+from nacjax.storage import fingerprint, load_npz, save_npz
 
 
 class DatasetError(ValueError):
@@ -79,28 +79,15 @@ class Dataset:
                     )
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
-        os.close(fd)
-        try:
-            with open(tmp, "wb") as f:
-                np.savez(
-                    f,
-                    theta_m=self.theta_m,
-                    q=self.q,
-                    qd=self.qd,
-                    qdd=self.qdd,
-                    dt=np.float64(self.dt),
-                    config=np.frombuffer(json.dumps(self.config).encode(), dtype=np.uint8),
-                )
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.remove(tmp)
-        return path
+        return save_npz(
+            path,
+            theta_m=self.theta_m,
+            q=self.q,
+            qd=self.qd,
+            qdd=self.qdd,
+            dt=np.float64(self.dt),
+            config=np.frombuffer(json.dumps(self.config).encode(), dtype=np.uint8),
+        )
 
     @classmethod
     def load(cls, path: str | Path) -> Dataset:
@@ -117,7 +104,7 @@ class Dataset:
                     dt=float(z["dt"]),
                     config=json.loads(bytes(z["config"]).decode()),
                 )
-        except (OSError, KeyError, ValueError) as err:
+        except (OSError, KeyError, ValueError, zipfile.BadZipFile) as err:
             raise DatasetError(f"cannot read data set {path}: {err}") from None
         ds.validate()
         return ds
@@ -129,14 +116,25 @@ def collect(
     variation: plants.Variation | None = None,
     acceleration_method: str = "spline",
     config: dict | None = None,
+    parts_dir: str | Path | None = None,
+    chunk: int = 8,
+    progress: bool = False,
 ) -> Dataset:
-    """Command ``commands`` ``(n_traj, T, n)`` to the plant, all trajectories in one
-    compiled call; record ``θ_m``, ``θ``, ``θ̇`` at each tick (the state when the
-    command is sent) and derive ``θ̈``. Each trajectory starts at rest at its
-    first command."""
+    """Command ``commands`` ``(n_traj, T, n)`` to the plant and record ``θ_m``, ``θ``,
+    ``θ̇`` at each tick (the state when the command is sent); derive ``θ̈``. Each
+    trajectory starts at rest at its first command.
+
+    Without ``parts_dir`` all trajectories run in one compiled call. With it, they
+    run ``chunk`` at a time and each chunk is saved to ``parts_dir`` as it finishes;
+    a chunk already there (made from the same commands and plant) is loaded instead
+    of run again, so an interrupted collection continues where it stopped. Damaged
+    part files are run again. Remove ``parts_dir`` once the data set is saved.
+    """
     commands = np.asarray(commands, dtype=np.float32)
     if commands.ndim != 3 or commands.shape[-1] != plant.n_joints:
         raise DatasetError(f"commands must be (n_traj, T, {plant.n_joints}), got {commands.shape}")
+    if not (isinstance(chunk, int) and chunk >= 1):
+        raise DatasetError(f"chunk must be an integer >= 1, got {chunk!r}")
     variation = plants.nominal(plant) if variation is None else variation
 
     def one(u):
@@ -148,8 +146,12 @@ def collect(
         _, (q, qd) = jax.lax.scan(tick, state, u)
         return q, qd
 
-    q, qd = _xla.jit(jax.vmap(one))(jnp.asarray(commands))
-    q, qd = np.asarray(q), np.asarray(qd)
+    run = _xla.jit(jax.vmap(one))
+    if parts_dir is None:
+        q, qd = run(jnp.asarray(commands))
+        q, qd = np.asarray(q), np.asarray(qd)
+    else:
+        q, qd = _collect_in_parts(plant, run, commands, variation, Path(parts_dir), chunk, progress)
     qdd = acceleration(qd, plant.control_dt, acceleration_method).astype(np.float32)
     cfg = {
         "plant": plant.path,
@@ -161,3 +163,24 @@ def collect(
     ds = Dataset(theta_m=commands, q=q, qd=qd, qdd=qdd, dt=plant.control_dt, config=cfg)
     ds.validate()
     return ds
+
+
+def _collect_in_parts(plant, run, commands, variation, parts_dir: Path, chunk: int, progress):
+    from tqdm import tqdm
+
+    leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves(variation)]
+    starts = range(0, commands.shape[0], chunk)
+    qs, qds = [], []
+    for i in tqdm(starts, desc="collect", unit="part", disable=not progress):
+        u = commands[i : i + chunk]
+        tag = fingerprint(plant.path, plant.control_dt, u, *leaves)
+        path = parts_dir / f"part-{i // chunk:04d}.npz"
+        saved = load_npz(path)
+        if saved is not None and saved[1].get("fingerprint") == tag:
+            q, qd = saved[0]["q"], saved[0]["qd"]
+        else:
+            q, qd = (np.asarray(x) for x in run(jnp.asarray(u)))
+            save_npz(path, {"fingerprint": tag}, q=q, qd=qd)
+        qs.append(q)
+        qds.append(qd)
+    return np.concatenate(qs), np.concatenate(qds)

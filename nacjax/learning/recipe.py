@@ -8,11 +8,14 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
 import time
 from pathlib import Path
 
+import numpy as np
+
 from nacjax import checkpoint, plants
-from nacjax.learning.dataset import Dataset, collect
+from nacjax.learning.dataset import Dataset, DatasetError, collect
 from nacjax.learning.excitation import (
     MultisineExcitation,
     SinusoidExcitation,
@@ -21,6 +24,7 @@ from nacjax.learning.excitation import (
 )
 from nacjax.learning.train import TrainConfig, train
 from nacjax.networks import NetworkConfig, RegressorNetwork
+from nacjax.storage import write_text_atomic
 
 PLANTS = ("baxter", "pendulum")
 
@@ -62,6 +66,66 @@ def excitation_for(
     }
 
 
+class UnfinishedRunError(ValueError):
+    """An output folder holds an interrupted run and ``resume`` was not asked for."""
+
+
+def _check_unfinished(out: Path, resume: bool, command: str) -> None:
+    partial = [p.name for p in (out / PARTS, out / STATE) if p.exists()]
+    if partial and not resume:
+        raise UnfinishedRunError(
+            f"{out} holds an unfinished {command} ({', '.join(partial)}); rerun the same "
+            "command with --resume to continue it, or choose another --out"
+        )
+
+
+PARTS = "collect-parts"
+STATE = "train-state.npz"
+
+
+def collect_plant(
+    out: str | Path,
+    plant: str | None = None,
+    model: str | Path | None = None,
+    seed: int = 0,
+    n_traj: int | None = None,
+    n_samples: int | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    chunk: int = 8,
+) -> tuple[plants.Plant, Dataset]:
+    """Excite the plant and write ``out/dataset.npz``; ``(plant, dataset)``.
+
+    Trajectories run ``chunk`` at a time, each chunk saved under ``out/collect-parts/``
+    as it finishes; with ``resume`` an interrupted collection continues from the
+    saved chunks (and a finished ``dataset.npz`` from the same commands is reused).
+    """
+    out = Path(out)
+    _, p = load_target_plant(plant, model)
+    _check_unfinished(out, resume, "run")
+    commands, exc_cfg = excitation_for(p, seed, n_traj, n_samples)
+    commands = np.asarray(commands, np.float32)
+    if resume and (out / "dataset.npz").is_file() and not (out / PARTS).exists():
+        try:
+            done = Dataset.load(out / "dataset.npz")
+        except DatasetError:
+            done = None
+        if done is not None and done.config.get("plant") == p.path:
+            if np.array_equal(done.theta_m, commands):
+                return p, done
+    ds = collect(
+        p,
+        commands,
+        config={"excitation": exc_cfg},
+        parts_dir=out / PARTS,
+        chunk=chunk,
+        progress=progress,
+    )
+    ds.save(out / "dataset.npz")
+    shutil.rmtree(out / PARTS, ignore_errors=True)
+    return p, ds
+
+
 def train_plant(
     out: str | Path,
     plant: str | None = None,
@@ -73,24 +137,30 @@ def train_plant(
     n_traj: int | None = None,
     n_samples: int | None = None,
     progress: bool = True,
+    resume: bool = False,
 ) -> dict:
-    """Collect data (or load ``data``), train, save ``dataset.npz``, ``network/``, ``report.json``."""
+    """Collect data (or load ``data``), train, save ``dataset.npz``, ``network/``, ``report.json``.
+
+    Collection and training save their progress as they go (chunks of trajectories,
+    then the state after every epoch); ``resume`` continues an interrupted run and
+    ends with the same files as an uninterrupted one. Without ``resume`` an output
+    folder holding an interrupted run is refused.
+    """
     out = Path(out)
     name, p = load_target_plant(plant, model)
+    _check_unfinished(out, resume, "run")
     t0 = time.perf_counter()
     if data is not None:
         ds = Dataset.load(data)
     else:
-        commands, exc_cfg = excitation_for(p, seed, n_traj, n_samples)
-        ds = collect(p, commands, config={"excitation": exc_cfg})
-        ds.save(out / "dataset.npz")
+        p, ds = collect_plant(out, plant, model, seed, n_traj, n_samples, resume, progress)
     ds.validate(p.joint_range)
     if ds.n_joints != p.n_joints:
         raise ValueError(f"data set has {ds.n_joints} joints, {p.path} has {p.n_joints}")
     collect_s = time.perf_counter() - t0
     tcfg = train_config or NETWORK_DEFAULTS.get(name, TrainConfig())
     ncfg = network_config or NetworkConfig(n_joints=p.n_joints)
-    result = train(RegressorNetwork(ncfg), ds, tcfg, progress=progress)
+    result = train(RegressorNetwork(ncfg), ds, tcfg, progress=progress, state_path=out / STATE)
     report = {"plant": p.path, "collect_seconds": collect_s, **result.report}
     checkpoint.save(
         out / "network",
@@ -99,5 +169,6 @@ def train_plant(
         result.opt_state,
         {"train": dataclasses.asdict(tcfg), "dataset": ds.config, "report": report},
     )
-    (out / "report.json").write_text(json.dumps(report, indent=1))
+    write_text_atomic(out / "report.json", json.dumps(report, indent=1))
+    (out / STATE).unlink(missing_ok=True)
     return report

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -24,6 +25,7 @@ from tqdm.auto import tqdm
 from nacjax import _xla
 from nacjax.learning.dataset import Dataset, DatasetError
 from nacjax.networks import InputStats, NetworkParams, RegressorNetwork
+from nacjax.storage import fingerprint, load_npz, save_npz
 
 
 @dataclasses.dataclass(frozen=True)
@@ -139,14 +141,48 @@ class TrainResult:
     report: dict
 
 
+def _save_state(path, tag, tree, key, epochs_done: int, history) -> None:
+    leaves = jax.tree_util.tree_leaves(tree)
+    arrays = {f"leaf_{i:04d}": np.asarray(x) for i, x in enumerate(leaves)}
+    meta = {"fingerprint": tag, "epochs_done": epochs_done, "history": history}
+    save_npz(path, meta, key=np.asarray(key), **arrays)
+
+
+def _load_state(path, tag, like):
+    """``(tree, key, epochs_done, history)`` saved by :func:`_save_state` for the same
+    run (``tag``) with the structure of ``like``; ``None`` otherwise."""
+    saved = load_npz(path)
+    if saved is None or saved[1].get("fingerprint") != tag:
+        return None
+    arrays, meta = saved
+    leaves, treedef = jax.tree_util.tree_flatten(like)
+    new = [arrays.get(f"leaf_{i:04d}") for i in range(len(leaves))]
+    if any(n is None or n.shape != np.shape(o) for n, o in zip(new, leaves, strict=True)):
+        return None
+    tree = jax.tree_util.tree_unflatten(
+        treedef,
+        [jnp.asarray(n, dtype=jnp.asarray(o).dtype) for n, o in zip(new, leaves, strict=True)],
+    )
+    key = jnp.asarray(arrays["key"], dtype=jnp.uint32)
+    return tree, key, int(meta["epochs_done"]), list(meta["history"])
+
+
 def train(
     network: RegressorNetwork,
     ds: Dataset,
     cfg: TrainConfig = TrainConfig(),
     progress: bool = True,
     init: NetworkParams | None = None,
+    state_path: str | Path | None = None,
 ) -> TrainResult:
-    """Train ``network`` on ``ds``; returns the parameters, Adam state and a report."""
+    """Train ``network`` on ``ds``; returns the parameters, Adam state and a report.
+
+    With ``state_path``, the weights, Adam state and PRNG key are saved there after
+    every epoch (atomically); a state already there from the same data, network and
+    config is continued from, so an interrupted training resumes where it stopped
+    and ends with the same weights as an uninterrupted one. A damaged state file is
+    ignored (training starts over).
+    """
     ds.validate()
     if ds.n_joints != network.config.n_joints:
         raise DatasetError(
@@ -185,14 +221,27 @@ def train(
 
     t0 = time.perf_counter()
     history = []
+    first = 0
+    tag = None
+    if state_path is not None:
+        tag = fingerprint(
+            dataclasses.asdict(cfg),
+            dataclasses.asdict(network.config),
+            *(np.asarray(x) for x in (ds.theta_m, ds.q, ds.qd, ds.qdd)),
+            *(np.asarray(x) for x in jax.tree_util.tree_leaves(params)),
+        )
+        saved = _load_state(state_path, tag, (trainable, opt_state))
+        if saved is not None:
+            (trainable, opt_state), key, first, history = saved
     bar = tqdm(
         total=cfg.epochs * steps_per_epoch,
+        initial=first * steps_per_epoch,
         desc="train",
         unit="step",
         disable=not progress,
         mininterval=1.0,
     )
-    for epoch in range(cfg.epochs):
+    for epoch in range(first, cfg.epochs):
         key, k_perm = jax.random.split(key)
         perm = np.asarray(jax.random.permutation(k_perm, len(x_tr)))[
             : steps_per_epoch * cfg.batch_size
@@ -206,6 +255,8 @@ def train(
             bar.update(chunk)
             bar.set_postfix(epoch=epoch + 1, loss=f"{np.mean(running[-chunk:]):.3e}")
         history.append(float(np.mean(running)))
+        if state_path is not None:
+            _save_state(state_path, tag, (trainable, opt_state), key, epoch + 1, history)
     bar.close()
     train_s = time.perf_counter() - t0
     params = _with(params, trainable)
@@ -221,6 +272,7 @@ def train(
         if ds.q.shape[0] > 1
         else "in time (last part of the one trajectory)",
         "epoch_train_mse": history,
+        "resumed_from_epoch": first,
         "test": evaluate(network, params, x_te, y_te),
         "device": jax.devices()[0].device_kind,
     }

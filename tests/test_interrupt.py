@@ -1,0 +1,202 @@
+"""Nothing lost: ``nacjax train`` (collection, then training) and ``nacjax sweep`` killed
+with SIGKILL and interrupted with SIGINT, then run again with ``--resume``, end with
+the same files as an uninterrupted run, bit for bit.
+
+Every command runs in its own process, as a user would run it; the processes share
+the test suite's compilation cache, so only the first compiles.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from models import TWO_LINK
+from sweep_cases import BASE
+
+from nacjax import checkpoint, learning
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = {
+    **os.environ,
+    "JAX_COMPILATION_CACHE_DIR": str(ROOT / ".jax_cache"),
+    "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0.5",
+    "PYTHONUNBUFFERED": "1",
+}
+
+
+def _start(*args) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "nacjax", *args],
+        env=ENV,
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _run(*args) -> subprocess.CompletedProcess:
+    p = _start(*args)
+    out, err = p.communicate(timeout=600)
+    return subprocess.CompletedProcess(p.args, p.returncode, out, err)
+
+
+def _interrupt_when(proc: subprocess.Popen, ready, sig, timeout=300.0) -> str:
+    """Send ``sig`` to ``proc`` as soon as ``ready()`` holds; its stderr."""
+    t0 = time.monotonic()
+    while not ready():
+        if proc.poll() is not None:
+            pytest.fail(f"finished before it could be interrupted:\n{proc.stderr.read()[-2000:]}")
+        if time.monotonic() - t0 > timeout:
+            proc.kill()
+            pytest.fail("the condition to interrupt never came")
+        time.sleep(0.02)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    return err
+
+
+# ---- training (with its data collection) ---------------------------------------------
+@pytest.fixture(scope="module")
+def two_link(tmp_path_factory):
+    path = tmp_path_factory.mktemp("model") / "two_link.xml"
+    path.write_text(TWO_LINK)
+    return path
+
+
+def _train_args(model, out):
+    # 24 trajectories: three collection chunks of 8; 15 epochs of about 0.5 s
+    return (
+        "train",
+        "--model",
+        str(model),
+        "--out",
+        str(out),
+        "--n-traj",
+        "24",
+        "--n-samples",
+        "1500",
+        "--epochs",
+        "15",
+        "--no-progress",
+    )
+
+
+def _network_leaves(out: Path):
+    _, params, _ = checkpoint.restore(out / "network")
+    import jax
+
+    return [np.asarray(x) for x in jax.tree_util.tree_leaves(params)]
+
+
+def test_train_killed_in_collection_and_interrupted_in_training_resumes_to_the_same_result(
+    two_link, tmp_path
+):
+    ref, run = tmp_path / "ref", tmp_path / "run"
+    r = _run(*_train_args(two_link, ref))
+    assert r.returncode == 0, r.stderr[-2000:]
+
+    # SIGKILL during collection, once the first chunk is saved
+    parts = run / "collect-parts"
+    p = _start(*_train_args(two_link, run))
+    _interrupt_when(p, lambda: (parts / "part-0000.npz").exists(), signal.SIGKILL)
+    assert p.returncode == -signal.SIGKILL
+    assert not (run / "dataset.npz").exists() and not (run / "report.json").exists()
+    # the same command without --resume refuses to overwrite the unfinished run
+    r = _run(*_train_args(two_link, run))
+    assert r.returncode == 2 and "--resume" in r.stderr and "Traceback" not in r.stderr
+
+    # --resume; SIGINT during training, once an epoch's state is saved
+    p = _start(*_train_args(two_link, run), "--resume")
+    err = _interrupt_when(p, lambda: (run / "train-state.npz").exists(), signal.SIGINT)
+    assert p.returncode == 130 and "--resume" in err and "Traceback" not in err
+    assert (run / "dataset.npz").exists() and not (run / "report.json").exists()
+    assert not parts.exists()  # the finished data set replaced its chunks
+
+    # --resume again: finishes, with the uninterrupted run's files
+    r = _run(*_train_args(two_link, run), "--resume")
+    assert r.returncode == 0, r.stderr[-2000:]
+    a, b = learning.Dataset.load(ref / "dataset.npz"), learning.Dataset.load(run / "dataset.npz")
+    for field in ("theta_m", "q", "qd", "qdd"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+    for x, y in zip(_network_leaves(ref), _network_leaves(run), strict=True):
+        np.testing.assert_array_equal(x, y)
+    rep_a = json.loads((ref / "report.json").read_text())
+    rep_b = json.loads((run / "report.json").read_text())
+    assert rep_a["epoch_train_mse"] == rep_b["epoch_train_mse"]
+    assert rep_a["test"] == rep_b["test"]
+    assert rep_a["resumed_from_epoch"] == 0 < rep_b["resumed_from_epoch"] < 15
+    assert not (run / "train-state.npz").exists()
+
+
+def test_a_damaged_training_state_is_not_taken_as_valid(two_link, tmp_path):
+    """A state file cut short is ignored: training starts over and still ends the same."""
+    out = tmp_path / "run"
+    p = _start(*_train_args(two_link, out))
+    _interrupt_when(p, lambda: (out / "train-state.npz").exists(), signal.SIGKILL)
+    state = out / "train-state.npz"
+    state.write_bytes(state.read_bytes()[:100])
+    r = _run(*_train_args(two_link, out), "--resume")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert json.loads((out / "report.json").read_text())["resumed_from_epoch"] == 0
+
+
+# ---- sweeps ---------------------------------------------------------------------------
+SWEEP_GRID = {"slow_period_s": [0.5, 1.0, 1.5], "seed": [0, 1]}
+
+
+def _sweep_args(grid: Path, out: Path):
+    sets = [a for k, v in {**BASE, "duration_s": 12.0}.items() for a in ("--set", f"{k}={v}")]
+    return (
+        "sweep",
+        "--scenario",
+        "pendulum-friction",
+        "--grid",
+        str(grid),
+        "--out",
+        str(out),
+        "--chunk",
+        "1",
+        "--no-progress",
+        *sets,
+    )
+
+
+def _chunks(out: Path) -> int:
+    d = out / "chunks"
+    return len(list(d.glob("*.json"))) if d.exists() else 0
+
+
+def test_sweep_interrupted_and_killed_resumes_to_the_same_rows(tmp_path):
+    grid = tmp_path / "grid.json"
+    grid.write_text(json.dumps(SWEEP_GRID))
+    ref, run = tmp_path / "ref", tmp_path / "run"
+    r = _run(*_sweep_args(grid, ref))
+    assert r.returncode == 0, r.stderr[-2000:]
+
+    p = _start(*_sweep_args(grid, run))
+    err = _interrupt_when(p, lambda: _chunks(run) >= 1, signal.SIGINT)
+    assert p.returncode == 130 and "--resume" in err and "Traceback" not in err
+    assert not (run / ".lock").exists() and not (run / "results.json").exists()
+
+    p = _start(*_sweep_args(grid, run), "--resume")
+    done = _chunks(run)
+    _interrupt_when(p, lambda: _chunks(run) > done, signal.SIGKILL)
+    assert (run / ".lock").exists()  # left behind by the killed sweep
+    left = len(SWEEP_GRID["slow_period_s"]) * len(SWEEP_GRID["seed"]) - _chunks(run)
+    assert left > 0
+
+    r = _run(*_sweep_args(grid, run), "--resume")
+    assert r.returncode == 0, r.stderr[-2000:]
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["chunks_run"] == left
+    rows = json.loads((run / "results.json").read_text())["rows"]
+    assert rows == json.loads((ref / "results.json").read_text())["rows"]
