@@ -14,17 +14,21 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as dt
+import functools
 import json
 import os
 import platform
+import tempfile
 import time
 from pathlib import Path
+from typing import ClassVar
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from nacjax.experiments import get_config, program
+from nacjax import plants
+from nacjax.experiments import BaxterExp2, get_config, program
 from nacjax.experiments.program import batch_inputs
 
 SHORT_EXP2 = {
@@ -235,70 +239,114 @@ def ceilings() -> dict:
     return {"matmul_flops_per_s": 2 * n**3 / r, "copy_bytes_per_s": 2 * big.size * 4 / rc}
 
 
+CHAIN_LINK = """
+<body name="l{i}" pos="0 0 {z}">
+  <joint name="j{i}" type="hinge" axis="{axis}" range="-1.5 1.5" damping="0.5"/>
+  <geom type="capsule" fromto="0 0 0 0 0 -0.25" size="0.03" mass="{mass}"/>
+  {inner}
+</body>"""
+
+
+def chain_mjcf(n: int) -> str:
+    """An ``n``-link serial arm (alternating joint axes, position actuators as the
+    springs, a payload body at the tip): the same links for every ``n``, so cost can
+    be compared across joint counts."""
+    inner = '<body name="payload" pos="0 0 -0.25"/>'
+    for i in reversed(range(n)):
+        axis = "0 1 0" if i % 2 == 0 else "1 0 0"
+        z = 0 if i == 0 else -0.25
+        inner = CHAIN_LINK.format(i=i, z=z, axis=axis, mass=1.0 / (1 + i), inner=inner)
+    acts = "".join(f'<position joint="j{i}" kp="{200.0 / (1 + i):g}"/>' for i in range(n))
+    return (
+        f'<mujoco model="chain{n}"><compiler angle="radian"/><option timestep="0.001"/>'
+        f"<worldbody>{inner}</worldbody><actuator>{acts}</actuator></mujoco>"
+    )
+
+
+@functools.lru_cache(maxsize=8)
+def _chain_file(n: int) -> str:
+    path = Path(tempfile.gettempdir()) / f"nacjax-chain{n}.xml"
+    path.write_text(chain_mjcf(n))
+    return str(path)
+
+
+@functools.lru_cache(maxsize=8)
+def _untrained(n_joints: int, n_features: int):
+    """A randomly initialised network (the cost does not depend on training)."""
+    from nacjax.networks import NetworkConfig, RegressorNetwork
+
+    net = RegressorNetwork(NetworkConfig(n_joints=n_joints, n_features=n_features))
+    return net, net.init(jax.random.PRNGKey(0), a_scale=0.01)
+
+
+@dataclasses.dataclass(frozen=True)
+class ScalingArm(BaxterExp2):
+    """The benchmark workload on another arm or network width: ``chain`` links
+    (0: Baxter) and an untrained network with ``n_features`` columns of ``Y``."""
+
+    name: ClassVar[str] = "bench-scaling"
+    chain: int = 0
+    n_features: int = 200
+    lam: tuple[float, ...] = (5.0,)
+    ks: tuple[float, ...] = (0.02,)
+
+    def make_plant(self):
+        if self.chain == 0:
+            return super().make_plant()
+        return plants.load_plant(_chain_file(self.chain), control_dt=1.0 / self.control_hz)
+
+    def network_and_params(self):
+        n = self.chain or 7
+        return _untrained(n, self.n_features)
+
+
+SCALING_RUN = {
+    "duration_s": 5.0,
+    "payload_s": 1.0,
+    "adapt_on_s": 1.0,
+    "collect_on_s": 1.0,
+    "first_update_s": 2.0,
+    "slow_period_s": 1.0,
+    "buffer_s": 1.0,
+    "window_s": 1.0,
+}
+
+
+def _scaling_row(cfg, batch: int, repeats: int) -> dict:
+    plant, _, fn = program(cfg, log="blocks")
+    inputs, schedule = batch_inputs([cfg] * batch)
+    c, r, _, _ = timed(fn, inputs, schedule, repeats=repeats)
+    return {
+        "joints": plant.n_joints,
+        "n_features": cfg.n_features if isinstance(cfg, ScalingArm) else 200,
+        "batch": batch,
+        "sim_s": cfg.duration_s,
+        "compile_s": round(c, 2),
+        "run_s": r,
+        "ticks_per_s": batch * cfg.n_ticks / r,
+        "env_steps_per_s": batch * cfg.n_ticks * plant.n_substeps / r,
+    }
+
+
 def scaling_rows(repeats: int, on_gpu: bool) -> dict:
-    out = {"horizon": [], "joints": []}
+    """How the cost grows with the horizon, the number of joints (a chain of 1, 3, 7
+    identical links) and the regressor width N (Baxter, untrained networks); adaptive
+    control with slow updates, one batch size. Batch size: the ``rollouts`` table."""
     b = 256 if on_gpu else 4
-    for d in (5.0, 10.0, 25.0):
-        ov = {"duration_s": d} if d != 25.0 else {}
-        if d < 25.0:
-            ov.update(
-                {
-                    "payload_s": d / 5,
-                    "adapt_on_s": 2 * d / 5,
-                    "collect_on_s": 2 * d / 5,
-                    "first_update_s": 3 * d / 5,
-                    "slow_period_s": d / 5,
-                    "buffer_s": d / 5,
-                    "window_s": d / 5,
-                }
-            )
-        r = rollout_row("learning", b, repeats, ov)
-        out["horizon"].append(
-            {"sim_s": d, "batch": b, "run_s": r["run_s"], "compile_s": r["compile_s"]}
-        )
-    for kind, name in (("pendulum", "pendulum (1 joint)"), ("baxter", "baxter (7 joints)")):
-        cfg = (
-            get_config(
-                "pendulum-friction",
-                {
-                    "duration_s": 5.0,
-                    "friction_switch_s": 1.0,
-                    "adapt_on_s": 1.0,
-                    "collect_on_s": 1.0,
-                    "first_update_s": 2.0,
-                    "slow_period_s": 1.0,
-                    "buffer_s": 1.0,
-                },
-            )
-            if kind == "pendulum"
-            else _config(
-                "learning",
-                {
-                    "duration_s": 5.0,
-                    "payload_s": 1.0,
-                    "adapt_on_s": 1.0,
-                    "collect_on_s": 1.0,
-                    "first_update_s": 2.0,
-                    "slow_period_s": 1.0,
-                    "buffer_s": 1.0,
-                    "window_s": 1.0,
-                },
-            )
-        )
-        plant, _, fn = program(cfg, log="blocks")
-        inputs, schedule = batch_inputs([cfg] * b)
-        c, r, _, _ = timed(fn, inputs, schedule, repeats=repeats)
-        out["joints"].append(
-            {
-                "plant": name,
-                "batch": b,
-                "sim_s": 5.0,
-                "control_hz": cfg.control_hz,
-                "run_s": r,
-                "compile_s": round(c, 2),
-                "ticks_per_s": b * cfg.n_ticks / r,
-            }
-        )
+    out = {"horizon": [], "joints": [], "n_features": []}
+    for d in (5.0, 25.0):
+        ov = {k: v * d / 5.0 for k, v in SCALING_RUN.items()}
+        row = _scaling_row(_config("learning", ov), b, repeats)
+        out["horizon"].append(row)
+        print(json.dumps(row), flush=True)
+    for n in (1, 3, 7):
+        row = _scaling_row(ScalingArm(chain=n, **SCALING_RUN), b, repeats)
+        out["joints"].append(row)
+        print(json.dumps(row), flush=True)
+    for width in (50, 100, 200, 400):
+        row = _scaling_row(ScalingArm(n_features=width, **SCALING_RUN), b, repeats)
+        out["n_features"].append(row)
+        print(json.dumps(row), flush=True)
     return out
 
 
@@ -455,15 +503,23 @@ def markdown(r: dict) -> str:
             f"{fl['achieved_bytes_fraction']:.2%} of the bandwidth"
         )
     if "scaling" in r:
-        lines += ["", "| horizon (sim s) | batch | run s |", "|---|---|---|"]
-        lines += [
-            f"| {x['sim_s']} | {x['batch']} | {x['run_s']:.3f} |" for x in r["scaling"]["horizon"]
-        ]
-        lines += ["", "| plant | batch | control ticks/s |", "|---|---|---|"]
-        lines += [
-            f"| {x['plant']} | {x['batch']} | {x['ticks_per_s']:.3g} |"
-            for x in r["scaling"]["joints"]
-        ]
+        sc = r["scaling"]
+        for key, title in (
+            ("horizon", "horizon (sim s)"),
+            ("joints", "joints (chain of links)"),
+            ("n_features", "N (Baxter, regressor width)"),
+        ):
+            col = {"horizon": "sim_s", "joints": "joints", "n_features": "n_features"}[key]
+            lines += [
+                "",
+                f"| {title} | batch | compile s | run s | control ticks/s | env-steps/s |",
+                "|---|---|---|---|---|---|",
+            ]
+            lines += [
+                f"| {x[col]:g} | {x['batch']} | {x['compile_s']} | {x['run_s']:.3f} | "
+                f"{x['ticks_per_s']:.3g} | {x['env_steps_per_s']:.3g} |"
+                for x in sc.get(key, [])
+            ]
     return "\n".join(lines) + "\n"
 
 
