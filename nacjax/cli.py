@@ -262,7 +262,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     be.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     be.add_argument(
-        "--batches", type=int, nargs="+", help="default: 1 16 (CPU), 1 16 256 4096 16384 (GPU)"
+        "--batches",
+        type=int,
+        nargs="+",
+        help="default: 1 16 (CPU), 1 16 256 4096 16384 (GPU); with --quick 1 (CPU), 1 256 (GPU)",
     )
     be.add_argument("--repeats", type=int, default=3)
     be.add_argument(
@@ -271,7 +274,11 @@ def build_parser() -> argparse.ArgumentParser:
         dest="baseline_batch",
         help="threaded baseline batch (default 4 x cores)",
     )
-    be.add_argument("--quick", action="store_true", help="5 s baselines, no scaling tables")
+    be.add_argument(
+        "--quick",
+        action="store_true",
+        help="5 s rollouts, one batch size, no other controllers, floor or scaling tables",
+    )
     be.add_argument(
         "--sections",
         nargs="+",

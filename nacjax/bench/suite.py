@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import datetime as dt
 import functools
+import inspect
 import json
 import os
 import platform
@@ -30,6 +31,7 @@ import numpy as np
 from nacjax import plants
 from nacjax.experiments import BaxterExp2, get_config, program
 from nacjax.experiments.program import batch_inputs
+from nacjax.storage import write_text_atomic
 
 SHORT_EXP2 = {
     "duration_s": 25.0,
@@ -41,6 +43,7 @@ SHORT_EXP2 = {
     "buffer_s": 5.0,
     "window_s": 5.0,
 }
+QUICK_EXP2 = {k: v / 5 for k, v in SHORT_EXP2.items()}  # --quick: 5 s rollouts, same order
 
 
 def device_name() -> str:
@@ -95,12 +98,10 @@ def rollout_row(kind: str, batch: int, repeats: int, overrides=None) -> dict:
     }
 
 
-def baseline_rows(batch_threaded: int, seconds: float) -> list[dict]:
+def baseline_rows(batch_threaded: int, workload: dict) -> list[dict]:
     from nacjax.bench.baselines import run_baseline
 
-    cfg = _config(
-        "learning", {"duration_s": seconds} if seconds != SHORT_EXP2["duration_s"] else None
-    )
+    cfg = _config("learning", workload)
     plant, controller, _ = program(cfg, log="blocks")
     net, params = cfg.network_and_params()
     rows = []
@@ -328,55 +329,52 @@ def _scaling_row(cfg, batch: int, repeats: int) -> dict:
     }
 
 
-def scaling_rows(repeats: int, on_gpu: bool) -> dict:
+def scaling_rows(repeats: int, on_gpu: bool):
     """How the cost grows with the horizon, the number of joints (a chain of 1, 3, 7
     identical links) and the regressor width N (Baxter, untrained networks); adaptive
-    control with slow updates, one batch size. Batch size: the ``rollouts`` table."""
+    control with slow updates, one batch size. Batch size: the ``rollouts`` table.
+    Yields ``(table, row)`` as each row is measured."""
     b = 256 if on_gpu else 4
-    out = {"horizon": [], "joints": [], "n_features": []}
     for d in (5.0, 25.0):
         ov = {k: v * d / 5.0 for k, v in SCALING_RUN.items()}
-        row = _scaling_row(_config("learning", ov), b, repeats)
-        out["horizon"].append(row)
-        print(json.dumps(row), flush=True)
+        yield "horizon", _scaling_row(_config("learning", ov), b, repeats)
     for n in (1, 3, 7):
-        row = _scaling_row(ScalingArm(chain=n, **SCALING_RUN), b, repeats)
-        out["joints"].append(row)
-        print(json.dumps(row), flush=True)
+        yield "joints", _scaling_row(ScalingArm(chain=n, **SCALING_RUN), b, repeats)
     for width in (50, 100, 200, 400):
-        row = _scaling_row(ScalingArm(n_features=width, **SCALING_RUN), b, repeats)
-        out["n_features"].append(row)
-        print(json.dumps(row), flush=True)
-    return out
+        yield "n_features", _scaling_row(ScalingArm(n_features=width, **SCALING_RUN), b, repeats)
 
 
 def _sections(batches, repeats, baseline_batch, quick, on_gpu):
-    """``(name, thunk)`` in priority order: a run cut short keeps the first ones."""
-    out = [("rollouts", lambda: [_safe_row("learning", b, repeats) for b in batches])]
-    base_s = 5.0 if quick else SHORT_EXP2["duration_s"]
-    out.append(("baselines", lambda: baseline_rows(baseline_batch, base_s)))
+    """``(name, thunk)`` in priority order: a run cut short keeps the first ones.
+    ``quick``: 5 s rollouts, no other controllers, no floor, no scaling tables."""
+    work = QUICK_EXP2 if quick else SHORT_EXP2
+    out = [("rollouts", lambda: (_safe_row("learning", b, repeats, work) for b in batches))]
+    out.append(("baselines", lambda: baseline_rows(baseline_batch, work)))
     out.append(("slow_update", lambda: slow_update_row(repeats)))
-    out.append(("floor", floor_row))
+    if not quick:
+        out.append(("floor", floor_row))
     out.append(("ceilings", ceilings))
-    others = batches[-1:] if quick else batches[:: max(1, len(batches) // 2)]
-    out.append(
-        (
-            "rollouts_other",
-            lambda: [_safe_row(k, b, repeats) for k in ("adaptive", "pd") for b in others],
+    if not quick:
+        others = batches[:: max(1, len(batches) // 2)]
+        out.append(
+            (
+                "rollouts_other",
+                lambda: (
+                    _safe_row(k, b, repeats, work) for k in ("adaptive", "pd") for b in others
+                ),
+            )
         )
-    )
     out.append(("training", training_epoch_row))
     if not quick:
         out.append(("scaling", lambda: scaling_rows(repeats, on_gpu)))
     return out
 
 
-def _safe_row(kind, b, repeats):
+def _safe_row(kind, b, repeats, workload):
     try:
-        row = rollout_row(kind, b, repeats)
+        row = rollout_row(kind, b, repeats, workload)
     except Exception as err:  # out of memory at the largest batches
         row = {"workload": kind, "batch": b, "error": str(err).splitlines()[0][:200]}
-    print(json.dumps(row), flush=True)
     return row
 
 
@@ -419,6 +417,8 @@ def run_bench(
     on_gpu = jax.devices()[0].platform != "cpu"
     if batches is None:
         batches = [1, 16, 256, 4096, 16384] if on_gpu else [1, 16]
+        if quick:
+            batches = [1, 256] if on_gpu else [1]
     result = {
         "date": dt.date.today().isoformat(),
         "device": device_name(),
@@ -426,7 +426,7 @@ def run_bench(
         "jax": jax.__version__,
         "python": platform.python_version(),
         "cpu_count": os.cpu_count(),
-        "workload": {"scenario": "baxter-exp2", "overrides": SHORT_EXP2},
+        "workload": {"scenario": "baxter-exp2", "overrides": QUICK_EXP2 if quick else SHORT_EXP2},
         "command": "nacjax bench"
         + (" --quick" if quick else "")
         + f" --batches {' '.join(map(str, batches))} --repeats {repeats}"
@@ -445,29 +445,49 @@ def run_bench(
         t0 = time.perf_counter()
         try:
             value = thunk()
+            if inspect.isgenerator(value):  # row by row, each one saved as it comes
+                for item in value:
+                    _add_row(result, name, item)
+                    _write(result, stem)
+            else:
+                result[name] = value
         except Exception as err:  # one failing section leaves the others' numbers
             result.setdefault("errors", {})[name] = f"{type(err).__name__}: {err}"[:300]
             print(f"[bench] {name} failed: {err}", flush=True)
             continue
-        if name == "rollouts_other":
-            result["rollouts"] += value
-        else:
-            result[name] = value
         result.setdefault("section_wall_s", {})[name] = time.perf_counter() - t0
-        _derived(result)
-        stem.with_suffix(".json").write_text(json.dumps(result, indent=1))
-        stem.with_suffix(".md").write_text(markdown(result))
+        _write(result, stem)
         print(f"[bench] {name} done in {time.perf_counter() - t0:.0f} s", flush=True)
-    _plot(stem.with_name(stem.name + "-throughput.png"), result)
     return result
+
+
+def _add_row(result: dict, section: str, item) -> None:
+    if section in ("rollouts", "rollouts_other"):
+        result["rollouts"].append(item)
+    elif section == "scaling":
+        table, row = item
+        result.setdefault("scaling", {}).setdefault(table, []).append(row)
+    else:
+        result.setdefault(section, []).append(item)
+    print(json.dumps(item), flush=True)
+
+
+def _write(result: dict, stem: Path) -> None:
+    """Rewrite the JSON, Markdown and plot (whole files: a run cut short keeps them)."""
+    _derived(result)
+    write_text_atomic(stem.with_suffix(".json"), json.dumps(result, indent=1))
+    write_text_atomic(stem.with_suffix(".md"), markdown(result))
+    if result["rollouts"]:
+        _plot(stem.with_name(stem.name + "-throughput.png"), result)
 
 
 def markdown(r: dict) -> str:
     lines = [
         f"# nacjax bench — {r['device']} — {r['date']}",
         "",
-        f"jax {r['jax']}, {r['cpu_count']} CPU cores. Workload: baxter-exp2, events ×1/5 "
-        "(25 s rollouts, payload, adaptation, two slow updates), 500 Hz control, 1 kHz physics.",
+        f"jax {r['jax']}, {r['cpu_count']} CPU cores. Workload: baxter-exp2 compressed to "
+        f"{r['workload']['overrides']['duration_s']:g} s rollouts (payload, adaptation, two "
+        "slow updates), 500 Hz control, 1 kHz physics.",
         "",
         "| workload | batch | compile s | run s | env-steps/s | sim-s / wall-s |",
         "|---|---|---|---|---|---|",
