@@ -5,8 +5,9 @@ Laws: the paper's plain gradient law, σ-modification (σ = 0.05, the scenario's
 default) and projection onto a ball of radius 1 (‖â‖ starts at 0.79). Each law's
 run is ``nacjax experiment baxter-soak`` into ``OUT/<law>/``; a law whose results
 are already there with the same config is not run again, so an interrupted soak
-continues where it stopped. Then ``OUT/soak.json`` (every law's per-window error,
-‖â‖ and regressor weight norm) and ``OUT/soak.png``.
+continues where it stopped. Then ``OUT/soak.json`` (each law's headline numbers;
+the per-window error, ‖â‖ and regressor weight norm are in ``OUT/<law>/metrics.json``)
+and ``OUT/soak.png``.
 
     python benchmarks/soak.py                 # 60 simulated minutes per law
     python benchmarks/soak.py --minutes 10 --out /tmp/soak
@@ -23,8 +24,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import jax  # noqa: E402
+import numpy as np  # noqa: E402
 
+from nacjax.bench.suite import device_name  # noqa: E402
 from nacjax.experiments import get_config, run_experiment  # noqa: E402
 from nacjax.experiments.common import config_dict, write_json  # noqa: E402
 from nacjax.plotting import soak_figure  # noqa: E402
@@ -46,6 +48,21 @@ def _done(folder: Path, config) -> dict | None:
     return metrics if saved == config_dict(config) else None
 
 
+def _headline(m: dict) -> dict:
+    """The numbers of the README's table (every window is in ``<law>/metrics.json``)."""
+    f, a, r = (np.asarray(m[k]) for k in ("frobenius", "a_norm", "regressor_norm"))
+    return {
+        "frobenius_median": float(np.median(f)),
+        "frobenius_max": float(f.max()),
+        "frobenius_last": float(f[-1]),
+        "a_norm_start_max_end": [float(a[0]), float(a.max()), float(a[-1])],
+        "regressor_norm_start_end": [float(r[0]), float(r[-1])],
+        "updates": {k: m["updates"][k] for k in ("run", "accepted")},
+        "diverged": m["diverged"],
+        "wall_s": m["wall_s"],
+    }
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=60.0, help="simulated minutes per law")
@@ -55,10 +72,11 @@ def main(argv=None) -> int:
     duration = round(args.minutes * 60 / 25) * 25.0
     summary = {
         "date": time.strftime("%Y-%m-%d"),
-        "device": str(jax.devices()[0].device_kind),
+        "device": device_name(),
         "command": "python benchmarks/soak.py " + " ".join(argv or sys.argv[1:]),
         "laws": {},
     }
+    runs = {}
     for name in args.laws:
         overrides = {"duration_s": duration, **LAWS[name]}
         config = get_config("baxter-soak", overrides)
@@ -68,13 +86,14 @@ def main(argv=None) -> int:
             metrics = run_experiment("baxter-soak", args.out / name, overrides)
         else:
             print(f"{name}: already in {args.out / name}", flush=True)
-        summary["laws"][name] = metrics
+        runs[name] = metrics
+        summary["laws"][name] = _headline(metrics)
         f = metrics["frobenius"]
         print(f"  error per window {f[0]:.2f} … {f[-1]:.2f} (max {max(f):.2f}) rad", flush=True)
     write_json(args.out / "soak.json", summary)
     soak_figure(
         args.out / "soak.png",
-        summary["laws"],
+        runs,
         f"baxter-soak: {duration / 60:g} min, payload changes every "
         f"{config.payload_change_s / 60:g} min, noise {config.noise_q:g} rad",
     )

@@ -118,6 +118,7 @@ def test_train_killed_in_collection_and_interrupted_in_training_resumes_to_the_s
     p = _start(*_train_args(two_link, run), "--resume")
     err = _interrupt_when(p, lambda: (run / "train-state.npz").exists(), signal.SIGINT)
     assert p.returncode == 130 and "--resume" in err and "Traceback" not in err
+    assert "chunks were already saved" in err  # the killed run's chunks were not run again
     assert (run / "dataset.npz").exists() and not (run / "report.json").exists()
     assert not parts.exists()  # the finished data set replaced its chunks
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 import zipfile
 from pathlib import Path
 
@@ -170,7 +171,7 @@ def _collect_in_parts(plant, run, commands, variation, parts_dir: Path, chunk: i
 
     leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves(variation)]
     starts = range(0, commands.shape[0], chunk)
-    qs, qds = [], []
+    qs, qds, reused = [], [], 0
     for i in tqdm(starts, desc="collect", unit="part", disable=not progress):
         u = commands[i : i + chunk]
         tag = fingerprint(plant.path, plant.control_dt, u, *leaves)
@@ -178,9 +179,12 @@ def _collect_in_parts(plant, run, commands, variation, parts_dir: Path, chunk: i
         saved = load_npz(path)
         if saved is not None and saved[1].get("fingerprint") == tag:
             q, qd = saved[0]["q"], saved[0]["qd"]
+            reused += 1
         else:
             q, qd = (np.asarray(x) for x in run(jnp.asarray(u)))
             save_npz(path, {"fingerprint": tag}, q=q, qd=qd)
         qs.append(q)
         qds.append(qd)
+    if reused:
+        print(f"collect: {reused} of {len(starts)} chunks were already saved", file=sys.stderr)
     return np.concatenate(qs), np.concatenate(qds)
