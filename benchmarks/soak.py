@@ -73,7 +73,7 @@ def main(argv=None) -> int:
     summary = {
         "date": time.strftime("%Y-%m-%d"),
         "device": device_name(),
-        "command": "python benchmarks/soak.py " + " ".join(argv or sys.argv[1:]),
+        "command": " ".join(["python benchmarks/soak.py", *(argv or sys.argv[1:])]),
         "laws": {},
     }
     runs = {}
