@@ -166,3 +166,24 @@ def soak_figure(path: Path, laws: dict[str, dict], title: str) -> Path:
     axes[-1].set_xlabel("time (min)")
     fig.suptitle(title, fontsize=10)
     return _save(fig, path)
+
+
+def scaling_figure(path: Path, scaling: dict, title: str) -> Path:
+    """``nacjax bench``'s scaling tables: wall time of one batch against the horizon,
+    the number of joints and the regressor width N."""
+    panels = [
+        ("horizon", "sim_s", "horizon (simulated s)"),
+        ("joints", "joints", "joints (chain of links)"),
+        ("n_features", "n_features", "N (regressor width, Baxter)"),
+    ]
+    panels = [p for p in panels if scaling.get(p[0])]
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels), 3.2), squeeze=False)
+    for ax, (key, col, label) in zip(axes[0], panels, strict=True):
+        rows = scaling[key]
+        ax.plot([r[col] for r in rows], [r["run_s"] for r in rows], "o-")
+        ax.set_xlabel(label, fontsize=8)
+        ax.set_ylabel(f"run s (batch {rows[0]['batch']})", fontsize=8)
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)

@@ -479,6 +479,14 @@ def _write(result: dict, stem: Path) -> None:
     write_text_atomic(stem.with_suffix(".md"), markdown(result))
     if result["rollouts"]:
         _plot(stem.with_name(stem.name + "-throughput.png"), result)
+    if result.get("scaling"):
+        from nacjax.plotting import scaling_figure
+
+        scaling_figure(
+            stem.with_name(stem.name + "-scaling.png"),
+            result["scaling"],
+            f"Cost of adaptive control with slow updates, {result['device']}",
+        )
 
 
 def markdown(r: dict) -> str:
