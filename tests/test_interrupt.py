@@ -8,6 +8,7 @@ the test suite's compilation cache, so only the first compiles.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -21,7 +22,7 @@ import pytest
 from models import TWO_LINK
 from sweep_cases import BASE
 
-from nacjax import checkpoint, learning
+from nacjax import checkpoint, learning, networks
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {
@@ -32,9 +33,18 @@ ENV = {
 }
 
 
+# A shell that starts the tests in the background passes SIGINT on as ignored, and
+# Python then never raises KeyboardInterrupt: the child restores Python's handler
+# before it runs the command line.
+_MAIN = (
+    "import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+    "sys.argv = ['nacjax', *sys.argv[1:]]; runpy.run_module('nacjax', run_name='__main__')"
+)
+
+
 def _start(*args) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "nacjax", *args],
+        [sys.executable, "-c", _MAIN, *args],
         env=ENV,
         cwd=ROOT,
         stdout=subprocess.PIPE,
@@ -73,7 +83,7 @@ def two_link(tmp_path_factory):
 
 
 def _train_args(model, out):
-    # 24 trajectories: three collection chunks of 8; 15 epochs of about 0.5 s
+    # 24 trajectories: three collection chunks of 8; 8 epochs of about 0.3 s
     return (
         "train",
         "--model",
@@ -83,9 +93,9 @@ def _train_args(model, out):
         "--n-traj",
         "24",
         "--n-samples",
-        "1500",
+        "1000",
         "--epochs",
-        "15",
+        "8",
         "--no-progress",
     )
 
@@ -134,20 +144,32 @@ def test_train_killed_in_collection_and_interrupted_in_training_resumes_to_the_s
     rep_b = json.loads((run / "report.json").read_text())
     assert rep_a["epoch_train_mse"] == rep_b["epoch_train_mse"]
     assert rep_a["test"] == rep_b["test"]
-    assert rep_a["resumed_from_epoch"] == 0 < rep_b["resumed_from_epoch"] < 15
+    assert rep_a["resumed_from_epoch"] == 0 < rep_b["resumed_from_epoch"] < 8
     assert not (run / "train-state.npz").exists()
 
 
-def test_a_damaged_training_state_is_not_taken_as_valid(two_link, tmp_path):
-    """A state file cut short is ignored: training starts over and still ends the same."""
-    out = tmp_path / "run"
-    p = _start(*_train_args(two_link, out))
-    _interrupt_when(p, lambda: (out / "train-state.npz").exists(), signal.SIGKILL)
-    state = out / "train-state.npz"
-    state.write_bytes(state.read_bytes()[:100])
-    r = _run(*_train_args(two_link, out), "--resume")
-    assert r.returncode == 0, r.stderr[-2000:]
-    assert json.loads((out / "report.json").read_text())["resumed_from_epoch"] == 0
+def test_a_damaged_training_state_is_not_taken_as_valid(tmp_path):
+    """A state file cut short, or one from another run, is ignored: training starts
+    over and ends as a fresh run does."""
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-0.5, 0.5, (2, 300, 1)).astype(np.float32)
+    ds = learning.Dataset(theta_m=q * 1.1, q=q, qd=q * 0.5, qdd=q * 0.1, dt=0.01, config={})
+    net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=1, width=16, conv_width=8))
+    cfg = learning.TrainConfig(epochs=3, batch_size=64)
+    fresh = learning.train(net, ds, cfg, progress=False)
+    state = tmp_path / "train-state.npz"
+    first = learning.train(net, ds, cfg, progress=False, state_path=state)
+    assert first.report["resumed_from_epoch"] == 0 and state.exists()
+    for damage in (state.read_bytes()[:100], b"not a zip file"):
+        state.write_bytes(damage)
+        again = learning.train(net, ds, cfg, progress=False, state_path=state)
+        assert again.report["resumed_from_epoch"] == 0
+        assert again.report["epoch_train_mse"] == fresh.report["epoch_train_mse"]
+    # a state of another run (another seed) is not continued from
+    other = dataclasses.replace(cfg, seed=1)
+    learning.train(net, ds, other, progress=False, state_path=state)
+    again = learning.train(net, ds, cfg, progress=False, state_path=state)
+    assert again.report["resumed_from_epoch"] == 0
 
 
 # ---- sweeps ---------------------------------------------------------------------------

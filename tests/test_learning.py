@@ -265,3 +265,42 @@ def test_train_command_on_a_users_own_arm(tmp_path):
     ds = learning.Dataset.load(out / "dataset.npz")
     assert ds.theta_m.shape == (5, 200, 2)
     assert ds.theta_m[..., 0].max() <= 1.4 + 1e-6 and ds.theta_m[..., 1].min() >= -1.9 - 1e-6
+
+
+def test_collect_command_then_train_on_its_data(tmp_path):
+    model = tmp_path / "two_link.xml"
+    model.write_text(TWO_LINK)
+    data = tmp_path / "data"
+    r = _cli(
+        "collect",
+        "--model",
+        str(model),
+        "--out",
+        str(data),
+        "--n-traj",
+        "3",
+        "--n-samples",
+        "300",
+        "--no-progress",
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "3 trajectories x 300 samples" in r.stdout
+    assert not (data / "collect-parts").exists()
+    ds = learning.Dataset.load(data / "dataset.npz")
+    assert ds.theta_m.shape == (3, 300, 2)
+    r = _cli(
+        "train",
+        "--model",
+        str(model),
+        "--data",
+        str(data / "dataset.npz"),
+        "--out",
+        str(tmp_path / "net"),
+        "--epochs",
+        "1",
+        "--batch-size",
+        "64",
+        "--no-progress",
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (tmp_path / "net" / "network").is_dir()
