@@ -87,7 +87,7 @@ def _experiment(args) -> int:
         k
         for k, v in {**metrics.get("systems", {}), **metrics.get("controllers", {})}.items()
         if v.get("diverged")
-    ]
+    ] + ([args.name] if metrics.get("diverged") else [])
     if bad:
         print(f"warning: diverged: {', '.join(bad)}", file=sys.stderr)
     print(f"results in {out}/")
