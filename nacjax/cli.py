@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 from pathlib import Path
 
 
@@ -289,8 +291,19 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, turned into the same clean stop as Ctrl-C."""
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return args.func(args)
     except (
@@ -299,14 +312,16 @@ def main(argv=None) -> int:
     ) as err:  # includes ModelError, DatasetError, CheckpointError, ConfigError, SweepError
         print(f"nacjax {args.command}: error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
         again = (
             " Run the same command with --resume to continue." if hasattr(args, "resume") else ""
         )
-        print(
-            f"nacjax {args.command}: interrupted; what finished is saved.{again}", file=sys.stderr
-        )
-        return 130
+        what = "terminated" if isinstance(stop, _Terminated) else "interrupted"
+        print(f"nacjax {args.command}: {what}; what finished is saved.{again}", file=sys.stderr)
+        return 143 if isinstance(stop, _Terminated) else 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Nothing lost: ``nacjax train`` (collection, then training) and ``nacjax sweep`` killed
-with SIGKILL and interrupted with SIGINT, then run again with ``--resume``, end with
-the same files as an uninterrupted run, bit for bit.
+with SIGKILL, interrupted with SIGINT (and SIGTERM), then run again with ``--resume``,
+end with the same files as an uninterrupted run, bit for bit.
 
 Every command runs in its own process, as a user would run it; the processes share
 the test suite's compilation cache, so only the first compiles.
@@ -173,7 +173,7 @@ def test_a_damaged_training_state_is_not_taken_as_valid(tmp_path):
 
 
 # ---- sweeps ---------------------------------------------------------------------------
-SWEEP_GRID = {"slow_period_s": [0.5, 1.0, 1.5], "seed": [0, 1]}
+SWEEP_GRID = {"slow_period_s": [0.5, 1.0, 1.5, 2.0], "seed": [0, 1]}
 
 
 def _sweep_args(grid: Path, out: Path):
@@ -209,6 +209,12 @@ def test_sweep_interrupted_and_killed_resumes_to_the_same_rows(tmp_path):
     err = _interrupt_when(p, lambda: _chunks(run) >= 1, signal.SIGINT)
     assert p.returncode == 130 and "--resume" in err and "Traceback" not in err
     assert not (run / ".lock").exists() and not (run / "results.json").exists()
+
+    p = _start(*_sweep_args(grid, run), "--resume")
+    done = _chunks(run)
+    err = _interrupt_when(p, lambda: _chunks(run) > done, signal.SIGTERM)
+    assert p.returncode == 143 and "terminated" in err and "Traceback" not in err
+    assert not (run / ".lock").exists()
 
     p = _start(*_sweep_args(grid, run), "--resume")
     done = _chunks(run)
