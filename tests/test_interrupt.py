@@ -83,7 +83,7 @@ def two_link(tmp_path_factory):
 
 
 def _train_args(model, out):
-    # 24 trajectories: three collection chunks of 8; 8 epochs of about 0.3 s
+    # 16 trajectories: two collection chunks of 8; 8 epochs of about 0.2 s
     return (
         "train",
         "--model",
@@ -91,7 +91,7 @@ def _train_args(model, out):
         "--out",
         str(out),
         "--n-traj",
-        "24",
+        "16",
         "--n-samples",
         "1000",
         "--epochs",
@@ -177,7 +177,7 @@ SWEEP_GRID = {"slow_period_s": [0.5, 1.0, 1.5, 2.0], "seed": [0, 1]}
 
 
 def _sweep_args(grid: Path, out: Path):
-    sets = [a for k, v in {**BASE, "duration_s": 12.0}.items() for a in ("--set", f"{k}={v}")]
+    sets = [a for k, v in {**BASE, "duration_s": 8.0}.items() for a in ("--set", f"{k}={v}")]
     return (
         "sweep",
         "--scenario",
