@@ -18,6 +18,7 @@ different loop).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import sys
 from typing import NamedTuple
 
@@ -139,11 +140,10 @@ def summarize_block(log, ks, metric_stride: int) -> BlockLog:
     )
 
 
-def _report_progress(b, n_blocks: int, block_s: float) -> None:
+def _report_progress(b, *, n_blocks: int, block_s: float) -> None:
     done = int(b) + 1
-    n_blocks = int(n_blocks)
     if done % max(1, n_blocks // 20) == 0 or done == n_blocks:
-        t, total = done * float(block_s), int(n_blocks) * float(block_s)
+        t, total = done * block_s, n_blocks * block_s
         print(
             f"  {t:.0f} / {total:.0f} s simulated ({100 * done / n_blocks:.0f} %)",
             file=sys.stderr,
@@ -258,7 +258,10 @@ def make_learning_rollout(
         def block(lc: LearnCarry, b):
             lc, logs = jax.vmap(fast_block, in_axes=(0, 0, 0, None))(lc, inputs, ticks, b)
             if online.progress:
-                jax.debug.callback(_report_progress, b, n_blocks, bt * dt)
+                jax.debug.callback(
+                    functools.partial(_report_progress, n_blocks=n_blocks, block_s=float(bt * dt)),
+                    b,
+                )
             end = (b + 1) * bt
             # an update at the very end could never act: not run
             due = jax.vmap(is_due, in_axes=(0, None))(ticks, end) & (end < loop.n_ticks)

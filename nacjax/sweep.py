@@ -43,12 +43,12 @@ from nacjax.experiments.common import (
     config_dict,
     field_names,
     with_overrides,
-    write_atomic,
     write_json,
 )
 from nacjax.experiments.program import batch_inputs, group_by_static, program
 from nacjax.experiments.registry import SCENARIOS
 from nacjax.metrics import block_window_frobenius
+from nacjax.storage import write_text_atomic
 
 RATIO_FIELD = "slow_period_s"
 
@@ -378,7 +378,7 @@ def _write_results(out, scenario, base, grid, points, configs, rows, n_groups, w
             ]
         )
         table.append({**p, "ratio": ratio, **r})
-    write_atomic(out / "results.csv", buf.getvalue())
+    write_text_atomic(out / "results.csv", buf.getvalue())
     write_json(out / "results.json", {"windows": windows, "rows": table})
     ok = [t for t in table if not t["diverged"]]
     best = min(ok, key=lambda t: t["frobenius"][-1]) if ok else None

@@ -78,12 +78,17 @@ def _config(kind: str, overrides: dict | None = None):
     return dataclasses.replace(cfg, online_learning=(kind == "learning"))
 
 
-def rollout_row(kind: str, batch: int, repeats: int, overrides=None) -> dict:
-    cfg = _config(kind, overrides)
-    log = "blocks" if cfg.learning else "full"
-    plant, _, fn = program(cfg, log=log)
+def _timed_batch(cfg, batch: int, repeats: int):
+    """``(plant, compile_s, run_s, spread_s)`` of ``cfg``'s program on ``batch`` copies."""
+    plant, _, fn = program(cfg, log="blocks" if cfg.learning else "full")
     inputs, schedule = batch_inputs([cfg] * batch)
     c, r, spread, _ = timed(fn, inputs, schedule, repeats=repeats)
+    return plant, c, r, spread
+
+
+def rollout_row(kind: str, batch: int, repeats: int, overrides=None) -> dict:
+    cfg = _config(kind, overrides)
+    plant, c, r, spread = _timed_batch(cfg, batch, repeats)
     steps = batch * cfg.n_ticks * plant.n_substeps
     return {
         "workload": kind,
@@ -314,9 +319,7 @@ SCALING_RUN = {
 
 
 def _scaling_row(cfg, batch: int, repeats: int) -> dict:
-    plant, _, fn = program(cfg, log="blocks")
-    inputs, schedule = batch_inputs([cfg] * batch)
-    c, r, _, _ = timed(fn, inputs, schedule, repeats=repeats)
+    plant, c, r, _ = _timed_batch(cfg, batch, repeats)
     return {
         "joints": plant.n_joints,
         "n_features": cfg.n_features if isinstance(cfg, ScalingArm) else 200,

@@ -154,13 +154,8 @@ def diverged(e, bound: float) -> bool:
     return bool((~np.isfinite(e)).any() or np.nanmax(np.abs(e)) > bound)
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    write_text_atomic(path, text)
-
-
 def write_json(path: Path, obj) -> None:
-    write_atomic(path, json.dumps(obj, indent=1, allow_nan=True) + "\n")
+    write_text_atomic(path, json.dumps(obj, indent=1, allow_nan=True) + "\n")
 
 
 def config_dict(config) -> dict:

@@ -20,7 +20,6 @@ from nacjax.experiments.common import (
     diverged,
     index_tree,
     with_overrides,
-    write_atomic,
     write_json,
 )
 from nacjax.experiments.program import batch_inputs, program, run_configs
@@ -31,6 +30,7 @@ from nacjax.metrics import (
     per_joint_norms,
     window_frobenius,
 )
+from nacjax.storage import write_text_atomic
 
 
 def get_config(name: str, overrides: dict | None = None):
@@ -306,5 +306,5 @@ def run_experiment(name: str, out: str | Path | None = None, overrides=None, pro
     )
     metrics, lines = RUNNERS[name](config, out, progress)
     write_json(out / "metrics.json", metrics)
-    write_atomic(out / "table.md", "\n".join(lines) + "\n")
+    write_text_atomic(out / "table.md", "\n".join(lines) + "\n")
     return metrics

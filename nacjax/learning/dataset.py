@@ -16,6 +16,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+from tqdm.auto import tqdm
 
 from nacjax import _xla, plants
 from nacjax.learning.acceleration import acceleration
@@ -167,8 +168,6 @@ def collect(
 
 
 def _collect_in_parts(plant, run, commands, variation, parts_dir: Path, chunk: int, progress):
-    from tqdm import tqdm
-
     leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves(variation)]
     starts = range(0, commands.shape[0], chunk)
     qs, qds, reused = [], [], 0

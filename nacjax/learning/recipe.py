@@ -70,11 +70,11 @@ class UnfinishedRunError(ValueError):
     """An output folder holds an interrupted run and ``resume`` was not asked for."""
 
 
-def _check_unfinished(out: Path, resume: bool, command: str) -> None:
+def _check_unfinished(out: Path, resume: bool) -> None:
     partial = [p.name for p in (out / PARTS, out / STATE) if p.exists()]
     if partial and not resume:
         raise UnfinishedRunError(
-            f"{out} holds an unfinished {command} ({', '.join(partial)}); rerun the same "
+            f"{out} holds an unfinished run ({', '.join(partial)}); rerun the same "
             "command with --resume to continue it, or choose another --out"
         )
 
@@ -102,7 +102,11 @@ def collect_plant(
     """
     out = Path(out)
     _, p = load_target_plant(plant, model)
-    _check_unfinished(out, resume, "run")
+    _check_unfinished(out, resume)
+    return p, _collect_into(out, p, seed, n_traj, n_samples, resume, progress, chunk)
+
+
+def _collect_into(out: Path, p, seed, n_traj, n_samples, resume, progress, chunk=8) -> Dataset:
     commands, exc_cfg = excitation_for(p, seed, n_traj, n_samples)
     commands = np.asarray(commands, np.float32)
     if resume and (out / "dataset.npz").is_file() and not (out / PARTS).exists():
@@ -112,7 +116,7 @@ def collect_plant(
             done = None
         if done is not None and done.config.get("plant") == p.path:
             if np.array_equal(done.theta_m, commands):
-                return p, done
+                return done
     ds = collect(
         p,
         commands,
@@ -123,7 +127,7 @@ def collect_plant(
     )
     ds.save(out / "dataset.npz")
     shutil.rmtree(out / PARTS, ignore_errors=True)
-    return p, ds
+    return ds
 
 
 def train_plant(
@@ -148,12 +152,12 @@ def train_plant(
     """
     out = Path(out)
     name, p = load_target_plant(plant, model)
-    _check_unfinished(out, resume, "run")
+    _check_unfinished(out, resume)
     t0 = time.perf_counter()
     if data is not None:
         ds = Dataset.load(data)
     else:
-        p, ds = collect_plant(out, plant, model, seed, n_traj, n_samples, resume, progress)
+        ds = _collect_into(out, p, seed, n_traj, n_samples, resume, progress)
     ds.validate(p.joint_range)
     if ds.n_joints != p.n_joints:
         raise ValueError(f"data set has {ds.n_joints} joints, {p.path} has {p.n_joints}")
