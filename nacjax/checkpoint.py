@@ -144,8 +144,16 @@ def restore(
     return network, params, cfg
 
 
+def is_shipped(name: str) -> bool:
+    """Whether ``name`` is a network shipped with nacjax (a folder of ``assets/networks/``)."""
+    from nacjax.plants import asset_path
+
+    return "/" not in name and (asset_path("networks") / name / "network").is_dir()
+
+
 def shipped(name: str):
-    """``(network, params, config)`` of a network shipped with nacjax (``'baxter'``, ``'pendulum'``)."""
+    """``(network, params, config)`` of a network shipped with nacjax (``'baxter'``,
+    ``'baxter-position'``, ``'pendulum'``)."""
     from nacjax.plants import asset_path
 
     path = asset_path(f"networks/{name}/network")

@@ -40,6 +40,7 @@ def _train(args) -> int:
         plant=args.plant,
         model=args.model,
         train_config=cfg,
+        position_feature=args.position_feature,
         data=args.data,
         seed=cfg.seed,
         n_traj=args.n_traj,
@@ -186,6 +187,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tr.add_argument(
         "--n-samples", type=int, dest="n_samples", help="samples per trajectory (2500 / 6000)"
+    )
+    tr.add_argument(
+        "--position-feature",
+        action="store_true",
+        dest="position_feature",
+        help="make θ the first column of Y (the layers model only the dynamics part)",
     )
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")

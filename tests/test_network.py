@@ -89,3 +89,28 @@ def test_regressor_params_do_not_contain_a():
 def test_bad_config(bad):
     with pytest.raises(ValueError, match="NetworkConfig"):
         networks.NetworkConfig(**bad)
+
+
+@pytest.mark.parametrize("n", [1, 7])
+def test_position_feature_is_the_first_column(n):
+    """With ``position_feature`` Y's first column is θ itself (raw), its entry of a
+    starts at 1, and the layers give the other N − 1 columns: a network whose
+    layer features are scaled out reproduces θ_m = θ exactly."""
+    cfg = networks.NetworkConfig(n_joints=n, n_features=50, position_feature=True)
+    net = networks.RegressorNetwork(cfg)
+    params = net.init(jax.random.PRNGKey(0))
+    rng = np.random.default_rng(1)
+    q, qd, qdd = (jnp.asarray(rng.normal(size=n), jnp.float32) for _ in range(3))
+    Y = net.regressor(params.regressor, qd, q, qd, qdd)
+    assert Y.shape == (n, 50)
+    np.testing.assert_array_equal(np.asarray(Y[:, 0]), np.asarray(q))
+    assert float(params.a[0]) == 1.0
+    only_q = params.replace(a=jnp.zeros(50).at[0].set(1.0))
+    np.testing.assert_array_equal(np.asarray(net.apply(only_q, qd, q, qd, qdd)), np.asarray(q))
+    last = "conv2" if n > 1 else "fc3"
+    assert params.regressor["weights"][last]["kernel"].shape[-1] == 49
+
+
+def test_position_feature_needs_two_columns():
+    with pytest.raises(ValueError, match="position_feature"):
+        networks.NetworkConfig(n_features=1, position_feature=True)

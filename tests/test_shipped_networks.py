@@ -10,11 +10,14 @@ import pytest
 from nacjax import checkpoint, learning, networks, plants
 
 
-@pytest.mark.parametrize("name, n", [("baxter", 7), ("pendulum", 1)])
-def test_shipped_network_loads(name, n):
+@pytest.mark.parametrize(
+    "name, n, position",
+    [("baxter", 7, False), ("baxter-position", 7, True), ("pendulum", 1, False)],
+)
+def test_shipped_network_loads(name, n, position):
     net, params, cfg = checkpoint.shipped(name)
-    assert net.config == networks.NetworkConfig(n_joints=n)
-    assert cfg["train"]["epochs"] == learning.NETWORK_DEFAULTS[name].epochs
+    assert net.config == networks.NetworkConfig(n_joints=n, position_feature=position)
+    assert cfg["train"]["epochs"] == learning.NETWORK_DEFAULTS[name.split("-")[0]].epochs
     x = [jnp.zeros(n)] * 4
     assert np.all(np.isfinite(np.asarray(net.apply(params, *x))))
     report = json.loads(plants.asset_path(f"networks/{name}/report.json").read_text())
@@ -33,3 +36,43 @@ def test_train_command_reproduces_the_shipped_pendulum_network(tmp_path):
     pred = jax.vmap(lambda xi, p: net.apply(p, *xi), in_axes=(0, None))
     np.testing.assert_allclose(pred(x, ours), pred(x, shipped), atol=2e-3)
     assert report["epochs"] == learning.NETWORK_DEFAULTS["pendulum"].epochs
+
+
+def _inverse_model_targets(t):
+    """``θ_m = θ + K⁻¹ τ`` along a smooth sinusoid of every joint, ``τ`` from MuJoCo C's
+    ``mj_inverse`` (inertia, Coriolis, gravity, joint damping)."""
+    import mujoco
+
+    plant = plants.baxter()
+    m = mujoco.MjModel.from_xml_path(plant.path)
+    d = mujoco.MjData(m)
+    lo, hi = m.jnt_range[:, 0], m.jnt_range[:, 1]
+    mid, amp = (lo + hi) / 2, 0.25 * (hi - lo) / 2
+    w = 2 * np.pi * np.linspace(0.1, 0.25, m.nq)
+    q = mid + amp * np.sin(w * t[:, None])
+    qd = amp * w * np.cos(w * t[:, None])
+    qdd = -amp * w**2 * np.sin(w * t[:, None])
+    out = np.zeros_like(q)
+    for i in range(len(t)):
+        d.qpos[:], d.qvel[:], d.qacc[:] = q[i], qd[i], qdd[i]
+        mujoco.mj_inverse(m, d)
+        out[i] = q[i] + d.qfrc_inverse / m.actuator_gainprm[:, 0]
+    return q, qd, qdd, out
+
+
+def test_position_feature_network_matches_the_inverse_model_better():
+    """On a smooth trajectory inside the training range, ``baxter-position`` predicts
+    the motor position of the exact inverse model (MuJoCo C) better on every joint
+    and over three times better on average than the paper's network (measured: 1-3
+    mrad against 5-14 mrad RMS, the dynamics part being 2-52 mrad)."""
+    q, qd, qdd, target = _inverse_model_targets(np.arange(0, 10, 0.02))
+    rms = {}
+    for name in ("baxter", "baxter-position"):
+        net, params, _ = checkpoint.shipped(name)
+        f = jax.jit(jax.vmap(lambda a, b, c, net=net, p=params: net.apply(p, a, b, a, c)))
+        pred = np.asarray(f(*(jnp.asarray(x, jnp.float32) for x in (qd, q, qdd))))
+        rms[name] = np.sqrt(np.mean((pred - target) ** 2, axis=0))
+    dynamics = np.sqrt(np.mean((target - q) ** 2, axis=0))
+    assert np.all(rms["baxter-position"] < rms["baxter"])
+    assert np.mean(rms["baxter-position"]) < 0.33 * np.mean(rms["baxter"])
+    assert np.mean(rms["baxter-position"]) < 0.2 * np.mean(dynamics)

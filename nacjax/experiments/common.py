@@ -131,9 +131,11 @@ _NETWORK_CACHE: dict = {}
 
 
 def load_network(name_or_path: str):
-    """``(network, params)`` of a shipped network (``'baxter'``, ``'pendulum'``) or a checkpoint path."""
+    """``(network, params)`` of a shipped network (a folder name under
+    ``assets/networks/``: ``'baxter'``, ``'baxter-position'``, ``'pendulum'``) or a
+    checkpoint path."""
     if name_or_path not in _NETWORK_CACHE:
-        if name_or_path in ("baxter", "pendulum"):
+        if checkpoint.is_shipped(name_or_path):
             net, params, _ = checkpoint.shipped(name_or_path)
         else:
             net, params, _ = checkpoint.restore(name_or_path)

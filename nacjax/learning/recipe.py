@@ -142,8 +142,12 @@ def train_plant(
     n_samples: int | None = None,
     progress: bool = True,
     resume: bool = False,
+    position_feature: bool = False,
 ) -> dict:
     """Collect data (or load ``data``), train, save ``dataset.npz``, ``network/``, ``report.json``.
+
+    Without ``network_config`` the network is the paper's for the plant's joint count,
+    with ``position_feature`` as given (see :class:`~nacjax.networks.NetworkConfig`).
 
     Collection and training save their progress as they go (chunks of trajectories,
     then the state after every epoch); ``resume`` continues an interrupted run and
@@ -163,7 +167,7 @@ def train_plant(
         raise ValueError(f"data set has {ds.n_joints} joints, {p.path} has {p.n_joints}")
     collect_s = time.perf_counter() - t0
     tcfg = train_config or NETWORK_DEFAULTS.get(name, TrainConfig())
-    ncfg = network_config or NetworkConfig(n_joints=p.n_joints)
+    ncfg = network_config or NetworkConfig(n_joints=p.n_joints, position_feature=position_feature)
     result = train(RegressorNetwork(ncfg), ds, tcfg, progress=progress, state_path=out / STATE)
     report = {"plant": p.path, "collect_seconds": collect_s, **result.report}
     checkpoint.save(

@@ -23,6 +23,14 @@ feedback on ``s`` once the controller feeds ``θ̇₁ = θ̇ − s``. With
 slots, ``½ (Y(θ̇₁, θ, θ̇₂, θ̈) + Y(θ̇₂, θ, θ̇₁, θ̈))``: identical on the training data,
 and at ``θ̇₁ = θ̇₂`` each slot gets exactly half the sum.
 
+The plant's inverse ``θ_m = θ + K⁻¹ (M θ̈ + C θ̇ + G)`` is mostly ``θ`` itself: on
+a stiff series-elastic arm the dynamics part is a few hundredths of a radian
+against joint ranges of radians, so a network that must rebuild ``θ`` through its
+tanh layers spends its accuracy there. With ``position_feature`` the first column
+of ``Y`` is ``θ`` itself (raw, not normalised; its entry of ``a`` starts at 1) and
+the layers produce the other ``N − 1`` columns, which then only have to model the
+dynamics part. ``Y`` stays a regressor linear in ``a``, as the adaptation law needs.
+
 Parameters split cleanly into ``NetworkParams(regressor, a)``: the fast adaptation
 touches only ``a``, the slow update only ``regressor``.
 """
@@ -60,6 +68,7 @@ class NetworkConfig:
       activation: name in ``ACTIVATIONS`` (hidden layers and the last layer of ``Y``).
       symmetric_velocity: average ``Y`` over exchanging ``θ̇₁`` and ``θ̇₂`` (module
         docstring); costs a second forward pass.
+      position_feature: the first column of ``Y`` is ``θ`` (module docstring).
     """
 
     n_joints: int = 7
@@ -68,12 +77,20 @@ class NetworkConfig:
     n_features: int = 200
     activation: str = "tanh"
     symmetric_velocity: bool = True
+    position_feature: bool = False
+
+    @property
+    def layer_features(self) -> int:
+        """Columns of ``Y`` the layers produce (one fewer with ``position_feature``)."""
+        return self.n_features - int(self.position_feature)
 
     def __post_init__(self):
         for name in ("n_joints", "width", "conv_width", "n_features"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ValueError(f"NetworkConfig.{name} must be an integer >= 1, got {v!r}")
+        if self.position_feature and self.n_features < 2:
+            raise ValueError("NetworkConfig.position_feature needs n_features >= 2")
         if self.activation not in ACTIVATIONS:
             raise ValueError(
                 f"NetworkConfig.activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}"
@@ -108,7 +125,7 @@ class _MIMORegressor(nn.Module):
         h = nn.Dense(c.n_joints, name="fc3")(h)
         ch = jnp.stack([h, qd1, qdd], axis=-1)  # (n, 3): a 1×1 conv is a Dense per joint
         ch = act(nn.Dense(c.conv_width, name="conv1")(ch))
-        return act(nn.Dense(c.n_features, name="conv2")(ch))  # (n, N)
+        return act(nn.Dense(c.layer_features, name="conv2")(ch))  # (n, N)
 
 
 class _SISORegressor(nn.Module):
@@ -119,7 +136,7 @@ class _SISORegressor(nn.Module):
         c, act = self.config, ACTIVATIONS[self.config.activation]
         h = act(nn.Dense(c.width, name="fc1")(x[:, 0]))
         h = act(nn.Dense(c.width, name="fc2")(h))
-        return act(nn.Dense(c.n_features, name="fc3")(h))[None, :]  # (1, N)
+        return act(nn.Dense(c.layer_features, name="fc3")(h))[None, :]  # (1, N)
 
 
 class RegressorNetwork:
@@ -147,6 +164,8 @@ class RegressorNetwork:
             stats = InputStats(mean=jnp.zeros((4, n)), std=jnp.ones((4, n)))
         scale = (1.0 / big_n) ** 0.5 if a_scale is None else a_scale
         a = scale * jax.random.normal(k_a, (big_n,))
+        if self.config.position_feature:
+            a = a.at[0].set(1.0)
         return NetworkParams(regressor={"weights": weights, "stats": stats}, a=a)
 
     def regressor(self, regressor_params: dict, qd1, q, qd2, qdd) -> jnp.ndarray:
@@ -155,11 +174,14 @@ class RegressorNetwork:
         variables = {"params": regressor_params["weights"]}
         if not self.config.symmetric_velocity:
             x = (jnp.stack([qd1, q, qd2, qdd]) - stats.mean) / stats.std
-            return self.module.apply(variables, x)
-        # both orders in one batched pass
-        x = jnp.stack([jnp.stack([qd1, q, qd2, qdd]), jnp.stack([qd2, q, qd1, qdd])])
-        x = (x - stats.mean) / stats.std
-        return jnp.mean(jax.vmap(lambda xi: self.module.apply(variables, xi))(x), axis=0)
+            y = self.module.apply(variables, x)
+        else:  # both orders in one batched pass
+            x = jnp.stack([jnp.stack([qd1, q, qd2, qdd]), jnp.stack([qd2, q, qd1, qdd])])
+            x = (x - stats.mean) / stats.std
+            y = jnp.mean(jax.vmap(lambda xi: self.module.apply(variables, xi))(x), axis=0)
+        if self.config.position_feature:
+            y = jnp.concatenate([jnp.asarray(q, y.dtype)[:, None], y], axis=1)
+        return y
 
     def apply(self, params: NetworkParams, qd1, q, qd2, qdd) -> jnp.ndarray:
         """``θ_m = Y a``, shape ``(n,)``."""
