@@ -112,6 +112,21 @@ def test_updates_happen_on_schedule_and_leave_a_untouched(pendulum, pendulum_net
     assert np.all(np.isfinite(np.asarray(log.e)))
 
 
+def test_new_weights_take_effect_exactly_latency_after_the_update(pendulum, pendulum_net):
+    """An update due at 2.5 s with latency 0.3 s: every command before 2.8 s is the
+    one the run without updates sends, the command at 2.8 s is not."""
+    _, _, inputs, run, schedule = _pendulum_setup(
+        pendulum, pendulum_net, 3.0, 10.0, 2.5, latency=0.3
+    )
+    _, log_up, updates = run(inputs, schedule)
+    _, log_never, _ = run(inputs, schedule.replace(first_update_time=jnp.float32(jnp.inf)))
+    assert bool(np.asarray(updates["accepted"]).any())
+    switch = round(2.8 / pendulum.control_dt)
+    a, b = np.asarray(log_up.theta_m), np.asarray(log_never.theta_m)
+    np.testing.assert_array_equal(a[:switch], b[:switch])
+    assert not np.array_equal(a[switch], b[switch])
+
+
 def test_slow_update_never_touches_a(pendulum, pendulum_net):
     """With the fast law off, â stays at its initial value through every update,
     while the regressor's weights change."""
