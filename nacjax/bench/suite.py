@@ -195,10 +195,47 @@ def training_epoch_row() -> dict:
     }
 
 
+def _cost(fn, *args):
+    """``(flops, bytes)`` of one call from XLA's cost analysis (a loop body counts once)."""
+    c = jax.jit(fn).lower(*args).compile().cost_analysis()
+    c = c[0] if isinstance(c, list) else c
+    return float(c.get("flops", float("nan"))), float(c.get("bytes accessed", float("nan")))
+
+
+def _update_cost(cfg, net, params) -> tuple[float, float]:
+    """``(flops, bytes)`` of one slow update: the loop-free part (the buffer fits before
+    and after, the spline) plus ``steps`` times one gradient step on ``batch_size``
+    samples (the step is a loop body, which the cost analysis would count once)."""
+    from nacjax.learning.online import buffer_init, slow_update
+
+    online = cfg.online()
+    n = 7
+    buf = buffer_init(online.buffer_capacity, n).replace(count=jnp.int32(online.buffer_capacity))
+    no_steps = dataclasses.replace(online.update, steps=0)
+    key = jax.random.PRNGKey(0)
+    f0, b0 = _cost(
+        lambda r, a, b: slow_update(net, no_steps, r, a, b, 0.01, key),
+        params.regressor,
+        params.a,
+        buf,
+    )
+    x = jnp.zeros((online.update.batch_size, 4, n))
+    y = jnp.zeros((online.update.batch_size, n))
+    stats = params.regressor["stats"]
+
+    def loss(w, a, x, y):
+        p = {"weights": w, "stats": stats}
+        pred = jax.vmap(lambda xi: net.regressor(p, xi[0], xi[1], xi[2], xi[3]) @ a)(x)
+        return jnp.mean(jnp.square(pred - y))
+
+    fs, bs = _cost(jax.grad(loss), params.regressor["weights"], params.a, x, y)
+    return f0 + online.update.steps * fs, b0 + online.update.steps * bs
+
+
 def floor_row() -> dict:
     """FLOPs and bytes of one Baxter env-step from XLA's cost analysis: one ``mjx.step``
-    plus one controller step (network, adaptation, saturation) spread over the
-    tick's physics substeps. Loop-free functions, so the counts are per call."""
+    plus one controller step (network, adaptation, saturation) spread over the tick's
+    physics substeps, plus the workload's slow updates spread over its env-steps."""
     from nacjax._mjx import mjx
     from nacjax.plants import reset
 
@@ -210,26 +247,35 @@ def floor_row() -> dict:
     ctrl_state = controller.init(one.net.a, one.q0)
     ref = one.reference(jnp.float32(0.0))
 
-    def cost(fn, *args):
-        c = jax.jit(fn).lower(*args).compile().cost_analysis()
-        c = c[0] if isinstance(c, list) else c
-        return float(c.get("flops", float("nan"))), float(c.get("bytes accessed", float("nan")))
-
-    f_phys, b_phys = cost(lambda d: mjx.step(plant.model, d), data)
-    f_ctrl, b_ctrl = cost(
+    f_phys, b_phys = _cost(lambda d: mjx.step(plant.model, d), data)
+    f_ctrl, b_ctrl = _cost(
         lambda st, q, qd: controller.step(one.gains, one.net.regressor, st, q, qd, ref, True)[0],
         ctrl_state,
         one.q0,
         jnp.zeros_like(one.q0),
     )
+    learn = _config("learning")
+    net, params = learn.network_and_params()
+    f_upd, b_upd = _update_cost(learn, net, params)
     n = plant.n_substeps
+    env_steps = learn.n_ticks * n
+    n_updates = 2  # SHORT_EXP2: updates at 15 and 20 s of 25
+    fast_f, fast_b = f_phys + f_ctrl / n, b_phys + b_ctrl / n
+    upd_f, upd_b = n_updates * f_upd / env_steps, n_updates * b_upd / env_steps
     return {
-        "flops_per_env_step": f_phys + f_ctrl / n,
-        "bytes_per_env_step": b_phys + b_ctrl / n,
+        "flops_per_env_step": fast_f + upd_f,
+        "bytes_per_env_step": fast_b + upd_b,
+        "fast_loop_flops_per_env_step": fast_f,
+        "fast_loop_bytes_per_env_step": fast_b,
+        "update_flops_per_env_step": upd_f,
+        "update_bytes_per_env_step": upd_b,
         "physics_flops": f_phys,
         "controller_flops_per_tick": f_ctrl,
-        "note": "one mjx.step + one controller step / substeps, XLA cost analysis of one rollout; "
-        "bytes are XLA's bytes accessed, an upper bound on the traffic a fused batch needs",
+        "flops_per_update": f_upd,
+        "note": "one mjx.step + one controller step / substeps + the workload's two slow "
+        "updates / its env-steps (XLA cost analysis of one rollout; an update counted as its "
+        "loop-free part plus steps x one gradient step); bytes are XLA's bytes accessed, an "
+        "upper bound on the traffic a fused batch needs",
     }
 
 
@@ -524,15 +570,23 @@ def markdown(r: dict) -> str:
         lines.append(
             f"Offline training: {r['training']['s_per_epoch']:.2f} s per epoch (30 × 2500 samples)"
         )
-    if "achieved_flops_fraction" in r.get("floor", {}):
-        fl, ce = r["floor"], r["ceilings"]
-        lines.append(
-            f"Floor: {fl['flops_per_env_step']:.3g} FLOP and {fl['bytes_per_env_step']:.3g} bytes "
-            f"per env-step (XLA cost analysis); ceilings {ce['matmul_flops_per_s']:.3g} FLOP/s "
-            f"(matmul), {ce['copy_bytes_per_s']:.3g} B/s (copy); achieved "
-            f"{fl['achieved_flops_fraction']:.2%} of the FLOP ceiling, "
-            f"{fl['achieved_bytes_fraction']:.2%} of the bandwidth"
+    if "floor" in r:
+        fl = r["floor"]
+        text = (
+            f"Floor: {fl['flops_per_env_step']:.3g} FLOP and {fl['bytes_per_env_step']:.3g} "
+            f"bytes per env-step (XLA cost analysis), of which the slow updates "
+            f"{fl.get('update_flops_per_env_step', float('nan')):.3g} FLOP (one update "
+            f"{fl.get('flops_per_update', float('nan')):.3g} FLOP)"
         )
+        if "achieved_flops_fraction" in fl:
+            ce = r["ceilings"]
+            text += (
+                f"; ceilings {ce['matmul_flops_per_s']:.3g} FLOP/s (matmul), "
+                f"{ce['copy_bytes_per_s']:.3g} B/s (copy); achieved "
+                f"{fl['achieved_flops_fraction']:.2%} of the FLOP ceiling, "
+                f"{fl['achieved_bytes_fraction']:.2%} of the bandwidth"
+            )
+        lines.append(text)
     if "scaling" in r:
         sc = r["scaling"]
         for key, title in (

@@ -1,0 +1,263 @@
+"""Benchmark: where the closed loop's time goes, per batch size.
+
+For the ``nacjax bench`` workload (``baxter-exp2`` compressed; ``--quick``: 5 s
+rollouts with two slow updates) and each batch size, in one process:
+
+* ``learning``: the full program (adaptive control, buffer, two slow updates);
+* ``no-updates``: the same compiled program with the first update at infinity
+  (the fast loop with its buffer and weight bookkeeping, no update computed);
+* ``update``: one slow update alone, vmapped over the batch, on a full buffer of
+  the workload's size;
+* ``plant``: the plant alone driven by a fixed command sequence (no controller).
+
+Then one traced run of ``learning`` per batch (``jax.profiler``) whose device
+events are summed per XLA op and mapped to the JAX source of that op (the HLO
+metadata), so the table says which part of the program costs what.
+
+    python benchmarks/closed_loop_profile.py --batches 256 4096 --quick
+
+Writes ``<out>/<date>-<device>-closed_loop_profile.json`` and ``.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import datetime as dt
+import glob
+import json
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from nacjax import plants  # noqa: E402
+from nacjax.bench.suite import QUICK_EXP2, SHORT_EXP2, _config, device_name, timed  # noqa: E402
+from nacjax.experiments import program  # noqa: E402
+from nacjax.experiments.program import batch_inputs  # noqa: E402
+from nacjax.learning.online import buffer_init, slow_update  # noqa: E402
+from nacjax.storage import write_text_atomic  # noqa: E402
+
+_META = re.compile(r'^\s*(?:ROOT )?%?([\w.\-]+) = .*?op_name="([^"]+)"', re.M)
+
+
+def _source_of(hlo_text: str) -> dict[str, str]:
+    """HLO instruction name -> the JAX op name stack it came from."""
+    return {m.group(1): m.group(2) for m in _META.finditer(hlo_text)}
+
+
+def _short(op_name: str) -> str:
+    """The informative tail of a JAX name stack (drop jit/while/body wrappers)."""
+    parts = [p for p in op_name.split("/") if not re.match(r"^(jit|while|body|cond|vmap)\b", p)]
+    return "/".join(parts[-4:]) or op_name
+
+
+def device_op_times(compiled, args, top: int = 25) -> dict:
+    """Trace one call of ``compiled``; device time per XLA op (ms) and its source."""
+    trace_dir = tempfile.mkdtemp(prefix="nacjax-trace-")
+    jax.profiler.start_trace(trace_dir)
+    t0 = time.perf_counter()
+    jax.block_until_ready(compiled(*args))
+    wall = time.perf_counter() - t0
+    jax.profiler.stop_trace()
+    files = glob.glob(f"{trace_dir}/**/*.xplane.pb", recursive=True)
+    if not files:
+        return {"error": "no trace written"}
+    data = jax.profiler.ProfileData.from_file(files[-1])
+    totals: collections.Counter = collections.Counter()
+    counts: collections.Counter = collections.Counter()
+    planes = [p for p in data.planes if p.name.startswith("/device:")]
+    for plane in planes:
+        lines = [ln for ln in plane.lines if ln.name == "XLA Ops"] or list(plane.lines)
+        for line in lines:
+            for ev in line.events:
+                totals[ev.name] += ev.duration_ns
+                counts[ev.name] += 1
+    if not planes:
+        return {"error": "no device plane in the trace (CPU backend?)", "wall_s": wall}
+    src = _source_of(compiled.as_text())
+    total = sum(totals.values())
+    by_source: collections.Counter = collections.Counter()
+    for name, ns in totals.items():
+        by_source[_short(src.get(name, name))] += ns
+    return {
+        "wall_s": wall,
+        "device_ms": total / 1e6,
+        "ops": [
+            {
+                "op": name,
+                "source": _short(src.get(name, "?")),
+                "ms": ns / 1e6,
+                "calls": counts[name],
+                "share": ns / max(total, 1),
+            }
+            for name, ns in totals.most_common(top)
+        ],
+        "by_source": [
+            {"source": s, "ms": ns / 1e6, "share": ns / max(total, 1)}
+            for s, ns in by_source.most_common(top)
+        ],
+    }
+
+
+def _run_compiled(compiled, args, repeats: int):
+    jax.block_until_ready(compiled(*args))
+    runs = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        jax.block_until_ready(compiled(*args))
+        runs.append(time.perf_counter() - t)
+    return float(np.median(runs)), float(np.max(runs) - np.min(runs))
+
+
+def _update_inputs(cfg, batch: int):
+    net, params = cfg.network_and_params()
+    online = cfg.online()
+    n, cap = 7, online.buffer_capacity
+    rng = np.random.default_rng(0)
+    buf = buffer_init(cap, n)
+    buf = buf.replace(
+        theta_m=jnp.asarray(rng.normal(size=(cap, n)) * 0.3, jnp.float32),
+        q=jnp.asarray(rng.normal(size=(cap, n)) * 0.3, jnp.float32),
+        qd=jnp.asarray(rng.normal(size=(cap, n)) * 0.3, jnp.float32),
+        count=jnp.int32(cap),
+    )
+    rep = lambda t: jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch, *x.shape)), t)  # noqa: E731
+    keys = jax.random.split(jax.random.PRNGKey(0), batch)
+    dt_buf = online.buffer_stride / cfg.control_hz
+    fn = jax.jit(
+        jax.vmap(lambda reg, a, b, k: slow_update(net, online.update, reg, a, b, dt_buf, k)[0])
+    )
+    return fn, (rep(params.regressor), rep(params.a), rep(buf), keys)
+
+
+def _plant_inputs(cfg, batch: int):
+    plant, _, _ = program(cfg, log="blocks")
+    n = plant.n_joints
+    ticks = cfg.n_ticks
+    cmd = jnp.asarray(0.2 * np.sin(np.linspace(0, 6, ticks))[:, None] * np.ones(n), jnp.float32)
+    variation, _ = plants.randomize(plant, jax.random.PRNGKey(0), batch)
+    state = plants.reset(plant, jnp.zeros(n, jnp.float32))
+
+    def one(v, s, u):
+        s, meas = plants.rollout(plant, v, s, u)
+        return meas.q[-1]
+
+    return jax.jit(jax.vmap(one, in_axes=(0, None, None))), (variation, state, cmd)
+
+
+def profile_batch(batch: int, workload: dict, repeats: int, trace: bool) -> dict:
+    cfg = _config("learning", workload)
+    plant, _, fn = program(cfg, log="blocks")
+    steps = batch * cfg.n_ticks * plant.n_substeps
+    inputs, schedule = batch_inputs([cfg] * batch)
+    never = schedule.replace(first_update_time=jnp.full_like(schedule.first_update_time, jnp.inf))
+    row = {"batch": batch, "sim_s": cfg.duration_s, "env_steps": steps}
+    c, r, s, compiled = timed(fn, inputs, schedule, repeats=repeats)
+    row["learning"] = {"compile_s": c, "run_s": r, "spread_s": s, "env_steps_per_s": steps / r}
+    r0, s0 = _run_compiled(compiled, (inputs, never), repeats)  # same program, other schedule
+    row["no_updates"] = {"run_s": r0, "spread_s": s0, "env_steps_per_s": steps / r0}
+    ufn, uargs = _update_inputs(cfg, batch)
+    cu, ru, su, _ = timed(ufn, *uargs, repeats=repeats)
+    row["update"] = {
+        "compile_s": cu,
+        "run_s": ru,
+        "spread_s": su,
+        "per_rollout_ms": ru / batch * 1e3,
+    }
+    pfn, pargs = _plant_inputs(cfg, batch)
+    cp, rp, sp, _ = timed(pfn, *pargs, repeats=repeats)
+    row["plant"] = {"compile_s": cp, "run_s": rp, "spread_s": sp, "env_steps_per_s": steps / rp}
+    n_updates = 2
+    row["split"] = {
+        "updates_s (learning - no_updates)": r - r0,
+        "updates_s (isolated x2)": n_updates * ru,
+        "controller_and_buffer_s (no_updates - plant)": r0 - rp,
+        "plant_s": rp,
+    }
+    if trace:
+        try:
+            row["profile"] = device_op_times(compiled, (inputs, schedule))
+        except Exception as err:  # a profiler that cannot start leaves the timings
+            row["profile"] = {"error": f"{type(err).__name__}: {err}"[:300]}
+    print(json.dumps({k: v for k, v in row.items() if k != "profile"}), flush=True)
+    return row
+
+
+def markdown(result: dict) -> str:
+    lines = [
+        f"# Closed-loop profile — {result['device']} — {result['date']}",
+        "",
+        f"Command: `{result['command']}` (jax {result['jax']}). Workload: baxter-exp2 "
+        f"compressed to {result['workload']['duration_s']:g} s, two slow updates.",
+        "",
+        "| batch | learning s | no-updates s | 2 x one update s | plant alone s | "
+        "learning env-steps/s | plant env-steps/s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in result["rows"]:
+        lines.append(
+            f"| {r['batch']} | {r['learning']['run_s']:.3f} | {r['no_updates']['run_s']:.3f} | "
+            f"{2 * r['update']['run_s']:.3f} | {r['plant']['run_s']:.3f} | "
+            f"{r['learning']['env_steps_per_s']:.3g} | {r['plant']['env_steps_per_s']:.3g} |"
+        )
+    for r in result["rows"]:
+        prof = r.get("profile")
+        if not prof or "by_source" not in prof:
+            continue
+        lines += [
+            "",
+            f"Batch {r['batch']}: device time by JAX source ({prof['device_ms']:.0f} ms traced, "
+            f"wall {prof['wall_s']:.2f} s)",
+            "",
+            "| source | ms | share |",
+            "|---|---|---|",
+        ]
+        lines += [
+            f"| `{x['source']}` | {x['ms']:.1f} | {x['share']:.1%} |"
+            for x in prof["by_source"][:15]
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--batches", type=int, nargs="+", default=[256, 4096])
+    ap.add_argument("--quick", action="store_true", help="5 s rollouts instead of 25 s")
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument(
+        "--trace-batches", type=int, nargs="*", default=None, help="batches to trace (all)"
+    )
+    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    args = ap.parse_args(argv)
+    workload = QUICK_EXP2 if args.quick else SHORT_EXP2
+    result = {
+        "date": dt.date.today().isoformat(),
+        "device": device_name(),
+        "jax": jax.__version__,
+        "command": "python benchmarks/closed_loop_profile.py "
+        + " ".join(sys.argv[1:] if argv is None else argv),
+        "workload": dict(workload),
+        "rows": [],
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    stem = args.out / f"{result['date']}-{result['device']}-closed_loop_profile"
+    for b in args.batches:
+        trace = args.trace_batches is None or b in args.trace_batches
+        result["rows"].append(profile_batch(b, workload, args.repeats, trace))
+        write_text_atomic(stem.with_suffix(".json"), json.dumps(result, indent=1))
+        write_text_atomic(stem.with_suffix(".md"), markdown(result))
+    print(markdown(result))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
