@@ -245,7 +245,10 @@ def build_parser() -> argparse.ArgumentParser:
         "results.csv, results.json, summary.json and figures.",
     )
     sw.add_argument(
-        "--scenario", default="baxter-exp2", choices=["baxter-exp2", "pendulum-friction"]
+        "--scenario",
+        default="baxter-exp2",
+        choices=sorted(n for n, c in SCENARIOS.items() if c.learning),
+        help="a scenario with online learning (default baxter-exp2)",
     )
     sw.add_argument("--grid", required=True, help="JSON file: field name -> list of values")
     sw.add_argument("--out", type=Path, help="output folder (default results/sweep-SCENARIO)")

@@ -1,0 +1,76 @@
+"""Tuned configs for this plant, beside the paper's (which stay the named defaults).
+
+``baxter-exp1-tuned``: Experiment I with the network that has ``θ`` as its first
+column of ``Y`` (``baxter-position``), stronger ``K_s`` and a slow adaptation
+gain. What each change buys is measured in ``results/baxter-exp1-oracle/``
+(``python benchmarks/oracle_exp1.py``) and in the README.
+
+``baxter-exp2-tuned``: Experiment II with the same network and ``K_s``, the
+paper's plain adaptation law (``P = 0.005`` as in ``baxter-exp2``); the gain
+study is ``results/sweep-baxter-exp2-tuned-P/``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import ClassVar
+
+from nacjax.experiments.paper import BAXTER_DEVIATIONS, BaxterExp1, BaxterExp2
+
+EXP1_TUNED_DEVIATIONS = {
+    **BAXTER_DEVIATIONS,
+    "network": (
+        "baxter-position: the paper's network with θ itself as the first column of Y "
+        "(position_feature), trained on the same data. The plant's inverse is θ plus a "
+        "dynamics part of a few hundredths of a radian; the paper's layers must rebuild θ "
+        "through tanh units, and with the shipped baxter network the adaptive controller "
+        "is worse than PD on 6 of 7 joints while the exact inverse model with the same "
+        "gains is better on 5 (results/baxter-exp1-oracle/)"
+    ),
+    "ks": (
+        "0.1 on every joint, not the paper's (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01): with "
+        "K_s = 0.01 even the exact inverse model (benchmarks/oracle_exp1.py) is worse than PD "
+        "on e0 and equal on w1"
+    ),
+    "P, modifications": (
+        "P = 1e-5 with sigma-modification (sigma = 0.05): on exp1 the network is already "
+        "close to the exact model and there is nothing for â to learn; larger P only adds "
+        "drift (mean improvement over PD 45.7 % at 1e-5, 37 % at 1e-4, 6 % at 1e-3, "
+        "-43 % at 5e-3; README)"
+    ),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class BaxterExp1Tuned(BaxterExp1):
+    """``baxter-exp1`` with the position-feature network and gains tuned for this plant."""
+
+    name: ClassVar[str] = "baxter-exp1-tuned"
+    network: str = "baxter-position"
+    ks: tuple[float, ...] = (0.1,)
+    P: float = 1e-5
+    modifications: str = "sigma"
+    sigma: float = 0.05
+
+
+EXP2_TUNED_DEVIATIONS = {
+    **BAXTER_DEVIATIONS,
+    "network": EXP1_TUNED_DEVIATIONS["network"],
+    "ks": "0.1 on every joint, as baxter-exp1-tuned",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class BaxterExp2Tuned(BaxterExp2):
+    """``baxter-exp2`` with the position-feature network and ``K_s = 0.1``."""
+
+    name: ClassVar[str] = "baxter-exp2-tuned"
+    network: str = "baxter-position"
+    ks: tuple[float, ...] = (0.1,)
+
+
+TUNED_SCENARIOS = {c.name: c for c in (BaxterExp1Tuned, BaxterExp2Tuned)}
+TUNED_DEVIATIONS = {
+    BaxterExp1Tuned.name: EXP1_TUNED_DEVIATIONS,
+    BaxterExp2Tuned.name: EXP2_TUNED_DEVIATIONS,
+}
