@@ -134,3 +134,20 @@ def test_the_same_experiment_twice_is_bit_identical(tmp_path):
     b = ex.run_experiment("pendulum-friction", tmp_path / "b", SHORT_PENDULUM, progress=False)
     a.pop("wall_s"), b.pop("wall_s")
     assert a == b
+
+
+def test_tuned_scenarios_change_only_what_they_document():
+    """Each ``*-tuned`` scenario differs from the paper's in the fields its deviations
+    name (and no others), and its network has the position feature."""
+    from nacjax import checkpoint
+    from nacjax.experiments.common import field_names
+    from nacjax.experiments.tuned import TUNED_SCENARIOS
+
+    for name, cls in TUNED_SCENARIOS.items():
+        paper = ex.SCENARIOS[name.removesuffix("-tuned")]()
+        tuned = cls()
+        changed = {f for f in field_names(type(paper)) if getattr(paper, f) != getattr(tuned, f)}
+        documented = {k.strip() for key in ex.DEVIATIONS[name] for k in key.split(",")}
+        assert changed and changed <= documented, (name, changed)
+        net, _, _ = checkpoint.shipped(tuned.network)
+        assert net.config.position_feature

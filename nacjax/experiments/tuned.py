@@ -32,7 +32,7 @@ EXP1_TUNED_DEVIATIONS = {
         "K_s = 0.01 even the exact inverse model (benchmarks/oracle_exp1.py) is worse than PD "
         "on e0 and equal on w1"
     ),
-    "P, modifications": (
+    "P, modifications, sigma": (
         "P = 1e-5 with sigma-modification (sigma = 0.05): on exp1 the network is already "
         "close to the exact model and there is nothing for â to learn; larger P only adds "
         "drift (mean improvement over PD 45.7 % at 1e-5, 37 % at 1e-4, 6 % at 1e-3, "
