@@ -41,3 +41,28 @@ def test_baseline_loop_matches_the_nacjax_program(nacjax_run, kind, batch):
     for b in range(batch):
         np.testing.assert_allclose(e[b], e_ref, atol=2e-4)
     assert np.abs(e_ref).max() > 1e-2  # a real tracking error, not a trivial zero
+
+
+def test_numpy_regressor_matches_the_position_feature_network():
+    """The NumPy regressor of the baselines against flax, for the network with θ as
+    the first column of Y."""
+    import jax
+    import jax.numpy as jnp
+
+    from nacjax import checkpoint
+    from nacjax.bench.baselines import _np_tree, numpy_regressor
+
+    net, params, _ = checkpoint.shipped("baxter-position")
+    rng = np.random.default_rng(0)
+    x = [rng.normal(size=(4, 7)).astype(np.float32) for _ in range(4)]
+    reg = params.regressor
+    ours = numpy_regressor(
+        _np_tree(reg["weights"]),
+        np.asarray(reg["stats"].mean),
+        np.asarray(reg["stats"].std),
+        *x,
+        position_feature=True,
+    )
+    ref = jax.vmap(lambda a, b, c, d: net.regressor(reg, a, b, c, d))(*map(jnp.asarray, x))
+    np.testing.assert_allclose(ours, np.asarray(ref), rtol=1e-4, atol=1e-5)
+    np.testing.assert_array_equal(ours[..., 0], x[1])

@@ -30,8 +30,9 @@ def _np_tree(tree):
     return jax.tree_util.tree_map(lambda x: np.asarray(x, np.float32), tree)
 
 
-def numpy_regressor(w, mean, std, qd1, q, qd2, qdd):
-    """``Y`` for a batch ``(B, n)`` of inputs, exchange-symmetric like the network."""
+def numpy_regressor(w, mean, std, qd1, q, qd2, qdd, position_feature=False):
+    """``Y`` for a batch ``(B, n)`` of inputs, exchange-symmetric like the network
+    (with ``position_feature``, ``θ`` is the first column, as in ``NetworkConfig``)."""
 
     def one(v1, v2):
         x = (np.stack([v1, q, v2, qdd], axis=1) - mean) / std  # (B, 4, n)
@@ -42,13 +43,17 @@ def numpy_regressor(w, mean, std, qd1, q, qd2, qdd):
         ch = np.tanh(ch @ w["conv1"]["kernel"] + w["conv1"]["bias"])
         return np.tanh(ch @ w["conv2"]["kernel"] + w["conv2"]["bias"])  # (B, n, N)
 
-    return 0.5 * (one(qd1, qd2) + one(qd2, qd1))
+    y = 0.5 * (one(qd1, qd2) + one(qd2, qd1))
+    if position_feature:
+        y = np.concatenate([q[..., None].astype(y.dtype), y], axis=-1)
+    return y
 
 
 class NumpyController:
     """The adaptive controller and the paper's law for a batch, in NumPy (float32)."""
 
-    def __init__(self, cfg, plant, params, batch):
+    def __init__(self, cfg, plant, params, batch, position_feature=False):
+        self.position_feature = position_feature
         n = plant.n_joints
         self.lam = np.asarray(cfg.gains(n).adaptive.lam, np.float32)
         self.ks = np.asarray(cfg.gains(n).adaptive.ks, np.float32)
@@ -68,7 +73,7 @@ class NumpyController:
         e, edot = q - ref.q, qd - ref.qd
         s = edot + self.lam * e
         qd_r, qdd_r = ref.qd - self.lam * e, ref.qdd - self.lam * edot
-        Y = numpy_regressor(self.w, self.mean, self.std, qd_r, q, qd, qdd_r)
+        Y = numpy_regressor(self.w, self.mean, self.std, qd_r, q, qd, qdd_r, self.position_feature)
         cmd = np.einsum("bnk,bk->bn", Y, self.a) - self.ks * s
         cmd = np.clip(
             cmd,
@@ -107,7 +112,7 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
     dt = 1.0 / cfg.control_hz
     ref = cfg.reference(plant)
     ref_at = _numpy_reference(ref)
-    ctrl = NumpyController(cfg, plant, params, batch)
+    ctrl = NumpyController(cfg, plant, params, batch, network.config.position_feature)
     q0 = np.asarray(cfg.initial_position(plant, ref), np.float64)
     online = cfg.online()
     stride = online.buffer_stride
