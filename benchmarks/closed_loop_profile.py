@@ -154,17 +154,21 @@ def _plant_inputs(cfg, batch: int):
     return jax.jit(jax.vmap(one, in_axes=(0, None, None))), (variation, state, cmd)
 
 
-def profile_batch(batch: int, workload: dict, repeats: int, trace: bool) -> dict:
+def profile_batch(batch: int, workload: dict, repeats: int, trace: bool, row: dict, save) -> dict:
+    """Fill ``row`` part by part, calling ``save()`` after each (a run cut short keeps
+    the parts it finished)."""
     cfg = _config("learning", workload)
     plant, _, fn = program(cfg, log="blocks")
     steps = batch * cfg.n_ticks * plant.n_substeps
     inputs, schedule = batch_inputs([cfg] * batch)
     never = schedule.replace(first_update_time=jnp.full_like(schedule.first_update_time, jnp.inf))
-    row = {"batch": batch, "sim_s": cfg.duration_s, "env_steps": steps}
+    row.update(batch=batch, sim_s=cfg.duration_s, env_steps=steps)
     c, r, s, compiled = timed(fn, inputs, schedule, repeats=repeats)
     row["learning"] = {"compile_s": c, "run_s": r, "spread_s": s, "env_steps_per_s": steps / r}
+    save()
     r0, s0 = _run_compiled(compiled, (inputs, never), repeats)  # same program, other schedule
     row["no_updates"] = {"run_s": r0, "spread_s": s0, "env_steps_per_s": steps / r0}
+    save()
     ufn, uargs = _update_inputs(cfg, batch)
     cu, ru, su, _ = timed(ufn, *uargs, repeats=repeats)
     row["update"] = {
@@ -173,6 +177,7 @@ def profile_batch(batch: int, workload: dict, repeats: int, trace: bool) -> dict
         "spread_s": su,
         "per_rollout_ms": ru / batch * 1e3,
     }
+    save()
     pfn, pargs = _plant_inputs(cfg, batch)
     cp, rp, sp, _ = timed(pfn, *pargs, repeats=repeats)
     row["plant"] = {"compile_s": cp, "run_s": rp, "spread_s": sp, "env_steps_per_s": steps / rp}
@@ -183,11 +188,13 @@ def profile_batch(batch: int, workload: dict, repeats: int, trace: bool) -> dict
         "controller_and_buffer_s (no_updates - plant)": r0 - rp,
         "plant_s": rp,
     }
+    save()
     if trace:
         try:
             row["profile"] = device_op_times(compiled, (inputs, schedule))
         except Exception as err:  # a profiler that cannot start leaves the timings
             row["profile"] = {"error": f"{type(err).__name__}: {err}"[:300]}
+    save()
     print(json.dumps({k: v for k, v in row.items() if k != "profile"}), flush=True)
     return row
 
@@ -203,11 +210,18 @@ def markdown(result: dict) -> str:
         "learning env-steps/s | plant env-steps/s |",
         "|---|---|---|---|---|---|---|",
     ]
+
+    def cell(r, part, key, scale=1.0, fmt=".3f"):
+        return format(scale * r[part][key], fmt) if part in r else "(not reached)"
+
     for r in result["rows"]:
+        if "batch" not in r:
+            continue
         lines.append(
-            f"| {r['batch']} | {r['learning']['run_s']:.3f} | {r['no_updates']['run_s']:.3f} | "
-            f"{2 * r['update']['run_s']:.3f} | {r['plant']['run_s']:.3f} | "
-            f"{r['learning']['env_steps_per_s']:.3g} | {r['plant']['env_steps_per_s']:.3g} |"
+            f"| {r['batch']} | {cell(r, 'learning', 'run_s')} | {cell(r, 'no_updates', 'run_s')} | "
+            f"{cell(r, 'update', 'run_s', 2.0)} | {cell(r, 'plant', 'run_s')} | "
+            f"{cell(r, 'learning', 'env_steps_per_s', fmt='.3g')} | "
+            f"{cell(r, 'plant', 'env_steps_per_s', fmt='.3g')} |"
         )
     for r in result["rows"]:
         prof = r.get("profile")
@@ -250,11 +264,16 @@ def main(argv=None) -> int:
     }
     args.out.mkdir(parents=True, exist_ok=True)
     stem = args.out / f"{result['date']}-{result['device']}-closed_loop_profile"
-    for b in args.batches:
-        trace = args.trace_batches is None or b in args.trace_batches
-        result["rows"].append(profile_batch(b, workload, args.repeats, trace))
+
+    def save():
         write_text_atomic(stem.with_suffix(".json"), json.dumps(result, indent=1))
         write_text_atomic(stem.with_suffix(".md"), markdown(result))
+
+    for b in args.batches:
+        trace = args.trace_batches is None or b in args.trace_batches
+        row: dict = {}
+        result["rows"].append(row)
+        profile_batch(b, workload, args.repeats, trace, row, save)
     print(markdown(result))
     return 0
 
