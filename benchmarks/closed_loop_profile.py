@@ -40,10 +40,19 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from nacjax import plants  # noqa: E402
-from nacjax.bench.suite import QUICK_EXP2, SHORT_EXP2, _config, device_name, timed  # noqa: E402
+from nacjax.bench.suite import (  # noqa: E402
+    QUICK_EXP2,
+    SHORT_EXP2,
+    _config,
+    device_name,
+    n_updates,
+    random_full_buffer,
+    time_calls,
+    timed,
+)
 from nacjax.experiments import program  # noqa: E402
 from nacjax.experiments.program import batch_inputs  # noqa: E402
-from nacjax.learning.online import buffer_init, slow_update  # noqa: E402
+from nacjax.learning.online import slow_update  # noqa: E402
 from nacjax.storage import write_text_atomic  # noqa: E402
 
 _META = re.compile(r'^\s*(?:ROOT )?%?([\w.\-]+) = .*?op_name="([^"]+)"', re.M)
@@ -108,28 +117,10 @@ def device_op_times(compiled, args, top: int = 25) -> dict:
     }
 
 
-def _run_compiled(compiled, args, repeats: int):
-    jax.block_until_ready(compiled(*args))
-    runs = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        jax.block_until_ready(compiled(*args))
-        runs.append(time.perf_counter() - t)
-    return float(np.median(runs)), float(np.max(runs) - np.min(runs))
-
-
 def _update_inputs(cfg, batch: int):
     net, params = cfg.network_and_params()
     online = cfg.online()
-    n, cap = 7, online.buffer_capacity
-    rng = np.random.default_rng(0)
-    buf = buffer_init(cap, n)
-    buf = buf.replace(
-        theta_m=jnp.asarray(rng.normal(size=(cap, n)) * 0.3, jnp.float32),
-        q=jnp.asarray(rng.normal(size=(cap, n)) * 0.3, jnp.float32),
-        qd=jnp.asarray(rng.normal(size=(cap, n)) * 0.3, jnp.float32),
-        count=jnp.int32(cap),
-    )
+    buf = random_full_buffer(online.buffer_capacity, net.config.n_joints)
     rep = lambda t: jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch, *x.shape)), t)  # noqa: E731
     keys = jax.random.split(jax.random.PRNGKey(0), batch)
     dt_buf = online.buffer_stride / cfg.control_hz
@@ -162,11 +153,11 @@ def profile_batch(batch: int, workload: dict, repeats: int, trace: bool, row: di
     steps = batch * cfg.n_ticks * plant.n_substeps
     inputs, schedule = batch_inputs([cfg] * batch)
     never = schedule.replace(first_update_time=jnp.full_like(schedule.first_update_time, jnp.inf))
-    row.update(batch=batch, sim_s=cfg.duration_s, env_steps=steps)
+    row.update(batch=batch, sim_s=cfg.duration_s, env_steps=steps, n_updates=n_updates(cfg))
     c, r, s, compiled = timed(fn, inputs, schedule, repeats=repeats)
     row["learning"] = {"compile_s": c, "run_s": r, "spread_s": s, "env_steps_per_s": steps / r}
     save()
-    r0, s0 = _run_compiled(compiled, (inputs, never), repeats)  # same program, other schedule
+    r0, s0 = time_calls(compiled, inputs, never, repeats=repeats)  # same program, other schedule
     row["no_updates"] = {"run_s": r0, "spread_s": s0, "env_steps_per_s": steps / r0}
     save()
     ufn, uargs = _update_inputs(cfg, batch)
@@ -181,10 +172,10 @@ def profile_batch(batch: int, workload: dict, repeats: int, trace: bool, row: di
     pfn, pargs = _plant_inputs(cfg, batch)
     cp, rp, sp, _ = timed(pfn, *pargs, repeats=repeats)
     row["plant"] = {"compile_s": cp, "run_s": rp, "spread_s": sp, "env_steps_per_s": steps / rp}
-    n_updates = 2
+    k = row["n_updates"]
     row["split"] = {
         "updates_s (learning - no_updates)": r - r0,
-        "updates_s (isolated x2)": n_updates * ru,
+        f"updates_s (isolated x{k})": k * ru,
         "controller_and_buffer_s (no_updates - plant)": r0 - rp,
         "plant_s": rp,
     }
@@ -204,9 +195,9 @@ def markdown(result: dict) -> str:
         f"# Closed-loop profile — {result['device']} — {result['date']}",
         "",
         f"Command: `{result['command']}` (jax {result['jax']}). Workload: baxter-exp2 "
-        f"compressed to {result['workload']['duration_s']:g} s, two slow updates.",
+        f"compressed to {result['workload']['duration_s']:g} s, with its slow updates.",
         "",
-        "| batch | learning s | no-updates s | 2 x one update s | plant alone s | "
+        "| batch | learning s | no-updates s | updates alone s | plant alone s | "
         "learning env-steps/s | plant env-steps/s |",
         "|---|---|---|---|---|---|---|",
     ]
@@ -219,7 +210,7 @@ def markdown(result: dict) -> str:
             continue
         lines.append(
             f"| {r['batch']} | {cell(r, 'learning', 'run_s')} | {cell(r, 'no_updates', 'run_s')} | "
-            f"{cell(r, 'update', 'run_s', 2.0)} | {cell(r, 'plant', 'run_s')} | "
+            f"{cell(r, 'update', 'run_s', r['n_updates'])} | {cell(r, 'plant', 'run_s')} | "
             f"{cell(r, 'learning', 'env_steps_per_s', fmt='.3g')} | "
             f"{cell(r, 'plant', 'env_steps_per_s', fmt='.3g')} |"
         )

@@ -17,6 +17,7 @@ import datetime as dt
 import functools
 import inspect
 import json
+import math
 import os
 import platform
 import tempfile
@@ -53,18 +54,42 @@ def device_name() -> str:
     return d.device_kind.replace(" ", "-")
 
 
-def timed(fn, *args, repeats=3):
-    """``(compile_s, median_s, spread_s)`` of a jitted ``fn`` on ``args``."""
-    t = time.perf_counter()
-    compiled = fn.lower(*args).compile()
-    compile_s = time.perf_counter() - t
+def time_calls(compiled, *args, repeats=3):
+    """``(median_s, spread_s)`` of ``repeats`` calls of ``compiled`` after one warm-up."""
     jax.block_until_ready(compiled(*args))
     runs = []
     for _ in range(repeats):
         t = time.perf_counter()
         jax.block_until_ready(compiled(*args))
         runs.append(time.perf_counter() - t)
-    return compile_s, float(np.median(runs)), float(np.max(runs) - np.min(runs)), compiled
+    return float(np.median(runs)), float(np.max(runs) - np.min(runs))
+
+
+def timed(fn, *args, repeats=3):
+    """``(compile_s, median_s, spread_s, compiled)`` of a jitted ``fn`` on ``args``."""
+    t = time.perf_counter()
+    compiled = fn.lower(*args).compile()
+    compile_s = time.perf_counter() - t
+    return (compile_s, *time_calls(compiled, *args, repeats=repeats), compiled)
+
+
+def random_full_buffer(capacity: int, n: int, seed: int = 0):
+    """A full :class:`~nacjax.learning.online.Buffer` of random samples (timing input)."""
+    from nacjax.learning.online import buffer_init
+
+    rng = np.random.default_rng(seed)
+    draw = lambda: jnp.asarray(rng.normal(size=(capacity, n)) * 0.3, jnp.float32)  # noqa: E731
+    return buffer_init(capacity, n).replace(
+        theta_m=draw(), q=draw(), qd=draw(), count=jnp.int32(capacity)
+    )
+
+
+def n_updates(cfg) -> int:
+    """Slow updates a learning config runs (starts before the end; one at the end never acts)."""
+    if not (cfg.online_learning and math.isfinite(cfg.first_update_s)):
+        return 0
+    first, period, end = cfg.first_update_s, cfg.slow_period_s, cfg.duration_s
+    return max(0, math.ceil((end - first) / period - 1e-9))
 
 
 def _config(kind: str, overrides: dict | None = None):
@@ -133,20 +158,12 @@ def baseline_rows(batch_threaded: int, workload: dict) -> list[dict]:
 
 def slow_update_row(repeats: int) -> dict:
     """One slow update on a full 2500-sample buffer (the paper's 25 s at 100 Hz)."""
-    from nacjax.learning.online import buffer_init, slow_update
+    from nacjax.learning.online import slow_update
 
     cfg = get_config("baxter-exp2")
     net, params = cfg.network_and_params()
     online = cfg.online()
-    rng = np.random.default_rng(0)
-    buf = buffer_init(online.buffer_capacity, 7)
-    n = online.buffer_capacity
-    buf = buf.replace(
-        theta_m=jnp.asarray(rng.normal(size=(n, 7)) * 0.3, jnp.float32),
-        q=jnp.asarray(rng.normal(size=(n, 7)) * 0.3, jnp.float32),
-        qd=jnp.asarray(rng.normal(size=(n, 7)) * 0.3, jnp.float32),
-        count=jnp.int32(n),
-    )
+    buf = random_full_buffer(online.buffer_capacity, net.config.n_joints)
     fn = jax.jit(lambda reg, a, b, k: slow_update(net, online.update, reg, a, b, 0.01, k))
     c, r, spread, _ = timed(
         fn, params.regressor, params.a, buf, jax.random.PRNGKey(0), repeats=repeats
@@ -204,13 +221,14 @@ def _cost(fn, *args):
 
 def _update_cost(cfg, net, params) -> tuple[float, float]:
     """``(flops, bytes)`` of one slow update: the loop-free part (the buffer fits before
-    and after, the spline) plus ``steps`` times one gradient step on ``batch_size``
-    samples (the step is a loop body, which the cost analysis would count once)."""
-    from nacjax.learning.online import buffer_init, slow_update
+    and after, the spline) plus ``steps`` times one gradient of the batch loss (the
+    steps are a loop body, which the cost analysis would count once; costing the update
+    with 1 step minus 0 steps would also count the extra buffer fit once per step)."""
+    from nacjax.learning.online import slow_update
 
     online = cfg.online()
-    n = 7
-    buf = buffer_init(online.buffer_capacity, n).replace(count=jnp.int32(online.buffer_capacity))
+    n = net.config.n_joints
+    buf = random_full_buffer(online.buffer_capacity, n)
     no_steps = dataclasses.replace(online.update, steps=0)
     key = jax.random.PRNGKey(0)
     f0, b0 = _cost(
@@ -259,9 +277,9 @@ def floor_row() -> dict:
     f_upd, b_upd = _update_cost(learn, net, params)
     n = plant.n_substeps
     env_steps = learn.n_ticks * n
-    n_updates = 2  # SHORT_EXP2: updates at 15 and 20 s of 25
+    k = n_updates(learn)
     fast_f, fast_b = f_phys + f_ctrl / n, b_phys + b_ctrl / n
-    upd_f, upd_b = n_updates * f_upd / env_steps, n_updates * b_upd / env_steps
+    upd_f, upd_b = k * f_upd / env_steps, k * b_upd / env_steps
     return {
         "flops_per_env_step": fast_f + upd_f,
         "bytes_per_env_step": fast_b + upd_b,
@@ -272,9 +290,10 @@ def floor_row() -> dict:
         "physics_flops": f_phys,
         "controller_flops_per_tick": f_ctrl,
         "flops_per_update": f_upd,
-        "note": "one mjx.step + one controller step / substeps + the workload's two slow "
+        "n_updates": k,
+        "note": "one mjx.step + one controller step / substeps + the workload's slow "
         "updates / its env-steps (XLA cost analysis of one rollout; an update counted as its "
-        "loop-free part plus steps x one gradient step); bytes are XLA's bytes accessed, an "
+        "loop-free part plus steps x one Adam step); bytes are XLA's bytes accessed, an "
         "upper bound on the traffic a fused batch needs",
     }
 
