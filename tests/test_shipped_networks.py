@@ -63,8 +63,8 @@ def _inverse_model_targets(t):
 def test_position_feature_network_matches_the_inverse_model_better():
     """On a smooth trajectory inside the training range, ``baxter-position`` predicts
     the motor position of the exact inverse model (MuJoCo C) better on every joint
-    and over three times better on average than the paper's network (measured: 1-3
-    mrad against 5-14 mrad RMS, the dynamics part being 2-52 mrad)."""
+    and over three times better on average than the paper's network, and its mean
+    error is under a fifth of the dynamics part ``θ_m − θ``."""
     q, qd, qdd, target = _inverse_model_targets(np.arange(0, 10, 0.02))
     rms = {}
     for name in ("baxter", "baxter-position"):
