@@ -75,6 +75,42 @@ def test_symmetric_velocity_slots_split_the_sensitivity_evenly(n):
             assert not np.allclose(j1, j2, rtol=1e-2)
 
 
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        {"n_joints": 1},
+        {"n_joints": 7},
+        {"n_joints": 7, "symmetric_velocity": False},
+        {"n_joints": 7, "n_features": 50, "position_feature": True},
+    ],
+)
+def test_sample_regressor_is_the_regressor_at_equal_velocities(cfg):
+    """The one-pass ``sample_regressor`` (the slow update's) gives the full regressor at
+    θ̇₁ = θ̇₂, and so does its gradient with respect to the weights."""
+    net = networks.RegressorNetwork(networks.NetworkConfig(**cfg))
+    params = net.init(jax.random.PRNGKey(4))
+    n = net.config.n_joints
+    rng = np.random.default_rng(2)
+    q, qd, qdd = (jnp.asarray(rng.normal(size=(16, n)), jnp.float32) for _ in range(3))
+
+    def full(w):
+        reg = {**params.regressor, "weights": w}
+        return jax.vmap(lambda a, b, c: net.regressor(reg, b, a, b, c) @ params.a)(q, qd, qdd)
+
+    def one(w):
+        reg = {**params.regressor, "weights": w}
+        return jax.vmap(lambda a, b, c: net.sample_regressor(reg, a, b, c) @ params.a)(q, qd, qdd)
+
+    w = params.regressor["weights"]
+    np.testing.assert_allclose(one(w), full(w), rtol=1e-6, atol=1e-7)
+    g_full = jax.grad(lambda w: jnp.sum(jnp.sin(full(w))))(w)
+    g_one = jax.grad(lambda w: jnp.sum(jnp.sin(one(w))))(w)
+    for a, b in zip(
+        jax.tree_util.tree_leaves(g_one), jax.tree_util.tree_leaves(g_full), strict=True
+    ):
+        np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-6)
+
+
 def test_regressor_params_do_not_contain_a():
     net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=2))
     params = net.init(jax.random.PRNGKey(0))

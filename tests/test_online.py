@@ -81,14 +81,23 @@ def _pendulum_setup(pendulum, pendulum_net, seconds, period, first, latency=0.0)
 
 
 def test_learning_run_with_no_update_equals_the_plain_run(pendulum, pendulum_net):
+    """No update due: the weights in use stay the initial ones exactly, and the run is
+    the plain run. The two are different XLA programs, whose fusions may round one
+    float32 operation differently (1 ulp), so the logs are compared to rounding."""
     ctrl, loop, inputs, run, schedule = _pendulum_setup(pendulum, pendulum_net, 3.0, 1.0, np.inf)
-    _, log_learn, updates = run(inputs, schedule)
+    final, log_learn, updates = run(inputs, schedule)
     _, log_plain = nacjax.jit(rollout.make_rollout(pendulum, ctrl, loop))(inputs)
     assert not bool(np.asarray(updates["due"]).any())
     for a, b in zip(
-        jax.tree_util.tree_leaves(log_learn), jax.tree_util.tree_leaves(log_plain), strict=True
+        jax.tree_util.tree_leaves(final.active),
+        jax.tree_util.tree_leaves(inputs.net.regressor),
+        strict=True,
     ):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    for a, b in zip(
+        jax.tree_util.tree_leaves(log_learn), jax.tree_util.tree_leaves(log_plain), strict=True
+    ):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-5)
 
 
 def test_updates_happen_on_schedule_and_leave_a_untouched(pendulum, pendulum_net):

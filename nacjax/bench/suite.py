@@ -243,7 +243,7 @@ def _update_cost(cfg, net, params) -> tuple[float, float]:
 
     def loss(w, a, x, y):
         p = {"weights": w, "stats": stats}
-        pred = jax.vmap(lambda xi: net.regressor(p, xi[0], xi[1], xi[2], xi[3]) @ a)(x)
+        pred = jax.vmap(lambda xi: net.sample_regressor(p, xi[1], xi[0], xi[3]) @ a)(x)
         return jnp.mean(jnp.square(pred - y))
 
     fs, bs = _cost(jax.grad(loss), params.regressor["weights"], params.a, x, y)

@@ -189,7 +189,7 @@ def slow_update(
 
     def mse_on(w, idx, weights):
         p = {"weights": w, "stats": stats}
-        pred = jax.vmap(lambda xi: network.regressor(p, xi[0], xi[1], xi[2], xi[3]) @ a)(x[idx])
+        pred = jax.vmap(lambda xi: network.sample_regressor(p, xi[1], xi[0], xi[3]) @ a)(x[idx])
         err = jnp.sum(jnp.square(pred - y[idx]), axis=-1)
         return jnp.sum(weights * err) / jnp.maximum(jnp.sum(weights), 1.0) / y.shape[-1]
 

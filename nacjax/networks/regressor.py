@@ -179,6 +179,21 @@ class RegressorNetwork:
             x = jnp.stack([jnp.stack([qd1, q, qd2, qdd]), jnp.stack([qd2, q, qd1, qdd])])
             x = (x - stats.mean) / stats.std
             y = jnp.mean(jax.vmap(lambda xi: self.module.apply(variables, xi))(x), axis=0)
+        return self._with_position(y, q)
+
+    def sample_regressor(self, regressor_params: dict, q, qd, qdd) -> jnp.ndarray:
+        """``Y(θ̇, θ, θ̇, θ̈)``: a recorded sample, the measured velocity in both slots.
+
+        Equal to ``regressor(regressor_params, qd, q, qd, qdd)``; exchanging two equal
+        slots changes nothing, so the symmetric network needs one pass, not two (the
+        slow update evaluates only such samples).
+        """
+        stats = regressor_params["stats"]
+        x = (jnp.stack([qd, q, qd, qdd]) - stats.mean) / stats.std
+        y = self.module.apply({"params": regressor_params["weights"]}, x)
+        return self._with_position(y, q)
+
+    def _with_position(self, y, q):
         if self.config.position_feature:
             y = jnp.concatenate([jnp.asarray(q, y.dtype)[:, None], y], axis=1)
         return y
