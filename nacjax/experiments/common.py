@@ -144,7 +144,13 @@ def load_network(name_or_path: str):
 
 
 def stack_trees(trees):
-    return jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *trees)
+    """Stack the trees leaf by leaf along a new leading axis.
+
+    Stacked on the host, one transfer per leaf: ``jnp.stack`` of thousands of arrays
+    compiles one concatenation with that many operands (4096 configs of the bench
+    workload: 220 s on 2 CPU cores, against 4.4 s here; ``benchmarks/stack_inputs.py``).
+    """
+    return jax.tree_util.tree_map(lambda *xs: jnp.asarray(np.stack(xs)), *trees)
 
 
 def index_tree(tree, i):
