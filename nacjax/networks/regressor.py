@@ -170,15 +170,14 @@ class RegressorNetwork:
 
     def regressor(self, regressor_params: dict, qd1, q, qd2, qdd) -> jnp.ndarray:
         """``Y(θ̇₁, θ, θ̇₂, θ̈)``, shape ``(n, N)``; inputs of shape ``(n,)``."""
+        if not self.config.symmetric_velocity:
+            return self._one_pass(regressor_params, qd1, q, qd2, qdd)
+        # both orders in one batched pass
         stats = regressor_params["stats"]
         variables = {"params": regressor_params["weights"]}
-        if not self.config.symmetric_velocity:
-            x = (jnp.stack([qd1, q, qd2, qdd]) - stats.mean) / stats.std
-            y = self.module.apply(variables, x)
-        else:  # both orders in one batched pass
-            x = jnp.stack([jnp.stack([qd1, q, qd2, qdd]), jnp.stack([qd2, q, qd1, qdd])])
-            x = (x - stats.mean) / stats.std
-            y = jnp.mean(jax.vmap(lambda xi: self.module.apply(variables, xi))(x), axis=0)
+        x = jnp.stack([jnp.stack([qd1, q, qd2, qdd]), jnp.stack([qd2, q, qd1, qdd])])
+        x = (x - stats.mean) / stats.std
+        y = jnp.mean(jax.vmap(lambda xi: self.module.apply(variables, xi))(x), axis=0)
         return self._with_position(y, q)
 
     def sample_regressor(self, regressor_params: dict, q, qd, qdd) -> jnp.ndarray:
@@ -188,8 +187,11 @@ class RegressorNetwork:
         slots changes nothing, so the symmetric network needs one pass, not two (the
         slow update evaluates only such samples).
         """
+        return self._one_pass(regressor_params, qd, q, qd, qdd)
+
+    def _one_pass(self, regressor_params: dict, qd1, q, qd2, qdd) -> jnp.ndarray:
         stats = regressor_params["stats"]
-        x = (jnp.stack([qd, q, qd, qdd]) - stats.mean) / stats.std
+        x = (jnp.stack([qd1, q, qd2, qdd]) - stats.mean) / stats.std
         y = self.module.apply({"params": regressor_params["weights"]}, x)
         return self._with_position(y, q)
 
