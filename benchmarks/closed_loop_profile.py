@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import datetime as dt
 import glob
 import json
 import re
@@ -44,16 +43,16 @@ from nacjax.bench.suite import (  # noqa: E402
     QUICK_EXP2,
     SHORT_EXP2,
     _config,
-    device_name,
     n_updates,
     random_full_buffer,
+    result_header,
     time_calls,
     timed,
+    write_result,
 )
 from nacjax.experiments import program  # noqa: E402
 from nacjax.experiments.program import batch_inputs  # noqa: E402
 from nacjax.learning.online import slow_update  # noqa: E402
-from nacjax.storage import write_text_atomic  # noqa: E402
 
 _META = re.compile(r'^\s*(?:ROOT )?%?([\w.\-]+) = .*?op_name="([^"]+)"', re.M)
 
@@ -245,20 +244,13 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     workload = QUICK_EXP2 if args.quick else SHORT_EXP2
     result = {
-        "date": dt.date.today().isoformat(),
-        "device": device_name(),
-        "jax": jax.__version__,
-        "command": "python benchmarks/closed_loop_profile.py "
-        + " ".join(sys.argv[1:] if argv is None else argv),
+        **result_header("benchmarks/closed_loop_profile.py", argv),
         "workload": dict(workload),
         "rows": [],
     }
-    args.out.mkdir(parents=True, exist_ok=True)
-    stem = args.out / f"{result['date']}-{result['device']}-closed_loop_profile"
 
     def save():
-        write_text_atomic(stem.with_suffix(".json"), json.dumps(result, indent=1))
-        write_text_atomic(stem.with_suffix(".md"), markdown(result))
+        write_result(args.out, "closed_loop_profile", result, markdown(result))
 
     for b in args.batches:
         trace = args.trace_batches is None or b in args.trace_batches

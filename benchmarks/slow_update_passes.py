@@ -15,8 +15,6 @@ Writes ``<out>/<date>-<device>-slow_update_passes.json`` and ``.md``.
 from __future__ import annotations
 
 import argparse
-import datetime as dt
-import json
 import sys
 from pathlib import Path
 
@@ -27,9 +25,14 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nacjax.bench.suite import device_name, get_config, random_full_buffer, timed  # noqa: E402
+from nacjax.bench.suite import (  # noqa: E402
+    get_config,
+    random_full_buffer,
+    result_header,
+    timed,
+    write_result,
+)
 from nacjax.learning.online import slow_update  # noqa: E402
-from nacjax.storage import write_text_atomic  # noqa: E402
 
 
 class TwoPasses:
@@ -80,11 +83,7 @@ def main(argv=None) -> int:
     )
     best = {k: min(x["run_s"] for x in v) for k, v in rows.items()}
     result = {
-        "date": dt.date.today().isoformat(),
-        "device": device_name(),
-        "jax": jax.__version__,
-        "command": "python benchmarks/slow_update_passes.py "
-        + " ".join(sys.argv[1:] if argv is None else argv),
+        **result_header("benchmarks/slow_update_passes.py", argv),
         "batch": args.batch,
         "steps": online.update.steps,
         "batch_size": online.update.batch_size,
@@ -116,10 +115,7 @@ def main(argv=None) -> int:
         f"updated weights: {diff:.2e}; buffer MSE after: {result['mse_after']['two passes']:.6g} "
         f"(two) / {result['mse_after']['one pass']:.6g} (one).",
     ]
-    args.out.mkdir(parents=True, exist_ok=True)
-    stem = args.out / f"{result['date']}-{result['device']}-slow_update_passes"
-    write_text_atomic(stem.with_suffix(".json"), json.dumps(result, indent=1))
-    write_text_atomic(stem.with_suffix(".md"), "\n".join(md) + "\n")
+    write_result(args.out, "slow_update_passes", result, "\n".join(md) + "\n")
     print("\n".join(md))
     return 0
 

@@ -15,7 +15,6 @@ Writes ``<out>/<date>-<device>-stack_inputs.json`` and ``.md``.
 from __future__ import annotations
 
 import argparse
-import datetime as dt
 import json
 import sys
 import time
@@ -28,10 +27,9 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nacjax.bench.suite import QUICK_EXP2, _config, device_name  # noqa: E402
+from nacjax.bench.suite import QUICK_EXP2, _config, result_header, write_result  # noqa: E402
 from nacjax.experiments.common import stack_trees  # noqa: E402
 from nacjax.experiments.program import program  # noqa: E402
-from nacjax.storage import write_text_atomic  # noqa: E402
 
 
 def device_stack(trees):
@@ -75,11 +73,7 @@ def main(argv=None) -> int:
         )
         print(json.dumps(rows[-1]), flush=True)
     result = {
-        "date": dt.date.today().isoformat(),
-        "device": device_name(),
-        "jax": jax.__version__,
-        "command": "python benchmarks/stack_inputs.py "
-        + " ".join(sys.argv[1:] if argv is None else argv),
+        **result_header("benchmarks/stack_inputs.py", argv),
         "rows": rows,
     }
     md = [
@@ -96,10 +90,7 @@ def main(argv=None) -> int:
         f"{r['device_stack_s']:.2f} | {r['equal']} |"
         for r in rows
     ]
-    args.out.mkdir(parents=True, exist_ok=True)
-    stem = args.out / f"{result['date']}-{result['device']}-stack_inputs"
-    write_text_atomic(stem.with_suffix(".json"), json.dumps(result, indent=1))
-    write_text_atomic(stem.with_suffix(".md"), "\n".join(md) + "\n")
+    write_result(args.out, "stack_inputs", result, "\n".join(md) + "\n")
     print("\n".join(md))
     return 0
 

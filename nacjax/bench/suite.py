@@ -20,6 +20,7 @@ import json
 import math
 import os
 import platform
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -52,6 +53,25 @@ def device_name() -> str:
     if d.platform == "cpu":
         return f"cpu-{os.cpu_count()}core"
     return d.device_kind.replace(" ", "-")
+
+
+def result_header(script: str, argv=None) -> dict:
+    """Date, device, jax version and the command line of a benchmark script's result."""
+    return {
+        "date": dt.date.today().isoformat(),
+        "device": device_name(),
+        "jax": jax.__version__,
+        "command": f"python {script} " + " ".join(sys.argv[1:] if argv is None else argv),
+    }
+
+
+def write_result(out: Path, name: str, result: dict, md: str) -> Path:
+    """``<out>/<date>-<device>-<name>.json`` and ``.md`` (atomic); returns the stem."""
+    out.mkdir(parents=True, exist_ok=True)
+    stem = out / f"{result['date']}-{result['device']}-{name}"
+    write_text_atomic(stem.with_suffix(".json"), json.dumps(result, indent=1))
+    write_text_atomic(stem.with_suffix(".md"), md)
+    return stem
 
 
 def time_calls(compiled, *args, repeats=3):
