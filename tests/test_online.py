@@ -38,6 +38,31 @@ def test_jax_spline_matches_scipy_natural_spline():
     np.testing.assert_allclose(ours, ref, atol=2e-3 * np.abs(ref).max())
 
 
+@pytest.mark.parametrize("n_pushed", [40, 100])
+def test_buffer_acceleration_is_the_spline_of_the_valid_window(n_pushed):
+    """A partly filled (40 of 64) and a wrapped (100 into 64) buffer: the slow update's
+    θ̈ on every usable sample is the derivative of the natural spline through the
+    written samples alone (scipy), and the usable samples are the window less its
+    edges."""
+    cap, dt, edge = 64, 0.01, 5
+    t = np.arange(n_pushed) * dt
+    qd = np.stack([np.sin(2 * np.pi * 0.8 * t) + 0.5, np.cos(2 * np.pi * 1.1 * t) * t], axis=1)
+    buf = online.buffer_init(cap, 2)
+    for i in range(n_pushed):
+        v = jnp.asarray(qd[i], jnp.float32)
+        buf = online.buffer_push(buf, v, v, v, True)
+    x, _, usable = online.buffer_samples(buf, dt, edge)
+    n_valid = min(n_pushed, cap)
+    window = qd[n_pushed - n_valid :]
+    tw = np.arange(n_valid) * dt
+    ref = CubicSpline(tw, window, axis=0, bc_type="natural").derivative()(tw)
+    expected_usable = np.zeros(cap, bool)
+    expected_usable[edge : n_valid - edge] = True
+    np.testing.assert_array_equal(np.asarray(usable), expected_usable)
+    ours = np.asarray(x[:, 3])[expected_usable]
+    np.testing.assert_allclose(ours, ref[edge : n_valid - edge], atol=2e-3 * np.abs(ref).max())
+
+
 @pytest.fixture(scope="module")
 def pendulum_net():
     return checkpoint.shipped("pendulum")
@@ -100,6 +125,27 @@ def test_learning_run_with_no_update_equals_the_plain_run(pendulum, pendulum_net
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-5)
 
 
+def test_block_log_sums_every_stride_th_tick_of_the_full_log(pendulum, pendulum_net):
+    """The same run logged per tick and per block (metric stride 5): each block's
+    ``e_sq`` is the sum of ``e²`` over its ticks ``k`` with ``k % 5 == 0``."""
+    ctrl, loop, inputs, run, schedule = _pendulum_setup(pendulum, pendulum_net, 2.0, 1.0, 1.5)
+    cfg = OnlineConfig(
+        block_ticks=50,
+        buffer_capacity=300,
+        update=online.SlowUpdateConfig(
+            steps=20, batch_size=64, learning_rate=3e-4, require_improvement=False
+        ),
+        log="blocks",
+        metric_stride=5,
+    )
+    blocks_run = nacjax.jit(make_learning_rollout(pendulum, ctrl, loop, cfg))
+    _, full, _ = run(inputs, schedule)
+    _, blocks, _ = blocks_run(inputs, schedule)
+    e = np.asarray(full.e, np.float64)
+    by_hand = np.stack([np.sum(e[b * 50 : (b + 1) * 50 : 5] ** 2, axis=0) for b in range(4)])
+    np.testing.assert_allclose(np.asarray(blocks.e_sq), by_hand, rtol=1e-4)
+
+
 def test_updates_happen_on_schedule_and_leave_a_untouched(pendulum, pendulum_net):
     _, _, inputs, run, schedule = _pendulum_setup(
         pendulum, pendulum_net, 4.0, 1.0, 2.5, latency=0.3
@@ -109,9 +155,10 @@ def test_updates_happen_on_schedule_and_leave_a_untouched(pendulum, pendulum_net
     np.testing.assert_allclose(due_times, [2.5, 3.5])
     sel = np.asarray(updates["due"])
     assert bool(np.asarray(updates["accepted"])[sel].all())
-    # the first update lowered the buffer error it was trained on
-    before, after = np.asarray(updates["mse_before"])[sel], np.asarray(updates["mse_after"])[sel]
-    assert after[0] < before[0]
+    # each update trained on the written samples less 5 at each end: 1.0-2.5 s and
+    # 1.0-3.5 s at 100 Hz (a partly filled buffer of 300)
+    np.testing.assert_array_equal(np.asarray(updates["samples"])[sel], [150 - 10, 250 - 10])
+    assert np.all(np.asarray(updates["mse_before"])[sel] > 0)
     # the regressor changed, the output layer is the fast law's alone (P = 0.01)
     w0 = jax.tree_util.tree_leaves(inputs.net.regressor["weights"])
     w1 = jax.tree_util.tree_leaves(final.active["weights"])

@@ -74,24 +74,36 @@ def buffer_ordered(buf: Buffer):
     return buf.theta_m[idx], buf.q[idx], buf.qd[idx], valid
 
 
-def spline_acceleration_jax(qd, dt: float):
+def spline_acceleration_jax(qd, dt: float, n_valid=None):
     """Derivative at the knots of the natural cubic spline through ``qd`` ``(T, n)``.
 
     The knot slopes ``m`` of a cubic spline with spacing ``h`` solve
     ``m_{i-1} + 4 m_i + m_{i+1} = 3 (y_{i+1} − y_{i-1}) / h`` inside and
     ``2 m_0 + m_1 = 3 (y_1 − y_0) / h`` (and mirrored) at natural ends.
+
+    Args:
+      qd: ``(T, n)`` samples.
+      dt: their spacing, s.
+      n_valid: (traced int) only the first ``n_valid`` rows are data: the spline
+        runs through them alone, with its natural end at row ``n_valid − 1``, and
+        the rows after it are 0. ``None``: all ``T`` rows.
     """
     T = qd.shape[0]
-    rhs = jnp.concatenate(
-        [
-            3 * (qd[1:2] - qd[0:1]) / dt,
-            3 * (qd[2:] - qd[:-2]) / dt,
-            3 * (qd[-1:] - qd[-2:-1]) / dt,
-        ]
+    last = jnp.int32(T - 1) if n_valid is None else jnp.asarray(n_valid, jnp.int32) - 1
+    i = jnp.arange(T)
+    y_prev = jnp.concatenate([qd[:1], qd[:-1]])
+    y_next = jnp.concatenate([qd[1:], qd[-1:]])
+    col = lambda c: c[:, None]  # noqa: E731
+    rhs = jnp.where(
+        col(i == 0),
+        3 * (y_next - qd) / dt,
+        jnp.where(col(i == last), 3 * (qd - y_prev) / dt, 3 * (y_next - y_prev) / dt),
     )
-    d = jnp.full((T,), 4.0).at[0].set(2.0).at[-1].set(2.0)
-    dl = jnp.ones((T,)).at[0].set(0.0)
-    du = jnp.ones((T,)).at[-1].set(0.0)
+    rhs = jnp.where(col(i <= last), rhs, 0.0)
+    ends = (i == 0) | (i == last)
+    d = jnp.where(i > last, 1.0, jnp.where(ends, 2.0, 4.0))
+    dl = jnp.where((i == 0) | (i > last), 0.0, 1.0)
+    du = jnp.where(i >= last, 0.0, 1.0)
     return jax.lax.linalg.tridiagonal_solve(dl, d, du, rhs)
 
 
@@ -149,16 +161,44 @@ def slow_update_gains(learning_rate=1e-3, prox=1e-3, l2=0.0) -> SlowUpdateGains:
 
 
 def buffer_samples(buf: Buffer, dt: float, edge: int):
-    """Chronological inputs ``(C, 4, n)``, targets ``(C, n)`` and a mask of usable samples."""
+    """Chronological inputs ``(C, 4, n)``, targets ``(C, n)`` and a mask of usable samples.
+
+    ``θ̈`` is the derivative of the natural spline through the written samples
+    alone (a partly filled buffer ends at its last sample, not at the empty slots);
+    ``edge`` samples at each end of that window are not usable.
+    """
     theta_m, q, qd, valid = buffer_ordered(buf)
-    first = jnp.argmax(valid)  # index of the oldest written sample
-    # before the first sample, repeat it so the spline sees a flat start, not zeros
-    qd_filled = jnp.where(valid[:, None], qd, qd[first])
-    qdd = spline_acceleration_jax(qd_filled, dt)
+    n_valid = jnp.minimum(buf.count, buf.capacity)
+    qdd = spline_acceleration_jax(qd, dt, n_valid)
     i = jnp.arange(buf.capacity)
-    usable = valid & (i >= first + edge) & (i < buf.capacity - edge)
+    usable = valid & (i >= edge) & (i < n_valid - edge)
     x = jnp.stack([qd, q, qd, qdd], axis=1)
     return x, theta_m, usable
+
+
+def buffer_mse(network, weights, stats, a, x, y, sample_weights):
+    """Weighted mean over samples and joints of ``(Y(x) a − y)²`` with ``a`` frozen.
+
+    ``x`` ``(C, 4, n)`` holds ``(θ̇, θ, θ̇, θ̈)`` per sample, ``y`` ``(C, n)`` the commands.
+    """
+    p = {"weights": weights, "stats": stats}
+    pred = jax.vmap(lambda xi: network.sample_regressor(p, xi[1], xi[0], xi[3]) @ a)(x)
+    err = jnp.sum(jnp.square(pred - y), axis=-1)
+    return jnp.sum(sample_weights * err) / jnp.maximum(jnp.sum(sample_weights), 1.0) / y.shape[-1]
+
+
+def _sum_sq(tree):
+    return sum(jnp.sum(jnp.square(leaf)) for leaf in jax.tree_util.tree_leaves(tree))
+
+
+def slow_update_loss(network, weights, weights_before, stats, a, x, y, sample_weights, gains):
+    """The slow update's objective: :func:`buffer_mse` ``+ prox ‖w − w_before‖² + l2 ‖w‖²``."""
+    diff = jax.tree_util.tree_map(jnp.subtract, weights, weights_before)
+    return (
+        buffer_mse(network, weights, stats, a, x, y, sample_weights)
+        + gains.prox * _sum_sq(diff)
+        + gains.l2 * _sum_sq(weights)
+    )
 
 
 def slow_update(
@@ -188,15 +228,10 @@ def slow_update(
     stats = regressor_params["stats"]
 
     def mse_on(w, idx, weights):
-        p = {"weights": w, "stats": stats}
-        pred = jax.vmap(lambda xi: network.sample_regressor(p, xi[1], xi[0], xi[3]) @ a)(x[idx])
-        err = jnp.sum(jnp.square(pred - y[idx]), axis=-1)
-        return jnp.sum(weights * err) / jnp.maximum(jnp.sum(weights), 1.0) / y.shape[-1]
+        return buffer_mse(network, w, stats, a, x[idx], y[idx], weights)
 
     def loss(w, idx, weights):
-        sq = lambda t: sum(jnp.sum(jnp.square(leaf)) for leaf in jax.tree_util.tree_leaves(t))  # noqa: E731
-        diff = jax.tree_util.tree_map(lambda u, v: u - v, w, w0)
-        return mse_on(w, idx, weights) + gains.prox * sq(diff) + gains.l2 * sq(w)
+        return slow_update_loss(network, w, w0, stats, a, x[idx], y[idx], weights, gains)
 
     opt = optax.adam(gains.learning_rate)
     prob = usable.astype(jnp.float32) / jnp.maximum(jnp.sum(usable), 1)
