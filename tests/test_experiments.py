@@ -151,3 +151,15 @@ def test_tuned_scenarios_change_only_what_they_document():
         assert changed and changed <= documented, (name, changed)
         net, _, _ = checkpoint.shipped(tuned.network)
         assert net.config.position_feature
+
+
+def test_the_dead_zone_width_reaches_the_law():
+    """``--set modifications=dead_zone --set dead_zone=W``: the law gets width W (a width
+    left out would run a dead zone of 0, which never acts)."""
+    cfg = ex.get_config("pendulum-friction", {"modifications": "dead_zone", "dead_zone": 0.3})
+    assert cfg.modification_tuple() == ("dead_zone",)
+    assert float(cfg.gains(1).adaptation.dead_zone) == pytest.approx(0.3)
+    inputs, _ = cfg.traced_inputs(cfg.make_plant())
+    assert float(inputs.gains.adaptation.dead_zone) == pytest.approx(0.3)
+    with pytest.raises(ex.ConfigError, match="dead_zone"):
+        ex.get_config("pendulum-friction", {"dead_zone": -1.0})

@@ -28,10 +28,12 @@ MODIFICATIONS = ("sigma", "dead_zone", "projection")
 
 @dataclasses.dataclass(frozen=True)
 class AdaptationConfig:
-    """Which robust modifications follow the paper's law, in this order.
+    """Which robust modifications follow the paper's law.
 
     ``modifications`` is a tuple drawn from ``MODIFICATIONS``; empty (the default)
-    is the paper's law alone.
+    is the paper's law alone. They apply in the order given, except projection,
+    which always comes last: it acts on the Euler step of everything before it,
+    so ``â`` stays in its ball whatever the order written.
     """
 
     modifications: tuple[str, ...] = ()
@@ -68,9 +70,11 @@ def adaptation_gains(P=0.05, sigma=0.0, dead_zone=0.0, radius=1e3) -> Adaptation
 
 
 def build_law(config: AdaptationConfig, gains: AdaptationGains) -> AdaptationLaw:
-    """``chain(gradient_law(P), *modifications)`` with the given gains."""
+    """``chain(gradient_law(P), *modifications)`` with the given gains, projection last."""
     laws = [gradient_law(gains.P)]
-    for m in config.modifications:
+    mods = [m for m in config.modifications if m != "projection"]
+    mods += [m for m in config.modifications if m == "projection"]
+    for m in mods:
         if m == "sigma":
             laws.append(sigma_modification(gains.sigma))
         elif m == "dead_zone":

@@ -37,6 +37,7 @@ COMMON_TRACED = (
     "k1",
     "k2",
     "sigma",
+    "dead_zone",
     "radius",
     "online_learning",
     "adapt_on_s",
@@ -61,7 +62,7 @@ class Scenario:
     ``lam`` (Λ), ``ks`` (K_s), ``k`` and ``phi`` (switching gain and boundary
     layer), ``P``; ``k1``, ``k2`` for the PD baseline; ``modifications`` of the
     adaptation law (comma-separated names of ``nacjax.adaptation.MODIFICATIONS``)
-    with ``sigma`` and ``radius``.
+    with ``sigma``, ``dead_zone`` (its width in ‖s‖, rad/s) and ``radius``.
 
     Events (s): ``adapt_on_s`` (â adapts from then), ``collect_on_s`` (buffer
     records), ``first_update_s`` and ``slow_period_s`` (regressor updates, each
@@ -95,6 +96,7 @@ class Scenario:
     k2: float = 0.1
     modifications: str = ""
     sigma: float = 0.0
+    dead_zone: float = 0.0
     radius: float = 1e3
     online_learning: bool = True
     adapt_on_s: float = 0.0
@@ -125,6 +127,7 @@ class Scenario:
         check_positive(self, "divergence_bound")
         check_positive(self, "lam")
         check_positive(self, "ks", "k", "k1", "k2", "sigma", "prox", "l2", allow_zero=True)
+        check_positive(self, "dead_zone", allow_zero=True)
         check_positive(self, "noise_q", "noise_qd", "latency_s", allow_zero=True)
         check_positive(self, "adapt_on_s", "collect_on_s", allow_zero=True, allow_inf=True)
         if self.controller not in controllers.step.KINDS:
@@ -202,7 +205,9 @@ class Scenario:
                 k=self.k,
                 phi=self.phi,
             ),
-            adaptation=adaptation_gains(P=self.P, sigma=self.sigma, radius=self.radius),
+            adaptation=adaptation_gains(
+                P=self.P, sigma=self.sigma, dead_zone=self.dead_zone, radius=self.radius
+            ),
         )
 
     def traced_inputs(self, plant):
