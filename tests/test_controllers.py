@@ -38,10 +38,14 @@ def _setup(n, switching, law):
     return net, params, ctrl, gains
 
 
-@pytest.mark.parametrize("n", [1, 7])
-@pytest.mark.parametrize("switching", ["sign", "saturation"])
-@pytest.mark.parametrize("law", list(LAWS))
+@pytest.mark.parametrize(
+    "n, switching, law",
+    [(1, "sign", "paper"), (7, "saturation", "sigma"), (1, "saturation", "dead_zone")]
+    + [(7, "sign", "projection"), (7, "saturation", "all"), (1, "sign", "all")],
+)
 def test_step_is_finite_and_shape_correct_under_jit_and_vmap(n, switching, law):
+    """Shapes and finiteness under jit and vmap (each law's values are checked against
+    its formula in ``test_control_references.py``)."""
     net, params, ctrl, gains = _setup(n, switching, law)
     state = ctrl.init(params.a, jnp.zeros(n))
     B = 5
@@ -167,3 +171,17 @@ def test_saturation_is_on_by_default_for_a_plant(baxter):
     )
     assert bool(info.saturated.all())
     assert np.all(np.abs(np.asarray(theta_m)) <= np.asarray(ctrl.limits.max_step) + 1e-7)
+
+
+def test_limits_from_plant_margin_and_no_rate_limit(baxter):
+    rng = np.asarray(baxter.joint_range)
+    lim = controllers.limits_from_plant(baxter, margin=0.1, rate=False)
+    np.testing.assert_allclose(lim.lower, rng[:, 0] + 0.1, rtol=1e-6)
+    np.testing.assert_allclose(lim.upper, rng[:, 1] - 0.1, rtol=1e-6)
+    assert np.all(np.isinf(np.asarray(lim.max_step)))
+    far = jnp.asarray(rng[:, 1] + 1.0)
+    out, active = controllers.saturate(lim, far, jnp.zeros(7))
+    np.testing.assert_allclose(out, rng[:, 1] - 0.1, rtol=1e-6)  # no rate limit: straight there
+    assert bool(active.all())
+    with pytest.raises(ValueError, match="empty joint range"):
+        controllers.limits_from_plant(baxter, margin=10.0)

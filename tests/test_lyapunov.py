@@ -66,3 +66,41 @@ def test_without_adaptation_a_wrong_estimate_keeps_an_error(lyapunov_run):
     e = np.abs(np.asarray(log.e)[:, 0])
     assert e[-500:].max() > 2e-2
     assert float(np.asarray(log.a_norm)[0]) == pytest.approx(float(np.asarray(log.a_norm)[-1]))
+
+
+def test_logged_lyapunov_value_recomputed_in_numpy(lyapunov_run, pendulum):
+    """V from the log's own signals, recomputed without nacjax's control code: ``â``
+    integrated tick by tick with ``â ← â − Δt P Yᵀ s`` from the true regressor at the
+    logged state, ``M`` from MuJoCo C, ``V = ½ M s² + ½ k_p ãᵀ P⁻¹ ã``."""
+    import mujoco
+
+    run, inputs = lyapunov_run
+    _, log = run(inputs)
+    m = mujoco.MjModel.from_xml_path(pendulum.path)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    M = np.zeros((1, 1))
+    mujoco.mj_fullM(m, d, M)
+    kp, P, lam, dt = 50.0, 0.2, 5.0, pendulum.control_dt
+    t = np.asarray(log.t, np.float64)
+    q, qd = np.asarray(log.q, np.float64)[:, 0], np.asarray(log.qd, np.float64)[:, 0]
+    w = 2 * np.pi * 0.3
+    ref_q, ref_qd, ref_qdd = (
+        0.5 * np.sin(w * t),
+        0.5 * w * np.cos(w * t),
+        -0.5 * w * w * np.sin(w * t),
+    )
+    e, edot = q - ref_q, qd - ref_qd
+    s = edot + lam * e
+    # float32 reference at t up to 30 s: ~1e-5 rad/s of rounding in s
+    np.testing.assert_allclose(np.asarray(log.s)[:, 0], s, rtol=1e-4, atol=5e-5)
+    Y = np.stack([ref_qdd - lam * edot, np.sin(q), q, ref_qd - lam * e], axis=1)
+    a_true = np.asarray(inputs.a_true, np.float64)
+    a = np.asarray(inputs.net.a, np.float64).copy()
+    V = np.empty(len(t))
+    for k in range(len(t)):
+        at = a - a_true
+        V[k] = 0.5 * M[0, 0] * s[k] ** 2 + 0.5 * kp * at @ at / P
+        a = a - dt * P * Y[k] * s[k]
+    np.testing.assert_allclose(np.asarray(log.V), V, rtol=2e-3, atol=1e-4 * V[0])
+    assert np.max(np.diff(V)) <= PER_TICK_TOL * V[0]

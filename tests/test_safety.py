@@ -104,6 +104,20 @@ def test_the_command_is_always_finite_limited_and_rate_limited(
         np.testing.assert_array_equal(np.asarray(new_state.a_hat), np.asarray(state.a_hat))
     if kind == "adaptive" and (bad_weights or not np.isfinite(a_scale)):
         assert fault  # a non-finite network or â never gives a command
+    clean = all(np.all(np.abs(v) <= 3) for v in (q, qd, rq, rqd, rqdd))
+    if clean and a_scale == 1.0 and not bad_weights:
+        # good input: no fault, and the command is the law's, saturated (not the held one)
+        assert fault == 0
+        lo, hi = np.maximum(LOWER, last - STEP), np.minimum(UPPER, last + STEP)
+        expected = np.clip(np.asarray(info.signals.command), lo, hi)
+        np.testing.assert_allclose(np.asarray(theta), expected, rtol=1e-6, atol=1e-7)
+        if kind == "pd":
+            np.testing.assert_allclose(
+                np.asarray(info.signals.command),
+                rq - 0.2 * (q - rq) - 0.1 * (qd - rqd),
+                rtol=1e-5,
+                atol=1e-6,
+            )
 
 
 @pytest.mark.parametrize("kind", ["pd", "adaptive"])
