@@ -1,11 +1,15 @@
-"""Run one small sweep in a fresh process (used by tests/test_sweep.py).
+"""Run the shared small sweep through the command line in a fresh process (used by
+tests/test_sweep.py), so ``--distributed``, ``--heatmap`` and ``--set`` are the
+user's path.
 
 python tests/sweep_worker.py OUT [--devices N] [--process-id P --num-processes K --port PORT]
 """
 
 import argparse
+import json
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 ap = argparse.ArgumentParser()
@@ -19,26 +23,25 @@ if args.devices > 1:
     os.environ["XLA_FLAGS"] = (
         os.environ.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={args.devices}"
     )
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
 
+import jax  # noqa: E402
 from sweep_cases import BASE, GRID  # noqa: E402
 
-from nacjax.sweep import run_sweep  # noqa: E402
+from nacjax.cli import main  # noqa: E402
 
-dist = None
+jax.config.update("jax_compilation_cache_dir", str(HERE.parent / ".jax_cache"))
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+
+grid = Path(tempfile.mkdtemp()) / "grid.json"
+grid.write_text(json.dumps(GRID))
+argv = ["sweep", "--scenario", "pendulum-friction", "--grid", str(grid), "--out", args.out]
+argv += ["--chunk", "4", "--no-progress", "--heatmap", "slow_period_s", "amplitude"]
+for k, v in BASE.items():
+    argv += ["--set", f"{k}={v}"]
 if args.num_processes:
-    dist = {
-        "coordinator_address": f"localhost:{args.port}",
-        "num_processes": args.num_processes,
-        "process_id": args.process_id,
-    }
-run_sweep(
-    "pendulum-friction",
-    GRID,
-    args.out,
-    chunk=4,
-    base_overrides=BASE,
-    progress=False,
-    distributed=dist,
-)
+    argv += ["--distributed", "--coordinator", f"localhost:{args.port}"]
+    argv += ["--num-processes", str(args.num_processes), "--process-id", str(args.process_id)]
+sys.exit(main(argv))

@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from models import TWO_LINK
@@ -109,13 +110,22 @@ def test_checkpoint_round_trip_is_bit_identical(tmp_path):
     params = net.init(jax.random.PRNGKey(4))
     import optax
 
-    opt = optax.adam(1e-3).init({"weights": params.regressor["weights"], "a": params.a})
+    # an Adam state after two steps: moments and count are non-zero, so the values count
+    tx = optax.adam(1e-3)
+    tree = {"weights": params.regressor["weights"], "a": params.a}
+    opt = tx.init(tree)
+    for _ in range(2):
+        grads = jax.tree_util.tree_map(lambda x: jnp.cos(x) + 0.5, tree)
+        _, opt = tx.update(grads, opt, tree)
     checkpoint.save(tmp_path / "ck", net.config, params, opt, {"note": "x"})
     net2, p2, o2, cfg = checkpoint.restore(tmp_path / "ck", with_opt_state=True)
     assert net2.config == net.config and cfg["note"] == "x"
     for x, y in zip(jax.tree_util.tree_leaves(params), jax.tree_util.tree_leaves(p2), strict=True):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
     assert jax.tree_util.tree_structure(o2) == jax.tree_util.tree_structure(opt)
+    for x, y in zip(jax.tree_util.tree_leaves(opt), jax.tree_util.tree_leaves(o2), strict=True):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    assert int(jax.tree_util.tree_leaves(o2)[0]) == 2  # the step count came back
 
 
 def test_checkpoint_errors(tmp_path):
@@ -257,11 +267,28 @@ def test_train_command_on_a_users_own_arm(tmp_path):
         "200",
         "--batch-size",
         "64",
+        "--position-feature",
+        "--learning-rate",
+        "3e-3",
+        "--l2",
+        "1e-5",
+        "--seed",
+        "7",
         "--no-progress",
     )
     assert r.returncode == 0, r.stderr[-2000:]
     net, _, cfg = checkpoint.restore(out / "network")
-    assert net.config.n_joints == 2
+    assert net.config.n_joints == 2 and net.config.position_feature
+    report = json.loads((out / "report.json").read_text())
+    tc = report["train_config"]
+    assert (tc["learning_rate"], tc["l2"], tc["seed"], tc["batch_size"], tc["epochs"]) == (
+        3e-3,
+        1e-5,
+        7,
+        64,
+        1,
+    )
+    assert report["network_config"]["position_feature"] is True
     ds = learning.Dataset.load(out / "dataset.npz")
     assert ds.theta_m.shape == (5, 200, 2)
     assert ds.theta_m[..., 0].max() <= 1.4 + 1e-6 and ds.theta_m[..., 1].min() >= -1.9 - 1e-6
@@ -304,3 +331,32 @@ def test_collect_command_then_train_on_its_data(tmp_path):
     )
     assert r.returncode == 0, r.stderr[-2000:]
     assert (tmp_path / "net" / "network").is_dir()
+
+
+def test_collect_records_the_state_when_each_command_is_sent(pendulum):
+    """``collect`` against MuJoCo C stepping the same MJCF: sample ``k`` is the joint
+    state at the start of tick ``k`` (rest at the first command for ``k = 0``), the
+    command recorded is the one sent, θ̈ the spline of the recorded θ̇."""
+    from reference import mujoco_c_rollout, sinusoid_commands
+    from scipy.interpolate import CubicSpline
+
+    T = 120
+    cmds = np.stack(
+        [
+            sinusoid_commands(1, T, pendulum.control_dt, amplitude=a, seed=s)
+            for a, s in ((0.4, 1), (0.2, 2))
+        ]
+    ).astype(np.float32)
+    ds = learning.collect(pendulum, cmds)
+    for i in range(2):
+        q_after, qd_after = mujoco_c_rollout(
+            pendulum.path, cmds[i], pendulum.n_substeps, qpos0=cmds[i, 0]
+        )
+        q_ref = np.concatenate([cmds[i, :1], q_after[:-1]])
+        qd_ref = np.concatenate([np.zeros((1, 1)), qd_after[:-1]])
+        np.testing.assert_allclose(ds.q[i], q_ref, atol=2e-5)
+        np.testing.assert_allclose(ds.qd[i], qd_ref, atol=5e-4)
+        np.testing.assert_array_equal(ds.theta_m[i], cmds[i])
+        t = np.arange(T) * pendulum.control_dt
+        spline = CubicSpline(t, ds.qd[i].astype(np.float64), axis=0).derivative()(t)
+        np.testing.assert_allclose(ds.qdd[i], spline, atol=1e-3 * np.abs(spline).max())

@@ -125,6 +125,7 @@ def test_two_host_devices_give_the_single_device_results(single, tmp_path):
     _check(_worker(tmp_path / "d2", "--devices", "2"))
     summary = json.loads((tmp_path / "d2" / "summary.json").read_text())
     assert summary["devices"] == 2
+    assert (tmp_path / "d2" / "heatmap_slow_period_s_amplitude.png").stat().st_size > 0
     _same_rows(_rows(tmp_path / "d2"), single[2]["rows"])
 
 

@@ -169,7 +169,13 @@ def train_plant(
     tcfg = train_config or NETWORK_DEFAULTS.get(name, TrainConfig())
     ncfg = network_config or NetworkConfig(n_joints=p.n_joints, position_feature=position_feature)
     result = train(RegressorNetwork(ncfg), ds, tcfg, progress=progress, state_path=out / STATE)
-    report = {"plant": p.path, "collect_seconds": collect_s, **result.report}
+    report = {
+        "plant": p.path,
+        "collect_seconds": collect_s,
+        "train_config": dataclasses.asdict(tcfg),
+        "network_config": dataclasses.asdict(ncfg),
+        **result.report,
+    }
     checkpoint.save(
         out / "network",
         ncfg,
