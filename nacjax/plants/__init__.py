@@ -1,5 +1,6 @@
-"""MJX flexible-joint plants: loading, friction models, variations, stepping."""
+"""MJX flexible-joint plants: loading, the drive, friction models, variations, stepping."""
 
+from nacjax.plants.drive import Drive, DriveState, drive, drive_as_dict, ideal_drive
 from nacjax.plants.friction import (
     FrictionParams,
     friction_torque,
@@ -28,6 +29,11 @@ from nacjax.plants.variation import (
 )
 
 __all__ = [
+    "Drive",
+    "DriveState",
+    "drive",
+    "drive_as_dict",
+    "ideal_drive",
     "FrictionParams",
     "Measurement",
     "ModelError",

@@ -23,6 +23,7 @@ import numpy as np
 from flax import struct
 
 from nacjax._mjx import mjx
+from nacjax.plants.drive import Drive, drive_from_json
 
 
 class ModelError(ValueError):
@@ -55,6 +56,9 @@ class Plant:
       payload_body: body id of the payload (``-1``: the model has none).
       joint_names: names of the ``n`` driven joints, in actuator order.
       path: the MJCF file the plant was built from.
+      drive: the command path between ``θ_m`` and the spring that a rollout gets by
+        default (``None``: none, eq. 1; a :class:`~nacjax.plants.Variation` may carry
+        another).
     """
 
     model: mjx.Model
@@ -62,6 +66,7 @@ class Plant:
     joint_range: jnp.ndarray
     velocity_limit: jnp.ndarray
     payload_radius: jnp.ndarray
+    drive: Drive | None
     n_substeps: int = struct.field(pytree_node=False)
     timestep: float = struct.field(pytree_node=False)
     payload_body: int = struct.field(pytree_node=False)
@@ -179,6 +184,7 @@ def load_plant(
         joint_range=jnp.asarray(rng, dtype=jnp.float32),
         velocity_limit=jnp.asarray(_velocity_limit(m)),
         payload_radius=jnp.float32(payload_radius),
+        drive=None,
         n_substeps=int(n_substeps),
         timestep=float(m.opt.timestep),
         payload_body=int(pid),
@@ -187,9 +193,19 @@ def load_plant(
     )
 
 
-def baxter(control_dt: float = 0.01) -> Plant:
-    """Baxter's left arm (7 series-elastic joints), ``assets/baxter_left_arm.xml``."""
-    return load_plant(asset_path("baxter_left_arm.xml"), control_dt)
+def baxter(control_dt: float = 0.01, drive: str = "ideal") -> Plant:
+    """Baxter's left arm (7 series-elastic joints), ``assets/baxter_left_arm.xml``.
+
+    ``drive``: ``'ideal'`` (the paper's eq. 1, the command on the spring at once) or
+    ``'rethink'`` (the command path of the real arm, calibrated on the paper's PD
+    baseline: ``assets/baxter_drive.json``).
+    """
+    plant = load_plant(asset_path("baxter_left_arm.xml"), control_dt)
+    if drive == "ideal":
+        return plant
+    if drive == "rethink":
+        return plant.replace(drive=drive_from_json(asset_path("baxter_drive.json"), 7))
+    raise ModelError(f"Baxter drive must be 'ideal' or 'rethink', got {drive!r}")
 
 
 def pendulum(control_dt: float = 0.01) -> Plant:

@@ -5,8 +5,10 @@
 
 1. ``model_at``: write the variation's fields for the current time into the model
    (spring stiffness, payload mass and inertia once attached);
-2. per substep: friction torque into ``qfrc_applied`` (before/after the switch),
-   ``ctrl = θ_m``, ``mjx.step``.
+2. per substep: without a drive (``variation.drive is None``, eq. 1) ``ctrl = θ_m``;
+   with one (:mod:`nacjax.plants.drive`) the drive turns ``θ_m`` into the motor
+   position on the spring (``ctrl``) and adds its torques; friction torque (before/after the switch) plus those into
+   ``qfrc_applied``; ``mjx.step``.
 
 Events are evaluated at the start of each control tick: a payload or friction
 switch at time ``t`` acts from the first tick that starts at or after ``t``.
@@ -20,6 +22,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from nacjax._mjx import mjx
+from nacjax.plants.drive import DriveState, drive_init, drive_substep, end_of_tick
 from nacjax.plants.friction import friction_torque, select
 from nacjax.plants.model import Plant
 from nacjax.plants.variation import Variation, payload_at
@@ -32,10 +35,12 @@ class PlantState:
     Attributes:
       data: the MJX data (``qpos``, ``qvel`` of shape ``(n,)``, …).
       tick: physics steps taken since reset (int32), so time = ``tick * timestep``.
+      drive: the command path's state (setpoint, servo integral, motor position).
     """
 
     data: mjx.Data
     tick: jnp.ndarray
+    drive: DriveState
 
     def time(self, plant: Plant) -> jnp.ndarray:
         return self.tick.astype(jnp.float32) * plant.timestep
@@ -64,7 +69,7 @@ def reset(plant: Plant, qpos=None, qvel=None) -> PlantState:
     q = jnp.zeros(n) if qpos is None else _check_vector("qpos", qpos, n)
     v = jnp.zeros(n) if qvel is None else _check_vector("qvel", qvel, n)
     data = mjx.forward(plant.model, data.replace(qpos=q, qvel=v, ctrl=q))  # qM etc. valid at t = 0
-    return PlantState(data=data, tick=jnp.int32(0))
+    return PlantState(data=data, tick=jnp.int32(0), drive=drive_init(q))
 
 
 def model_at(plant: Plant, variation: Variation, t) -> mjx.Model:
@@ -92,12 +97,25 @@ def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> Plan
         t >= variation.friction_switch_time, variation.friction_before, variation.friction_after
     )
 
-    def substep(data, _):
-        data = data.replace(ctrl=theta_m, qfrc_applied=friction_torque(friction, data.qvel))
-        return mjx.step(m, data), None
+    kp = plant.stiffness * variation.stiffness_scale
+    drive = variation.drive
 
-    data, _ = jax.lax.scan(substep, state.data, None, length=plant.n_substeps)
-    return PlantState(data=data, tick=state.tick + plant.n_substeps)
+    def substep(carry, j):
+        data, ds = carry
+        tau_f = friction_torque(friction, data.qvel)
+        if drive is None:  # eq. 1: the command on the spring at once
+            data = data.replace(ctrl=theta_m, qfrc_applied=tau_f)
+        else:
+            ds, motor, torque = drive_substep(
+                drive, ds, theta_m, j, data.qpos, data.qvel, data.qfrc_bias, kp, plant.timestep
+            )
+            data = data.replace(ctrl=motor, qfrc_applied=tau_f + torque)
+        return (mjx.step(m, data), ds), None
+
+    (data, ds), _ = jax.lax.scan(
+        substep, (state.data, state.drive), jnp.arange(plant.n_substeps, dtype=jnp.int32)
+    )
+    return PlantState(data=data, tick=state.tick + plant.n_substeps, drive=end_of_tick(ds, theta_m))
 
 
 def observe(plant: Plant, variation: Variation, state: PlantState, key: jax.Array) -> Measurement:

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from nacjax.plants.drive import Drive
 from nacjax.plants.friction import FrictionParams, no_friction
 from nacjax.plants.model import Plant
 
@@ -36,6 +37,8 @@ class Variation:
       stiffness_scale: ``(n,)`` factor on each spring stiffness (> 0).
       noise_std_q: standard deviation of the position measurement noise, rad.
       noise_std_qd: standard deviation of the velocity measurement noise, rad/s.
+      drive: the command path between ``θ_m`` and the spring (:mod:`nacjax.plants.drive`;
+        ``None``: none, eq. 1).
     """
 
     payload_mass: jnp.ndarray
@@ -46,6 +49,7 @@ class Variation:
     stiffness_scale: jnp.ndarray
     noise_std_q: jnp.ndarray
     noise_std_qd: jnp.ndarray
+    drive: Drive | None
 
 
 def _scalar(name: str, value, minimum: float = -math.inf, strict: bool = False) -> jnp.ndarray:
@@ -99,6 +103,7 @@ def nominal(
     stiffness_scale=1.0,
     noise_std_q: float = 0.0,
     noise_std_qd: float = 0.0,
+    drive: Drive | None = None,
 ) -> Variation:
     """One validated :class:`Variation` (defaults: the model as loaded, no noise).
 
@@ -115,6 +120,7 @@ def nominal(
       stiffness_scale: scalar or ``(n,)``, > 0.
       noise_std_q: rad, >= 0.
       noise_std_qd: rad/s, >= 0.
+      drive: the command path (default: the plant's, ``plant.drive``).
     """
     n = plant.n_joints
     mass, when = _payload(payload_mass, payload_time)
@@ -145,7 +151,21 @@ def nominal(
         stiffness_scale=jnp.asarray(scale),
         noise_std_q=_scalar("noise_std_q", noise_std_q, 0.0),
         noise_std_qd=_scalar("noise_std_qd", noise_std_qd, 0.0),
+        drive=plant.drive if drive is None else _check_drive(drive, n, plant.n_substeps),
     )
+
+
+def _check_drive(d: Drive, n: int, n_substeps: int) -> Drive:
+    if d is None:
+        return None
+    if not isinstance(d, Drive):
+        raise ValueError(f"drive must be a Drive (nacjax.plants.drive), got {type(d).__name__}")
+    lat = np.asarray(d.latency_steps)
+    if lat.ndim == 0 and not (0 <= int(lat) <= n_substeps):
+        raise ValueError(
+            f"drive latency_steps must be in 0..{n_substeps} (one control tick), got {int(lat)}"
+        )
+    return d
 
 
 def stack(variations: list[Variation]) -> Variation:

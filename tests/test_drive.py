@@ -1,0 +1,97 @@
+"""The drive between a position command and the spring, against MuJoCo C stepping the
+same MJCF with the drive written out again in NumPy (rate limit, latency, servo
+with integral action, bias feedforward, damping across the spring, joint losses)."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from reference import sinusoid_commands
+
+from nacjax import plants
+
+DRIVE = dict(
+    rate_limit=1.5,
+    latency_steps=3,
+    servo_tau=0.02,
+    servo_ki=2.0,
+    gravity_ff=1.0,
+    spring_damping=0.3,
+    viscous=0.1,
+    coulomb=0.05,
+)
+
+
+def _drive_c(path, commands, n_substeps, q0, p):
+    """MuJoCo C with the drive in NumPy; q after each tick (float64)."""
+    m = mujoco.MjModel.from_xml_path(str(path))
+    d = mujoco.MjData(m)
+    d.qpos[:] = q0
+    d.ctrl[:] = q0
+    mujoco.mj_forward(m, d)
+    dt = m.opt.timestep
+    K = m.actuator_gainprm[:, 0].copy()
+    setpoint, integral, motor, previous = q0.copy(), np.zeros_like(q0), q0.copy(), q0.copy()
+    out = []
+    for u_tick in commands:
+        for j in range(n_substeps):
+            u = previous if j < p["latency_steps"] else u_tick
+            step = p["rate_limit"] * dt
+            setpoint = setpoint + np.clip(u - setpoint, -step, step)
+            integral = integral + p["servo_ki"] * dt * (setpoint - d.qpos)
+            target = setpoint + integral + p["gravity_ff"] * d.qfrc_bias / K
+            new_motor = motor + (1 - math.exp(-dt / p["servo_tau"])) * (target - motor)
+            across = p["spring_damping"] * ((new_motor - motor) / dt - d.qvel)
+            losses = -(p["viscous"] * d.qvel + p["coulomb"] * np.tanh(d.qvel / 0.05))
+            motor = new_motor
+            d.ctrl[:] = motor
+            d.qfrc_applied[:] = across + losses
+            mujoco.mj_step(m, d)
+        previous = u_tick.copy()
+        out.append(d.qpos.copy())
+    return np.array(out)
+
+
+@pytest.mark.parametrize("which", ["pendulum", "baxter"])
+def test_drive_matches_mujoco_c_with_the_drive_in_numpy(which, request):
+    plant = request.getfixturevalue(which)
+    rollout = request.getfixturevalue(f"{which}_rollout")
+    n, T = plant.n_joints, 60
+    cmds = sinusoid_commands(
+        n, T, plant.control_dt, amplitude=0.4, seed=3, ranges=np.asarray(plant.joint_range)
+    ).astype(np.float32)
+    var = plants.nominal(plant, drive=plants.drive(n, **DRIVE))
+    state = plants.reset(plant, cmds[0])
+    _, meas = rollout(var, state, cmds)
+    ref = _drive_c(
+        plant.path, cmds.astype(np.float64), plant.n_substeps, cmds[0].astype(np.float64), DRIVE
+    )
+    np.testing.assert_allclose(np.asarray(meas.q), ref, atol=2e-4)
+    # the drive matters: the same commands without it end elsewhere; a drive with
+    # every stage off is eq. 1 to float32 rounding
+    _, plain = rollout(plants.nominal(plant), state, cmds)
+    assert np.abs(np.asarray(plain.q) - ref).max() > 10 * 2e-4
+    _, off = rollout(plants.nominal(plant, drive=plants.ideal_drive(n)), state, cmds)
+    np.testing.assert_allclose(np.asarray(off.q), np.asarray(plain.q), atol=1e-5)
+
+
+def test_drive_parameters_are_checked(pendulum):
+    with pytest.raises(ValueError, match="servo_tau must be finite and >= 0"):
+        plants.drive(1, servo_tau=-0.01)
+    with pytest.raises(ValueError, match="latency_steps must be an integer >= 0"):
+        plants.drive(1, latency_steps=1.5)
+    with pytest.raises(ValueError, match=r"rate_limit must be a scalar or have shape \(1,\)"):
+        plants.drive(1, rate_limit=[1.0, 2.0])
+    with pytest.raises(ValueError, match="latency_steps must be in 0..20"):
+        plants.nominal(pendulum, drive=plants.drive(1, latency_steps=21))
+
+
+def test_calibrated_baxter_drive_loads(baxter):
+    rethink = plants.baxter(drive="rethink")
+    d = plants.drive_as_dict(rethink.drive)
+    assert len(d["servo_tau"]) == 7 and min(d["servo_tau"]) > 0
+    assert d["gravity_ff"] == 1.0
+    assert baxter.drive is None  # the ideal plant: eq. 1
+    with pytest.raises(plants.ModelError, match="drive must be"):
+        plants.baxter(drive="fast")
