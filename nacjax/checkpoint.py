@@ -153,7 +153,7 @@ def is_shipped(name: str) -> bool:
 
 def shipped(name: str):
     """``(network, params, config)`` of a network shipped with nacjax (``'baxter'``,
-    ``'baxter-position'``, ``'pendulum'``)."""
+    ``'baxter-position'``, ``'baxter-rethink'``, ``'pendulum'``)."""
     from nacjax.plants import asset_path
 
     path = asset_path(f"networks/{name}/network")

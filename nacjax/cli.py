@@ -173,7 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Collect data by commanding excitation trajectories to the plant, "
         "train the network offline (Adam, MSE + L2), save a checkpoint.",
     )
-    tr.add_argument("--plant", choices=["baxter", "pendulum"], help="a shipped plant")
+    tr.add_argument(
+        "--plant", choices=["baxter", "baxter-rethink", "pendulum"], help="a shipped plant"
+    )
     tr.add_argument("--model", help="or any MJCF whose joints are driven by position actuators")
     tr.add_argument("--out", type=Path, help="output folder (default results/train-PLANT)")
     tr.add_argument("--data", help="train on this dataset.npz instead of collecting")
@@ -205,7 +207,9 @@ def build_parser() -> argparse.ArgumentParser:
         "dataset.npz; chunks of trajectories are saved as they finish, so --resume "
         "continues an interrupted collection.",
     )
-    co.add_argument("--plant", choices=["baxter", "pendulum"], help="a shipped plant")
+    co.add_argument(
+        "--plant", choices=["baxter", "baxter-rethink", "pendulum"], help="a shipped plant"
+    )
     co.add_argument("--model", help="or any MJCF whose joints are driven by position actuators")
     co.add_argument("--out", type=Path, help="output folder (default results/data-PLANT)")
     co.add_argument("--seed", type=int)

@@ -1,6 +1,6 @@
 """Train the networks shipped in ``assets/networks/`` with ``nacjax train``'s defaults.
 
-    python scripts/train_shipped_networks.py [baxter] [pendulum]
+    python scripts/train_shipped_networks.py [baxter] [baxter-rethink] [pendulum]
 
 Runs ``nacjax train --plant P --out results/train-P`` for each plant and copies
 the resulting ``network/`` checkpoint and ``report.json`` into

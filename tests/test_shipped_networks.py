@@ -12,7 +12,12 @@ from nacjax import checkpoint, learning, networks, plants
 
 @pytest.mark.parametrize(
     "name, n, position",
-    [("baxter", 7, False), ("baxter-position", 7, True), ("pendulum", 1, False)],
+    [
+        ("baxter", 7, False),
+        ("baxter-position", 7, True),
+        ("baxter-rethink", 7, False),
+        ("pendulum", 1, False),
+    ],
 )
 def test_shipped_network_loads(name, n, position):
     net, params, cfg = checkpoint.shipped(name)

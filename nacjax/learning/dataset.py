@@ -157,6 +157,7 @@ def collect(
     qdd = acceleration(qd, plant.control_dt, acceleration_method).astype(np.float32)
     cfg = {
         "plant": plant.path,
+        "drive": plants.drive_as_dict(variation.drive),
         "joints": list(plant.joint_names),
         "dt": plant.control_dt,
         "acceleration": acceleration_method,

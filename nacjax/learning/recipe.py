@@ -26,13 +26,19 @@ from nacjax.learning.train import TrainConfig, train
 from nacjax.networks import NetworkConfig, RegressorNetwork
 from nacjax.storage import write_text_atomic
 
-PLANTS = ("baxter", "pendulum")
+# shipped plants by name: the ideal Baxter (eq. 1), Baxter with the calibrated drive
+PLANTS = {
+    "baxter": lambda: plants.baxter(),
+    "baxter-rethink": lambda: plants.baxter(drive="rethink"),
+    "pendulum": lambda: plants.pendulum(),
+}
 
 # Training defaults of the shipped networks, per plant. The paper's 5 epochs leave
 # the Baxter network's test error at ~10 % of the command's spread; the shipped
 # networks train longer (the only change), see README "Offline training".
 NETWORK_DEFAULTS = {
     "baxter": TrainConfig(epochs=100),
+    "baxter-rethink": TrainConfig(epochs=100),
     "pendulum": TrainConfig(epochs=100),
 }
 
@@ -44,8 +50,10 @@ def load_target_plant(
     if model is not None:
         return Path(model).stem, plants.load_plant(model)
     if plant not in PLANTS:
-        raise ValueError(f"plant must be one of {PLANTS} (or give a model file), got {plant!r}")
-    return plant, getattr(plants, plant)()
+        raise ValueError(
+            f"plant must be one of {tuple(PLANTS)} (or give a model file), got {plant!r}"
+        )
+    return plant, PLANTS[plant]()
 
 
 def excitation_for(
