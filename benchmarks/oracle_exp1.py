@@ -9,9 +9,9 @@ acceleration; ``K`` the springs), with ``â = 1`` (adapting, law and gains as in
 the experiment). Whatever gap remains to PD is the controller structure and
 gains on this plant, not the network.
 
-Runs ``baxter-exp1`` (or ``--scenario baxter-exp1-tuned``): the PD baseline, the
-scenario's network at each adaptation gain of ``--P`` (one batch) and this oracle,
-and writes ``results/baxter-exp1-oracle/`` (``metrics.json``, ``table.md``).
+Runs ``baxter-exp1`` (or ``--scenario baxter-exp1-ideal`` / ``baxter-exp1-tuned``):
+the PD baseline, the scenario's network at each adaptation gain of ``--P`` (one
+batch) and this oracle, and writes ``--out`` (``metrics.json``, ``table.md``).
 
     python benchmarks/oracle_exp1.py [--scenario S] [--set FIELD=VALUE ...] [--P 1e-5 1e-3]
 """
@@ -37,21 +37,33 @@ from nacjax.experiments import BaxterExp1, get_config  # noqa: E402
 from nacjax.experiments.program import run_configs  # noqa: E402
 from nacjax.metrics import per_joint_norms  # noqa: E402
 from nacjax.networks import NetworkParams  # noqa: E402
+from nacjax.plants.friction import friction_torque  # noqa: E402
 from nacjax.storage import write_text_atomic  # noqa: E402
 
 
 class InverseModelRegressor:
-    """``Y = [θ + K⁻¹ τ(θ, θ̇₂, θ̈)]``, one column (``N = 1``), from the MJX model."""
+    """``Y = [θ + K⁻¹ (τ(θ, θ̇₂, θ̈) + τ_drive(θ̇₂) − g b(θ, θ̇₂))]``, one column (``N = 1``).
+
+    ``τ`` from ``mjx.inverse`` (inertia, Coriolis, gravity, the MJCF's joint damping);
+    on a plant with a drive (``nacjax.plants.drive``), ``τ_drive`` its joint losses and
+    ``g b`` the bias-force feedforward the drive adds by itself (gravity compensation).
+    The servo's lag is not inverted (that would need θ⃛): the oracle is exact on the
+    ideal plant, exact up to the servo lag on a drive.
+    """
 
     def __init__(self, plant):
         self.model = plant.model
         self.stiffness = jnp.asarray(plant.stiffness, jnp.float32)
+        self.drive = plant.drive
         self.n_features = 1
 
     def regressor(self, regressor_params, qd1, q, qd2, qdd):
         del regressor_params, qd1
         d = mjx.make_data(self.model).replace(qpos=q, qvel=qd2, qacc=qdd)
         tau = mjx.inverse(self.model, d).qfrc_inverse
+        tau = tau - friction_torque(self.drive.losses, qd2)
+        bias = mjx.forward(self.model, d).qfrc_bias
+        tau = tau - self.drive.gravity_ff * bias
         return (q + tau / self.stiffness)[:, None]
 
     def apply(self, params, qd1, q, qd2, qdd):
@@ -77,13 +89,18 @@ def _l2(cfg, logs, i):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", default="baxter-exp1", help="baxter-exp1 or baxter-exp1-tuned")
+    ap.add_argument(
+        "--scenario",
+        default="baxter-exp1",
+        help="baxter-exp1 (calibrated drive), baxter-exp1-ideal or baxter-exp1-tuned",
+    )
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     ap.add_argument(
         "--P", type=float, nargs="+", help="adaptation gains for the network (one batch)"
     )
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "baxter-exp1-oracle")
+    ap.add_argument("--out", type=Path, help="default results/SCENARIO-oracle")
     args = ap.parse_args(argv)
+    args.out = args.out or ROOT / "results" / f"{args.scenario}-oracle"
     overrides = dict(kv.split("=", 1) for kv in args.set)
     base = get_config(args.scenario, overrides)
     pd_cfg = dataclasses.replace(base, controller="pd")

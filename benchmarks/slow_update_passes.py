@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = ap.parse_args(argv)
 
-    cfg = get_config("baxter-exp2")
+    cfg = get_config("baxter-exp2-ideal")
     net, params = cfg.network_and_params()
     online = cfg.online()
     buf = random_full_buffer(online.buffer_capacity, net.config.n_joints)

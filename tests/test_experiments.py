@@ -74,7 +74,18 @@ def test_paper_defaults_are_the_papers_where_not_listed_as_deviations():
     assert c.ks == (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01)
     assert (c.k1, c.k2, c.payload_kg, c.payload_s, c.adapt_on_s) == (0.2, 0.1, 0.6, 25.0, 50.0)
     assert (c.first_update_s, c.slow_period_s, c.duration_s) == (75.0, 25.0, 125.0)
-    assert {"control_hz", "k", "P"} <= set(ex.DEVIATIONS["baxter-exp2"])
+    # the calibrated arm at the paper's 100 Hz and P; the ideal plant needs 500 Hz
+    assert (c.drive, c.control_hz, c.P, c.network) == ("rethink", 100.0, 1e-4, "baxter-rethink")
+    assert {"drive", "k", "P", "network"} <= set(ex.DEVIATIONS["baxter-exp2"])
+    assert "control_hz" not in ex.DEVIATIONS["baxter-exp2"]
+    ideal = ex.BaxterExp2Ideal()
+    assert (ideal.drive, ideal.control_hz, ideal.P, ideal.network) == (
+        "ideal",
+        500.0,
+        0.005,
+        "baxter",
+    )
+    assert {"drive", "control_hz", "k", "P"} <= set(ex.DEVIATIONS["baxter-exp2-ideal"])
     p = ex.PendulumFriction()
     assert (p.friction_switch_s, p.adapt_on_s, p.first_update_s, p.slow_period_s) == (
         5.0,
@@ -144,7 +155,7 @@ def test_tuned_scenarios_change_only_what_they_document():
     from nacjax.experiments.tuned import TUNED_SCENARIOS
 
     for name, cls in TUNED_SCENARIOS.items():
-        paper = ex.SCENARIOS[name.removesuffix("-tuned")]()
+        paper = ex.SCENARIOS[name.removesuffix("-tuned") + "-ideal"]()
         tuned = cls()
         changed = {f for f in field_names(type(paper)) if getattr(paper, f) != getattr(tuned, f)}
         documented = {k.strip() for key in ex.DEVIATIONS[name] for k in key.split(",")}

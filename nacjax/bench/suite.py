@@ -1,6 +1,6 @@
 """``nacjax bench``: throughput, latency and scaling on whatever device JAX finds.
 
-The workload is ``baxter-exp2`` with its events compressed fivefold
+The workload is ``baxter-exp2-ideal`` (the ideal plant at 500 Hz) with its events compressed fivefold
 (:data:`SHORT_EXP2`: a 25 s rollout whose payload, adaptation, collection and
 two slow updates keep the paper's order), so a row costs seconds, not minutes.
 Every timing: compile apart (``lower().compile()``), a warm-up call, then the
@@ -31,7 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from nacjax import plants
-from nacjax.experiments import BaxterExp2, get_config, program
+from nacjax.experiments import BaxterExp2Ideal, get_config, program
 from nacjax.experiments.program import batch_inputs
 from nacjax.storage import write_text_atomic
 
@@ -118,8 +118,8 @@ def _config(kind: str, overrides: dict | None = None):
     ov = {**SHORT_EXP2, **(overrides or {})}
     if kind == "pd":
         ov = {k: v for k, v in ov.items() if k in ("duration_s",)}
-        return get_config("baxter-exp1", {**ov, "controller": "pd"})
-    cfg = get_config("baxter-exp2", ov)
+        return get_config("baxter-exp1-ideal", {**ov, "controller": "pd"})
+    cfg = get_config("baxter-exp2-ideal", ov)
     return dataclasses.replace(cfg, online_learning=(kind == "learning"))
 
 
@@ -180,7 +180,7 @@ def slow_update_row(repeats: int) -> dict:
     """One slow update on a full 2500-sample buffer (the paper's 25 s at 100 Hz)."""
     from nacjax.learning.online import slow_update
 
-    cfg = get_config("baxter-exp2")
+    cfg = get_config("baxter-exp2-ideal")
     net, params = cfg.network_and_params()
     online = cfg.online()
     buf = random_full_buffer(online.buffer_capacity, net.config.n_joints)
@@ -371,7 +371,7 @@ def _untrained(n_joints: int, n_features: int):
 
 
 @dataclasses.dataclass(frozen=True)
-class ScalingArm(BaxterExp2):
+class ScalingArm(BaxterExp2Ideal):
     """The benchmark workload on another arm or network width: ``chain`` links
     (0: Baxter) and an untrained network with ``n_features`` columns of ``Y``."""
 
@@ -514,7 +514,10 @@ def run_bench(
         "jax": jax.__version__,
         "python": platform.python_version(),
         "cpu_count": os.cpu_count(),
-        "workload": {"scenario": "baxter-exp2", "overrides": QUICK_EXP2 if quick else SHORT_EXP2},
+        "workload": {
+            "scenario": "baxter-exp2-ideal",
+            "overrides": QUICK_EXP2 if quick else SHORT_EXP2,
+        },
         "command": "nacjax bench"
         + (" --quick" if quick else "")
         + f" --batches {' '.join(map(str, batches))} --repeats {repeats}"
@@ -581,7 +584,7 @@ def markdown(r: dict) -> str:
     lines = [
         f"# nacjax bench — {r['device']} — {r['date']}",
         "",
-        f"jax {r['jax']}, {r['cpu_count']} CPU cores. Workload: baxter-exp2 compressed to "
+        f"jax {r['jax']}, {r['cpu_count']} CPU cores. Workload: baxter-exp2-ideal compressed to "
         f"{r['workload']['overrides']['duration_s']:g} s rollouts (payload, adaptation, two "
         "slow updates), 500 Hz control, 1 kHz physics.",
         "",

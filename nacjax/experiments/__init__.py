@@ -1,5 +1,7 @@
-"""Scenarios as configs: the paper's ``pendulum-friction``, ``baxter-exp1``, ``baxter-exp2``,
-and ``baxter-soak`` (an hour of exp2 with changing payloads).
+"""Scenarios as configs: the paper's ``pendulum-friction``, ``baxter-exp1``, ``baxter-exp2``
+(Baxter with the calibrated drive, 100 Hz), the same on the ideal plant
+(``baxter-exp1-ideal``, ``baxter-exp2-ideal``, 500 Hz) and their tuned versions, and
+``baxter-soak`` (an hour of exp2 on the ideal plant with changing payloads).
 
 from nacjax import experiments
 metrics = experiments.run_experiment("baxter-exp2", "results/baxter-exp2")
@@ -7,7 +9,13 @@ cfg = experiments.get_config("baxter-exp2", {"payload_kg": 1.0})
 """
 
 from nacjax.experiments.common import ConfigError, parse_set, with_overrides
-from nacjax.experiments.paper import BaxterExp1, BaxterExp2, PendulumFriction
+from nacjax.experiments.paper import (
+    BaxterExp1,
+    BaxterExp1Ideal,
+    BaxterExp2,
+    BaxterExp2Ideal,
+    PendulumFriction,
+)
 from nacjax.experiments.program import batch_inputs, group_by_static, program, run_configs
 from nacjax.experiments.registry import DEVIATIONS, SCENARIOS
 from nacjax.experiments.run import get_config, run_experiment, run_two_systems
@@ -18,7 +26,9 @@ __all__ = [
     "DEVIATIONS",
     "SCENARIOS",
     "BaxterExp1",
+    "BaxterExp1Ideal",
     "BaxterExp2",
+    "BaxterExp2Ideal",
     "BaxterSoak",
     "ConfigError",
     "PendulumFriction",

@@ -20,7 +20,14 @@ from nacjax.experiments.scenario import COMMON_TRACED, Scenario
 PAPER_LAMBDA = (3.0, 6.0, 3.0, 20.0, 10.0, 10.0, 10.0)
 PAPER_KS = (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01)
 
-BAXTER_DEVIATIONS = {
+# The scenarios on the ideal plant (eq. 1, the command on the spring at once):
+# baxter-exp1-ideal, baxter-exp2-ideal and the tuned ones
+IDEAL_BAXTER_DEVIATIONS = {
+    "drive": (
+        "ideal: the paper's eq. 1, the motor position command on the spring at once "
+        "(no servo, no joint friction beyond the MJCF's damping). On this plant the PD "
+        "baseline is 5-26x better than on the real arm (README)."
+    ),
     "control_hz": (
         "500, not the paper's 100: with the URDF's link inertias the velocity feedback "
         "of the paper's gains (K2 = 0.1, K_s s) is unstable under a 100 Hz zero-order "
@@ -36,12 +43,36 @@ BAXTER_DEVIATIONS = {
     "switching": "saturation (boundary layer phi), so that k > 0 does not chatter",
     "P": (
         "0.005, not the paper's 0.05: P scales with the network's output size, which "
-        "differs from the paper's. Measured on baxter-exp2 (python -m nacjax experiment "
-        "baxter-exp2 --set P=0.05): with P = 0.05 turning adaptation on raises the "
-        "[50,75] s Frobenius error from 14.5 to 17.7 rad and online learning makes it "
-        "worse still; with 0.005 it falls to 9.3."
+        "differs from the paper's. Measured on baxter-exp2-ideal (--set P=0.05): with "
+        "P = 0.05 turning adaptation on raises the [50,75] s Frobenius error from 14.5 "
+        "to 17.7 rad and online learning makes it worse still; with 0.005 it falls to 9.3."
     ),
     "learning_rate, update_steps": "3e-4 and 100 Adam steps per update (the paper's are not given)",
+}
+
+# baxter-exp1 and baxter-exp2: the arm with the drive calibrated on the paper's PD
+# baseline, at the paper's 100 Hz with the paper's gains
+BAXTER_DEVIATIONS = {
+    "drive": (
+        "rethink: a motor servo (time constant) with gravity compensation and joint "
+        "viscous friction between the command and the spring (nacjax/plants/drive.py), "
+        "the parameters fitted to the paper's PD column only (assets/baxter_drive.json, "
+        "benchmarks/calibrate_baxter.py); the adaptive controller played no part in it."
+    ),
+    "network": (
+        "baxter-rethink: the paper's network and recipe (30 sinusoids x 2500 set-points "
+        "at 100 Hz, spline acceleration, Adam 1e-3, batch 256), trained on this plant; "
+        "100 epochs, not 5 (README, Offline training)"
+    ),
+    "k": IDEAL_BAXTER_DEVIATIONS["k"],
+    "P": (
+        "1e-4, not the paper's 0.05: on this plant the paper's P makes baxter-exp1 diverge "
+        "(mean l2 926-949 % above PD, l-inf up to 2.4 rad), and every P >= 1e-3 is 5-9x "
+        "worse than PD; 1e-4 is the largest tried with bounded errors (results/baxter-exp1-oracle/, "
+        "python benchmarks/oracle_exp1.py --P 1e-6 1e-4 1e-3 5e-3 5e-2)"
+    ),
+    "switching": IDEAL_BAXTER_DEVIATIONS["switching"],
+    "learning_rate, update_steps": IDEAL_BAXTER_DEVIATIONS["learning_rate, update_steps"],
 }
 
 PENDULUM_DEVIATIONS = {
@@ -157,14 +188,17 @@ class PendulumFriction(Scenario):
 
 @dataclasses.dataclass(frozen=True)
 class _Baxter(Scenario):
+    """Baxter's left arm; ``drive`` is ``'rethink'`` (calibrated) or ``'ideal'`` (eq. 1)."""
+
     TRACED: ClassVar[tuple[str, ...]] = COMMON_TRACED + ("payload_kg", "payload_s", "ref_seed")
 
-    control_hz: float = 500.0
-    network: str = "baxter"
+    drive: str = "rethink"
+    control_hz: float = 100.0
+    network: str = "baxter-rethink"
     lam: tuple[float, ...] = PAPER_LAMBDA
     ks: tuple[float, ...] = PAPER_KS
     k: float = 0.0
-    P: float = 0.005
+    P: float = 1e-4
     learning_rate: float = 3e-4
     update_steps: int = 100
     ref_seed: int = 101
@@ -176,12 +210,18 @@ class _Baxter(Scenario):
 
     def validate(self):
         super().validate()
+        if self.drive not in ("rethink", "ideal"):
+            from nacjax.experiments.common import ConfigError
+
+            raise ConfigError(
+                f"{self.name}: drive must be 'rethink' or 'ideal', got {self.drive!r}"
+            )
         check_positive(self, "ref_fill", "ref_freq_min_hz", "ref_freq_max_hz")
         check_positive(self, "payload_kg", allow_zero=True)
         check_positive(self, "payload_s", allow_zero=True, allow_inf=True)
 
     def make_plant(self):
-        return plants.baxter(control_dt=1.0 / self.control_hz)
+        return plants.baxter(control_dt=1.0 / self.control_hz, drive=self.drive)
 
     def reference(self, plant):
         return references.random_sinusoids(
@@ -242,9 +282,43 @@ class BaxterExp2(_Baxter):
         return [[a, b] for a, b in itertools.pairwise(edges)]
 
 
-PAPER_SCENARIOS = {c.name: c for c in (PendulumFriction, BaxterExp1, BaxterExp2)}
+_IDEAL = {
+    "drive": "ideal",
+    "control_hz": 500.0,
+    "network": "baxter",
+    "P": 0.005,
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class BaxterExp1Ideal(BaxterExp1):
+    """``baxter-exp1`` on the ideal plant (eq. 1) at 500 Hz with the ``baxter`` network."""
+
+    name: ClassVar[str] = "baxter-exp1-ideal"
+    drive: str = _IDEAL["drive"]
+    control_hz: float = _IDEAL["control_hz"]
+    network: str = _IDEAL["network"]
+    P: float = _IDEAL["P"]
+
+
+@dataclasses.dataclass(frozen=True)
+class BaxterExp2Ideal(BaxterExp2):
+    """``baxter-exp2`` on the ideal plant (eq. 1) at 500 Hz with the ``baxter`` network."""
+
+    name: ClassVar[str] = "baxter-exp2-ideal"
+    drive: str = _IDEAL["drive"]
+    control_hz: float = _IDEAL["control_hz"]
+    network: str = _IDEAL["network"]
+    P: float = _IDEAL["P"]
+
+
+PAPER_SCENARIOS = {
+    c.name: c for c in (PendulumFriction, BaxterExp1, BaxterExp2, BaxterExp1Ideal, BaxterExp2Ideal)
+}
 PAPER_DEVIATIONS = {
     "pendulum-friction": PENDULUM_DEVIATIONS,
     "baxter-exp1": BAXTER_DEVIATIONS,
     "baxter-exp2": BAXTER_DEVIATIONS,
+    "baxter-exp1-ideal": IDEAL_BAXTER_DEVIATIONS,
+    "baxter-exp2-ideal": IDEAL_BAXTER_DEVIATIONS,
 }

@@ -283,8 +283,10 @@ def _baxter_soak(config, out: Path, progress):
 RUNNERS = {
     "pendulum-friction": _pendulum_friction,
     "baxter-exp1": _baxter_exp1,
+    "baxter-exp1-ideal": _baxter_exp1,
     "baxter-exp1-tuned": _baxter_exp1,
     "baxter-exp2": _baxter_exp2,
+    "baxter-exp2-ideal": _baxter_exp2,
     "baxter-exp2-tuned": _baxter_exp2,
     "baxter-soak": _baxter_soak,
 }

@@ -19,10 +19,10 @@ import numpy as np
 
 from nacjax import plants
 from nacjax.experiments.common import ConfigError, check_positive
-from nacjax.experiments.paper import BAXTER_DEVIATIONS, BaxterExp2
+from nacjax.experiments.paper import IDEAL_BAXTER_DEVIATIONS, BaxterExp2Ideal
 
 SOAK_DEVIATIONS = {
-    **BAXTER_DEVIATIONS,
+    **IDEAL_BAXTER_DEVIATIONS,
     "scenario": (
         "not in the paper: Experiment II continued for an hour with sensor noise and a "
         "payload that changes every payload_change_s seconds"
@@ -35,11 +35,11 @@ SOAK_DEVIATIONS = {
 
 
 @dataclasses.dataclass(frozen=True)
-class BaxterSoak(BaxterExp2):
+class BaxterSoak(BaxterExp2Ideal):
     """An hour of ``baxter-exp2`` with sensor noise and a payload that keeps changing."""
 
     name: ClassVar[str] = "baxter-soak"
-    TRACED: ClassVar[tuple[str, ...]] = BaxterExp2.TRACED + ("payload_max_kg", "payload_seed")
+    TRACED: ClassVar[tuple[str, ...]] = BaxterExp2Ideal.TRACED + ("payload_max_kg", "payload_seed")
 
     duration_s: float = 3600.0
     noise_q: float = 1e-4

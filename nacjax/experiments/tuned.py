@@ -1,8 +1,8 @@
-"""Tuned configs for this plant, beside the paper's (which stay the named defaults).
+"""Tuned configs for the ideal plant (eq. 1), beside the paper's.
 
 ``baxter-exp1-tuned``: Experiment I with the network that has ``θ`` as its first
 column of ``Y`` (``baxter-position``), stronger ``K_s`` and a slow adaptation
-gain. What each change buys is measured in ``results/baxter-exp1-oracle/``
+gain. What each change buys is measured in ``results/baxter-exp1-ideal-oracle/``
 (``python benchmarks/oracle_exp1.py``) and in the README.
 
 ``baxter-exp2-tuned``: Experiment II with the same network and ``K_s``, the
@@ -15,17 +15,21 @@ from __future__ import annotations
 import dataclasses
 from typing import ClassVar
 
-from nacjax.experiments.paper import BAXTER_DEVIATIONS, BaxterExp1, BaxterExp2
+from nacjax.experiments.paper import (
+    IDEAL_BAXTER_DEVIATIONS,
+    BaxterExp1Ideal,
+    BaxterExp2Ideal,
+)
 
 EXP1_TUNED_DEVIATIONS = {
-    **BAXTER_DEVIATIONS,
+    **IDEAL_BAXTER_DEVIATIONS,
     "network": (
         "baxter-position: the paper's network with θ itself as the first column of Y "
         "(position_feature), trained on the same data. The plant's inverse is θ plus a "
         "dynamics part of a few hundredths of a radian; the paper's layers must rebuild θ "
         "through tanh units, and with the shipped baxter network the adaptive controller "
         "is worse than PD on 6 of 7 joints while the exact inverse model with the same "
-        "gains is better on 5 (results/baxter-exp1-oracle/)"
+        "gains is better on 5 (results/baxter-exp1-ideal-oracle/)"
     ),
     "ks": (
         "0.1 on every joint, not the paper's (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01): with "
@@ -42,8 +46,8 @@ EXP1_TUNED_DEVIATIONS = {
 
 
 @dataclasses.dataclass(frozen=True)
-class BaxterExp1Tuned(BaxterExp1):
-    """``baxter-exp1`` with the position-feature network and gains tuned for this plant."""
+class BaxterExp1Tuned(BaxterExp1Ideal):
+    """``baxter-exp1-ideal`` with the position-feature network and gains tuned for it."""
 
     name: ClassVar[str] = "baxter-exp1-tuned"
     network: str = "baxter-position"
@@ -54,15 +58,15 @@ class BaxterExp1Tuned(BaxterExp1):
 
 
 EXP2_TUNED_DEVIATIONS = {
-    **BAXTER_DEVIATIONS,
+    **IDEAL_BAXTER_DEVIATIONS,
     "network": EXP1_TUNED_DEVIATIONS["network"],
     "ks": "0.1 on every joint, as baxter-exp1-tuned",
 }
 
 
 @dataclasses.dataclass(frozen=True)
-class BaxterExp2Tuned(BaxterExp2):
-    """``baxter-exp2`` with the position-feature network and ``K_s = 0.1``."""
+class BaxterExp2Tuned(BaxterExp2Ideal):
+    """``baxter-exp2-ideal`` with the position-feature network and ``K_s = 0.1``."""
 
     name: ClassVar[str] = "baxter-exp2-tuned"
     network: str = "baxter-position"
