@@ -44,12 +44,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# the tests each module's mutants are run against (pytest arguments); the closed-loop
-# Baxter PD test is left out of the controller's set: its MJX program recompiles for
-# every mutant, and the PD law has its own reference test
+# the tests each module's mutants are run against (pytest arguments); the controller's
+# set leaves out the closed-loop Baxter PD test (its MJX program recompiles for every
+# mutant; the PD law has its own reference test) and the slow-update tests
 _CONTROL = (
     "tests/test_control_references.py tests/test_controllers.py tests/test_safety.py"
-    " -k not_on_baxter"
+    " -k not_on_baxter_nor_slow_update"
 )
 TESTS = {
     "nacjax/controllers/neural_adaptive.py": _CONTROL,
@@ -112,7 +112,9 @@ SKIP_DEFINITIONS = {
 
 
 def _pytest_cmd(tests: str) -> list[str]:
-    args = tests.replace("-k not_on_baxter", "-k 'not on_baxter'")
+    args = tests.replace(
+        "-k not_on_baxter_nor_slow_update", "-k 'not on_baxter and not slow_update and not prox'"
+    )
     return [
         sys.executable,
         "-m",
@@ -239,15 +241,23 @@ def _worker(slot: int, mutants: list, timeout: float, copies: Path, log: Path) -
 
 
 def run(
-    mutants_path: Path, out: Path, workers: int, timeout: float, limit_s: float, shard: str
+    mutants_path: Path,
+    out: Path,
+    workers: int,
+    timeout: float,
+    limit_s: float,
+    shard: str,
+    modules=(),
 ) -> dict:
     """Run every mutant of ``shard`` (``i/k``: every k-th from the i-th) with each worker
-    in its own copy; stop waiting after ``limit_s`` (0: none) and report what finished,
-    the rest as ``not run``."""
+    in its own copy; stop ``limit_s`` after the start (0: no limit) and report what
+    finished, the rest as ``not run``."""
     import multiprocessing as mp
 
+    start = time.perf_counter()
     mutants = json.loads(mutants_path.read_text())
     i, k = (int(x) for x in shard.split("/"))
+    mutants = [m for m in mutants if not modules or m["module"].startswith(tuple(modules))]
     mutants = mutants[i::k]
     out.mkdir(parents=True, exist_ok=True)
     copies = Path(tempfile.mkdtemp(prefix="mutation-"))
@@ -255,7 +265,7 @@ def run(
         _copy_tree(copies / f"w{slot}")
     # the un-mutated tree passes every test command; each command runs in its own
     # copy at once, and the compilation caches are then shared by every copy
-    commands = sorted(set(TESTS.values()))
+    commands = sorted({TESTS[m["module"]] for m in mutants})
     with cf.ThreadPoolExecutor(len(commands)) as pool:
         runs = dict(
             zip(
@@ -289,7 +299,7 @@ def run(
     for p in procs:
         p.start()
     for p in procs:
-        left = None if limit_s <= 0 else max(0.0, limit_s - (time.perf_counter() - t0))
+        left = None if limit_s <= 0 else max(0.0, limit_s - (time.perf_counter() - start))
         p.join(left)
     for p in procs:
         if p.is_alive():
@@ -373,13 +383,16 @@ def main() -> None:
     r.add_argument("--out", type=Path, required=True)
     r.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2) - 1))
     r.add_argument("--timeout", type=float, default=240.0, help="per mutant, s")
-    r.add_argument("--limit", type=float, default=0.0, help="stop waiting after this many s")
+    r.add_argument(
+        "--limit", type=float, default=0.0, help="stop after this many s in all (0: none)"
+    )
     r.add_argument("--shard", default="0/1", help="i/k: run every k-th mutant from the i-th")
+    r.add_argument("--modules", nargs="*", default=(), help="only mutants of these paths")
     a = ap.parse_args()
     if a.cmd == "generate":
         generate(a.out)
     else:
-        run(a.mutants, a.out, a.workers, a.timeout, a.limit, a.shard)
+        run(a.mutants, a.out, a.workers, a.timeout, a.limit, a.shard, a.modules)
 
 
 if __name__ == "__main__":
