@@ -40,7 +40,7 @@ A_HAT = np.array([0.4, -0.3, 1.1, 0.2, -0.5], np.float32)
 LAM = np.array([3.0, 6.0, 20.0], np.float32)
 KS = np.array([0.1, 0.01, 0.05], np.float32)
 K = np.array([0.02, 0.05, 0.1], np.float32)
-PHI = np.array([0.05, 0.5, 2.0], np.float32)
+PHI = np.array([0.05, 0.1, 2.0], np.float32)
 Q = np.array([0.3, -0.4, 0.1], np.float32)
 QD = np.array([0.5, 0.2, -0.7], np.float32)
 REF_Q = np.array([0.25, -0.35, 0.12], np.float32)
@@ -75,12 +75,13 @@ def _step(ctrl, gains, state=None, adapt=True):
 @pytest.mark.parametrize("switching", ["sign", "saturation"])
 def test_adaptive_command_is_eq6(switching):
     """``θ_m = Y â − K_s s − k sgn(s)`` (or ``k sat(s/φ)``), k > 0, no limits; the
-    boundary layers are chosen so that one joint is inside its layer, two outside."""
+    boundary layers are chosen so that one joint is inside its layer and one is
+    outside on each side (s/φ = 5, −2, −0.3)."""
     ctrl = controllers.make_controller(
         _KnownRegressor(), switching=switching, limits=controllers.no_limits(N_JOINTS)
     )
     expected, s, _ = _eq6_np(switching)
-    assert np.any(np.abs(s) < PHI) and np.any(np.abs(s) > PHI)
+    assert np.any(np.abs(s) < PHI) and np.any(s > PHI) and np.any(s < -PHI)
     theta_m, _, info = _step(ctrl, _gains())
     np.testing.assert_allclose(np.asarray(info.signals.s), s, rtol=1e-6)
     np.testing.assert_allclose(np.asarray(theta_m), expected, rtol=1e-5, atol=1e-6)
@@ -150,6 +151,24 @@ def test_gradient_law_with_a_matrix_gain():
     P[0, 1] = P[1, 0] = 0.05
     a, _ = _one_step((), A0_LAW, P=P)
     np.testing.assert_allclose(a, A0_LAW + DT * (-P @ Y_LAW.T @ S_LAW), rtol=1e-5, atol=1e-7)
+
+
+def test_inverse_gain_quadratic_for_each_kind_of_gain():
+    """``xᵀ P⁻¹ x`` (the Lyapunov value's ã term) for a scalar, diagonal and full P."""
+    x = RNG.normal(size=6)
+    full = np.diag(np.linspace(0.5, 2.0, 6))
+    full[0, 1] = full[1, 0] = 0.3
+    for P, Pm in (
+        (0.4, 0.4 * np.eye(6)),
+        (np.linspace(0.1, 1.0, 6), np.diag(np.linspace(0.1, 1.0, 6))),
+        (full, full),
+    ):
+        got = float(
+            adaptation.inverse_gain_quadratic(
+                jnp.asarray(P, jnp.float32), jnp.asarray(x, jnp.float32)
+            )
+        )
+        assert got == pytest.approx(float(x @ np.linalg.solve(Pm, x)), rel=1e-5)
 
 
 def test_sigma_modification_leaks_toward_a0():

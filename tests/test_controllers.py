@@ -121,6 +121,7 @@ def test_saturation_is_reported():
         (lambda: adaptation.adaptation_gains(P=np.array([[1.0, 2.0], [0.0, 1.0]])), "symmetric"),
         (lambda: adaptation.adaptation_gains(sigma=-0.1), "sigma must be"),
         (lambda: adaptation.adaptation_gains(radius=0.0), "radius must be"),
+        (lambda: adaptation.adaptation_gains(dead_zone=-0.1), "dead-zone width must be"),
         (lambda: adaptation.AdaptationConfig(("leaky",)), "unknown adaptation modification"),
         (lambda: controllers.make_controller(None, kind="lqr"), "controller kind must be one of"),
         (lambda: controllers.make_controller(None, switching="tanh"), "switching must be one of"),
