@@ -282,34 +282,29 @@ class BaxterExp2(_Baxter):
         return [[a, b] for a, b in itertools.pairwise(edges)]
 
 
-_IDEAL = {
-    "drive": "ideal",
-    "control_hz": 500.0,
-    "network": "baxter",
-    "P": 0.005,
-}
+@dataclasses.dataclass(frozen=True)
+class _IdealPlant:
+    """The fields that put a Baxter scenario on the ideal plant (eq. 1): 500 Hz, the
+    ``baxter`` network, P = 0.005 (listed first among the bases, so they win)."""
+
+    drive: str = "ideal"
+    control_hz: float = 500.0
+    network: str = "baxter"
+    P: float = 0.005
 
 
 @dataclasses.dataclass(frozen=True)
-class BaxterExp1Ideal(BaxterExp1):
+class BaxterExp1Ideal(_IdealPlant, BaxterExp1):
     """``baxter-exp1`` on the ideal plant (eq. 1) at 500 Hz with the ``baxter`` network."""
 
     name: ClassVar[str] = "baxter-exp1-ideal"
-    drive: str = _IDEAL["drive"]
-    control_hz: float = _IDEAL["control_hz"]
-    network: str = _IDEAL["network"]
-    P: float = _IDEAL["P"]
 
 
 @dataclasses.dataclass(frozen=True)
-class BaxterExp2Ideal(BaxterExp2):
+class BaxterExp2Ideal(_IdealPlant, BaxterExp2):
     """``baxter-exp2`` on the ideal plant (eq. 1) at 500 Hz with the ``baxter`` network."""
 
     name: ClassVar[str] = "baxter-exp2-ideal"
-    drive: str = _IDEAL["drive"]
-    control_hz: float = _IDEAL["control_hz"]
-    network: str = _IDEAL["network"]
-    P: float = _IDEAL["P"]
 
 
 PAPER_SCENARIOS = {
