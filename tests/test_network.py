@@ -119,10 +119,9 @@ def test_regressor_params_do_not_contain_a():
     assert all(np.all(np.isfinite(leaf)) for leaf in jax.tree_util.tree_leaves(g))
     ga = jax.grad(lambda a: jnp.sum(net.apply(params.replace(a=a), *x)))(params.a)
     assert ga.shape == (200,)
-    # a is not inside the regressor: Y is the same whatever a is, the output is Y a
+    # a is not inside the regressor: for any a the output is Y a
     a2 = jax.random.normal(jax.random.PRNGKey(1), params.a.shape)
     Y = np.asarray(net.regressor(params.regressor, *x))
-    np.testing.assert_array_equal(Y, np.asarray(net.regressor(params.regressor, *x)))
     np.testing.assert_allclose(
         np.asarray(net.apply(params.replace(a=a2), *x)), Y @ np.asarray(a2), rtol=1e-5, atol=1e-6
     )
