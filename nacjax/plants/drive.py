@@ -155,10 +155,8 @@ def drive_as_dict(d: Drive | None) -> dict | None:
         x = np.asarray(x)
         return x.item() if x.ndim == 0 else x.tolist()
 
-    out = {f: py(getattr(d, f)) for f in FIELDS[:6]}
-    out["viscous"] = py(d.losses.viscous)
-    out["coulomb"] = py(d.losses.coulomb)
-    return out
+    losses = {"viscous": d.losses.viscous, "coulomb": d.losses.coulomb}
+    return {f: py(losses[f] if f in losses else getattr(d, f)) for f in FIELDS}
 
 
 def drive_init(q0) -> DriveState:
