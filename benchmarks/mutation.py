@@ -6,6 +6,10 @@ Two steps, so the mutants can be run where there are many cores:
     pip install cosmic-ray==8.7.0   # only for `generate`
     python benchmarks/mutation.py generate --out OUT        # OUT/mutants.json
     python benchmarks/mutation.py run --mutants OUT/mutants.json --workers 14 --out OUT
+    python benchmarks/mutation.py merge A/mutation.json B/mutation.json --out OUT
+
+``run --shard i/k`` takes every k-th mutant, ``--skip REPORT`` leaves out the mutants a
+report already decided, ``merge`` joins the shards into one report.
 
 ``generate`` enumerates the mutants with cosmic-ray's mutation engine (its
 operators, one mutant per site and operator) over ``MODULES`` and stores each
@@ -44,23 +48,41 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# the tests each module's mutants are run against (pytest arguments); the controller's
-# set leaves out the closed-loop Baxter PD test (its MJX program recompiles for every
-# mutant; the PD law has its own reference test) and the slow-update tests
+# the tests each module's mutants are run against, in stages (pytest arguments): a
+# mutant is killed at the first stage that fails, so the quick, targeted tests come
+# first and the slow closed-loop and Baxter ones run only for what survives them. The
+# controller's set leaves out the closed-loop Baxter PD test (its MJX program
+# recompiles for every mutant; the PD law has its own reference test) and the
+# slow-update tests
 _CONTROL = (
     "tests/test_control_references.py tests/test_controllers.py tests/test_safety.py"
     " -k not_on_baxter_nor_slow_update"
 )
+_ONLINE = "tests/test_online.py tests/test_metrics.py"
 TESTS = {
-    "nacjax/controllers/neural_adaptive.py": _CONTROL,
-    "nacjax/controllers/pd.py": _CONTROL,
-    "nacjax/controllers/saturation.py": _CONTROL,
-    "nacjax/controllers/step.py": _CONTROL,
-    "nacjax/adaptation/laws.py": f"{_CONTROL} tests/test_lyapunov.py",
-    "nacjax/adaptation/config.py": _CONTROL,
-    "nacjax/plants/step.py": "tests/test_pendulum_ode.py tests/test_plant_mjx.py",
-    "nacjax/learning/online.py": "tests/test_online.py tests/test_control_references.py",
-    "nacjax/online_rollout.py": "tests/test_online.py tests/test_metrics.py",
+    "nacjax/controllers/neural_adaptive.py": (_CONTROL,),
+    "nacjax/controllers/pd.py": (_CONTROL,),
+    "nacjax/controllers/saturation.py": (_CONTROL,),
+    "nacjax/controllers/step.py": (_CONTROL,),
+    "nacjax/adaptation/laws.py": (f"{_CONTROL} tests/test_lyapunov.py",),
+    "nacjax/adaptation/config.py": (_CONTROL,),
+    "nacjax/plants/step.py": (
+        "tests/test_pendulum_ode.py tests/test_plant_mjx.py::test_pendulum_matches_mujoco_c",
+        "tests/test_plant_mjx.py",
+    ),
+    "nacjax/plants/drive.py": (
+        "tests/test_drive.py -k 'pendulum or checked'",
+        "tests/test_drive.py",
+    ),
+    "nacjax/learning/online.py": (
+        "tests/test_online.py -k 'buffer or spline' tests/test_control_references.py"
+        " -k 'buffer or spline or slow_update or prox'",
+        _ONLINE,
+    ),
+    "nacjax/online_rollout.py": (
+        "tests/test_metrics.py tests/test_online.py::test_updates_happen_on_schedule_and_leave_a_untouched",
+        _ONLINE,
+    ),
 }
 MODULES = tuple(TESTS)
 
@@ -107,6 +129,12 @@ SKIP_DEFINITIONS = {
     "buffer_init",
     "_report_progress",
     "_check_vector",
+    "_vector",
+    "drive",
+    "ideal_drive",
+    "drive_from_json",
+    "drive_as_dict",
+    "py",
     None,  # module level: constants and imports
 }
 
@@ -201,21 +229,27 @@ def _env(copy: Path) -> dict:
     return env
 
 
-def _run_tests(copy: Path, tests: str, timeout: float):
+def _run_tests(copy: Path, stages: tuple[str, ...], timeout: float):
+    """Run the stages in order until one fails; ``timeout`` is for all of them."""
     t0 = time.perf_counter()
-    try:
-        p = subprocess.run(
-            _pytest_cmd(tests),
-            cwd=copy,
-            env=_env(copy),
-            capture_output=True,
-            text=True,
-            timeout=timeout,
-        )
-        outcome = "survived" if p.returncode == 0 else "killed"
+    outcome, tail = "survived", ""
+    for tests in stages:
+        left = timeout - (time.perf_counter() - t0)
+        try:
+            p = subprocess.run(
+                _pytest_cmd(tests),
+                cwd=copy,
+                env=_env(copy),
+                capture_output=True,
+                text=True,
+                timeout=max(1.0, left),
+            )
+        except subprocess.TimeoutExpired:
+            return "timeout", time.perf_counter() - t0, ""
         tail = (p.stdout + p.stderr)[-600:]
-    except subprocess.TimeoutExpired:
-        outcome, tail = "timeout", ""
+        if p.returncode != 0:
+            outcome = "killed"
+            break
     return outcome, time.perf_counter() - t0, tail
 
 
@@ -248,6 +282,7 @@ def run(
     limit_s: float,
     shard: str,
     modules=(),
+    skip=(),
 ) -> dict:
     """Run every mutant of ``shard`` (``i/k``: every k-th from the i-th) with each worker
     in its own copy; stop ``limit_s`` after the start (0: no limit) and report what
@@ -258,7 +293,13 @@ def run(
     mutants = json.loads(mutants_path.read_text())
     i, k = (int(x) for x in shard.split("/"))
     mutants = [m for m in mutants if not modules or m["module"].startswith(tuple(modules))]
-    mutants = mutants[i::k]
+    done = {
+        _key(m)
+        for r in skip
+        for m in json.loads(Path(r).read_text())["mutants"]
+        if m["outcome"] in ("killed", "survived")
+    }
+    mutants = [m for m in mutants if _key(m) not in done][i::k]
     out.mkdir(parents=True, exist_ok=True)
     copies = Path(tempfile.mkdtemp(prefix="mutation-"))
     for slot in range(workers):
@@ -277,7 +318,7 @@ def run(
                 strict=True,
             )
         )
-    clean = {c: {"outcome": o, "seconds": round(t, 1)} for c, (o, t, _) in runs.items()}
+    clean = {" | ".join(c): {"outcome": o, "seconds": round(t, 1)} for c, (o, t, _) in runs.items()}
     for c, (o, _, tail) in runs.items():
         if o != "survived":
             raise SystemExit(f"the un-mutated tree fails `{c}`:\n{tail}")
@@ -287,7 +328,7 @@ def run(
             if src.exists() and src != dst:
                 shutil.copytree(src, dst, dirs_exist_ok=True)
     # longest test commands first, spread round-robin over the workers
-    order = sorted(mutants, key=lambda m: -clean[TESTS[m["module"]]]["seconds"])
+    order = sorted(mutants, key=lambda m: -clean[" | ".join(TESTS[m["module"]])]["seconds"])
     shards = [order[i::workers] for i in range(workers)]
     log = out / "progress.jsonl"
     log.unlink(missing_ok=True)
@@ -332,6 +373,44 @@ def run(
     return report
 
 
+def _key(m: dict) -> tuple:
+    """A mutant's identity across runs: ids change when modules are added."""
+    return (m["module"], m["line"], m["operator"], m["occurrence"])
+
+
+def merge(reports: list[Path], out: Path) -> dict:
+    """One report from several runs (shards, resumed runs): per mutant the latest
+    decided outcome (killed, survived) wins over a timeout or ``not run``."""
+    runs = [json.loads(Path(r).read_text()) for r in reports]
+    by_key: dict = {}
+    for r in runs:
+        for m in r["mutants"]:
+            old = by_key.get(_key(m))
+            if (
+                old is None
+                or m["outcome"] in ("killed", "survived")
+                or (m["outcome"] == "timeout" and old["outcome"] == "not run")
+            ):
+                by_key[_key(m)] = m
+    mutants = sorted(by_key.values(), key=_key)
+    report = {
+        "date": max(r["date"] for r in runs),
+        "machine": "; ".join(sorted({r["machine"] for r in runs})),
+        "command": "; ".join(r["command"] for r in runs),
+        "workers": "; ".join(str(r["workers"]) for r in runs),
+        "wall_s": round(sum(r["wall_s"] for r in runs), 1),
+        "merged_from": [str(x) for x in reports],
+        "operators": runs[-1]["operators"],
+        "skipped_definitions": runs[-1]["skipped_definitions"],
+        "mutants": mutants,
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "mutation.json").write_text(json.dumps(report, indent=1))
+    (out / "mutation.md").write_text(markdown(report))
+    print(markdown(report))
+    return report
+
+
 def markdown(report: dict) -> str:
     mutants = report["mutants"]
     lines = [
@@ -354,6 +433,9 @@ def markdown(report: dict) -> str:
     k = sum(m["outcome"] in ("killed", "timeout") for m in mutants)
     s = sum(m["outcome"] == "survived" for m in mutants)
     lines += ["", f"**All: {k} of {k + s} killed ({k / max(1, k + s):.1%}).**", ""]
+    left = sum(m["outcome"] == "not run" for m in mutants)
+    if left:
+        lines += [f"{left} mutants not run (time limit).", ""]
     surv = [m for m in mutants if m["outcome"] == "survived"]
     if surv:
         lines += ["## Survivors", ""]
@@ -388,11 +470,23 @@ def main() -> None:
     )
     r.add_argument("--shard", default="0/1", help="i/k: run every k-th mutant from the i-th")
     r.add_argument("--modules", nargs="*", default=(), help="only mutants of these paths")
+    r.add_argument(
+        "--skip",
+        nargs="*",
+        default=(),
+        type=Path,
+        help="reports (mutation.json) whose killed or surviving mutants are not run again",
+    )
+    mg = sub.add_parser("merge")
+    mg.add_argument("reports", nargs="+", type=Path)
+    mg.add_argument("--out", type=Path, required=True)
     a = ap.parse_args()
     if a.cmd == "generate":
         generate(a.out)
+    elif a.cmd == "merge":
+        merge(a.reports, a.out)
     else:
-        run(a.mutants, a.out, a.workers, a.timeout, a.limit, a.shard, a.modules)
+        run(a.mutants, a.out, a.workers, a.timeout, a.limit, a.shard, a.modules, a.skip)
 
 
 if __name__ == "__main__":
