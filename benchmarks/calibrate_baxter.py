@@ -46,7 +46,7 @@ import numpy as np  # noqa: E402
 import nacjax  # noqa: E402
 
 jax.config.update("jax_compilation_cache_dir", str(ROOT / ".jax_cache"))
-from nacjax import controllers, plants, references, rollout  # noqa: E402
+from nacjax import controllers, loops, plants, references  # noqa: E402
 from nacjax.bench.suite import result_header, write_result  # noqa: E402
 from nacjax.metrics import per_joint_norms  # noqa: E402
 
@@ -64,8 +64,8 @@ def _make_runner(plant, n_ticks: int):
         101, np.asarray(plant.joint_range), freq_range=(0.1, 0.25), fill=0.4
     )
     gains = controllers.default_gains(7)  # the paper's K1 = 0.2, K2 = 0.1
-    base = rollout.make_inputs(plant, ref, gains)
-    run = nacjax.jit(jax.vmap(rollout.make_rollout(plant, ctrl, rollout.LoopConfig(n_ticks))))
+    base = loops.make_inputs(plant, ref, gains)
+    run = nacjax.jit(jax.vmap(loops.make_rollout(plant, ctrl, loops.LoopConfig(n_ticks))))
 
     def evaluate(candidates: list[dict]) -> list[dict]:
         n = len(candidates)

@@ -52,7 +52,7 @@ from nacjax.bench.suite import (  # noqa: E402
 )
 from nacjax.experiments import program  # noqa: E402
 from nacjax.experiments.program import batch_inputs  # noqa: E402
-from nacjax.learning.online import slow_update  # noqa: E402
+from nacjax.loops.slow_update import slow_update  # noqa: E402
 
 _META = re.compile(r'^\s*(?:ROOT )?%?([\w.\-]+) = .*?op_name="([^"]+)"', re.M)
 

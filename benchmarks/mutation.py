@@ -74,12 +74,12 @@ TESTS = {
         "tests/test_drive.py -k 'pendulum or checked'",
         "tests/test_drive.py",
     ),
-    "nacjax/learning/online.py": (
+    "nacjax/loops/slow_update.py": (
         "tests/test_online.py -k 'buffer or spline' tests/test_control_references.py"
         " -k 'buffer or spline or slow_update or prox'",
         _ONLINE,
     ),
-    "nacjax/online_rollout.py": (
+    "nacjax/loops/slow.py": (
         "tests/test_metrics.py tests/test_online.py::test_updates_happen_on_schedule_and_leave_a_untouched",
         _ONLINE,
     ),

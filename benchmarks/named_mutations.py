@@ -49,7 +49,7 @@ MUT = [
     ),
     (
         "drop prox and l2 from the slow update's loss",
-        "nacjax/learning/online.py",
+        "nacjax/loops/slow_update.py",
         "+ gains.prox * _sum_sq(diff)\n        + gains.l2 * _sum_sq(weights)",
         "",
     ),

@@ -32,7 +32,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import nacjax  # noqa: E402
-from nacjax import checkpoint, controllers, plants, references, rollout  # noqa: E402
+from nacjax import checkpoint, controllers, loops, plants, references  # noqa: E402
 from nacjax.metrics import per_joint_norms  # noqa: E402
 
 
@@ -66,10 +66,8 @@ def main(argv=None) -> int:
         None, kind="pd", limits=controllers.limits_from_plant(plant), dt=plant.control_dt
     )
     pd = controllers.default_gains(7).replace(pd=controllers.pd_gains(7, 0.2, 0.0))
-    inputs = rollout.make_inputs(plant, ref, pd)
-    _, log = nacjax.jit(rollout.make_rollout(plant, ctrl, rollout.LoopConfig(n_ticks=n_ticks)))(
-        inputs
-    )
+    inputs = loops.make_inputs(plant, ref, pd)
+    _, log = nacjax.jit(loops.make_rollout(plant, ctrl, loops.LoopConfig(n_ticks=n_ticks)))(inputs)
     e_pd = np.asarray(log.e)
 
     pd, nn = per_joint_norms(e_pd), per_joint_norms(e_ff)

@@ -30,7 +30,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 import nacjax  # noqa: E402
-from nacjax import checkpoint, controllers, plants, references, rollout  # noqa: E402
+from nacjax import checkpoint, controllers, loops, plants, references  # noqa: E402
 
 LAM = [3, 6, 3, 20, 10, 10, 10]
 KS = [0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01]
@@ -58,11 +58,9 @@ def main() -> int:
             ctrl = controllers.make_controller(
                 net if kind == "adaptive" else None, kind=kind, plant=plant, switching="saturation"
             )
-            inputs = rollout.make_inputs(plant, ref, gains, net=params, adapt_on_time=1e9)
+            inputs = loops.make_inputs(plant, ref, gains, net=params, adapt_on_time=1e9)
             run = nacjax.jit(
-                rollout.make_rollout(
-                    plant, ctrl, rollout.LoopConfig(n_ticks=round(10 / control_dt))
-                )
+                loops.make_rollout(plant, ctrl, loops.LoopConfig(n_ticks=round(10 / control_dt)))
             )
             _, log = run(inputs)
             e = np.asarray(log.e, dtype=np.float64)

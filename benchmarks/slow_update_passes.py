@@ -32,7 +32,7 @@ from nacjax.bench.suite import (  # noqa: E402
     timed,
     write_result,
 )
-from nacjax.learning.online import slow_update  # noqa: E402
+from nacjax.loops.slow_update import slow_update  # noqa: E402
 
 
 class TwoPasses:

@@ -1,23 +1,25 @@
 """nacjax: neural adaptive trajectory tracking of flexible-joint robots, in JAX and MJX.
 
-Submodules: ``plants`` (MJX flexible-joint plants), ``networks`` (the regressor
-network), ``controllers`` (PD, neural adaptive, the one-step API), ``adaptation``
-(laws for ``â``), ``references``, ``rollout`` (the fast loop), ``online_rollout``
-(the slow loop), ``learning`` (data, training, online updates), ``checkpoint``,
-``metrics``.
+Submodules, named for the paper's parts: ``plants`` (MJX flexible-joint plants:
+model, step, drive, friction, variations), ``networks`` (the regressor ``Y`` and
+output layer ``a``), ``controllers`` (PD, neural adaptive, the one-step API),
+``adaptation`` (laws for ``â``), ``loops`` (the fast loop and the slow loop with its
+buffer and slow update), ``references``; then ``training`` (offline: excitation,
+data, training), ``experiments`` (the paper's scenarios), ``sweep``, ``bench``,
+``checkpoint``, ``metrics``.
 """
 
 from nacjax import (
     _xla,  # noqa: F401  (sets the XLA:CPU workaround before JAX starts)
     adaptation,
     controllers,
+    loops,
     networks,
     plants,
     references,
-    rollout,
 )
 from nacjax._xla import jit
 
 __version__ = "0.1.0"
 
-__all__ = ["adaptation", "controllers", "jit", "networks", "plants", "references", "rollout"]
+__all__ = ["adaptation", "controllers", "jit", "loops", "networks", "plants", "references"]

@@ -22,7 +22,7 @@ def _demo(args) -> int:
 def _train(args) -> int:
     import dataclasses
 
-    from nacjax.learning import NETWORK_DEFAULTS, TrainConfig, train_plant
+    from nacjax.training import NETWORK_DEFAULTS, TrainConfig, train_plant
 
     if (args.plant is None) == (args.model is None):
         raise ValueError("give exactly one of --plant or --model")
@@ -60,7 +60,7 @@ def _train(args) -> int:
 
 
 def _collect(args) -> int:
-    from nacjax.learning import collect_plant
+    from nacjax.training import collect_plant
 
     if (args.plant is None) == (args.model is None):
         raise ValueError("give exactly one of --plant or --model")

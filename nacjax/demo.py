@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from nacjax import _xla, controllers, networks, plants, references, rollout
+from nacjax import _xla, controllers, loops, networks, plants, references
 from nacjax.adaptation import adaptation_gains
 from nacjax.metrics import per_joint_norms
 from nacjax.plotting import error_figure
@@ -34,7 +34,7 @@ def pendulum_demo(seconds: float = 20.0):
         adaptation=adaptation_gains(P=0.2),
     )
     wrong = params.replace(a=params.a * jnp.array([1.5, 0.5, 1.0, 0.0]))
-    base = rollout.make_inputs(
+    base = loops.make_inputs(
         plant,
         references.sinusoids([0.5], [0.3]),
         gains,
@@ -47,9 +47,7 @@ def pendulum_demo(seconds: float = 20.0):
     )
     n_ticks = round(seconds / plant.control_dt)
     run = _xla.jit(
-        jax.vmap(
-            rollout.make_rollout(plant, ctrl, rollout.LoopConfig(n_ticks=n_ticks, lyapunov=True))
-        )
+        jax.vmap(loops.make_rollout(plant, ctrl, loops.LoopConfig(n_ticks=n_ticks, lyapunov=True)))
     )
     _, log = run(both)
     return plant, log
@@ -61,13 +59,11 @@ def baxter_pd_demo(seconds: float = 10.0):
         None, kind="pd", limits=controllers.limits_from_plant(plant), dt=plant.control_dt
     )
     ref = references.random_sinusoids(0, plant.joint_range, freq_range=(0.1, 0.2), fill=0.3)
-    inputs = rollout.make_inputs(
+    inputs = loops.make_inputs(
         plant, ref, controllers.default_gains(7).replace(pd=controllers.pd_gains(7, 0.2, 0.0))
     )
     run = _xla.jit(
-        rollout.make_rollout(
-            plant, ctrl, rollout.LoopConfig(n_ticks=round(seconds / plant.control_dt))
-        )
+        loops.make_rollout(plant, ctrl, loops.LoopConfig(n_ticks=round(seconds / plant.control_dt)))
     )
     _, log = run(inputs)
     return plant, log

@@ -13,11 +13,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from nacjax import adaptation, controllers, networks
+from nacjax import adaptation, controllers, loops, networks
 from nacjax.adaptation import AdaptationConfig, adaptation_gains, build_law
 from nacjax.bench.baselines import numpy_regressor
 from nacjax.controllers import Reference, Signals
-from nacjax.learning import online
 
 N_JOINTS = 3
 
@@ -261,10 +260,10 @@ def test_slow_update_loss_and_gradient_by_hand(small_net):
     x = jnp.stack([jnp.asarray(qd), jnp.asarray(q), jnp.asarray(qd), jnp.asarray(qdd)], axis=1)
     weights = (rng.random(q.shape[0]) > 0.3).astype(np.float32)
     a = np.asarray(params.a)
-    gains = online.slow_update_gains(learning_rate=1e-3, prox=0.3, l2=0.05)
+    gains = loops.slow_update_gains(learning_rate=1e-3, prox=0.3, l2=0.05)
 
     def ours(w):
-        return online.slow_update_loss(
+        return loops.slow_update_loss(
             net, w, w0, stats, jnp.asarray(a), x, jnp.asarray(y), jnp.asarray(weights), gains
         )
 
@@ -295,8 +294,8 @@ def _filled_buffer(net, params, n=200, capacity=256):
     t = np.arange(n) * 0.01
     q = 0.3 * np.sin(2 * np.pi * 0.5 * t[:, None] + np.arange(N_JOINTS))
     qd = np.gradient(q, 0.01, axis=0)
-    buf = online.buffer_init(capacity, N_JOINTS)
-    push = jax.jit(online.buffer_push)
+    buf = loops.buffer_init(capacity, N_JOINTS)
+    push = jax.jit(loops.buffer_push)
     for i in range(n):
         buf = push(buf, jnp.asarray(1.3 * q[i] + 0.1), jnp.asarray(q[i]), jnp.asarray(qd[i]), True)
     return buf
@@ -307,17 +306,17 @@ def test_prox_and_l2_shape_the_update(small_net):
     large L2 weight the new weights are smaller than the old."""
     net, params = small_net
     buf = _filled_buffer(net, params)
-    cfg = online.SlowUpdateConfig(
+    cfg = loops.SlowUpdateConfig(
         steps=30, batch_size=64, learning_rate=1e-2, require_improvement=False
     )
     run = jax.jit(
-        lambda g: online.slow_update(
+        lambda g: loops.slow_update(
             net, cfg, params.regressor, params.a, buf, 0.01, jax.random.PRNGKey(0), g
         )
     )
-    free = run(online.slow_update_gains(1e-2, 0.0, 0.0))
-    held = run(online.slow_update_gains(1e-2, 1e3, 0.0))
-    shrunk = run(online.slow_update_gains(1e-2, 0.0, 1e2))
+    free = run(loops.slow_update_gains(1e-2, 0.0, 0.0))
+    held = run(loops.slow_update_gains(1e-2, 1e3, 0.0))
+    shrunk = run(loops.slow_update_gains(1e-2, 0.0, 1e2))
     assert float(held[1]["weight_change"]) < 0.2 * float(free[1]["weight_change"])
     norm = lambda p: float(optax_norm(p["weights"]))  # noqa: E731
     assert norm(shrunk[0]) < 0.9 * norm(params.regressor)

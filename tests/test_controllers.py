@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import nacjax
-from nacjax import adaptation, controllers, networks, references, rollout
+from nacjax import adaptation, controllers, loops, networks, references
 
 LAWS = {
     "paper": (),
@@ -143,13 +143,13 @@ def test_pd_tracks_a_slow_sinusoid_on_baxter(baxter):
     )
     ref = references.random_sinusoids(0, baxter.joint_range, freq_range=(0.1, 0.2), fill=0.3)
     q0 = ref(0.0).q
-    inputs = rollout.make_inputs(
+    inputs = loops.make_inputs(
         baxter,
         ref,
         controllers.default_gains(7).replace(pd=controllers.pd_gains(7, 0.2, 0.0)),
         q0=q0,
     )
-    run = nacjax.jit(rollout.make_rollout(baxter, ctrl, rollout.LoopConfig(n_ticks=300)))
+    run = nacjax.jit(loops.make_rollout(baxter, ctrl, loops.LoopConfig(n_ticks=300)))
     _, log = run(inputs)
     e = np.abs(np.asarray(log.e))
     assert np.all(np.isfinite(e))

@@ -22,7 +22,7 @@ import pytest
 from models import TWO_LINK
 from sweep_cases import BASE
 
-from nacjax import checkpoint, learning, networks
+from nacjax import checkpoint, networks, training
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {
@@ -135,7 +135,7 @@ def test_train_killed_in_collection_and_interrupted_in_training_resumes_to_the_s
     # --resume again: finishes, with the uninterrupted run's files
     r = _run(*_train_args(two_link, run), "--resume")
     assert r.returncode == 0, r.stderr[-2000:]
-    a, b = learning.Dataset.load(ref / "dataset.npz"), learning.Dataset.load(run / "dataset.npz")
+    a, b = training.Dataset.load(ref / "dataset.npz"), training.Dataset.load(run / "dataset.npz")
     for field in ("theta_m", "q", "qd", "qdd"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
     for x, y in zip(_network_leaves(ref), _network_leaves(run), strict=True):
@@ -153,22 +153,22 @@ def test_a_damaged_training_state_is_not_taken_as_valid(tmp_path):
     over and ends as a fresh run does."""
     rng = np.random.default_rng(0)
     q = rng.uniform(-0.5, 0.5, (2, 300, 1)).astype(np.float32)
-    ds = learning.Dataset(theta_m=q * 1.1, q=q, qd=q * 0.5, qdd=q * 0.1, dt=0.01, config={})
+    ds = training.Dataset(theta_m=q * 1.1, q=q, qd=q * 0.5, qdd=q * 0.1, dt=0.01, config={})
     net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=1, width=16, conv_width=8))
-    cfg = learning.TrainConfig(epochs=3, batch_size=64)
-    fresh = learning.train(net, ds, cfg, progress=False)
+    cfg = training.TrainConfig(epochs=3, batch_size=64)
+    fresh = training.train(net, ds, cfg, progress=False)
     state = tmp_path / "train-state.npz"
-    first = learning.train(net, ds, cfg, progress=False, state_path=state)
+    first = training.train(net, ds, cfg, progress=False, state_path=state)
     assert first.report["resumed_from_epoch"] == 0 and state.exists()
     for damage in (state.read_bytes()[:100], b"not a zip file"):
         state.write_bytes(damage)
-        again = learning.train(net, ds, cfg, progress=False, state_path=state)
+        again = training.train(net, ds, cfg, progress=False, state_path=state)
         assert again.report["resumed_from_epoch"] == 0
         assert again.report["epoch_train_mse"] == fresh.report["epoch_train_mse"]
     # a state of another run (another seed) is not continued from
     other = dataclasses.replace(cfg, seed=1)
-    learning.train(net, ds, other, progress=False, state_path=state)
-    again = learning.train(net, ds, cfg, progress=False, state_path=state)
+    training.train(net, ds, other, progress=False, state_path=state)
+    again = training.train(net, ds, cfg, progress=False, state_path=state)
     assert again.report["resumed_from_epoch"] == 0
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from models import TWO_LINK
 
-from nacjax import checkpoint, learning, networks
+from nacjax import checkpoint, networks, training
 
 
 def test_spline_acceleration_matches_analytic_signal():
@@ -19,8 +19,8 @@ def test_spline_acceleration_matches_analytic_signal():
     w = 2 * np.pi * np.array([0.3, 1.1])
     qd = np.cos(w * t[:, None])  # (T, 2)
     exact = -w * np.sin(w * t[:, None])
-    spline = learning.spline_acceleration(qd, dt)
-    fd = learning.finite_difference_acceleration(qd, dt)
+    spline = training.spline_acceleration(qd, dt)
+    fd = training.finite_difference_acceleration(qd, dt)
     inner = slice(5, -5)
     # cubic spline: O(dt^4) in the interior; central differences: O(dt^2)
     assert np.abs(spline[inner] - exact[inner]).max() < 1e-4
@@ -29,8 +29,8 @@ def test_spline_acceleration_matches_analytic_signal():
 
 
 def test_excitation_stays_inside_joint_limits(baxter):
-    cmd = learning.sinusoid_commands(
-        baxter.joint_range, 0.01, learning.SinusoidExcitation(n_traj=30)
+    cmd = training.sinusoid_commands(
+        baxter.joint_range, 0.01, training.SinusoidExcitation(n_traj=30)
     )
     jr = np.asarray(baxter.joint_range)
     assert cmd.shape == (30, 2500, 7)
@@ -41,7 +41,7 @@ def test_excitation_stays_inside_joint_limits(baxter):
 
 
 def test_multisine_is_schroeder(pendulum):
-    x = learning.multisine_commands(pendulum.control_dt)[0, :, 0]
+    x = training.multisine_commands(pendulum.control_dt)[0, :, 0]
     assert x.shape == (6000,)
     assert np.abs(x).max() == pytest.approx(1.2, rel=1e-5)
     crest = np.abs(x).max() / np.sqrt(np.mean(x**2))
@@ -50,41 +50,41 @@ def test_multisine_is_schroeder(pendulum):
 
 @pytest.fixture(scope="module")
 def small_baxter_data(baxter):
-    cmd = learning.sinusoid_commands(
+    cmd = training.sinusoid_commands(
         baxter.joint_range,
         baxter.control_dt,
-        learning.SinusoidExcitation(n_traj=5, n_samples=150, seed=3),
+        training.SinusoidExcitation(n_traj=5, n_samples=150, seed=3),
     )
-    return learning.collect(baxter, cmd), cmd
+    return training.collect(baxter, cmd), cmd
 
 
 def test_collection_is_batched_and_deterministic(baxter, small_baxter_data):
     ds, cmd = small_baxter_data
     assert ds.q.shape == (5, 150, 7)
     ds.validate(baxter.joint_range)
-    again = learning.collect(baxter, cmd)
+    again = training.collect(baxter, cmd)
     for name in ("q", "qd", "qdd", "theta_m"):
         np.testing.assert_array_equal(getattr(ds, name), getattr(again, name))
     # each trajectory equals its own single-trajectory collection
-    alone = learning.collect(baxter, cmd[2:3])
+    alone = training.collect(baxter, cmd[2:3])
     np.testing.assert_allclose(alone.q[0], ds.q[2], atol=1e-6)
 
 
 def test_split_by_trajectory(small_baxter_data):
     ds, _ = small_baxter_data
-    train, test = learning.split(ds, 0.2, seed=0)
+    train, test = training.split(ds, 0.2, seed=0)
     tr, te = {s[0] for s in train}, {s[0] for s in test}
     assert tr.isdisjoint(te) and tr | te == set(range(5))
     assert len(te) == 1
-    assert learning.split(ds, 0.2, seed=0) == (train, test)
-    assert learning.split(ds, 0.2, seed=1) != (train, test)
+    assert training.split(ds, 0.2, seed=0) == (train, test)
+    assert training.split(ds, 0.2, seed=1) != (train, test)
 
 
 def test_single_trajectory_is_split_in_time():
-    ds = learning.Dataset(
+    ds = training.Dataset(
         *(np.zeros((1, 100, 1), np.float32) for _ in range(4)), dt=0.01, config={}
     )
-    train, test = learning.split(ds, 0.2, seed=0)
+    train, test = training.split(ds, 0.2, seed=0)
     assert train == [(0, 0, 80)] and test == [(0, 80, 100)]
 
 
@@ -93,9 +93,9 @@ def test_training_is_deterministic_and_learns(small_baxter_data):
     net = networks.RegressorNetwork(
         networks.NetworkConfig(n_joints=7, width=32, conv_width=16, n_features=24)
     )
-    cfg = learning.TrainConfig(epochs=3, batch_size=64, seed=1)
-    a = learning.train(net, ds, cfg, progress=False)
-    b = learning.train(net, ds, cfg, progress=False)
+    cfg = training.TrainConfig(epochs=3, batch_size=64, seed=1)
+    a = training.train(net, ds, cfg, progress=False)
+    b = training.train(net, ds, cfg, progress=False)
     for x, y in zip(
         jax.tree_util.tree_leaves(a.params), jax.tree_util.tree_leaves(b.params), strict=True
     ):
@@ -175,11 +175,11 @@ def test_interrupted_save_leaves_nothing_that_loads(tmp_path, monkeypatch):
 @pytest.mark.parametrize("fault", ["empty", "nan", "limits"])
 def test_bad_datasets_are_refused(baxter, small_baxter_data, fault):
     ds, _ = small_baxter_data
-    bad = learning.Dataset(
+    bad = training.Dataset(
         ds.theta_m.copy(), ds.q.copy(), ds.qd.copy(), ds.qdd.copy(), ds.dt, ds.config
     )
     if fault == "empty":
-        bad = learning.Dataset(
+        bad = training.Dataset(
             *(np.zeros((0, 10, 7), np.float32) for _ in range(4)), dt=0.01, config={}
         )
         match = "non-empty"
@@ -189,21 +189,21 @@ def test_bad_datasets_are_refused(baxter, small_baxter_data, fault):
     else:
         bad.q[0, :, 3] = 5.0
         match = "leaves the joint limits on joint 3"
-    with pytest.raises(learning.DatasetError, match=match):
+    with pytest.raises(training.DatasetError, match=match):
         bad.validate(baxter.joint_range)
 
 
 def test_dataset_file_round_trip_and_errors(tmp_path, small_baxter_data):
     ds, _ = small_baxter_data
     path = ds.save(tmp_path / "d.npz")
-    back = learning.Dataset.load(path)
+    back = training.Dataset.load(path)
     np.testing.assert_array_equal(back.q, ds.q)
     assert back.config == ds.config
-    with pytest.raises(learning.DatasetError, match="not found"):
-        learning.Dataset.load(tmp_path / "none.npz")
+    with pytest.raises(training.DatasetError, match="not found"):
+        training.Dataset.load(tmp_path / "none.npz")
     (tmp_path / "bad.npz").write_bytes(b"garbage")
-    with pytest.raises(learning.DatasetError, match="cannot read"):
-        learning.Dataset.load(tmp_path / "bad.npz")
+    with pytest.raises(training.DatasetError, match="cannot read"):
+        training.Dataset.load(tmp_path / "bad.npz")
 
 
 def _cli(*args):
@@ -230,7 +230,7 @@ def test_train_command_end_to_end(tmp_path):
     assert report["epochs"] == 1 and report["split"].startswith("in time")
     net, params, cfg = checkpoint.restore(out / "network")
     assert net.config.n_joints == 1
-    assert learning.Dataset.load(out / "dataset.npz").q.shape == (1, 1200, 1)
+    assert training.Dataset.load(out / "dataset.npz").q.shape == (1, 1200, 1)
 
 
 def test_train_command_help_and_bad_input(tmp_path):
@@ -289,7 +289,7 @@ def test_train_command_on_a_users_own_arm(tmp_path):
         1,
     )
     assert report["network_config"]["position_feature"] is True
-    ds = learning.Dataset.load(out / "dataset.npz")
+    ds = training.Dataset.load(out / "dataset.npz")
     assert ds.theta_m.shape == (5, 200, 2)
     assert ds.theta_m[..., 0].max() <= 1.4 + 1e-6 and ds.theta_m[..., 1].min() >= -1.9 - 1e-6
 
@@ -313,7 +313,7 @@ def test_collect_command_then_train_on_its_data(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     assert "3 trajectories x 300 samples" in r.stdout
     assert not (data / "collect-parts").exists()
-    ds = learning.Dataset.load(data / "dataset.npz")
+    ds = training.Dataset.load(data / "dataset.npz")
     assert ds.theta_m.shape == (3, 300, 2)
     r = _cli(
         "train",
@@ -347,7 +347,7 @@ def test_collect_records_the_state_when_each_command_is_sent(pendulum):
             for a, s in ((0.4, 1), (0.2, 2))
         ]
     ).astype(np.float32)
-    ds = learning.collect(pendulum, cmds)
+    ds = training.collect(pendulum, cmds)
     for i in range(2):
         q_after, qd_after = mujoco_c_rollout(
             pendulum.path, cmds[i], pendulum.n_substeps, qpos0=cmds[i, 0]

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import nacjax
-from nacjax import controllers, networks, references, rollout
+from nacjax import controllers, loops, networks, references
 from nacjax.adaptation import adaptation_gains
 
 PER_TICK_TOL = 2e-3  # of V(0)
@@ -29,7 +29,7 @@ def lyapunov_run(pendulum):
         adaptation=adaptation_gains(P=0.2),
     )
     wrong = params.replace(a=params.a * jnp.array([1.5, 0.5, 1.0, 0.0]))  # a wrong â(0)
-    inputs = rollout.make_inputs(
+    inputs = loops.make_inputs(
         pendulum,
         references.sinusoids([0.5], [0.3]),
         gains,
@@ -38,7 +38,7 @@ def lyapunov_run(pendulum):
         a_true=params.a,
     )
     run = nacjax.jit(
-        rollout.make_rollout(pendulum, ctrl, rollout.LoopConfig(n_ticks=3000, lyapunov=True))
+        loops.make_rollout(pendulum, ctrl, loops.LoopConfig(n_ticks=3000, lyapunov=True))
     )
     return run, inputs
 

@@ -7,7 +7,7 @@ import numpy as np
 
 from nacjax import metrics
 from nacjax.experiments import get_config
-from nacjax.online_rollout import summarize_block
+from nacjax.loops.slow import summarize_block
 
 RNG = np.random.default_rng(0)
 

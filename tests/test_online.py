@@ -7,23 +7,23 @@ import pytest
 from scipy.interpolate import CubicSpline
 
 import nacjax
-from nacjax import checkpoint, controllers, plants, references, rollout
-from nacjax.learning import online
-from nacjax.online_rollout import OnlineConfig, make_learning_rollout, online_schedule
+from nacjax import checkpoint, controllers, loops, plants, references
+from nacjax.acceleration import spline_acceleration_jax
+from nacjax.loops.slow import OnlineConfig, make_learning_rollout, online_schedule
 
 
 def test_buffer_wraps_around_and_records_only_while_collecting():
-    buf = online.buffer_init(8, 1)
+    buf = loops.buffer_init(8, 1)
     for v in range(11):
-        buf = online.buffer_push(buf, jnp.full(1, v), jnp.full(1, v), jnp.full(1, v), True)
-        buf = online.buffer_push(buf, jnp.full(1, -1), jnp.full(1, -1), jnp.full(1, -1), False)
-    th, q, qd, valid = online.buffer_ordered(buf)
+        buf = loops.buffer_push(buf, jnp.full(1, v), jnp.full(1, v), jnp.full(1, v), True)
+        buf = loops.buffer_push(buf, jnp.full(1, -1), jnp.full(1, -1), jnp.full(1, -1), False)
+    th, q, qd, valid = loops.buffer_ordered(buf)
     np.testing.assert_array_equal(np.asarray(q)[:, 0], np.arange(3, 11))
     assert bool(valid.all()) and int(buf.count) == 11
-    part = online.buffer_init(8, 1)
+    part = loops.buffer_init(8, 1)
     for v in range(3):
-        part = online.buffer_push(part, jnp.full(1, v), jnp.full(1, v), jnp.full(1, v), True)
-    _, q, _, valid = online.buffer_ordered(part)
+        part = loops.buffer_push(part, jnp.full(1, v), jnp.full(1, v), jnp.full(1, v), True)
+    _, q, _, valid = loops.buffer_ordered(part)
     np.testing.assert_array_equal(np.asarray(valid), [True] * 3 + [False] * 5)
     np.testing.assert_array_equal(np.asarray(q)[:3, 0], [0, 1, 2])
 
@@ -32,7 +32,7 @@ def test_jax_spline_matches_scipy_natural_spline():
     dt = 0.01
     t = np.arange(300) * dt
     qd = np.stack([np.sin(2 * np.pi * 0.7 * t), np.cos(2 * np.pi * 1.3 * t) * t], axis=1)
-    ours = np.asarray(online.spline_acceleration_jax(jnp.asarray(qd, jnp.float32), dt))
+    ours = np.asarray(spline_acceleration_jax(jnp.asarray(qd, jnp.float32), dt))
     ref = CubicSpline(t, qd, axis=0, bc_type="natural").derivative()(t)
     # float32 right-hand side 3 (y_{i+1} - y_{i-1}) / h: ~1e-5 relative rounding
     np.testing.assert_allclose(ours, ref, atol=2e-3 * np.abs(ref).max())
@@ -47,11 +47,11 @@ def test_buffer_acceleration_is_the_spline_of_the_valid_window(n_pushed):
     cap, dt, edge = 64, 0.01, 5
     t = np.arange(n_pushed) * dt
     qd = np.stack([np.sin(2 * np.pi * 0.8 * t) + 0.5, np.cos(2 * np.pi * 1.1 * t) * t], axis=1)
-    buf = online.buffer_init(cap, 2)
+    buf = loops.buffer_init(cap, 2)
     for i in range(n_pushed):
         v = jnp.asarray(qd[i], jnp.float32)
-        buf = online.buffer_push(buf, v, v, v, True)
-    x, _, usable = online.buffer_samples(buf, dt, edge)
+        buf = loops.buffer_push(buf, v, v, v, True)
+    x, _, usable = loops.buffer_samples(buf, dt, edge)
     n_valid = min(n_pushed, cap)
     window = qd[n_pushed - n_valid :]
     tw = np.arange(n_valid) * dt
@@ -80,7 +80,7 @@ def _pendulum_setup(pendulum, pendulum_net, seconds, period, first, latency=0.0)
         friction_after=plants.stribeck(1, 0.3, 0.3, 0.8, 0.2),
         friction_switch_time=0.5,
     )
-    inputs = rollout.make_inputs(
+    inputs = loops.make_inputs(
         pendulum,
         references.sinusoids([0.6], [0.4]),
         gains,
@@ -90,11 +90,11 @@ def _pendulum_setup(pendulum, pendulum_net, seconds, period, first, latency=0.0)
         q0=jnp.zeros(1),
     )
     n_ticks = round(seconds / pendulum.control_dt)
-    loop = rollout.LoopConfig(n_ticks=n_ticks)
+    loop = loops.LoopConfig(n_ticks=n_ticks)
     cfg = OnlineConfig(
         block_ticks=50,
         buffer_capacity=300,
-        update=online.SlowUpdateConfig(
+        update=loops.SlowUpdateConfig(
             steps=20, batch_size=64, learning_rate=3e-4, require_improvement=False
         ),
     )
@@ -111,7 +111,7 @@ def test_learning_run_with_no_update_equals_the_plain_run(pendulum, pendulum_net
     float32 operation differently (1 ulp), so the logs are compared to rounding."""
     ctrl, loop, inputs, run, schedule = _pendulum_setup(pendulum, pendulum_net, 3.0, 1.0, np.inf)
     final, log_learn, updates = run(inputs, schedule)
-    _, log_plain = nacjax.jit(rollout.make_rollout(pendulum, ctrl, loop))(inputs)
+    _, log_plain = nacjax.jit(loops.make_rollout(pendulum, ctrl, loop))(inputs)
     assert not bool(np.asarray(updates["due"]).any())
     for a, b in zip(
         jax.tree_util.tree_leaves(final.active),
@@ -132,7 +132,7 @@ def test_block_log_sums_every_stride_th_tick_of_the_full_log(pendulum, pendulum_
     cfg = OnlineConfig(
         block_ticks=50,
         buffer_capacity=300,
-        update=online.SlowUpdateConfig(
+        update=loops.SlowUpdateConfig(
             steps=20, batch_size=64, learning_rate=3e-4, require_improvement=False
         ),
         log="blocks",
@@ -206,17 +206,17 @@ def test_an_update_that_fits_worse_is_rejected(pendulum, pendulum_net):
     """With ``require_improvement`` an update whose weights fit the buffer worse
     (here: a learning rate of 1, which wrecks the fit) is not applied."""
     net, params, _ = pendulum_net
-    cfg = online.SlowUpdateConfig(steps=5, batch_size=32, learning_rate=1.0)
-    buf = online.buffer_init(64, 1)
+    cfg = loops.SlowUpdateConfig(steps=5, batch_size=32, learning_rate=1.0)
+    buf = loops.buffer_init(64, 1)
     t = np.arange(64) * 0.01
     q = 0.3 * np.sin(2 * np.pi * 0.5 * t)
     qd = 0.3 * np.pi * np.cos(2 * np.pi * 0.5 * t)
     for i in range(64):
-        buf = online.buffer_push(
+        buf = loops.buffer_push(
             buf, jnp.asarray([q[i] * 1.1]), jnp.asarray([q[i]]), jnp.asarray([qd[i]]), True
         )
     new, info = jax.jit(
-        lambda b: online.slow_update(
+        lambda b: loops.slow_update(
             net, cfg, params.regressor, params.a, b, 0.01, jax.random.PRNGKey(0)
         )
     )(buf)

@@ -23,7 +23,8 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from nacjax.controllers import Reference
-from nacjax.learning.online import Buffer, slow_update
+from nacjax.loops.buffer import Buffer
+from nacjax.loops.slow_update import slow_update
 
 
 def _np_tree(tree):

@@ -94,8 +94,8 @@ def timed(fn, *args, repeats=3):
 
 
 def random_full_buffer(capacity: int, n: int, seed: int = 0):
-    """A full :class:`~nacjax.learning.online.Buffer` of random samples (timing input)."""
-    from nacjax.learning.online import buffer_init
+    """A full :class:`~nacjax.loops.slow_update.Buffer` of random samples (timing input)."""
+    from nacjax.loops.buffer import buffer_init
 
     rng = np.random.default_rng(seed)
     draw = lambda: jnp.asarray(rng.normal(size=(capacity, n)) * 0.3, jnp.float32)  # noqa: E731
@@ -178,7 +178,7 @@ def baseline_rows(batch_threaded: int, workload: dict) -> list[dict]:
 
 def slow_update_row(repeats: int) -> dict:
     """One slow update on a full 2500-sample buffer (the paper's 25 s at 100 Hz)."""
-    from nacjax.learning.online import slow_update
+    from nacjax.loops.slow_update import slow_update
 
     cfg = get_config("baxter-exp2-ideal")
     net, params = cfg.network_and_params()
@@ -200,8 +200,8 @@ def slow_update_row(repeats: int) -> dict:
 
 def training_epoch_row() -> dict:
     """Offline training time per epoch on a data set of the paper's size (30 × 2500)."""
-    from nacjax.learning import Dataset, TrainConfig, train
     from nacjax.networks import NetworkConfig, RegressorNetwork
+    from nacjax.training import Dataset, TrainConfig, train
 
     rng = np.random.default_rng(0)
     n_traj, T, n = 30, 2500, 7
@@ -244,7 +244,7 @@ def _update_cost(cfg, net, params) -> tuple[float, float]:
     and after, the spline) plus ``steps`` times one gradient of the batch loss (the
     steps are a loop body, which the cost analysis would count once; costing the update
     with 1 step minus 0 steps would also count the extra buffer fit once per step)."""
-    from nacjax.learning.online import slow_update
+    from nacjax.loops.slow_update import slow_update
 
     online = cfg.online()
     n = net.config.n_joints

@@ -14,8 +14,8 @@ import jax
 
 from nacjax import _xla
 from nacjax.experiments.common import ConfigError, stack_trees, static_key
-from nacjax.online_rollout import make_learning_rollout
-from nacjax.rollout import make_rollout
+from nacjax.loops.fast import make_rollout
+from nacjax.loops.slow import make_learning_rollout
 
 
 def group_by_static(configs: list) -> dict[tuple, list[int]]:
@@ -53,7 +53,7 @@ def program(config, log: str = "full", progress: bool = False):
     """``(plant, controller, fn)``; ``fn(batched_inputs, batched_schedule)`` -> ``(carry, logs, updates)``.
 
     ``log='blocks'`` (learning scenarios): per-block error sums instead of the
-    per-tick log (see :class:`nacjax.online_rollout.BlockLog`). ``progress``: the
+    per-tick log (see :class:`nacjax.loops.slow.BlockLog`). ``progress``: the
     program prints the simulated time reached as it runs (learning scenarios).
     """
     return _program(static_key(config, type(config).TRACED), type(config), log, progress)

@@ -23,9 +23,9 @@ from nacjax.experiments.common import (
     load_network,
     per_joint,
 )
-from nacjax.learning.online import SlowUpdateConfig
-from nacjax.online_rollout import OnlineConfig, online_schedule
-from nacjax.rollout import LoopConfig, make_inputs
+from nacjax.loops.fast import LoopConfig, make_inputs
+from nacjax.loops.slow import OnlineConfig, online_schedule
+from nacjax.loops.slow_update import SlowUpdateConfig
 
 # Fields shared by the scenarios that a sweep can batch (traced rollout inputs).
 COMMON_TRACED = (

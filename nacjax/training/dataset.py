@@ -19,7 +19,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from nacjax import _xla, plants
-from nacjax.learning.acceleration import acceleration
+from nacjax.acceleration import acceleration
 from nacjax.storage import fingerprint, load_npz, save_npz
 
 

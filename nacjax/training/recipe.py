@@ -15,16 +15,16 @@ from pathlib import Path
 import numpy as np
 
 from nacjax import checkpoint, plants
-from nacjax.learning.dataset import Dataset, DatasetError, collect
-from nacjax.learning.excitation import (
+from nacjax.networks import NetworkConfig, RegressorNetwork
+from nacjax.storage import write_text_atomic
+from nacjax.training.dataset import Dataset, DatasetError, collect
+from nacjax.training.excitation import (
     MultisineExcitation,
     SinusoidExcitation,
     multisine_commands,
     sinusoid_commands,
 )
-from nacjax.learning.train import TrainConfig, train
-from nacjax.networks import NetworkConfig, RegressorNetwork
-from nacjax.storage import write_text_atomic
+from nacjax.training.train import TrainConfig, train
 
 # shipped plants by name: the ideal Baxter (eq. 1), Baxter with the calibrated drive
 PLANTS = {

@@ -1,18 +1,18 @@
 """Learning: excitation, data collection, acceleration, offline training, checkpoints."""
 
-from nacjax.learning.acceleration import (
+from nacjax.acceleration import (
     acceleration,
     finite_difference_acceleration,
     spline_acceleration,
 )
-from nacjax.learning.dataset import Dataset, DatasetError, collect
-from nacjax.learning.excitation import (
+from nacjax.training.dataset import Dataset, DatasetError, collect
+from nacjax.training.excitation import (
     MultisineExcitation,
     SinusoidExcitation,
     multisine_commands,
     sinusoid_commands,
 )
-from nacjax.learning.recipe import (
+from nacjax.training.recipe import (
     NETWORK_DEFAULTS,
     PLANTS,
     UnfinishedRunError,
@@ -21,7 +21,7 @@ from nacjax.learning.recipe import (
     load_target_plant,
     train_plant,
 )
-from nacjax.learning.train import TrainConfig, TrainResult, evaluate, split, train
+from nacjax.training.train import TrainConfig, TrainResult, evaluate, split, train
 
 __all__ = [
     "UnfinishedRunError",

@@ -23,9 +23,9 @@ import optax
 from tqdm.auto import tqdm
 
 from nacjax import _xla
-from nacjax.learning.dataset import Dataset, DatasetError
 from nacjax.networks import InputStats, NetworkParams, RegressorNetwork
 from nacjax.storage import fingerprint, load_npz, save_npz
+from nacjax.training.dataset import Dataset, DatasetError
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,10 +1,10 @@
 """The slow loop: regressor updates by online backpropagation around the fast loop.
 
 An outer ``lax.scan`` over blocks of ``block_ticks`` control ticks (the common
-slow tick); inside, the fast loop of :mod:`nacjax.rollout` with the data buffer
+slow tick); inside, the fast loop of :mod:`nacjax.loops.fast` with the data buffer
 filled while collection is on. At the end of a block an update is *due* when
 the schedule says so; it trains the regressor on the buffer with ``â`` frozen
-(:func:`nacjax.learning.online.slow_update`) and the new weights take effect
+(:func:`nacjax.loops.slow_update.slow_update`) and the new weights take effect
 ``latency`` seconds later. Everything in the schedule is traced, so rollouts with
 different update periods share one compiled program (a per-rollout mask, not a
 different loop).
@@ -28,17 +28,15 @@ import optax
 from flax import struct
 
 from nacjax.controllers import Controller
-from nacjax.learning.online import (
-    Buffer,
+from nacjax.loops.buffer import Buffer, buffer_init, buffer_push
+from nacjax.loops.fast import Carry, LoopConfig, RolloutInputs, initial_carry, make_tick
+from nacjax.loops.slow_update import (
     SlowUpdateConfig,
     SlowUpdateGains,
-    buffer_init,
-    buffer_push,
     slow_update,
     slow_update_gains,
 )
 from nacjax.plants import Plant
-from nacjax.rollout import Carry, LoopConfig, RolloutInputs, initial_carry, make_tick
 
 
 @struct.dataclass
@@ -91,7 +89,7 @@ class OnlineConfig:
       buffer_stride: record every this many control ticks (e.g. 5 at 500 Hz gives
         the paper's 100 Hz data).
       update: the update's static settings (steps, batch size, edge).
-      log: ``'full'``: the per-tick :class:`~nacjax.rollout.Log`; ``'blocks'``: only a
+      log: ``'full'``: the per-tick :class:`~nacjax.loops.fast.Log`; ``'blocks'``: only a
         :class:`BlockLog` per block (what a sweep needs, memory independent of the
         horizon's tick count).
       metric_stride: with ``'blocks'``, the error sums use every this-many-th tick

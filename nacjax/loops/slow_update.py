@@ -1,15 +1,7 @@
-"""Online regressor learning on the slow time scale (paper: "Online Backpropagation").
-
-Three pure pieces, all usable inside a jitted loop:
-
-* a fixed-capacity ring :class:`Buffer` of ``(θ_m, θ, θ̇)`` recorded at the
-  control rate while data collection is on (:func:`buffer_push`);
-* :func:`spline_acceleration_jax`: ``θ̈`` at the samples as the derivative of the
-  natural cubic spline through ``θ̇`` (a tridiagonal solve: non-causal, as the
-  paper's spline, but in JAX);
-* :func:`slow_update`: a few Adam steps on the regressor's internal weights with
-  the output layer ``a`` frozen, minimising the MSE of ``θ_m = Y(θ̇, θ, θ̇, θ̈) a``
-  on the buffer plus a pull toward the pre-update weights and/or L2.
+"""The slow update (paper: "Online Backpropagation"): a few Adam steps on the
+regressor's internal weights with the output layer ``a`` frozen, minimising the MSE
+of ``θ_m = Y(θ̇, θ, θ̇, θ̈) a`` on the buffer plus a pull toward the pre-update weights
+and/or L2. A pure function, usable inside the jitted slow loop.
 
 A non-finite result, or one that fits the buffer worse than before, is rejected:
 the previous weights are kept.
@@ -24,87 +16,7 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-
-@struct.dataclass
-class Buffer:
-    """Ring buffer of the last ``capacity`` samples; arrays ``(capacity, n)``.
-
-    ``count`` is the number of samples written so far (int32); slot ``count % capacity``
-    is written next.
-    """
-
-    theta_m: jnp.ndarray
-    q: jnp.ndarray
-    qd: jnp.ndarray
-    count: jnp.ndarray
-
-    @property
-    def capacity(self) -> int:
-        return self.q.shape[0]
-
-
-def buffer_init(capacity: int, n: int) -> Buffer:
-    if capacity < 8:
-        raise ValueError(f"buffer capacity must be >= 8 samples, got {capacity}")
-    z = jnp.zeros((capacity, n), jnp.float32)
-    return Buffer(theta_m=z, q=z, qd=z, count=jnp.int32(0))
-
-
-def buffer_push(buf: Buffer, theta_m, q, qd, active) -> Buffer:
-    """Write one sample where ``active`` (traced bool); otherwise return ``buf`` unchanged."""
-    i = buf.count % buf.capacity
-
-    def put(a, x):
-        return a.at[i].set(jnp.where(active, x, a[i]))
-
-    return Buffer(
-        theta_m=put(buf.theta_m, theta_m),
-        q=put(buf.q, q),
-        qd=put(buf.qd, qd),
-        count=buf.count + jnp.where(active, 1, 0).astype(jnp.int32),
-    )
-
-
-def buffer_ordered(buf: Buffer):
-    """``(theta_m, q, qd, valid)`` oldest first; ``valid`` ``(capacity,)`` marks written slots."""
-    cap = buf.capacity
-    start = jnp.where(buf.count >= cap, buf.count % cap, 0)
-    idx = (start + jnp.arange(cap)) % cap
-    valid = jnp.arange(cap) < jnp.minimum(buf.count, cap)
-    return buf.theta_m[idx], buf.q[idx], buf.qd[idx], valid
-
-
-def spline_acceleration_jax(qd, dt: float, n_valid=None):
-    """Derivative at the knots of the natural cubic spline through ``qd`` ``(T, n)``.
-
-    The knot slopes ``m`` of a cubic spline with spacing ``h`` solve
-    ``m_{i-1} + 4 m_i + m_{i+1} = 3 (y_{i+1} − y_{i-1}) / h`` inside and
-    ``2 m_0 + m_1 = 3 (y_1 − y_0) / h`` (and mirrored) at natural ends.
-
-    Args:
-      qd: ``(T, n)`` samples.
-      dt: their spacing, s.
-      n_valid: (traced int) only the first ``n_valid`` rows are data: the spline
-        runs through them alone, with its natural end at row ``n_valid − 1``, and
-        the rows after it are 0. ``None``: all ``T`` rows.
-    """
-    T = qd.shape[0]
-    last = jnp.int32(T - 1) if n_valid is None else jnp.asarray(n_valid, jnp.int32) - 1
-    i = jnp.arange(T)
-    y_prev = jnp.concatenate([qd[:1], qd[:-1]])
-    y_next = jnp.concatenate([qd[1:], qd[-1:]])
-    col = lambda c: c[:, None]  # noqa: E731
-    rhs = jnp.where(
-        col(i == 0),
-        3 * (y_next - qd) / dt,
-        jnp.where(col(i == last), 3 * (qd - y_prev) / dt, 3 * (y_next - y_prev) / dt),
-    )
-    rhs = jnp.where(col(i <= last), rhs, 0.0)
-    ends = (i == 0) | (i == last)
-    d = jnp.where(i > last, 1.0, jnp.where(ends, 2.0, 4.0))
-    dl = jnp.where((i == 0) | (i > last), 0.0, 1.0)
-    du = jnp.where(i >= last, 0.0, 1.0)
-    return jax.lax.linalg.tridiagonal_solve(dl, d, du, rhs)
+from nacjax.loops.buffer import Buffer, buffer_samples
 
 
 @dataclasses.dataclass(frozen=True)
@@ -158,22 +70,6 @@ def slow_update_gains(learning_rate=1e-3, prox=1e-3, l2=0.0) -> SlowUpdateGains:
         )
     f = jnp.float32
     return SlowUpdateGains(f(learning_rate), f(prox), f(l2))
-
-
-def buffer_samples(buf: Buffer, dt: float, edge: int):
-    """Chronological inputs ``(C, 4, n)``, targets ``(C, n)`` and a mask of usable samples.
-
-    ``θ̈`` is the derivative of the natural spline through the written samples
-    alone (a partly filled buffer ends at its last sample, not at the empty slots);
-    ``edge`` samples at each end of that window are not usable.
-    """
-    theta_m, q, qd, valid = buffer_ordered(buf)
-    n_valid = jnp.minimum(buf.count, buf.capacity)
-    qdd = spline_acceleration_jax(qd, dt, n_valid)
-    i = jnp.arange(buf.capacity)
-    usable = valid & (i >= edge) & (i < n_valid - edge)
-    x = jnp.stack([qd, q, qd, qdd], axis=1)
-    return x, theta_m, usable
 
 
 def buffer_mse(network, weights, stats, a, x, y, sample_weights):

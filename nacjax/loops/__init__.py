@@ -1,0 +1,70 @@
+"""The paper's two loops, side by side.
+
+* :mod:`~nacjax.loops.fast` — the fast loop: one control tick after another
+  (measure, reference, controller command, adaptation of ``â``, physics substeps)
+  in one jitted ``lax.scan``.
+* :mod:`~nacjax.loops.slow` — the slow loop: an outer scan over blocks of fast
+  ticks; the data :mod:`~nacjax.loops.buffer` fills while collection is on and the
+  :mod:`~nacjax.loops.slow_update` (online backpropagation with ``a`` frozen) runs
+  on the schedule.
+"""
+
+from nacjax.loops.buffer import Buffer, buffer_init, buffer_ordered, buffer_push, buffer_samples
+from nacjax.loops.fast import (
+    Carry,
+    Log,
+    LoopConfig,
+    RolloutInputs,
+    initial_carry,
+    lyapunov_value,
+    make_inputs,
+    make_rollout,
+    make_tick,
+)
+from nacjax.loops.slow import (
+    BlockLog,
+    LearnCarry,
+    OnlineConfig,
+    OnlineSchedule,
+    make_learning_rollout,
+    online_schedule,
+    summarize_block,
+)
+from nacjax.loops.slow_update import (
+    SlowUpdateConfig,
+    SlowUpdateGains,
+    buffer_mse,
+    slow_update,
+    slow_update_gains,
+    slow_update_loss,
+)
+
+__all__ = [
+    "BlockLog",
+    "Buffer",
+    "Carry",
+    "LearnCarry",
+    "Log",
+    "LoopConfig",
+    "OnlineConfig",
+    "OnlineSchedule",
+    "RolloutInputs",
+    "SlowUpdateConfig",
+    "SlowUpdateGains",
+    "buffer_init",
+    "buffer_mse",
+    "buffer_ordered",
+    "buffer_push",
+    "buffer_samples",
+    "initial_carry",
+    "lyapunov_value",
+    "make_inputs",
+    "make_learning_rollout",
+    "make_rollout",
+    "make_tick",
+    "online_schedule",
+    "slow_update",
+    "slow_update_gains",
+    "slow_update_loss",
+    "summarize_block",
+]
