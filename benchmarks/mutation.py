@@ -74,9 +74,11 @@ TESTS = {
         "tests/test_drive.py -k 'pendulum or checked'",
         "tests/test_drive.py",
     ),
+    "nacjax/acceleration.py": ("tests/test_online.py -k spline", _ONLINE),
+    "nacjax/loops/buffer.py": ("tests/test_online.py -k 'buffer or spline'", _ONLINE),
     "nacjax/loops/slow_update.py": (
-        "tests/test_online.py -k 'buffer or spline' tests/test_control_references.py"
-        " -k 'buffer or spline or slow_update or prox'",
+        "tests/test_control_references.py tests/test_online.py"
+        " -k 'slow_update or prox or rejected'",
         _ONLINE,
     ),
     "nacjax/loops/slow.py": (
@@ -130,6 +132,9 @@ SKIP_DEFINITIONS = {
     "_report_progress",
     "_check_vector",
     "_vector",
+    "spline_acceleration",  # the offline (scipy) splines: training data, not the loop
+    "finite_difference_acceleration",
+    "acceleration",
     "drive",
     "ideal_drive",
     "drive_from_json",

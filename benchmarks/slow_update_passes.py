@@ -92,8 +92,8 @@ def main(argv=None) -> int:
         "speedup": best["two passes"] / best["one pass"],
         "max_weight_difference": diff,
         "mse_after": {
-            "two passes": float(np.mean(i2["mse_after"])),
-            "one pass": float(np.mean(i1["mse_after"])),
+            "two passes": float(np.mean(i2.mse_after)),
+            "one pass": float(np.mean(i1.mse_after)),
         },
     }
     md = [

@@ -128,14 +128,14 @@ def _run_chunk(configs, sharding, windows):
         frob = block_window_frobenius(blocks.e_sq[i], base.block_s, windows)
         finite = bool(np.all(blocks.finite[i]))
         e_max = float(np.max(blocks.e_abs_max[i]))
-        due = updates["due"][i]
+        due = updates.due[i]
         rows.append(
             {
                 "frobenius": frob,
                 "max_abs_error": e_max,
                 "a_norm_end": float(blocks.a_norm[i, -1]),
                 "n_updates": int(due.sum()),
-                "n_accepted": int((updates["accepted"][i] & due).sum()),
+                "n_accepted": int((updates.accepted[i] & due).sum()),
                 "diverged": (not finite)
                 or (not math.isfinite(e_max))
                 or e_max > cfg.divergence_bound,

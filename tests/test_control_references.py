@@ -99,6 +99,12 @@ def test_pd_command_with_velocity_gain():
     np.testing.assert_allclose(np.asarray(theta_m), expected, rtol=1e-6)
     assert int(info.fault) == 0
     np.testing.assert_array_equal(np.asarray(new.a_hat), A_HAT)
+    # PD's signals: e, ė and s = ė + e (Λ = I); no regressor (Y has no columns)
+    sig = info.signals
+    np.testing.assert_allclose(np.asarray(sig.e), Q - REF_Q, rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(sig.edot), QD - REF_QD, rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(sig.s), (QD - REF_QD) + (Q - REF_Q), rtol=1e-6)
+    assert sig.Y.shape == (N_JOINTS, 0)
 
 
 def test_controller_step_adapts_a_hat_by_the_papers_law_with_sigma():
@@ -117,6 +123,12 @@ def test_controller_step_adapts_a_hat_by_the_papers_law_with_sigma():
     expected = A_HAT + 0.01 * (-0.5 * Y.T @ s - 0.7 * (A_HAT - a0))
     np.testing.assert_allclose(np.asarray(new.a_hat), expected, rtol=1e-5, atol=1e-7)
     assert int(info.fault) == 0
+    # adaptation is on unless the caller says otherwise
+    ref = Reference(q=jnp.asarray(REF_Q), qd=jnp.asarray(REF_QD), qdd=jnp.asarray(REF_QDD))
+    _, by_default, _ = ctrl.step(
+        _gains(sigma=0.7), None, state, jnp.asarray(Q), jnp.asarray(QD), ref
+    )
+    np.testing.assert_array_equal(np.asarray(by_default.a_hat), np.asarray(new.a_hat))
 
 
 # ---- the laws, one Euler step each, on hand-made signals -----------------------------
@@ -317,11 +329,11 @@ def test_prox_and_l2_shape_the_update(small_net):
     free = run(loops.slow_update_gains(1e-2, 0.0, 0.0))
     held = run(loops.slow_update_gains(1e-2, 1e3, 0.0))
     shrunk = run(loops.slow_update_gains(1e-2, 0.0, 1e2))
-    assert float(held[1]["weight_change"]) < 0.2 * float(free[1]["weight_change"])
+    assert float(held[1].weight_change) < 0.2 * float(free[1].weight_change)
     norm = lambda p: float(optax_norm(p["weights"]))  # noqa: E731
     assert norm(shrunk[0]) < 0.9 * norm(params.regressor)
     assert norm(free[0]) > 0.9 * norm(params.regressor)
-    assert float(free[1]["mse_after"]) < float(free[1]["mse_before"])
+    assert float(free[1].mse_after) < float(free[1].mse_before)
 
 
 def optax_norm(tree):

@@ -112,9 +112,9 @@ def test_learning_run_with_no_update_equals_the_plain_run(pendulum, pendulum_net
     ctrl, loop, inputs, run, schedule = _pendulum_setup(pendulum, pendulum_net, 3.0, 1.0, np.inf)
     final, log_learn, updates = run(inputs, schedule)
     _, log_plain = nacjax.jit(loops.make_rollout(pendulum, ctrl, loop))(inputs)
-    assert not bool(np.asarray(updates["due"]).any())
+    assert not bool(np.asarray(updates.due).any())
     for a, b in zip(
-        jax.tree_util.tree_leaves(final.active),
+        jax.tree_util.tree_leaves(final.learner.active),
         jax.tree_util.tree_leaves(inputs.net.regressor),
         strict=True,
     ):
@@ -151,17 +151,17 @@ def test_updates_happen_on_schedule_and_leave_a_untouched(pendulum, pendulum_net
         pendulum, pendulum_net, 4.0, 1.0, 2.5, latency=0.3
     )
     final, log, updates = run(inputs, schedule)
-    due_times = np.asarray(updates["time"])[np.asarray(updates["due"])]
+    due_times = np.asarray(updates.time)[np.asarray(updates.due)]
     np.testing.assert_allclose(due_times, [2.5, 3.5])
-    sel = np.asarray(updates["due"])
-    assert bool(np.asarray(updates["accepted"])[sel].all())
+    sel = np.asarray(updates.due)
+    assert bool(np.asarray(updates.accepted)[sel].all())
     # each update trained on the written samples less 5 at each end: 1.0-2.5 s and
     # 1.0-3.5 s at 100 Hz (a partly filled buffer of 300)
-    np.testing.assert_array_equal(np.asarray(updates["samples"])[sel], [150 - 10, 250 - 10])
-    assert np.all(np.asarray(updates["mse_before"])[sel] > 0)
+    np.testing.assert_array_equal(np.asarray(updates.samples)[sel], [150 - 10, 250 - 10])
+    assert np.all(np.asarray(updates.mse_before)[sel] > 0)
     # the regressor changed, the output layer is the fast law's alone (P = 0.01)
     w0 = jax.tree_util.tree_leaves(inputs.net.regressor["weights"])
-    w1 = jax.tree_util.tree_leaves(final.active["weights"])
+    w1 = jax.tree_util.tree_leaves(final.learner.active["weights"])
     assert any(
         not np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(w0, w1, strict=True)
     )
@@ -176,7 +176,7 @@ def test_new_weights_take_effect_exactly_latency_after_the_update(pendulum, pend
     )
     _, log_up, updates = run(inputs, schedule)
     _, log_never, _ = run(inputs, schedule.replace(first_update_time=jnp.float32(jnp.inf)))
-    assert bool(np.asarray(updates["accepted"]).any())
+    assert bool(np.asarray(updates.accepted).any())
     switch = round(2.8 / pendulum.control_dt)
     a, b = np.asarray(log_up.theta_m), np.asarray(log_never.theta_m)
     np.testing.assert_array_equal(a[:switch], b[:switch])
@@ -190,13 +190,13 @@ def test_slow_update_never_touches_a(pendulum, pendulum_net):
     inputs = inputs.replace(adapt_on_time=jnp.float32(jnp.inf))
     final, _, updates = run(inputs, schedule)
     # updates at 2 s; the one due at the final block (3 s) could never act and is not run
-    assert int(np.asarray(updates["due"]).sum()) == 1
+    assert int(np.asarray(updates.due).sum()) == 1
     np.testing.assert_array_equal(np.asarray(final.fast.ctrl.a_hat), np.asarray(inputs.net.a))
     np.testing.assert_array_equal(
-        np.asarray(final.active["stats"].std), np.asarray(inputs.net.regressor["stats"].std)
+        np.asarray(final.learner.active["stats"].std), np.asarray(inputs.net.regressor["stats"].std)
     )
     w0 = jax.tree_util.tree_leaves(inputs.net.regressor["weights"])
-    w1 = jax.tree_util.tree_leaves(final.active["weights"])
+    w1 = jax.tree_util.tree_leaves(final.learner.active["weights"])
     assert any(
         not np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(w0, w1, strict=True)
     )
@@ -220,7 +220,7 @@ def test_an_update_that_fits_worse_is_rejected(pendulum, pendulum_net):
             net, cfg, params.regressor, params.a, b, 0.01, jax.random.PRNGKey(0)
         )
     )(buf)
-    assert not bool(info["accepted"])
+    assert not bool(info.accepted)
     for a, b in zip(
         jax.tree_util.tree_leaves(new), jax.tree_util.tree_leaves(params.regressor), strict=True
     ):

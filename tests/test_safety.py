@@ -99,9 +99,12 @@ def test_the_command_is_always_finite_limited_and_rate_limited(
     if not (np.isfinite(rq).all() and np.isfinite(rqd).all() and np.isfinite(rqdd).all()):
         assert fault & FAULT_BITS["reference"]
     if fault:
-        # a fault holds the last command and leaves â alone (XLA flushes denormals)
+        # a fault holds the last command and leaves â alone (XLA flushes denormals);
+        # the held command is reported saturated on every joint and â̇ as 0
         np.testing.assert_allclose(np.asarray(theta), last, rtol=0, atol=1e-37)
         np.testing.assert_array_equal(np.asarray(new_state.a_hat), np.asarray(state.a_hat))
+        assert bool(np.all(np.asarray(info.saturated)))
+        np.testing.assert_array_equal(np.asarray(info.a_dot), 0.0)
     if kind == "adaptive" and (bad_weights or not np.isfinite(a_scale)):
         assert fault  # a non-finite network or â never gives a command
     clean = all(np.all(np.abs(v) <= 3) for v in (q, qd, rq, rqd, rqdd))

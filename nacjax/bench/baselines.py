@@ -137,8 +137,7 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
     last = np.tile(q0.astype(np.float32), (batch, 1))
     errs = np.zeros((batch, n_ticks, plant.n_joints), np.float32)
     collect_tick = math.ceil(cfg.collect_on_s / dt - 1e-6)
-    first = cfg.first_update_s if cfg.online_learning else math.inf
-    period_ticks = round(cfg.slow_period_s / dt)
+    update_ticks = set(cfg.update_ticks().tolist())
     t0 = time.perf_counter()
     for k in range(n_ticks):
         t = k * dt
@@ -172,8 +171,7 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
         if end % online.block_ticks:
             continue
         key, k_up = jax.random.split(key)
-        due = end * dt >= first - 1e-9 and (end - round(first / dt)) % period_ticks == 0
-        if end < n_ticks and due:
+        if end in update_ticks:
             buf = _stack_buffers(bufs, cap, plant.n_joints)
             # one key for all: the rollouts are copies, so their updates agree and one
             # set of weights serves the whole batch

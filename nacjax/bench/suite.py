@@ -17,7 +17,6 @@ import datetime as dt
 import functools
 import inspect
 import json
-import math
 import os
 import platform
 import sys
@@ -105,11 +104,8 @@ def random_full_buffer(capacity: int, n: int, seed: int = 0):
 
 
 def n_updates(cfg) -> int:
-    """Slow updates a learning config runs (starts before the end; one at the end never acts)."""
-    if not (cfg.online_learning and math.isfinite(cfg.first_update_s)):
-        return 0
-    first, period, end = cfg.first_update_s, cfg.slow_period_s, cfg.duration_s
-    return max(0, math.ceil((end - first) / period - 1e-9))
+    """Slow updates a config runs (starts before the end; one at the end never acts)."""
+    return len(cfg.update_ticks())
 
 
 def _config(kind: str, overrides: dict | None = None):

@@ -58,14 +58,14 @@ def _update_rows(updates, i, control_hz):
         return []
     u = jax.tree_util.tree_map(np.asarray, index_tree(updates, i))
     rows = []
-    for j in np.flatnonzero(u["due"]):
+    for j in np.flatnonzero(u.due):
         rows.append(
             {
-                "start_s": float(u["tick"][j]) / control_hz,
-                "mse_before": float(u["mse_before"][j]),
-                "mse_after": float(u["mse_after"][j]),
-                "accepted": bool(u["accepted"][j]),
-                "samples": int(u["samples"][j]),
+                "start_s": float(u.tick[j]) / control_hz,
+                "mse_before": float(u.mse_before[j]),
+                "mse_after": float(u.mse_after[j]),
+                "accepted": bool(u.accepted[j]),
+                "samples": int(u.samples[j]),
             }
         )
     return rows
@@ -248,21 +248,21 @@ def _baxter_soak(config, out: Path, progress):
     windows = config.windows()
     times, masses = config.payload_schedule()
     e_max = float(np.max(blocks.e_abs_max))
-    due = updates["due"]
+    due = updates.due
     metrics = {
         "joints": list(plant.joint_names),
         "windows": windows,
         "law": config.modifications or "paper",
         "frobenius": block_window_frobenius(blocks.e_sq, config.block_s, windows),
         "a_norm": at_window_ends(blocks.a_norm, config.block_s, windows),
-        "regressor_norm": at_window_ends(updates["regressor_norm"], config.block_s, windows),
+        "regressor_norm": at_window_ends(updates.regressor_norm, config.block_s, windows),
         "payload_events": {"time_s": times.tolist(), "mass_kg": masses.tolist()},
         "max_abs_error": e_max,
         "diverged": (not bool(np.all(blocks.finite))) or e_max > config.divergence_bound,
         "updates": {
             "run": int(due.sum()),
-            "accepted": int((updates["accepted"] & due).sum()),
-            "weight_change": updates["weight_change"][due].tolist(),
+            "accepted": int((updates.accepted & due).sum()),
+            "weight_change": updates.weight_change[due].tolist(),
         },
         "wall_s": wall,
     }

@@ -24,7 +24,14 @@ from nacjax.experiments.common import (
     per_joint,
 )
 from nacjax.loops.fast import LoopConfig, make_inputs
-from nacjax.loops.slow import OnlineConfig, online_schedule
+from nacjax.loops.slow import (
+    OnlineConfig,
+    OnlineSchedule,
+    ScheduleTicks,
+    online_schedule,
+    schedule_ticks,
+    update_due,
+)
 from nacjax.loops.slow_update import SlowUpdateConfig
 
 # Fields shared by the scenarios that a sweep can batch (traced rollout inputs).
@@ -224,8 +231,12 @@ class Scenario:
             q0=self.initial_position(plant, ref),
             seed=self.seed,
         )
+        return inputs, self.schedule()
+
+    def schedule(self) -> OnlineSchedule:
+        """When the slow loop collects and updates (no update without online learning)."""
         first = self.first_update_s if self.online_learning else math.inf
-        schedule = online_schedule(
+        return online_schedule(
             collect_on_time=self.collect_on_s,
             first_update_time=max(first, self.collect_on_s),
             period=self.slow_period_s,
@@ -234,7 +245,14 @@ class Scenario:
             prox=self.prox,
             l2=self.l2,
         )
-        return inputs, schedule
+
+    def update_ticks(self) -> np.ndarray:
+        """The ticks at which slow updates start (block ends before the run's end)."""
+        ticks = schedule_ticks(self.schedule(), 1.0 / self.control_hz)
+        ticks = ScheduleTicks(*(np.asarray(x) for x in ticks))
+        bt = self.online().block_ticks
+        ends = np.arange(bt, self.n_ticks, bt)
+        return ends[update_due(ticks, ends)]
 
     def metric_stride(self) -> int:
         s = self.control_hz / self.metric_hz

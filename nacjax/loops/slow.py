@@ -33,6 +33,7 @@ from nacjax.loops.fast import Carry, LoopConfig, RolloutInputs, initial_carry, m
 from nacjax.loops.slow_update import (
     SlowUpdateConfig,
     SlowUpdateGains,
+    UpdateInfo,
     slow_update,
     slow_update_gains,
 )
@@ -149,12 +150,80 @@ def _report_progress(b, *, n_blocks: int, block_s: float) -> None:
         )
 
 
-class LearnCarry(NamedTuple):
-    fast: Carry
-    buffer: Buffer
+class ScheduleTicks(NamedTuple):
+    """An :class:`OnlineSchedule` in control ticks (int32, traced).
+
+    ``collect``: first recorded tick; ``first``: first update's tick; ``period`` and
+    ``latency`` in ticks; ``never``: no update at all (``first_update_time = inf``).
+    """
+
+    collect: jnp.ndarray
+    first: jnp.ndarray
+    period: jnp.ndarray
+    latency: jnp.ndarray
+    never: jnp.ndarray
+
+
+def schedule_ticks(schedule: OnlineSchedule, dt: float) -> ScheduleTicks:
+    """The schedule's times as ticks of ``dt``: events at the first tick at or after
+    their time (far future or ``inf``: tick 2**30), period and latency rounded."""
+
+    def to_tick(time):
+        return jnp.ceil(jnp.minimum(time / dt, 2.0**30) - 1e-6).astype(jnp.int32)
+
+    return ScheduleTicks(
+        collect=to_tick(schedule.collect_on_time),
+        first=to_tick(schedule.first_update_time),
+        period=jnp.maximum(jnp.round(schedule.period / dt), 1).astype(jnp.int32),
+        latency=jnp.round(schedule.latency / dt).astype(jnp.int32),
+        never=~jnp.isfinite(schedule.first_update_time),
+    )
+
+
+def update_due(ticks: ScheduleTicks, end):
+    """Whether an update starts at tick ``end`` (the end of a block): ``first`` and
+    every ``period`` after it. The one rule of the schedule; the NumPy baseline and
+    the bench's cost model call it too."""
+    since = end - ticks.first
+    return (~ticks.never) & (since >= 0) & (since % ticks.period == 0)
+
+
+@struct.dataclass
+class UpdateLog:
+    """Per block: ``due`` (an update starts at the block's end), that update's
+    :class:`~nacjax.loops.slow_update.UpdateInfo` fields (zeros where none is due;
+    ``accepted`` only where due), ``tick``/``time`` of the block's end and
+    ``regressor_norm``, the norm of the internal weights in use there."""
+
+    due: jnp.ndarray
+    mse_before: jnp.ndarray
+    mse_after: jnp.ndarray
+    accepted: jnp.ndarray
+    samples: jnp.ndarray
+    weight_change: jnp.ndarray
+    tick: jnp.ndarray
+    time: jnp.ndarray
+    regressor_norm: jnp.ndarray
+
+
+class LearnerState(NamedTuple):
+    """The regressor weights of the slow loop: ``active`` are in use; ``pending``,
+    the last update's result, replace them from tick ``apply_tick`` on (an update's
+    latency; 2**30: nothing pending)."""
+
     active: dict
     pending: dict
     apply_tick: jnp.ndarray
+
+
+class LearnCarry(NamedTuple):
+    """The slow loop's carry: the fast loop's, the buffer, the learner's weights and
+    the key of the slow updates (folded from the rollout's key, so one key per
+    rollout seeds both the sensor noise and the updates' minibatches)."""
+
+    fast: Carry
+    buffer: Buffer
+    learner: LearnerState
     key: jax.Array
 
 
@@ -169,12 +238,14 @@ def make_learning_rollout(
     online: OnlineConfig,
     batched: bool = False,
 ):
-    """A pure function ``(inputs, schedule) -> (LearnCarry, Log, update_log)``.
+    """A pure function ``(inputs, schedule) -> (LearnCarry, log, UpdateLog)``.
 
-    With ``batched``, every leaf of ``inputs`` and ``schedule`` has a leading batch
-    axis and so do the outputs. The fast blocks run under ``vmap``; the update is
-    computed only in blocks where some rollout of the batch is due (a ``lax.cond``
-    outside the ``vmap``: a ``cond`` under ``vmap`` would run the update every block).
+    ``log`` is the fast loop's :class:`~nacjax.loops.fast.Log` per tick or a
+    :class:`BlockLog` per block (``online.log``). With ``batched``, every leaf of
+    ``inputs`` and ``schedule`` has a leading batch axis and so do the outputs. The
+    fast blocks run under ``vmap``; the update is computed only in blocks where some
+    rollout of the batch is due (a ``lax.cond`` outside the ``vmap``: a ``cond``
+    under ``vmap`` would run the update every block).
     """
     if loop.n_ticks % online.block_ticks:
         raise ValueError(
@@ -185,37 +256,24 @@ def make_learning_rollout(
     n_blocks = loop.n_ticks // online.block_ticks
     bt = online.block_ticks
 
-    def to_tick(time):  # first tick at or after ``time``; far future (or inf) -> 2**30
-        ticks = jnp.ceil(jnp.minimum(time / dt, 2.0**30) - 1e-6)
-        return ticks.astype(jnp.int32)
-
-    def ticks_of(schedule: OnlineSchedule):
-        return {
-            "collect": to_tick(schedule.collect_on_time),
-            "first": to_tick(schedule.first_update_time),
-            "period": jnp.maximum(jnp.round(schedule.period / dt), 1).astype(jnp.int32),
-            "latency": jnp.round(schedule.latency / dt).astype(jnp.int32),
-            "never": ~jnp.isfinite(schedule.first_update_time),
-        }
-
     def init(inputs: RolloutInputs):
+        reg = inputs.net.regressor
         return LearnCarry(
             fast=initial_carry(plant, controller, inputs),
             buffer=buffer_init(online.buffer_capacity, plant.n_joints),
-            active=inputs.net.regressor,
-            pending=inputs.net.regressor,
-            apply_tick=jnp.int32(2**30),
+            learner=LearnerState(active=reg, pending=reg, apply_tick=jnp.int32(2**30)),
             key=jax.random.fold_in(inputs.key, 1),
         )
 
-    def fast_block(lc: LearnCarry, inputs: RolloutInputs, ticks, b):
+    def fast_block(lc: LearnCarry, inputs: RolloutInputs, ticks: ScheduleTicks, b):
         def fast_tick(lc: LearnCarry, k):
-            reg = _tree_where(k >= lc.apply_tick, lc.pending, lc.active)
+            ls = lc.learner
+            reg = _tree_where(k >= ls.apply_tick, ls.pending, ls.active)
             fast, log, (meas, theta_m) = tick(lc.fast, inputs, reg, k)
-            since = k - ticks["collect"]
+            since = k - ticks.collect
             record = (since >= 0) & (since % online.buffer_stride == 0)
             buf = buffer_push(lc.buffer, theta_m, meas.q, meas.qd, record)
-            return lc._replace(fast=fast, buffer=buf, active=reg), log
+            return lc._replace(fast=fast, buffer=buf, learner=ls._replace(active=reg)), log
 
         ks = b * bt + jnp.arange(bt, dtype=jnp.int32)
         lc, log = jax.lax.scan(fast_tick, lc, ks)
@@ -223,15 +281,11 @@ def make_learning_rollout(
             return lc, summarize_block(log, ks, online.metric_stride)
         return lc, log
 
-    def is_due(ticks, end):
-        since = end - ticks["first"]
-        return (~ticks["never"]) & (since >= 0) & (since % ticks["period"] == 0)
-
     def do_update(lc: LearnCarry, key, schedule: OnlineSchedule):
         return slow_update(
             controller.network,
             online.update,
-            lc.active,
+            lc.learner.active,
             lc.fast.ctrl.a_hat,
             lc.buffer,
             dt * online.buffer_stride,
@@ -240,51 +294,54 @@ def make_learning_rollout(
         )
 
     def skip_update(lc: LearnCarry):
-        zero = jnp.float32(0.0)
-        return lc.active, {
-            "mse_before": zero,
-            "mse_after": zero,
-            "accepted": jnp.bool_(False),
-            "samples": jnp.int32(0),
-            "weight_change": zero,
-        }
+        return lc.learner.active, UpdateInfo.none()
+
+    def slow_tick(lc: LearnCarry, b, inputs, ticks: ScheduleTicks, schedule):
+        """One block of fast ticks, then the update due at its end (if any)."""
+        lc, logs = jax.vmap(fast_block, in_axes=(0, 0, 0, None))(lc, inputs, ticks, b)
+        if online.progress:
+            jax.debug.callback(
+                functools.partial(_report_progress, n_blocks=n_blocks, block_s=float(bt * dt)),
+                b,
+            )
+        end = (b + 1) * bt
+        # an update at the very end could never act: not run
+        due = jax.vmap(update_due, in_axes=(0, None))(ticks, end) & (end < loop.n_ticks)
+        keys = jax.vmap(jax.random.split)(lc.key)
+        key, k_up = keys[:, 0], keys[:, 1]
+        new_reg, info = jax.lax.cond(
+            jnp.any(due),
+            lambda: jax.vmap(do_update)(lc, k_up, schedule),
+            lambda: jax.vmap(skip_update)(lc),
+        )
+        ls = lc.learner
+        learner = LearnerState(
+            active=ls.active,
+            pending=jax.vmap(_tree_where)(due, new_reg, ls.pending),
+            apply_tick=jnp.where(due, end + ticks.latency, ls.apply_tick),
+        )
+        record = UpdateLog(
+            due=due,
+            mse_before=info.mse_before,
+            mse_after=info.mse_after,
+            accepted=info.accepted & due,
+            samples=info.samples,
+            weight_change=info.weight_change,
+            tick=jnp.broadcast_to(end, due.shape),  # exact; time = tick * dt
+            time=jnp.broadcast_to(end.astype(jnp.float32) * dt, due.shape),
+            # the regressor in use at the block's end (its internal weights)
+            regressor_norm=jax.vmap(optax.tree.norm)(ls.active["weights"]),
+        )
+        return lc._replace(learner=learner, key=key), (logs, record)
 
     def run_batch(inputs: RolloutInputs, schedule: OnlineSchedule):
         carry = jax.vmap(init)(inputs)
-        ticks = jax.vmap(ticks_of)(schedule)
-
-        def block(lc: LearnCarry, b):
-            lc, logs = jax.vmap(fast_block, in_axes=(0, 0, 0, None))(lc, inputs, ticks, b)
-            if online.progress:
-                jax.debug.callback(
-                    functools.partial(_report_progress, n_blocks=n_blocks, block_s=float(bt * dt)),
-                    b,
-                )
-            end = (b + 1) * bt
-            # an update at the very end could never act: not run
-            due = jax.vmap(is_due, in_axes=(0, None))(ticks, end) & (end < loop.n_ticks)
-            keys = jax.vmap(jax.random.split)(lc.key)
-            key, k_up = keys[:, 0], keys[:, 1]
-            new_reg, info = jax.lax.cond(
-                jnp.any(due),
-                lambda: jax.vmap(do_update)(lc, k_up, schedule),
-                lambda: jax.vmap(skip_update)(lc),
-            )
-            pending = jax.vmap(_tree_where)(due, new_reg, lc.pending)
-            latency = ticks["latency"]
-            apply_tick = jnp.where(due, end + latency, lc.apply_tick)
-            info = {
-                **info,
-                "accepted": info["accepted"] & due,
-                "due": due,
-                "tick": jnp.broadcast_to(end, due.shape),  # exact; time = tick * dt
-                "time": jnp.broadcast_to(end.astype(jnp.float32) * dt, due.shape),
-                # the regressor in use at the block's end (its internal weights)
-                "regressor_norm": jax.vmap(optax.tree.norm)(lc.active["weights"]),
-            }
-            return lc._replace(pending=pending, apply_tick=apply_tick, key=key), (logs, info)
-
-        carry, (logs, updates) = jax.lax.scan(block, carry, jnp.arange(n_blocks, dtype=jnp.int32))
+        ticks = jax.vmap(schedule_ticks, in_axes=(0, None))(schedule, dt)
+        carry, (logs, updates) = jax.lax.scan(
+            lambda lc, b: slow_tick(lc, b, inputs, ticks, schedule),
+            carry,
+            jnp.arange(n_blocks, dtype=jnp.int32),
+        )
         # full: (blocks, batch, block_ticks, ...) -> (batch, ticks, ...);
         # blocks and updates: (blocks, batch, ...) -> (batch, blocks, ...)
         if online.log == "full":

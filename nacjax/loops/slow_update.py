@@ -50,6 +50,31 @@ class SlowUpdateConfig:
 
 
 @struct.dataclass
+class UpdateInfo:
+    """What one slow update did (traced; a leading axis per rollout in a batch).
+
+    Attributes:
+      mse_before: buffer MSE of the weights before the update (usable samples).
+      mse_after: buffer MSE of the weights kept (the old ones if rejected).
+      accepted: the new weights are finite (and fit no worse, if required).
+      samples: usable samples in the buffer.
+      weight_change: global norm of the change of the weights (0 if rejected).
+    """
+
+    mse_before: jnp.ndarray
+    mse_after: jnp.ndarray
+    accepted: jnp.ndarray
+    samples: jnp.ndarray
+    weight_change: jnp.ndarray
+
+    @classmethod
+    def none(cls) -> UpdateInfo:
+        """The record of a block with no update."""
+        zero = jnp.float32(0.0)
+        return cls(zero, zero, jnp.bool_(False), jnp.int32(0), zero)
+
+
+@struct.dataclass
 class SlowUpdateGains:
     """The traced hyperparameters of a slow update (a sweep may batch them).
 
@@ -113,9 +138,7 @@ def slow_update(
     learning rate and regularisation weights of ``cfg``.
 
     Returns:
-      ``(new_regressor_params, info)``: ``info`` has the buffer MSE before and after
-      and whether the update was accepted (finite), and ``weight_change``, the global
-      norm of the change of the weights (0 if rejected).
+      ``(new_regressor_params, UpdateInfo)``.
     """
     if gains is None:
         gains = slow_update_gains(cfg.learning_rate, cfg.prox, cfg.l2)
@@ -151,11 +174,11 @@ def slow_update(
     if cfg.require_improvement:
         ok = ok & (mse_on(w1, all_idx, mask) <= mse_before)
     w_new = jax.tree_util.tree_map(lambda n, o: jnp.where(ok, n, o), w1, w0)
-    info = {
-        "mse_before": mse_before,
-        "mse_after": mse_on(w_new, all_idx, mask),
-        "accepted": ok,
-        "samples": jnp.sum(usable),
-        "weight_change": optax.tree.norm(jax.tree_util.tree_map(jnp.subtract, w_new, w0)),
-    }
+    info = UpdateInfo(
+        mse_before=mse_before,
+        mse_after=mse_on(w_new, all_idx, mask),
+        accepted=ok,
+        samples=jnp.sum(usable),
+        weight_change=optax.tree.norm(jax.tree_util.tree_map(jnp.subtract, w_new, w0)),
+    )
     return {"weights": w_new, "stats": stats}, info
