@@ -1,4 +1,4 @@
-"""The accuracy numbers quoted in the README, measured in one run.
+"""The accuracy numbers quoted in docs/benchmarks.md, measured in one run.
 
 * MJX against MuJoCo C on Baxter (1.5 s multi-joint sinusoid, float32 vs float64);
 * the MJX pendulum against scipy RK45 of the paper's eq. (1), per friction model;

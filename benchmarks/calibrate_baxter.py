@@ -47,7 +47,7 @@ import nacjax  # noqa: E402
 
 jax.config.update("jax_compilation_cache_dir", str(ROOT / ".jax_cache"))
 from nacjax import controllers, loops, plants, references  # noqa: E402
-from nacjax.bench.suite import result_header, write_result  # noqa: E402
+from nacjax.bench.timing import result_header, write_result  # noqa: E402
 from nacjax.metrics import per_joint_norms  # noqa: E402
 
 PAPER_PD_L2 = np.array([2.74, 1.81, 2.07, 2.60, 7.41, 5.95, 4.72])

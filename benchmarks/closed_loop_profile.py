@@ -39,17 +39,14 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from nacjax import plants  # noqa: E402
-from nacjax.bench.suite import (  # noqa: E402
-    QUICK_EXP2,
-    SHORT_EXP2,
-    _config,
-    n_updates,
+from nacjax.bench.timing import (  # noqa: E402
     random_full_buffer,
     result_header,
     time_calls,
     timed,
     write_result,
 )
+from nacjax.bench.workloads import QUICK_EXP2, SHORT_EXP2, n_updates, workload_config  # noqa: E402
 from nacjax.experiments import program  # noqa: E402
 from nacjax.experiments.program import batch_inputs  # noqa: E402
 from nacjax.loops.slow_update import slow_update  # noqa: E402
@@ -147,7 +144,7 @@ def _plant_inputs(cfg, batch: int):
 def profile_batch(batch: int, workload: dict, repeats: int, trace: bool, row: dict, save) -> dict:
     """Fill ``row`` part by part, calling ``save()`` after each (a run cut short keeps
     the parts it finished)."""
-    cfg = _config("learning", workload)
+    cfg = workload_config("learning", workload)
     plant, _, fn = program(cfg, log="blocks")
     steps = batch * cfg.n_ticks * plant.n_substeps
     inputs, schedule = batch_inputs([cfg] * batch)

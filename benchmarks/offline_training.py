@@ -5,7 +5,7 @@ For each shipped network, reads the training report written by ``nacjax train``
 sinusoid (seed 123, not one of the 30 training trajectories), compares on Baxter:
 
 * PD baseline ``θ_m = θ_d − K₁e − K₂ė`` with K₁ = 0.2, K₂ = 0 (K₂ > 0.01 is
-  unstable in this simulation, see README);
+  unstable in this simulation, see docs/traps.md);
 * the shipped network as pure feedforward: ``θ_m = Y(θ̇_d, θ_d, θ̇_d, θ̈_d) a``,
   i.e. the learned inverse dynamics evaluated on the reference (no feedback,
   ``â`` fixed).

@@ -44,7 +44,7 @@ from mujoco import rollout as mj_rollout  # noqa: E402
 import nacjax  # noqa: E402  (XLA:CPU workaround before JAX starts)
 from nacjax import plants  # noqa: E402
 from nacjax._mjx import mjx  # noqa: E402
-from nacjax.bench.suite import device_name, timed  # noqa: E402
+from nacjax.bench.timing import device_name, timed  # noqa: E402
 
 
 def bench_nacjax(plant, batch, ticks, shape, repeats):

@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-from nacjax.bench.suite import device_name  # noqa: E402
+from nacjax.bench.timing import device_name  # noqa: E402
 from nacjax.experiments import get_config, run_experiment  # noqa: E402
 from nacjax.experiments.common import config_dict, write_json  # noqa: E402
 from nacjax.plotting import soak_figure  # noqa: E402
@@ -49,7 +49,7 @@ def _done(folder: Path, config) -> dict | None:
 
 
 def _headline(m: dict) -> dict:
-    """The numbers of the README's table (every window is in ``<law>/metrics.json``)."""
+    """The numbers of the table in docs/reliability.md (every window is in ``<law>/metrics.json``)."""
     f, a, r = (np.asarray(m[k]) for k in ("frobenius", "a_norm", "regressor_norm"))
     return {
         "frobenius_median": float(np.median(f)),

@@ -27,7 +27,8 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nacjax.bench.suite import QUICK_EXP2, _config, result_header, write_result  # noqa: E402
+from nacjax.bench.timing import result_header, write_result  # noqa: E402
+from nacjax.bench.workloads import QUICK_EXP2, workload_config  # noqa: E402
 from nacjax.experiments.common import stack_trees  # noqa: E402
 from nacjax.experiments.program import program  # noqa: E402
 
@@ -47,7 +48,7 @@ def main(argv=None) -> int:
     ap.add_argument("--batches", type=int, nargs="+", default=[256, 1024, 4096])
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = ap.parse_args(argv)
-    cfg = _config("learning", QUICK_EXP2)
+    cfg = workload_config("learning", QUICK_EXP2)
     plant, _, _ = program(cfg, log="blocks")
     rows = []
     for b in args.batches:

@@ -145,7 +145,7 @@ def _bench(args) -> int:
         quick=args.quick,
         sections=args.sections,
     )
-    from nacjax.bench.suite import markdown
+    from nacjax.bench.report import markdown
 
     print(markdown(r))
     return 0

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from nacjax.bench.baselines import run_baseline
-from nacjax.bench.suite import _config
+from nacjax.bench.workloads import workload_config
 from nacjax.experiments import batch_inputs, program
 
 SHORT = {
@@ -25,7 +25,7 @@ SHORT = {
 
 @pytest.fixture(scope="module")
 def nacjax_run():
-    cfg = _config("adaptive", SHORT)  # payload and adaptation, no slow update
+    cfg = workload_config("adaptive", SHORT)  # payload and adaptation, no slow update
     plant, _, fn = program(cfg)
     inputs, schedule = batch_inputs([cfg])
     _, logs, _ = fn(inputs, schedule)

@@ -137,7 +137,7 @@ def test_pd_tracks_a_slow_sinusoid_on_baxter(baxter):
 
     K1 is the paper's 0.2; K2 is 0: through the 100 Hz zero-order hold, derivative
     action of K2 >= 0.01 (k_p K2 against the light elbow and wrist links) makes the
-    simulated arm unstable; see the README's note on the paper's gains."""
+    simulated arm unstable; see docs/traps.md on the paper's gains."""
     ctrl = controllers.make_controller(
         None, kind="pd", limits=controllers.limits_from_plant(baxter), dt=baxter.control_dt
     )

@@ -29,7 +29,7 @@ SOAK_DEVIATIONS = {
     ),
     "modifications": (
         "sigma (sigma = 0.05), not the paper's plain gradient law: over long runs the plain "
-        "law lets the output layer drift and the error grow (README 'Long runs')"
+        "law lets the output layer drift and the error grow (docs/reliability.md)"
     ),
 }
 

@@ -35,7 +35,7 @@ PLANTS = {
 
 # Training defaults of the shipped networks, per plant. The paper's 5 epochs leave
 # the Baxter network's test error at ~10 % of the command's spread; the shipped
-# networks train longer (the only change), see README "Offline training".
+# networks train longer (the only change), see docs/training.md.
 NETWORK_DEFAULTS = {
     "baxter": TrainConfig(epochs=100),
     "baxter-rethink": TrainConfig(epochs=100),

@@ -1,34 +1,10 @@
-"""Sweeps: a grid over a scenario's fields, as few compiled programs as possible.
-
-    nacjax sweep --scenario baxter-exp2 --grid grid.json --out results/sweep-exp2
-
-``grid.json`` maps config field names to lists of values; the grid is their
-product. Every traced field (update period, payload, gains, seeds, …) is a batch
-axis of one program: the grid points are stacked and run under ``vmap`` in
-chunks of ``--chunk`` points, each chunk's batch axis sharded over every local
-device (a 1-D ``jax.sharding.Mesh``, ``NamedSharding``). Points that differ in a
-static field (horizon, buffer size, update steps) form separate groups, one
-program each; ``summary.json`` counts them.
-
-Several hosts: start the same command on each with ``--distributed`` (and
-``--coordinator``, ``--num-processes``, ``--process-id`` unless the cluster sets
-them); process ``p`` runs every ``P``-th chunk on its own devices and process 0
-gathers the rows and writes the results.
-
-Nothing is lost on interruption: each finished chunk is written atomically
-under ``DIR/chunks/``; ``--resume`` reruns only the missing ones (the grid and
-base config must be the ones the directory was started with), and a lock file
-refuses a second sweep into the same directory.
-"""
+"""Running a sweep: chunks of grid points under ``vmap``, sharded over devices and
+hosts, each finished chunk saved (``--resume``), a lock against a second sweep."""
 
 from __future__ import annotations
 
 import contextlib
-import csv
-import dataclasses
 import hashlib
-import io
-import itertools
 import json
 import math
 import os
@@ -41,71 +17,16 @@ import numpy as np
 from nacjax.experiments.common import (
     ConfigError,
     config_dict,
-    field_names,
     with_overrides,
     write_json,
 )
 from nacjax.experiments.program import batch_inputs, group_by_static, program
 from nacjax.experiments.registry import SCENARIOS
 from nacjax.metrics import block_window_frobenius
-from nacjax.storage import write_text_atomic
-
-RATIO_FIELD = "slow_period_s"
-
-
-class SweepError(ValueError):
-    """Bad grid, or an output directory that holds another sweep."""
+from nacjax.sweep.grid import SweepError, grid_points, load_grid, point_config
+from nacjax.sweep.results import _figures, _write_results
 
 
-# ---- the grid ---------------------------------------------------------------------
-def load_grid(grid, scenario: str) -> dict[str, list]:
-    """A grid from a JSON path or dict, checked against the scenario's fields."""
-    if scenario not in SCENARIOS:
-        raise SweepError(f"unknown scenario {scenario!r}; choose from {', '.join(SCENARIOS)}")
-    cls = SCENARIOS[scenario]
-    if not cls.learning:
-        raise SweepError(
-            f"{scenario} has no online learning to sweep; use baxter-exp2 or pendulum-friction"
-        )
-    if not isinstance(grid, dict):
-        try:
-            grid = json.loads(Path(grid).read_text())
-        except FileNotFoundError:
-            raise SweepError(f"grid file {grid} not found") from None
-        except json.JSONDecodeError as err:
-            raise SweepError(f"grid file {grid} is not valid JSON: {err}") from None
-    if not isinstance(grid, dict) or not grid:
-        raise SweepError("the grid must be a JSON object mapping field names to lists")
-    names = field_names(cls)
-    out = {}
-    for k, v in grid.items():
-        if k not in names:
-            raise SweepError(
-                f"grid field {k!r} is not a field of {scenario}; known: {', '.join(names)}"
-            )
-        vals = v if isinstance(v, list) else [v]
-        if not vals:
-            raise SweepError(f"grid field {k!r} has no values")
-        out[k] = vals
-    return out
-
-
-def grid_points(grid: dict[str, list]) -> list[dict]:
-    keys = list(grid)
-    return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*grid.values())]
-
-
-def point_config(base, point: dict):
-    """The config of one grid point. When the update period varies and the first
-    update time is not itself swept, the first update follows the period
-    (``collect_on_s + slow_period_s``), as in the paper's schedule."""
-    cfg = with_overrides(base, point)
-    if RATIO_FIELD in point and "first_update_s" not in point:
-        cfg = dataclasses.replace(cfg, first_update_s=cfg.collect_on_s + cfg.slow_period_s)
-    return cfg
-
-
-# ---- running ----------------------------------------------------------------------
 def _mesh():
     from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
@@ -341,95 +262,3 @@ def _progress(total, on):
     from tqdm.auto import tqdm
 
     return tqdm(total=total, desc="sweep chunks", unit="chunk")
-
-
-# ---- results ----------------------------------------------------------------------
-def _write_results(out, scenario, base, grid, points, configs, rows, n_groups, wall):
-    windows = base.windows()
-    wnames = [f"frob_{a:g}_{b:g}" for a, b in windows]
-    keys = list(grid)
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(
-        [
-            *keys,
-            "ratio",
-            *wnames,
-            "max_abs_error",
-            "a_norm_end",
-            "n_updates",
-            "n_accepted",
-            "diverged",
-        ]
-    )
-    table = []
-    for p, c, r in zip(points, configs, rows, strict=True):
-        ratio = c.slow_period_s * c.control_hz
-        w.writerow(
-            [
-                *(p[k] for k in keys),
-                f"{ratio:g}",
-                *(f"{x:.6g}" for x in r["frobenius"]),
-                f"{r['max_abs_error']:.6g}",
-                f"{r['a_norm_end']:.6g}",
-                r["n_updates"],
-                r["n_accepted"],
-                int(r["diverged"]),
-            ]
-        )
-        table.append({**p, "ratio": ratio, **r})
-    write_text_atomic(out / "results.csv", buf.getvalue())
-    write_json(out / "results.json", {"windows": windows, "rows": table})
-    ok = [t for t in table if not t["diverged"]]
-    best = min(ok, key=lambda t: t["frobenius"][-1]) if ok else None
-    summary = {
-        "scenario": scenario,
-        "n_points": len(points),
-        "n_compilations": n_groups,
-        "n_diverged": sum(t["diverged"] for t in table),
-        "wall_s": wall,
-        "windows": windows,
-        "best": {k: v for k, v in best.items() if k in (*grid, "ratio", "frobenius")}
-        if best
-        else {},
-        "device": jax.devices()[0].device_kind,
-        "date": time.strftime("%Y-%m-%d"),
-    }
-    if "payload_kg" in grid and RATIO_FIELD in grid:
-        summary["best_ratio_per_payload"] = _best_per(table, "payload_kg")
-    return summary
-
-
-def _mean_last(table, by: str, key: str = RATIO_FIELD):
-    """``{by value: {ratio value: (mean last-window error, diverged count)}}`` over the other axes."""
-    acc: dict = {}
-    for t in table:
-        d = acc.setdefault(t[by], {}).setdefault(t[key], [])
-        d.append(math.inf if t["diverged"] else t["frobenius"][-1])
-    return acc
-
-
-def _best_per(table, by: str):
-    out = {}
-    for v, per in _mean_last(table, by).items():
-        means = {k: float(np.mean(x)) for k, x in per.items()}
-        kbest = min(means, key=means.get)
-        out[str(v)] = {RATIO_FIELD: kbest, "mean_last_window_frobenius": means[kbest]}
-    return out
-
-
-def _figures(out, grid, points, rows, heatmap):
-    from nacjax.plotting import heatmap_figure, ratio_figure
-
-    table = [{**p, **r} for p, r in zip(points, rows, strict=True)]
-    if RATIO_FIELD in grid:
-        by = "payload_kg" if "payload_kg" in grid else None
-        ratio_figure(out / "error_vs_ratio.png", table, RATIO_FIELD, by)
-    axes = heatmap or _default_heatmap(grid)
-    if axes:
-        heatmap_figure(out / f"heatmap_{axes[0]}_{axes[1]}.png", table, *axes)
-
-
-def _default_heatmap(grid):
-    multi = [k for k, v in grid.items() if len(v) > 1]
-    return tuple(multi[:2]) if len(multi) >= 2 else None

@@ -1,0 +1,111 @@
+"""The bench's report: Markdown tables and the throughput figure."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def markdown(r: dict) -> str:
+    lines = [
+        f"# nacjax bench — {r['device']} — {r['date']}",
+        "",
+        f"jax {r['jax']}, {r['cpu_count']} CPU cores. Workload: baxter-exp2-ideal compressed to "
+        f"{r['workload']['overrides']['duration_s']:g} s rollouts (payload, adaptation, two "
+        "slow updates), 500 Hz control, 1 kHz physics.",
+        "",
+        "| workload | batch | compile s | run s | env-steps/s | sim-s / wall-s |",
+        "|---|---|---|---|---|---|",
+    ]
+    for x in r["rollouts"] + r["baselines"]:
+        if "run_s" not in x:
+            lines.append(f"| {x['workload']} | {x['batch']} | | {x.get('error', '')} | | |")
+            continue
+        lines.append(
+            f"| {x['workload']} | {x['batch']} | {x.get('compile_s', '')} | {x['run_s']:.3f} | "
+            f"{x['env_steps_per_s']:.3g} | {x['sim_s_per_wall_s']:.3g} |"
+        )
+    if "ratios" in r:
+        lines += ["", "Ratios:", ""] + [f"- {k}: {v:.3g}" for k, v in r["ratios"].items()]
+    lines.append("")
+    if "slow_update" in r:
+        su = r["slow_update"]
+        lines.append(
+            f"Slow update (2500 samples, {su['steps']} Adam steps of {su['batch_size']}): "
+            f"{su['run_s'] * 1e3:.1f} ms (compile {su['compile_s']} s)"
+        )
+    if "training" in r:
+        lines.append(
+            f"Offline training: {r['training']['s_per_epoch']:.2f} s per epoch (30 × 2500 samples)"
+        )
+    if "floor" in r:
+        fl = r["floor"]
+        text = (
+            f"Floor: {fl['flops_per_env_step']:.3g} FLOP and {fl['bytes_per_env_step']:.3g} "
+            f"bytes per env-step (XLA cost analysis), of which the slow updates "
+            f"{fl.get('update_flops_per_env_step', float('nan')):.3g} FLOP (one update "
+            f"{fl.get('flops_per_update', float('nan')):.3g} FLOP)"
+        )
+        if "achieved_flops_fraction" in fl:
+            ce = r["ceilings"]
+            text += (
+                f"; ceilings {ce['matmul_flops_per_s']:.3g} FLOP/s (matmul), "
+                f"{ce['copy_bytes_per_s']:.3g} B/s (copy); achieved "
+                f"{fl['achieved_flops_fraction']:.2%} of the FLOP ceiling, "
+                f"{fl['achieved_bytes_fraction']:.2%} of the bandwidth"
+            )
+        lines.append(text)
+    if "scaling" in r:
+        sc = r["scaling"]
+        for key, title in (
+            ("horizon", "horizon (sim s)"),
+            ("joints", "joints (chain of links)"),
+            ("n_features", "N (Baxter, regressor width)"),
+        ):
+            col = {"horizon": "sim_s", "joints": "joints", "n_features": "n_features"}[key]
+            lines += [
+                "",
+                f"| {title} | batch | compile s | run s | control ticks/s | env-steps/s |",
+                "|---|---|---|---|---|---|",
+            ]
+            lines += [
+                f"| {x[col]:g} | {x['batch']} | {x['compile_s']} | {x['run_s']:.3f} | "
+                f"{x['ticks_per_s']:.3g} | {x['env_steps_per_s']:.3g} |"
+                for x in sc.get(key, [])
+            ]
+    return "\n".join(lines) + "\n"
+
+
+def _plot(path: Path, r: dict):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for kind in ("learning", "adaptive", "pd"):
+        rows = [x for x in r["rollouts"] if x["workload"] == kind and "run_s" in x]
+        if rows:
+            ax.plot(
+                [x["batch"] for x in rows],
+                [x["env_steps_per_s"] for x in rows],
+                "o-",
+                label=f"nacjax {kind}",
+            )
+    for x in r["baselines"]:
+        ax.axhline(
+            x["env_steps_per_s"],
+            ls="--",
+            lw=0.8,
+            label=f"{x['workload']} (batch {x['batch']})",
+            color="gray" if "sequential" in x["workload"] else "k",
+        )
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("batch (rollouts)")
+    ax.set_ylabel("env-steps/s (physics steps)")
+    ax.set_title(f"Throughput, {r['device']}", fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,157 @@
+"""The bench's workloads: the closed loop at a batch, the CPU baselines beside it, one
+slow update alone and an offline training epoch.
+
+The workload is ``baxter-exp2-ideal`` (the ideal plant at 500 Hz) with its events
+compressed fivefold (:data:`SHORT_EXP2`: a 25 s rollout whose payload, adaptation,
+collection and two slow updates keep the paper's order), so a row costs seconds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+
+import jax
+import numpy as np
+
+from nacjax.bench.timing import random_full_buffer, timed
+from nacjax.experiments import get_config, program
+from nacjax.experiments.program import batch_inputs
+
+SHORT_EXP2 = {
+    "duration_s": 25.0,
+    "payload_s": 5.0,
+    "adapt_on_s": 10.0,
+    "collect_on_s": 10.0,
+    "first_update_s": 15.0,
+    "slow_period_s": 5.0,
+    "buffer_s": 5.0,
+    "window_s": 5.0,
+}
+QUICK_EXP2 = {k: v / 5 for k, v in SHORT_EXP2.items()}  # --quick: 5 s rollouts, same order
+
+
+def n_updates(cfg) -> int:
+    """Slow updates a config runs (starts before the end; one at the end never acts)."""
+    return len(cfg.update_ticks())
+
+
+def workload_config(kind: str, overrides: dict | None = None):
+    """The benchmark workload: ``'learning'`` (adaptive + slow updates), ``'adaptive'``
+    (no updates: system II), ``'pd'`` (the exp1 program with the PD controller)."""
+    ov = {**SHORT_EXP2, **(overrides or {})}
+    if kind == "pd":
+        ov = {k: v for k, v in ov.items() if k in ("duration_s",)}
+        return get_config("baxter-exp1-ideal", {**ov, "controller": "pd"})
+    cfg = get_config("baxter-exp2-ideal", ov)
+    return dataclasses.replace(cfg, online_learning=(kind == "learning"))
+
+
+def timed_batch(cfg, batch: int, repeats: int):
+    """``(plant, compile_s, run_s, spread_s)`` of ``cfg``'s program on ``batch`` copies."""
+    plant, _, fn = program(cfg, log="blocks" if cfg.learning else "full")
+    inputs, schedule = batch_inputs([cfg] * batch)
+    c, r, spread, _ = timed(fn, inputs, schedule, repeats=repeats)
+    return plant, c, r, spread
+
+
+def rollout_row(kind: str, batch: int, repeats: int, overrides=None) -> dict:
+    cfg = workload_config(kind, overrides)
+    plant, c, r, spread = timed_batch(cfg, batch, repeats)
+    steps = batch * cfg.n_ticks * plant.n_substeps
+    return {
+        "workload": kind,
+        "batch": batch,
+        "sim_s": cfg.duration_s,
+        "control_hz": cfg.control_hz,
+        "compile_s": round(c, 2),
+        "run_s": r,
+        "spread_s": spread,
+        "env_steps_per_s": steps / r,
+        "sim_s_per_wall_s": batch * cfg.duration_s / r,
+    }
+
+
+def baseline_rows(batch_threaded: int, workload: dict) -> list[dict]:
+    from nacjax.bench.baselines import run_baseline
+
+    cfg = workload_config("learning", workload)
+    plant, controller, _ = program(cfg, log="blocks")
+    net, params = cfg.network_and_params()
+    rows = []
+    warm = dataclasses.replace(  # a 1 s run with one update: compiles the update
+        cfg, duration_s=1.0, collect_on_s=0.0, adapt_on_s=0.0, first_update_s=0.5, slow_period_s=0.5
+    )
+    for kind, batch in (("sequential", 1), ("threaded", batch_threaded)):
+        run_baseline(warm, plant, net, params, batch, kind)  # warm-up: jit of the slow update
+        wall, _ = run_baseline(cfg, plant, net, params, batch, kind)
+        steps = batch * cfg.n_ticks * plant.n_substeps
+        rows.append(
+            {
+                "workload": f"mujoco-c+numpy-{kind}",
+                "batch": batch,
+                "threads": 1 if kind == "sequential" else os.cpu_count(),
+                "sim_s": cfg.duration_s,
+                "run_s": wall,
+                "env_steps_per_s": steps / wall,
+                "sim_s_per_wall_s": batch * cfg.duration_s / wall,
+            }
+        )
+    return rows
+
+
+def slow_update_row(repeats: int) -> dict:
+    """One slow update on a full 2500-sample buffer (the paper's 25 s at 100 Hz)."""
+    from nacjax.loops.slow_update import slow_update
+
+    cfg = get_config("baxter-exp2-ideal")
+    net, params = cfg.network_and_params()
+    online = cfg.online()
+    buf = random_full_buffer(online.buffer_capacity, net.config.n_joints)
+    fn = jax.jit(lambda reg, a, b, k: slow_update(net, online.update, reg, a, b, 0.01, k))
+    c, r, spread, _ = timed(
+        fn, params.regressor, params.a, buf, jax.random.PRNGKey(0), repeats=repeats
+    )
+    return {
+        "what": "slow update, 2500-sample buffer",
+        "steps": online.update.steps,
+        "batch_size": online.update.batch_size,
+        "compile_s": round(c, 2),
+        "run_s": r,
+        "spread_s": spread,
+    }
+
+
+def training_epoch_row() -> dict:
+    """Offline training time per epoch on a data set of the paper's size (30 × 2500)."""
+    from nacjax.networks import NetworkConfig, RegressorNetwork
+    from nacjax.training import Dataset, TrainConfig, train
+
+    rng = np.random.default_rng(0)
+    n_traj, T, n = 30, 2500, 7
+    t = np.arange(T) * 0.01
+    q = 0.3 * np.sin(2 * np.pi * rng.uniform(0.05, 0.3, (n_traj, 1, n)) * t[None, :, None])
+    ds = Dataset(
+        theta_m=(q * 1.05).astype(np.float32),
+        q=q.astype(np.float32),
+        qd=np.gradient(q, 0.01, axis=1).astype(np.float32),
+        qdd=np.gradient(np.gradient(q, 0.01, axis=1), 0.01, axis=1).astype(np.float32),
+        dt=0.01,
+        config={"synthetic": True},
+    )
+    rows = {}
+    for epochs in (1, 3):
+        t0 = time.perf_counter()
+        train(
+            RegressorNetwork(NetworkConfig(n_joints=n)),
+            ds,
+            TrainConfig(epochs=epochs),
+            progress=False,
+        )
+        rows[epochs] = time.perf_counter() - t0
+    return {
+        "what": "offline training, 30 x 2500 samples, Baxter network",
+        "s_per_epoch": (rows[3] - rows[1]) / 2,
+        "first_epoch_with_compile_s": rows[1],
+    }

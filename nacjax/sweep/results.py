@@ -1,0 +1,88 @@
+"""A sweep's result files: ``results.csv``, ``results.json``, the summary and figures."""
+
+from __future__ import annotations
+
+import csv
+import io
+import time
+
+import jax
+
+from nacjax.experiments.common import (
+    write_json,
+)
+from nacjax.storage import write_text_atomic
+from nacjax.sweep.ratio import RATIO_FIELD, _best_per
+
+
+def _write_results(out, scenario, base, grid, points, configs, rows, n_groups, wall):
+    windows = base.windows()
+    wnames = [f"frob_{a:g}_{b:g}" for a, b in windows]
+    keys = list(grid)
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(
+        [
+            *keys,
+            "ratio",
+            *wnames,
+            "max_abs_error",
+            "a_norm_end",
+            "n_updates",
+            "n_accepted",
+            "diverged",
+        ]
+    )
+    table = []
+    for p, c, r in zip(points, configs, rows, strict=True):
+        ratio = c.slow_period_s * c.control_hz
+        w.writerow(
+            [
+                *(p[k] for k in keys),
+                f"{ratio:g}",
+                *(f"{x:.6g}" for x in r["frobenius"]),
+                f"{r['max_abs_error']:.6g}",
+                f"{r['a_norm_end']:.6g}",
+                r["n_updates"],
+                r["n_accepted"],
+                int(r["diverged"]),
+            ]
+        )
+        table.append({**p, "ratio": ratio, **r})
+    write_text_atomic(out / "results.csv", buf.getvalue())
+    write_json(out / "results.json", {"windows": windows, "rows": table})
+    ok = [t for t in table if not t["diverged"]]
+    best = min(ok, key=lambda t: t["frobenius"][-1]) if ok else None
+    summary = {
+        "scenario": scenario,
+        "n_points": len(points),
+        "n_compilations": n_groups,
+        "n_diverged": sum(t["diverged"] for t in table),
+        "wall_s": wall,
+        "windows": windows,
+        "best": {k: v for k, v in best.items() if k in (*grid, "ratio", "frobenius")}
+        if best
+        else {},
+        "device": jax.devices()[0].device_kind,
+        "date": time.strftime("%Y-%m-%d"),
+    }
+    if "payload_kg" in grid and RATIO_FIELD in grid:
+        summary["best_ratio_per_payload"] = _best_per(table, "payload_kg")
+    return summary
+
+
+def _figures(out, grid, points, rows, heatmap):
+    from nacjax.plotting import heatmap_figure, ratio_figure
+
+    table = [{**p, **r} for p, r in zip(points, rows, strict=True)]
+    if RATIO_FIELD in grid:
+        by = "payload_kg" if "payload_kg" in grid else None
+        ratio_figure(out / "error_vs_ratio.png", table, RATIO_FIELD, by)
+    axes = heatmap or _default_heatmap(grid)
+    if axes:
+        heatmap_figure(out / f"heatmap_{axes[0]}_{axes[1]}.png", table, *axes)
+
+
+def _default_heatmap(grid):
+    multi = [k for k, v in grid.items() if len(v) > 1]
+    return tuple(multi[:2]) if len(multi) >= 2 else None
