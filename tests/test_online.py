@@ -28,14 +28,33 @@ def test_buffer_wraps_around_and_records_only_while_collecting():
     np.testing.assert_array_equal(np.asarray(q)[:3, 0], [0, 1, 2])
 
 
-def test_jax_spline_matches_scipy_natural_spline():
+@pytest.mark.parametrize("end", ["natural", "not-a-knot"])
+@pytest.mark.parametrize("n_valid", [None, 37])
+def test_jax_spline_matches_scipy_for_each_end_condition(end, n_valid):
+    """All rows, and the first 37 of 300 (the rest must come out 0), against scipy's
+    ``CubicSpline`` with the same end condition through the same samples."""
     dt = 0.01
     t = np.arange(300) * dt
     qd = np.stack([np.sin(2 * np.pi * 0.7 * t), np.cos(2 * np.pi * 1.3 * t) * t], axis=1)
-    ours = np.asarray(spline_acceleration_jax(jnp.asarray(qd, jnp.float32), dt))
-    ref = CubicSpline(t, qd, axis=0, bc_type="natural").derivative()(t)
+    ours = np.asarray(
+        spline_acceleration_jax(
+            jnp.asarray(qd, jnp.float32), dt, None if n_valid is None else jnp.int32(n_valid), end
+        )
+    )
+    m = len(t) if n_valid is None else n_valid
+    ref = CubicSpline(t[:m], qd[:m], axis=0, bc_type=end).derivative()(t[:m])
     # float32 right-hand side 3 (y_{i+1} - y_{i-1}) / h: ~1e-5 relative rounding
-    np.testing.assert_allclose(ours, ref, atol=2e-3 * np.abs(ref).max())
+    np.testing.assert_allclose(ours[:m], ref, atol=2e-3 * np.abs(ref).max())
+    np.testing.assert_array_equal(ours[m:], 0.0)
+    # the ends differ from the other condition's (the test sees which one ran)
+    other = "natural" if end == "not-a-knot" else "not-a-knot"
+    ref_other = CubicSpline(t[:m], qd[:m], axis=0, bc_type=other).derivative()(t[:m])
+    assert np.abs(ours[0] - ref_other[0]).max() > 10 * np.abs(ours[0] - ref[0]).max()
+
+
+def test_spline_end_condition_is_checked():
+    with pytest.raises(ValueError, match="end condition"):
+        spline_acceleration_jax(jnp.zeros((8, 1)), 0.01, end="clamped")
 
 
 @pytest.mark.parametrize("n_pushed", [40, 100])
