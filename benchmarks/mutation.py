@@ -403,7 +403,7 @@ def merge(reports: list[Path], out: Path) -> dict:
         "machine": "; ".join(sorted({r["machine"] for r in runs})),
         "command": "; ".join(r["command"] for r in runs),
         "workers": "; ".join(str(r["workers"]) for r in runs),
-        "wall_s": round(sum(r["wall_s"] for r in runs), 1),
+        "wall_s": "; ".join(str(r["wall_s"]) for r in runs),
         "merged_from": [str(x) for x in reports],
         "operators": runs[-1]["operators"],
         "skipped_definitions": runs[-1]["skipped_definitions"],
