@@ -209,7 +209,12 @@ def test_slow_update_never_touches_a(pendulum, pendulum_net):
     inputs = inputs.replace(adapt_on_time=jnp.float32(jnp.inf))
     final, _, updates = run(inputs, schedule)
     # updates at 2 s; the one due at the final block (3 s) could never act and is not run
-    assert int(np.asarray(updates.due).sum()) == 1
+    due = np.asarray(updates.due)
+    assert int(due.sum()) == 1
+    # the blocks without an update record zeros (UpdateLog's contract)
+    for field in ("mse_before", "mse_after", "samples", "weight_change"):
+        np.testing.assert_array_equal(np.asarray(getattr(updates, field))[~due], 0)
+    assert not np.asarray(updates.accepted)[~due].any()
     np.testing.assert_array_equal(np.asarray(final.fast.ctrl.a_hat), np.asarray(inputs.net.a))
     np.testing.assert_array_equal(
         np.asarray(final.learner.active["stats"].std), np.asarray(inputs.net.regressor["stats"].std)
