@@ -313,6 +313,24 @@ def _filled_buffer(net, params, n=200, capacity=256):
     return buf
 
 
+def test_slow_update_mse_of_a_single_usable_sample(small_net):
+    """With one sample weighted (a buffer with a single usable sample), the buffer MSE
+    is that sample's mean squared error over the joints, no more and no less."""
+    net, params = small_net
+    stats, w = params.regressor["stats"], params.regressor["weights"]
+    q, qd, qdd, y = _batch(n_samples=6, seed=4)
+    x = jnp.stack([jnp.asarray(qd), jnp.asarray(q), jnp.asarray(qd), jnp.asarray(qdd)], axis=1)
+    weights = np.zeros(6, np.float32)
+    weights[2] = 1.0
+    a = np.asarray(params.a)
+    ours = loops.buffer_mse(net, w, stats, jnp.asarray(a), x, jnp.asarray(y), jnp.asarray(weights))
+    mean, std = (np.asarray(v, np.float64) for v in (stats.mean, stats.std))
+    w64 = jax.tree_util.tree_map(lambda v: np.asarray(v, np.float64), w)
+    Y = numpy_regressor(w64, mean, std, qd[2:3], q[2:3], qd[2:3], qdd[2:3])
+    expected = np.mean((Y @ a - y[2:3]) ** 2)
+    np.testing.assert_allclose(float(ours), expected, rtol=1e-4)
+
+
 def test_prox_and_l2_shape_the_update(small_net):
     """The same update with a large pull toward the old weights moves them less; with a
     large L2 weight the new weights are smaller than the old."""
