@@ -329,6 +329,9 @@ def test_slow_update_mse_of_a_single_usable_sample(small_net):
     Y = numpy_regressor(w64, mean, std, qd[2:3], q[2:3], qd[2:3], qdd[2:3])
     expected = np.mean((Y @ a - y[2:3]) ** 2)
     np.testing.assert_allclose(float(ours), expected, rtol=1e-4)
+    # no usable sample at all: 0, not 0/0
+    none = loops.buffer_mse(net, w, stats, jnp.asarray(a), x, jnp.asarray(y), jnp.zeros(6))
+    assert float(none) == 0.0
 
 
 def test_prox_and_l2_shape_the_update(small_net):
