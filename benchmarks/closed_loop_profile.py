@@ -40,13 +40,18 @@ import numpy as np  # noqa: E402
 
 from nacjax import plants  # noqa: E402
 from nacjax.bench.timing import (  # noqa: E402
-    random_full_buffer,
     result_header,
     time_calls,
     timed,
     write_result,
 )
-from nacjax.bench.workloads import QUICK_EXP2, SHORT_EXP2, n_updates, workload_config  # noqa: E402
+from nacjax.bench.workloads import (  # noqa: E402
+    QUICK_EXP2,
+    SHORT_EXP2,
+    n_updates,
+    random_full_buffer,
+    workload_config,
+)
 from nacjax.experiments import program  # noqa: E402
 from nacjax.experiments.program import batch_inputs  # noqa: E402
 from nacjax.loops.slow_update import slow_update  # noqa: E402

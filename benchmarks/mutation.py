@@ -56,7 +56,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # slow-update tests
 _CONTROL = (
     "tests/test_control_references.py tests/test_controllers.py tests/test_safety.py"
-    " -k not_on_baxter_nor_slow_update"
+    " -k 'not on_baxter and not slow_update and not prox'"
 )
 _ONLINE = "tests/test_online.py tests/test_metrics.py"
 TESTS = {
@@ -145,9 +145,6 @@ SKIP_DEFINITIONS = {
 
 
 def _pytest_cmd(tests: str) -> list[str]:
-    args = tests.replace(
-        "-k not_on_baxter_nor_slow_update", "-k 'not on_baxter and not slow_update and not prox'"
-    )
     return [
         sys.executable,
         "-m",
@@ -156,7 +153,7 @@ def _pytest_cmd(tests: str) -> list[str]:
         "-q",
         "-p",
         "no:cacheprovider",
-        *shlex.split(args),
+        *shlex.split(tests),
     ]
 
 

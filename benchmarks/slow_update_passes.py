@@ -25,7 +25,8 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nacjax.bench.timing import random_full_buffer, result_header, timed, write_result  # noqa: E402
+from nacjax.bench.timing import result_header, timed, write_result  # noqa: E402
+from nacjax.bench.workloads import random_full_buffer  # noqa: E402
 from nacjax.experiments import get_config  # noqa: E402
 from nacjax.loops.slow_update import slow_update  # noqa: E402
 

@@ -8,8 +8,8 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 
-from nacjax.bench.timing import random_full_buffer, timed
-from nacjax.bench.workloads import n_updates, workload_config
+from nacjax.bench.timing import timed
+from nacjax.bench.workloads import n_updates, random_full_buffer, workload_config
 from nacjax.experiments import program
 from nacjax.experiments.program import batch_inputs
 

@@ -14,7 +14,6 @@ import time
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from nacjax.storage import write_text_atomic
@@ -63,14 +62,3 @@ def timed(fn, *args, repeats=3):
     compiled = fn.lower(*args).compile()
     compile_s = time.perf_counter() - t
     return (compile_s, *time_calls(compiled, *args, repeats=repeats), compiled)
-
-
-def random_full_buffer(capacity: int, n: int, seed: int = 0):
-    """A full :class:`~nacjax.loops.slow_update.Buffer` of random samples (timing input)."""
-    from nacjax.loops.buffer import buffer_init
-
-    rng = np.random.default_rng(seed)
-    draw = lambda: jnp.asarray(rng.normal(size=(capacity, n)) * 0.3, jnp.float32)  # noqa: E731
-    return buffer_init(capacity, n).replace(
-        theta_m=draw(), q=draw(), qd=draw(), count=jnp.int32(capacity)
-    )

@@ -13,9 +13,10 @@ import os
 import time
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
-from nacjax.bench.timing import random_full_buffer, timed
+from nacjax.bench.timing import timed
 from nacjax.experiments import get_config, program
 from nacjax.experiments.program import batch_inputs
 
@@ -30,6 +31,17 @@ SHORT_EXP2 = {
     "window_s": 5.0,
 }
 QUICK_EXP2 = {k: v / 5 for k, v in SHORT_EXP2.items()}  # --quick: 5 s rollouts, same order
+
+
+def random_full_buffer(capacity: int, n: int, seed: int = 0):
+    """A full :class:`~nacjax.loops.slow_update.Buffer` of random samples (timing input)."""
+    from nacjax.loops.buffer import buffer_init
+
+    rng = np.random.default_rng(seed)
+    draw = lambda: jnp.asarray(rng.normal(size=(capacity, n)) * 0.3, jnp.float32)  # noqa: E731
+    return buffer_init(capacity, n).replace(
+        theta_m=draw(), q=draw(), qd=draw(), count=jnp.int32(capacity)
+    )
 
 
 def n_updates(cfg) -> int:
