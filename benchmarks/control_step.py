@@ -5,7 +5,7 @@ One step is the neural adaptive controller for the 7-DOF arm (network forward at
 step of the paper's adaptation law ``â ← â − Δt P Yᵀ s``. It is timed three ways,
 in the same process, on one CPU core:
 
-* ``nacjax jit, weights as arguments``: the jitted :meth:`Controller.step`, called
+* ``nacjax jit, weights as arguments``: the jitted controller ``step``, called
   with the state and measurement as arrays and the regressor weights as arguments
   (so a slow update can swap them without recompiling);
 * ``nacjax jit, weights baked in``: the same with the weights as compile-time

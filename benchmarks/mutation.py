@@ -60,10 +60,10 @@ _CONTROL = (
 )
 _ONLINE = "tests/test_online.py tests/test_metrics.py"
 TESTS = {
-    "nacjax/controllers/neural_adaptive.py": (_CONTROL,),
-    "nacjax/controllers/pd.py": (_CONTROL,),
-    "nacjax/controllers/saturation.py": (_CONTROL,),
-    "nacjax/controllers/step.py": (_CONTROL,),
+    "nacjax/controllers/adaptive.py": (_CONTROL,),
+    "nacjax/controllers/pd_baseline.py": (_CONTROL,),
+    "nacjax/controllers/guards.py": (_CONTROL,),
+    "nacjax/controllers/build.py": (_CONTROL,),
     "nacjax/adaptation/laws.py": (f"{_CONTROL} tests/test_lyapunov.py",),
     "nacjax/adaptation/config.py": (_CONTROL,),
     "nacjax/plants/step.py": (
@@ -128,6 +128,8 @@ SKIP_DEFINITIONS = {
     "SlowUpdateConfig",
     "OnlineConfig",
     "Controller",
+    "check_dt",
+    "check_switching",
     "buffer_init",
     "_report_progress",
     "_check_vector",

@@ -19,7 +19,7 @@ ROOT = str(Path(__file__).resolve().parents[1])
 MUT = [
     (
         "remove the switching term",
-        "nacjax/controllers/neural_adaptive.py",
+        "nacjax/controllers/adaptive.py",
         "cmd = Y @ a_hat - gains.ks * s - switching_term(gains, s, switching)",
         "cmd = Y @ a_hat - gains.ks * s",
     ),
@@ -37,7 +37,7 @@ MUT = [
     ),
     (
         "flip the sign of PD's K2 term",
-        "nacjax/controllers/pd.py",
+        "nacjax/controllers/pd_baseline.py",
         "- gains.k2 * edot",
         "+ gains.k2 * edot",
     ),

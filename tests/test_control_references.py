@@ -131,6 +131,54 @@ def test_controller_step_adapts_a_hat_by_the_papers_law_with_sigma():
     np.testing.assert_array_equal(np.asarray(by_default.a_hat), np.asarray(new.a_hat))
 
 
+def test_controllers_compose_from_pieces():
+    """``pd``/``neural_adaptive`` alone give eq. 4/6 unclipped; ``saturated`` clips to
+    the position limits and to the rate limit from the last command; ``fault_guard``
+    alone holds the last command unclipped; ``make_controller`` is the composition."""
+    expected, _, _ = _eq6_np("sign")
+    raw = controllers.neural_adaptive(_KnownRegressor(), switching="sign", dt=0.01)
+    assert raw.adaptive and raw.limits is None
+    theta, _, info = _step(raw, _gains())
+    np.testing.assert_allclose(np.asarray(theta), expected, rtol=1e-5, atol=1e-6)
+    assert not np.any(np.asarray(info.saturated))
+    lower, upper = np.full(N_JOINTS, -0.05, np.float32), np.full(N_JOINTS, 0.3, np.float32)
+    max_step = np.array([0.01, 1.0, 1.0], np.float32)
+    limits = controllers.CommandLimits(
+        lower=jnp.asarray(lower), upper=jnp.asarray(upper), max_step=jnp.asarray(max_step)
+    )
+    last = np.array([0.0, 0.1, 0.2], np.float32)
+    for ctrl, command in (
+        (
+            controllers.saturated(controllers.pd(), limits),
+            REF_Q - 0.2 * (Q - REF_Q) - 0.1 * (QD - REF_QD),
+        ),
+        (controllers.saturated(raw, limits), expected),
+    ):
+        state = ctrl.init(A_HAT, last)
+        theta, new, info = _step(ctrl, _gains(), state=state)
+        clipped = np.clip(np.clip(command, last - max_step, last + max_step), lower, upper)
+        np.testing.assert_allclose(np.asarray(theta), clipped, rtol=1e-6)
+        np.testing.assert_array_equal(np.asarray(info.saturated), clipped != command)
+        np.testing.assert_array_equal(np.asarray(new.last_command), np.asarray(theta))
+    # the guard alone: a non-finite measurement holds the last command as it was
+    guarded = controllers.fault_guard(raw)
+    state = guarded.init(A_HAT, np.array([5.0, -5.0, 0.0], np.float32))
+    ref = Reference(q=jnp.asarray(REF_Q), qd=jnp.asarray(REF_QD), qdd=jnp.asarray(REF_QDD))
+    q_bad = jnp.asarray(Q).at[0].set(jnp.nan)
+    theta, new, info = guarded.step(_gains(), None, state, q_bad, jnp.asarray(QD), ref)
+    np.testing.assert_array_equal(np.asarray(theta), [5.0, -5.0, 0.0])
+    np.testing.assert_array_equal(np.asarray(new.a_hat), A_HAT)
+    assert int(info.fault) == controllers.FAULT_BITS["measurement"]
+    # make_controller = fault_guard(saturated(neural_adaptive(...), limits))
+    made = controllers.make_controller(_KnownRegressor(), limits=limits, dt=0.01)
+    composed = controllers.fault_guard(controllers.saturated(raw, limits))
+    state = made.init(A_HAT, last)
+    for a, b in zip(_step(made, _gains(), state), _step(composed, _gains(), state), strict=True):
+        jax.tree_util.tree_map(
+            lambda x, y: np.testing.assert_array_equal(np.asarray(x), np.asarray(y)), a, b
+        )
+
+
 # ---- the laws, one Euler step each, on hand-made signals -----------------------------
 
 

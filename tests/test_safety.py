@@ -4,7 +4,7 @@ joint limits and inside the rate limit; faults are flagged; good input brings it
 Random valid inputs and inputs with NaN / Inf measurements or references, references
 far outside the joint limits, huge or non-finite â and non-finite network weights,
 for both controllers and every adaptation law. (Remove the fault handling in
-``Controller.step`` and these fail.)
+the controller's ``step`` and these fail.)
 """
 
 from __future__ import annotations

@@ -1,27 +1,37 @@
-"""Controllers: PD baseline and neural adaptive, as pure functions."""
+"""Controllers: the PD baseline and the neural adaptive controller, and the wrappers
+that guard them (saturation, the fault guard), each an ``(init, step)`` pair."""
 
-from nacjax.controllers.base import Reference, Signals, as_gain
-from nacjax.controllers.neural_adaptive import (
+from nacjax.controllers.adaptive import (
     SWITCHING,
     AdaptiveGains,
     adaptive_command,
     adaptive_gains,
+    neural_adaptive,
     paper_gains,
 )
-from nacjax.controllers.pd import PDGains, pd_command, pd_gains
-from nacjax.controllers.saturation import CommandLimits, limits_from_plant, no_limits, saturate
-from nacjax.controllers.step import (
-    FAULT_BITS,
+from nacjax.controllers.base import (
     Controller,
     ControllerState,
-    Gains,
+    Reference,
+    Signals,
     StepInfo,
-    default_gains,
-    make_controller,
+    as_gain,
 )
+from nacjax.controllers.build import KINDS, Gains, default_gains, make_controller
+from nacjax.controllers.guards import (
+    FAULT_BITS,
+    CommandLimits,
+    fault_guard,
+    limits_from_plant,
+    no_limits,
+    saturate,
+    saturated,
+)
+from nacjax.controllers.pd_baseline import PDGains, pd, pd_command, pd_gains
 
 __all__ = [
     "FAULT_BITS",
+    "KINDS",
     "SWITCHING",
     "AdaptiveGains",
     "CommandLimits",
@@ -36,11 +46,15 @@ __all__ = [
     "adaptive_gains",
     "as_gain",
     "default_gains",
+    "fault_guard",
     "limits_from_plant",
     "make_controller",
+    "neural_adaptive",
     "no_limits",
     "paper_gains",
+    "pd",
     "pd_command",
     "pd_gains",
     "saturate",
+    "saturated",
 ]

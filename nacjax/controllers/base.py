@@ -1,6 +1,19 @@
-"""Signals shared by the controllers: reference, tracking errors, command limits."""
+"""What every controller shares: the reference, the signals of a step, the state, and
+the :class:`Controller` type itself (an ``(init, step)`` pair, as an optax
+``GradientTransformation`` is).
+
+A controller's ``step`` maps ``(gains, regressor_params, state, q, qd, ref,
+adapt_active)`` to ``(θ_m, state, StepInfo)``. The controllers themselves
+(:func:`~nacjax.controllers.pd`, :func:`~nacjax.controllers.neural_adaptive`) and
+the wrappers that guard them (:func:`~nacjax.controllers.saturated`,
+:func:`~nacjax.controllers.fault_guard`) all build one.
+"""
 
 from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
@@ -61,3 +74,51 @@ def as_gain(
             rel = ">= 0" if allow_zero else "> 0"
             raise ValueError(f"gain {name} must be {rel} on every joint, got {arr}")
     return jnp.asarray(arr)
+
+
+class ControllerState(NamedTuple):
+    """``a_hat`` ``(N,)``, the adaptation law's state, and the last command ``(n,)``."""
+
+    a_hat: jnp.ndarray
+    adapt_state: Any
+    last_command: jnp.ndarray
+
+
+@struct.dataclass
+class StepInfo:
+    """What a step computed: its :class:`Signals`, the saturation flags ``(n,)``, ``â̇``
+    and ``fault`` (int32, an OR of :data:`~nacjax.controllers.FAULT_BITS`; 0 when all
+    was well)."""
+
+    signals: Signals
+    saturated: jnp.ndarray
+    a_dot: jnp.ndarray
+    fault: jnp.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class Controller:
+    """A controller: two pure functions and what the loops need to know of it.
+
+    Attributes:
+      init: ``init(a0, q0) -> ControllerState`` (the last command starts at ``q0``).
+      step: ``step(gains, regressor_params, state, q, qd, ref, adapt_active=True)
+        -> (θ_m, ControllerState, StepInfo)``.
+      dt: control period, s.
+      network: the network whose regressor ``Y`` the command uses (``None``: none).
+      adaptive: whether ``â`` adapts (the loops record Lyapunov terms only then).
+      limits: the command limits a :func:`~nacjax.controllers.saturated` wrapper
+        enforces (``None``: not saturated).
+    """
+
+    init: Callable
+    step: Callable
+    dt: float
+    network: Any = None
+    adaptive: bool = False
+    limits: Any = None
+
+
+def check_dt(dt) -> None:
+    if not (dt > 0):
+        raise ValueError(f"dt must be > 0, got {dt}")

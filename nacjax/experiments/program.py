@@ -10,8 +10,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 
-import jax
-
 from nacjax import _xla
 from nacjax.experiments.common import ConfigError, stack_trees, static_key
 from nacjax.loops.fast import make_rollout
@@ -39,14 +37,14 @@ def _program(key: tuple, cls, log: str, progress: bool):
         return plant, controller, _xla.jit(run)
     if log != "full":
         raise ConfigError(f"{config.name}: only learning scenarios have a block log")
-    one = make_rollout(plant, controller, config.loop())
+    batch = make_rollout(plant, controller, config.loop(), batched=True)
 
     def run(inputs, schedule):
         del schedule
-        carry, logs = one(inputs)
+        carry, logs = batch(inputs)
         return carry, logs, None
 
-    return plant, controller, _xla.jit(jax.vmap(run))
+    return plant, controller, _xla.jit(run)
 
 
 def program(config, log: str = "full", progress: bool = False):

@@ -137,8 +137,8 @@ class Scenario:
         check_positive(self, "dead_zone", allow_zero=True)
         check_positive(self, "noise_q", "noise_qd", "latency_s", allow_zero=True)
         check_positive(self, "adapt_on_s", "collect_on_s", allow_zero=True, allow_inf=True)
-        if self.controller not in controllers.step.KINDS:
-            raise ConfigError(f"{self.name}: controller must be one of {controllers.step.KINDS}")
+        if self.controller not in controllers.KINDS:
+            raise ConfigError(f"{self.name}: controller must be one of {controllers.KINDS}")
         if self.switching not in controllers.SWITCHING:
             raise ConfigError(f"{self.name}: switching must be one of {controllers.SWITCHING}")
         AdaptationConfig(self.modification_tuple())

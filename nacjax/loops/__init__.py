@@ -7,6 +7,10 @@
   ticks; the data :mod:`~nacjax.loops.buffer` fills while collection is on and the
   :mod:`~nacjax.loops.slow_update` (online backpropagation with ``a`` frozen) runs
   on the schedule.
+
+Both factories, ``make_rollout`` and ``make_learning_rollout``, return the function of
+one rollout, or with ``batched=True`` of a batch (a leading axis on every input and
+output leaf).
 """
 
 from nacjax.loops.buffer import Buffer, buffer_init, buffer_ordered, buffer_push, buffer_samples

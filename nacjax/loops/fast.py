@@ -7,7 +7,9 @@ substeps. Everything a sweep varies is in :class:`RolloutInputs` (traced); what
 changes a shape or a code path is in :class:`LoopConfig` (static).
 
     run = make_rollout(plant, controller, LoopConfig(n_ticks=500))
-    final, log = jax.jit(jax.vmap(run))(batched_inputs)
+    final, log = jax.jit(run)(inputs)
+    # or a batch (leading axis on every input leaf), as the slow loop takes it:
+    run_b = make_rollout(plant, controller, LoopConfig(n_ticks=500), batched=True)
 
 The log has one entry per tick (after the tick's physics), see :class:`Log`.
 """
@@ -174,7 +176,7 @@ def make_tick(plant: Plant, controller: Controller, config: LoopConfig):
         q, qd = carry.plant.data.qpos, carry.plant.data.qvel
         e = q - ref.q
         s = qd - ref.qd + inputs.gains.adaptive.lam * e
-        if config.lyapunov and controller.kind == "adaptive":
+        if config.lyapunov and controller.adaptive:
             V = lyapunov_value(
                 plant, carry.plant.data, s, a_before - inputs.a_true, inputs.gains.adaptation.P, kp
             )
@@ -200,10 +202,13 @@ def make_tick(plant: Plant, controller: Controller, config: LoopConfig):
     return tick
 
 
-def make_rollout(plant: Plant, controller: Controller, config: LoopConfig):
+def make_rollout(plant: Plant, controller: Controller, config: LoopConfig, batched: bool = False):
     """A pure function ``inputs -> (final Carry, Log)`` running ``config.n_ticks`` ticks.
 
-    ``jax.jit`` it (``nacjax.jit`` on the CPU) and ``jax.vmap`` it for a batch.
+    ``jax.jit`` it (``nacjax.jit`` on the CPU). With ``batched`` (the convention of
+    :func:`~nacjax.loops.slow.make_learning_rollout` too), every leaf of ``inputs``
+    has a leading batch axis and so do the outputs (``jax.vmap`` of the one-rollout
+    function).
     """
     if abs(controller.dt - plant.control_dt) > 1e-9:
         raise ValueError(
@@ -220,4 +225,4 @@ def make_rollout(plant: Plant, controller: Controller, config: LoopConfig):
 
         return jax.lax.scan(body, carry, jnp.arange(config.n_ticks, dtype=jnp.int32))
 
-    return run
+    return jax.vmap(run) if batched else run

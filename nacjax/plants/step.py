@@ -127,19 +127,27 @@ def observe(plant: Plant, variation: Variation, state: PlantState, key: jax.Arra
     return Measurement(q=q, qd=qd)
 
 
+RECORD = ("after", "before")
+
+
 def rollout(
-    plant: Plant, variation: Variation, state: PlantState, theta_m_seq
+    plant: Plant, variation: Variation, state: PlantState, theta_m_seq, record: str = "after"
 ) -> tuple[PlantState, Measurement]:
     """Open-loop rollout under a command sequence ``(T, n)``; returns the final state
-    and the noise-free joint state after each tick (``q``, ``qd`` of shape ``(T, n)``)."""
+    and the noise-free joint state of each tick (``q``, ``qd`` of shape ``(T, n)``):
+    ``record='after'`` the state after the tick, ``'before'`` the state when its
+    command is sent (what a controller measures; offline data records this)."""
     theta_m_seq = jnp.asarray(theta_m_seq, dtype=jnp.float32)
     if theta_m_seq.ndim != 2 or theta_m_seq.shape[1] != plant.n_joints:
         raise ValueError(
             f"theta_m_seq must have shape (T, {plant.n_joints}), got {theta_m_seq.shape}"
         )
+    if record not in RECORD:
+        raise ValueError(f"record must be one of {RECORD}, got {record!r}")
 
     def tick(s, u):
-        s = step(plant, variation, s, u)
-        return s, Measurement(q=s.data.qpos, qd=s.data.qvel)
+        new = step(plant, variation, s, u)
+        seen = new if record == "after" else s
+        return new, Measurement(q=seen.data.qpos, qd=seen.data.qvel)
 
     return jax.lax.scan(tick, state, theta_m_seq)

@@ -140,13 +140,8 @@ def collect(
     variation = plants.nominal(plant) if variation is None else variation
 
     def one(u):
-        state = plants.reset(plant, u[0])
-
-        def tick(s, uk):
-            return plants.step(plant, variation, s, uk), (s.data.qpos, s.data.qvel)
-
-        _, (q, qd) = jax.lax.scan(tick, state, u)
-        return q, qd
+        _, meas = plants.rollout(plant, variation, plants.reset(plant, u[0]), u, record="before")
+        return meas.q, meas.qd
 
     run = _xla.jit(jax.vmap(one))
     if parts_dir is None:

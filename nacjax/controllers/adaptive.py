@@ -11,7 +11,16 @@ from __future__ import annotations
 import jax.numpy as jnp
 from flax import struct
 
-from nacjax.controllers.base import Reference, Signals, as_gain
+from nacjax.adaptation import AdaptationConfig, adapt, adaptation_gains, build_law
+from nacjax.controllers.base import (
+    Controller,
+    ControllerState,
+    Reference,
+    Signals,
+    StepInfo,
+    as_gain,
+    check_dt,
+)
 
 SWITCHING = ("sign", "saturation")
 
@@ -50,12 +59,17 @@ def paper_gains() -> AdaptiveGains:
     )
 
 
+def check_switching(switching: str) -> None:
+    if switching not in SWITCHING:
+        raise ValueError(f"switching must be one of {SWITCHING}, got {switching!r}")
+
+
 def switching_term(gains: AdaptiveGains, s, switching: str):
     if switching == "sign":
         return gains.k * jnp.sign(s)
     if switching == "saturation":
         return gains.k * jnp.clip(s / gains.phi, -1.0, 1.0)
-    raise ValueError(f"switching must be one of {SWITCHING}, got {switching!r}")
+    check_switching(switching)
 
 
 def adaptive_command(
@@ -76,3 +90,48 @@ def adaptive_command(
     Y = network.regressor(regressor_params, qd_r, q, qd, qdd_r)
     cmd = Y @ a_hat - gains.ks * s - switching_term(gains, s, switching)
     return cmd, Signals(e=e, edot=edot, s=s, qd_r=qd_r, qdd_r=qdd_r, Y=Y, command=cmd)
+
+
+def neural_adaptive(
+    network,
+    law: AdaptationConfig | None = None,
+    switching: str = "sign",
+    dt: float = 0.01,
+) -> Controller:
+    """The neural adaptive controller (eq. 6) with its adaptation law (eq. 7 and the
+    modifications of ``law``, default none) as a :class:`Controller`.
+
+    A step computes the command from this tick's ``â``, then takes one Euler step of
+    the law (``â`` used by the next tick) where ``adapt_active``. The law's gains are
+    ``gains.adaptation`` of each step, so they may be traced.
+    """
+    check_switching(switching)
+    check_dt(dt)
+    law = AdaptationConfig() if law is None else law
+
+    def init(a0, q0):
+        a0 = jnp.asarray(a0, jnp.float32)
+        return ControllerState(
+            a_hat=a0,
+            adapt_state=build_law(law, adaptation_gains()).init(a0),
+            last_command=jnp.asarray(q0, jnp.float32),
+        )
+
+    def step(gains, regressor_params, state, q, qd, ref, adapt_active=True):
+        cmd, signals = adaptive_command(
+            network, gains.adaptive, regressor_params, state.a_hat, q, qd, ref, switching
+        )
+        a_hat, law_state, a_dot = adapt(
+            build_law(law, gains.adaptation),
+            state.adapt_state,
+            state.a_hat,
+            signals,
+            dt,
+            adapt_active,
+        )
+        info = StepInfo(
+            signals=signals, saturated=jnp.zeros(q.shape, bool), a_dot=a_dot, fault=jnp.int32(0)
+        )
+        return cmd, ControllerState(a_hat, law_state, cmd), info
+
+    return Controller(init=init, step=step, dt=dt, network=network, adaptive=True)
