@@ -152,9 +152,10 @@ def test_tuned_scenarios_change_only_what_they_document():
     name (and no others), and its network has the position feature."""
     from nacjax import checkpoint
     from nacjax.experiments.common import field_names
-    from nacjax.experiments.tuned import TUNED_SCENARIOS
 
-    for name, cls in TUNED_SCENARIOS.items():
+    for name, cls in ex.SCENARIOS.items():
+        if not name.endswith("-tuned"):
+            continue
         paper = ex.SCENARIOS[name.removesuffix("-tuned") + "-ideal"]()
         tuned = cls()
         changed = {f for f in field_names(type(paper)) if getattr(paper, f) != getattr(tuned, f)}
@@ -174,3 +175,41 @@ def test_the_dead_zone_width_reaches_the_law():
     assert float(inputs.gains.adaptation.dead_zone) == pytest.approx(0.3)
     with pytest.raises(ex.ConfigError, match="dead_zone"):
         ex.get_config("pendulum-friction", {"dead_zone": -1.0})
+
+
+def _nudged(field, value):
+    """A valid other value of a traced field (event times stay on the 0.5 s block and in
+    order)."""
+    if field.endswith("_s"):
+        return value + 0.5 if math.isfinite(value) else 30.0
+    if isinstance(value, bool):
+        return not value
+    if isinstance(value, tuple):
+        return tuple(1.2 * v for v in value)
+    if isinstance(value, int):
+        return value + 1
+    return 1.2 * value if value else 0.1
+
+
+@pytest.mark.parametrize("name", ["pendulum-friction", "baxter-exp2", "baxter-soak"])
+def test_every_traced_field_reaches_the_inputs_and_shares_the_program(name):
+    """A field declared traced is batched into one program with its default: changing it
+    keeps the static key and changes some leaf of the rollout's inputs or schedule (a
+    traced field that never reached them would be silently ignored by a sweep)."""
+    import jax
+
+    from nacjax.experiments.common import static_key, traced_fields
+
+    base = ex.get_config(name)
+    plant = base.make_plant()
+    leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves(base.traced_inputs(plant))]
+    fields = sorted(traced_fields(type(base)))
+    assert {"lam", "P", "slow_period_s", "learning_rate", "seed"} <= set(fields)
+    for field in fields:
+        other = ex.get_config(name, {field: _nudged(field, getattr(base, field))})
+        assert static_key(other) == static_key(base), field
+        new = [np.asarray(x) for x in jax.tree_util.tree_leaves(other.traced_inputs(plant))]
+        assert len(new) == len(leaves)
+        assert any(
+            a.shape != b.shape or not np.array_equal(a, b) for a, b in zip(leaves, new, strict=True)
+        ), f"{name}: traced field {field} does not reach the rollout inputs"

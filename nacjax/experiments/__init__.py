@@ -17,13 +17,15 @@ from nacjax.experiments.paper import (
     PendulumFriction,
 )
 from nacjax.experiments.program import batch_inputs, group_by_static, program, run_configs
-from nacjax.experiments.registry import DEVIATIONS, SCENARIOS
-from nacjax.experiments.run import get_config, run_experiment, run_two_systems
+from nacjax.experiments.protocols import run_two_systems
+from nacjax.experiments.registry import DEVIATIONS, REGISTRY, SCENARIOS, register
+from nacjax.experiments.run import get_config, run_experiment
 from nacjax.experiments.scenario import Scenario
 from nacjax.experiments.soak import BaxterSoak
 
 __all__ = [
     "DEVIATIONS",
+    "REGISTRY",
     "SCENARIOS",
     "BaxterExp1",
     "BaxterExp1Ideal",
@@ -38,6 +40,7 @@ __all__ = [
     "group_by_static",
     "parse_set",
     "program",
+    "register",
     "run_configs",
     "run_experiment",
     "run_two_systems",

@@ -2,9 +2,10 @@
 
 A scenario is a frozen dataclass of flat, named fields (the paper's values as
 defaults). Every field is either *traced* (it becomes a leaf of the rollout's
-inputs, so a sweep can batch it) or *static* (it changes a shape or the
-program: horizon, control rate, buffer size, update steps). :func:`static_key`
-collects the static ones; configs with equal keys share one compiled program.
+inputs, so a sweep can batch it), declared where the field is defined with
+:func:`traced`, or *static* (it changes a shape or the program: horizon, control
+rate, buffer size, update steps). :func:`static_key` collects the static ones;
+configs with equal keys share one compiled program.
 """
 
 from __future__ import annotations
@@ -122,9 +123,26 @@ def per_joint(config, name: str, n: int) -> np.ndarray:
     return v
 
 
-def static_key(config, traced: tuple[str, ...]) -> tuple:
+def traced(default):
+    """A scenario field that is a rollout input (batchable by a sweep), with ``default``."""
+    return dataclasses.field(default=default, metadata={"traced": True})
+
+
+def traced_fields(cls) -> frozenset[str]:
+    """The fields of ``cls`` declared :func:`traced` in it or in any base class (a
+    subclass that changes a default, ``P: float = 1e-4``, keeps the field traced)."""
+    return frozenset(
+        name
+        for klass in cls.__mro__
+        for name, f in getattr(klass, "__dataclass_fields__", {}).items()
+        if f.metadata.get("traced")
+    )
+
+
+def static_key(config) -> tuple:
     """The config's static fields as a hashable key (traced ones left out)."""
-    return tuple((f, getattr(config, f)) for f in field_names(type(config)) if f not in set(traced))
+    skip = traced_fields(type(config))
+    return tuple((f, getattr(config, f)) for f in field_names(type(config)) if f not in skip)
 
 
 _NETWORK_CACHE: dict = {}

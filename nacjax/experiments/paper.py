@@ -1,7 +1,8 @@
 """The paper's three scenarios as configs, the paper's values as defaults.
 
 Where this plant cannot use a published value, the default differs and says
-why in :data:`PAPER_DEVIATIONS` (written into every ``config.json``).
+why in its deviations (``*_DEVIATIONS``, registered with the scenario in
+:mod:`nacjax.experiments.registry` and written into every ``config.json``).
 """
 
 from __future__ import annotations
@@ -14,8 +15,8 @@ from typing import ClassVar
 import numpy as np
 
 from nacjax import plants, references
-from nacjax.experiments.common import check_positive
-from nacjax.experiments.scenario import COMMON_TRACED, Scenario
+from nacjax.experiments.common import check_positive, traced
+from nacjax.experiments.scenario import Scenario
 
 PAPER_LAMBDA = (3.0, 6.0, 3.0, 20.0, 10.0, 10.0, 10.0)
 PAPER_KS = (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01)
@@ -94,19 +95,6 @@ class PendulumFriction(Scenario):
     """
 
     name: ClassVar[str] = "pendulum-friction"
-    TRACED: ClassVar[tuple[str, ...]] = COMMON_TRACED + (
-        "amplitude",
-        "frequency_hz",
-        "initial_error",
-        "friction_switch_s",
-        "viscous_before",
-        "coulomb_before",
-        "viscous_after",
-        "coulomb_after",
-        "static_after",
-        "stribeck_velocity",
-    )
-
     duration_s: float = 45.0
     network: str = "pendulum"
     lam: tuple[float, ...] = (5.0,)
@@ -121,16 +109,16 @@ class PendulumFriction(Scenario):
     update_steps: int = 200
     learning_rate: float = 3e-4
     prox: float = 0.0
-    amplitude: float = 0.5
-    frequency_hz: float = 0.25
-    initial_error: float = 0.25
-    friction_switch_s: float = 5.0
-    viscous_before: float = 0.02
-    coulomb_before: float = 0.02
-    viscous_after: float = 0.3
-    coulomb_after: float = 0.4
-    static_after: float = 1.0
-    stribeck_velocity: float = 0.1
+    amplitude: float = traced(0.5)
+    frequency_hz: float = traced(0.25)
+    initial_error: float = traced(0.25)
+    friction_switch_s: float = traced(5.0)
+    viscous_before: float = traced(0.02)
+    coulomb_before: float = traced(0.02)
+    viscous_after: float = traced(0.3)
+    coulomb_after: float = traced(0.4)
+    static_after: float = traced(1.0)
+    stribeck_velocity: float = traced(0.1)
     window_s: float = 6.0
 
     def validate(self):
@@ -190,8 +178,6 @@ class PendulumFriction(Scenario):
 class _Baxter(Scenario):
     """Baxter's left arm; ``drive`` is ``'rethink'`` (calibrated) or ``'ideal'`` (eq. 1)."""
 
-    TRACED: ClassVar[tuple[str, ...]] = COMMON_TRACED + ("payload_kg", "payload_s", "ref_seed")
-
     drive: str = "rethink"
     control_hz: float = 100.0
     network: str = "baxter-rethink"
@@ -201,12 +187,12 @@ class _Baxter(Scenario):
     P: float = 1e-4
     learning_rate: float = 3e-4
     update_steps: int = 100
-    ref_seed: int = 101
+    ref_seed: int = traced(101)
     ref_fill: float = 0.4
     ref_freq_min_hz: float = 0.1
     ref_freq_max_hz: float = 0.25
-    payload_kg: float = 0.0
-    payload_s: float = math.inf
+    payload_kg: float = traced(0.0)
+    payload_s: float = traced(math.inf)
 
     def validate(self):
         super().validate()
@@ -305,15 +291,3 @@ class BaxterExp2Ideal(_IdealPlant, BaxterExp2):
     """``baxter-exp2`` on the ideal plant (eq. 1) at 500 Hz with the ``baxter`` network."""
 
     name: ClassVar[str] = "baxter-exp2-ideal"
-
-
-PAPER_SCENARIOS = {
-    c.name: c for c in (PendulumFriction, BaxterExp1, BaxterExp2, BaxterExp1Ideal, BaxterExp2Ideal)
-}
-PAPER_DEVIATIONS = {
-    "pendulum-friction": PENDULUM_DEVIATIONS,
-    "baxter-exp1": BAXTER_DEVIATIONS,
-    "baxter-exp2": BAXTER_DEVIATIONS,
-    "baxter-exp1-ideal": IDEAL_BAXTER_DEVIATIONS,
-    "baxter-exp2-ideal": IDEAL_BAXTER_DEVIATIONS,
-}

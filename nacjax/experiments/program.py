@@ -20,7 +20,7 @@ def group_by_static(configs: list) -> dict[tuple, list[int]]:
     """Indices of ``configs`` grouped by their static key (one program per group)."""
     groups: dict[tuple, list[int]] = {}
     for i, c in enumerate(configs):
-        groups.setdefault(static_key(c, type(c).TRACED), []).append(i)
+        groups.setdefault(static_key(c), []).append(i)
     return groups
 
 
@@ -54,7 +54,7 @@ def program(config, log: str = "full", progress: bool = False):
     per-tick log (see :class:`nacjax.loops.slow.BlockLog`). ``progress``: the
     program prints the simulated time reached as it runs (learning scenarios).
     """
-    return _program(static_key(config, type(config).TRACED), type(config), log, progress)
+    return _program(static_key(config), type(config), log, progress)
 
 
 def batch_inputs(configs: list):

@@ -1,8 +1,62 @@
-"""Every scenario by name, with the ways its defaults differ from the paper."""
+"""Every scenario by name: one registration each, as MuJoCo Playground registers
+environments — the config class (its defaults), the protocol that runs it and
+writes its results, and the ways its defaults differ from the paper."""
 
-from nacjax.experiments.paper import PAPER_DEVIATIONS, PAPER_SCENARIOS
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+from nacjax.experiments import protocols
+from nacjax.experiments.paper import (
+    BAXTER_DEVIATIONS,
+    IDEAL_BAXTER_DEVIATIONS,
+    PENDULUM_DEVIATIONS,
+    BaxterExp1,
+    BaxterExp1Ideal,
+    BaxterExp2,
+    BaxterExp2Ideal,
+    PendulumFriction,
+)
+from nacjax.experiments.scenario import Scenario
 from nacjax.experiments.soak import SOAK_DEVIATIONS, BaxterSoak
-from nacjax.experiments.tuned import TUNED_DEVIATIONS, TUNED_SCENARIOS
+from nacjax.experiments.tuned import (
+    EXP1_TUNED_DEVIATIONS,
+    EXP2_TUNED_DEVIATIONS,
+    BaxterExp1Tuned,
+    BaxterExp2Tuned,
+)
 
-SCENARIOS = {**PAPER_SCENARIOS, BaxterSoak.name: BaxterSoak, **TUNED_SCENARIOS}
-DEVIATIONS = {**PAPER_DEVIATIONS, BaxterSoak.name: SOAK_DEVIATIONS, **TUNED_DEVIATIONS}
+
+@dataclasses.dataclass(frozen=True)
+class Registration:
+    """``config``: the scenario class; ``protocol(config, out, progress) -> (metrics,
+    lines)``; ``deviations``: field(s) -> why the default is not the paper's."""
+
+    config: type[Scenario]
+    protocol: Callable
+    deviations: dict
+
+
+REGISTRY: dict[str, Registration] = {}
+
+
+def register(config: type[Scenario], protocol: Callable, deviations: dict) -> None:
+    """Make scenario ``config.name`` known to ``nacjax experiment``, sweeps and the API."""
+    if config.name in REGISTRY:
+        raise ValueError(f"scenario {config.name!r} is registered already")
+    REGISTRY[config.name] = Registration(config, protocol, deviations)
+
+
+register(PendulumFriction, protocols.pendulum_friction, PENDULUM_DEVIATIONS)
+register(BaxterExp1, protocols.baxter_exp1, BAXTER_DEVIATIONS)
+register(BaxterExp2, protocols.baxter_exp2, BAXTER_DEVIATIONS)
+register(BaxterExp1Ideal, protocols.baxter_exp1, IDEAL_BAXTER_DEVIATIONS)
+register(BaxterExp2Ideal, protocols.baxter_exp2, IDEAL_BAXTER_DEVIATIONS)
+register(BaxterSoak, protocols.baxter_soak, SOAK_DEVIATIONS)
+register(BaxterExp1Tuned, protocols.baxter_exp1, EXP1_TUNED_DEVIATIONS)
+register(BaxterExp2Tuned, protocols.baxter_exp2, EXP2_TUNED_DEVIATIONS)
+
+# name -> class and name -> deviations, views of the registry
+SCENARIOS = {name: r.config for name, r in REGISTRY.items()}
+DEVIATIONS = {name: r.deviations for name, r in REGISTRY.items()}

@@ -8,288 +8,20 @@ interrupted run leaves the previous results or none, never half a file.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from pathlib import Path
 
 import jax
-import numpy as np
 
-from nacjax.experiments.common import (
-    config_dict,
-    diverged,
-    index_tree,
-    with_overrides,
-    write_json,
-)
-from nacjax.experiments.program import batch_inputs, program, run_configs
-from nacjax.experiments.registry import DEVIATIONS, SCENARIOS
-from nacjax.metrics import (
-    at_window_ends,
-    block_window_frobenius,
-    per_joint_norms,
-    window_frobenius,
-)
+from nacjax.experiments.common import config_dict, with_overrides, write_json
+from nacjax.experiments.registry import REGISTRY
 from nacjax.storage import write_text_atomic
 
 
 def get_config(name: str, overrides: dict | None = None):
-    if name not in SCENARIOS:
-        raise ValueError(f"unknown scenario {name!r}; choose from {', '.join(SCENARIOS)}")
-    return with_overrides(SCENARIOS[name](), overrides or {})
-
-
-def _say(progress, msg):
-    if progress:
-        print(msg, flush=True)
-
-
-def _timed_run(configs, progress, label):
-    t0 = time.perf_counter()
-    _say(progress, f"{label}: compiling and running {len(configs)} rollout(s) …")
-    plant, carry, logs, updates = run_configs(configs)
-    jax.block_until_ready(logs)
-    _say(progress, f"{label}: done in {time.perf_counter() - t0:.1f} s")
-    return plant, logs, updates, time.perf_counter() - t0
-
-
-def _update_rows(updates, i, control_hz):
-    if updates is None:
-        return []
-    u = jax.tree_util.tree_map(np.asarray, index_tree(updates, i))
-    rows = []
-    for j in np.flatnonzero(u.due):
-        rows.append(
-            {
-                "start_s": float(u.tick[j]) / control_hz,
-                "mse_before": float(u.mse_before[j]),
-                "mse_after": float(u.mse_after[j]),
-                "accepted": bool(u.accepted[j]),
-                "samples": int(u.samples[j]),
-            }
-        )
-    return rows
-
-
-def _improvement(a, b):
-    return [
-        float(100.0 * (x - y) / x) if x > 0 else float("nan") for x, y in zip(a, b, strict=True)
-    ]
-
-
-def _fmt(xs, p=4):
-    return " | ".join(f"{x:.{p}f}" for x in xs)
-
-
-def _window_table(title: str, windows, systems, key: str, digits: int) -> list[str]:
-    """A Markdown table of ``systems[s][key]`` per window for systems I and II."""
-    lines = [
-        title,
-        "",
-        "| system | " + " | ".join(f"[{a:g},{b:g}] s" for a, b in windows) + " |",
-        "|---|" + "---|" * len(windows),
-    ]
-    return lines + [f"| {s} | {_fmt(systems[s][key], digits)} |" for s in ("I", "II")]
-
-
-def run_two_systems(config, progress=True):
-    """Systems I (``online_learning``) and II (not) of ``config``, in one batch."""
-    configs = [
-        dataclasses.replace(config, online_learning=True),
-        dataclasses.replace(config, online_learning=False),
-    ]
-    plant, logs, updates, wall = _timed_run(configs, progress, config.name)
-    t = np.asarray(logs.t[0])
-    e = np.asarray(logs.e)
-    ts, _ = config.samples(t, e[0])
-    es = [config.samples(t, e[i])[1] for i in range(2)]
-    windows = config.windows()
-    systems = {}
-    for i, label in enumerate(("I", "II")):
-        sel = [(ts >= a) & (ts < b) for a, b in windows]
-        systems[label] = {
-            "frobenius": window_frobenius(ts, es[i], windows),
-            "mean_abs": [float(np.mean(np.abs(es[i][m]))) if m.any() else 0.0 for m in sel],
-            "max_abs": [float(np.max(np.abs(es[i][m]))) if m.any() else 0.0 for m in sel],
-            "diverged": diverged(es[i], config.divergence_bound),
-            "a_norm_end": float(np.asarray(logs.a_norm)[i, -1]),
-            "updates": _update_rows(updates, i, config.control_hz),
-        }
-    return plant, t, e, windows, systems, wall
-
-
-def _pendulum_friction(config, out: Path, progress):
-    from nacjax.plotting import error_figure
-
-    plant, t, e, windows, systems, wall = run_two_systems(config, progress)
-    metrics = {"windows": windows, "systems": systems, "wall_s": wall}
-    lines = [f"# {config.name}", ""]
-    lines += _window_table(
-        "Mean absolute tracking error (rad) per window, systems I (online learning) and II (none):",
-        windows,
-        systems,
-        "mean_abs",
-        4,
-    )
-    lines += [""] + _window_table(
-        "Frobenius norm per window (rad):", windows, systems, "frobenius", 3
-    )
-    error_figure(
-        out / "tracking_error.png",
-        t,
-        {"I: online learning": e[0], "II: no online learning": e[1]},
-        list(plant.joint_names),
-        "Pendulum: absolute tracking error (t < 2 s not shown)",
-        t_min=2.0,
-        events={
-            "friction": config.friction_switch_s,
-            "adapt": config.adapt_on_s,
-            **{
-                f"u{j + 1}": u["start_s"] + config.latency_s
-                for j, u in enumerate(systems["I"]["updates"][:3])
-            },
-        },
-        log_y=True,
-    )
-    return metrics, lines
-
-
-def _baxter_exp2(config, out: Path, progress):
-    from nacjax.plotting import error_figure
-
-    plant, t, e, windows, systems, wall = run_two_systems(config, progress)
-    metrics = {"joints": list(plant.joint_names), "windows": windows, "systems": systems}
-    metrics["wall_s"] = wall
-    lines = [f"# {config.name}", ""]
-    lines += _window_table(
-        "Frobenius norm of the 7-joint tracking error (rad) per window:",
-        windows,
-        systems,
-        "frobenius",
-        3,
-    )
-    error_figure(
-        out / "tracking_error.png",
-        t,
-        {"I: online learning": e[0], "II: no online learning": e[1]},
-        list(plant.joint_names),
-        "Baxter, 0.6 kg payload: absolute tracking error",
-        events={"payload": config.payload_s, "adapt": config.adapt_on_s},
-    )
-    return metrics, lines
-
-
-def _baxter_exp1(config, out: Path, progress):
-    from nacjax.plotting import tracking_figure
-
-    runs = {}
-    for kind in ("pd", "adaptive"):
-        c = dataclasses.replace(config, controller=kind)
-        plant, logs, _, wall = _timed_run([c], progress, f"{config.name} {kind}")
-        runs[kind] = (logs, wall)
-    t = np.asarray(runs["pd"][0].t[0])
-    controllers = {}
-    for kind, (logs, wall) in runs.items():
-        ts, es = config.samples(t, np.asarray(logs.e[0]))
-        controllers[kind] = {
-            **per_joint_norms(es),
-            "diverged": diverged(es, config.divergence_bound),
-            "wall_s": wall,
-        }
-    imp = {
-        k: _improvement(controllers["pd"][k], controllers["adaptive"][k]) for k in ("l2", "linf")
-    }
-    metrics = {
-        "joints": list(plant.joint_names),
-        "controllers": controllers,
-        "improvement_percent": imp,
-        "samples": int(len(ts)),
-    }
-    lines = [
-        f"# {config.name}",
-        "",
-        f"Tracking error per joint over {len(ts)} samples at {config.metric_hz:g} Hz (rad):",
-        "",
-        "| joint | PD ℓ2 | PD ℓ∞ | adaptive ℓ2 | adaptive ℓ∞ | ℓ2 improvement % | ℓ∞ improvement % |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for j, name in enumerate(plant.joint_names):
-        p, a = controllers["pd"], controllers["adaptive"]
-        lines.append(
-            f"| {name} | {p['l2'][j]:.4f} | {p['linf'][j]:.4f} | {a['l2'][j]:.4f} | "
-            f"{a['linf'][j]:.4f} | {imp['l2'][j]:.1f} | {imp['linf'][j]:.1f} |"
-        )
-    lines.append(f"| mean | | | | | {np.nanmean(imp['l2']):.1f} | {np.nanmean(imp['linf']):.1f} |")
-    logs_pd, logs_ad = runs["pd"][0], runs["adaptive"][0]
-    tracking_figure(
-        out / "tracking.png",
-        t,
-        np.asarray(logs_pd.q_d[0]),
-        {"PD": np.asarray(logs_pd.q[0]), "adaptive": np.asarray(logs_ad.q[0])},
-        [0, 2, 4],
-        list(plant.joint_names),
-        "Baxter: unseen sinusoid, PD baseline against the adaptive controller",
-    )
-    return metrics, lines
-
-
-def _baxter_soak(config, out: Path, progress):
-    from nacjax.plotting import soak_figure
-
-    t0 = time.perf_counter()
-    _say(progress, f"{config.name}: compiling and running {config.duration_s:g} s …")
-    plant, _, fn = program(config, log="blocks", progress=progress)
-    inputs, schedule = batch_inputs([config])
-    _, blocks, updates = fn(inputs, schedule)
-    blocks = jax.tree_util.tree_map(lambda x: np.asarray(x)[0], blocks)
-    updates = jax.tree_util.tree_map(lambda x: np.asarray(x)[0], updates)
-    wall = time.perf_counter() - t0
-    _say(progress, f"{config.name}: done in {wall:.1f} s")
-    windows = config.windows()
-    times, masses = config.payload_schedule()
-    e_max = float(np.max(blocks.e_abs_max))
-    due = updates.due
-    metrics = {
-        "joints": list(plant.joint_names),
-        "windows": windows,
-        "law": config.modifications or "paper",
-        "frobenius": block_window_frobenius(blocks.e_sq, config.block_s, windows),
-        "a_norm": at_window_ends(blocks.a_norm, config.block_s, windows),
-        "regressor_norm": at_window_ends(updates.regressor_norm, config.block_s, windows),
-        "payload_events": {"time_s": times.tolist(), "mass_kg": masses.tolist()},
-        "max_abs_error": e_max,
-        "diverged": (not bool(np.all(blocks.finite))) or e_max > config.divergence_bound,
-        "updates": {
-            "run": int(due.sum()),
-            "accepted": int((updates.accepted & due).sum()),
-            "weight_change": updates.weight_change[due].tolist(),
-        },
-        "wall_s": wall,
-    }
-    f = metrics["frobenius"]
-    lines = [
-        f"# {config.name} ({metrics['law']} law, {config.duration_s / 60:.1f} min)",
-        "",
-        f"Frobenius error per {config.window_s:g} s window: first {f[0]:.2f}, "
-        f"median {np.median(f):.2f}, max {max(f):.2f}, last {f[-1]:.2f} rad; "
-        f"‖â‖ {metrics['a_norm'][0]:.3f} → {metrics['a_norm'][-1]:.3f}; regressor weight norm "
-        f"{metrics['regressor_norm'][0]:.2f} → {metrics['regressor_norm'][-1]:.2f}; "
-        f"updates {metrics['updates']['accepted']}/{metrics['updates']['run']} accepted.",
-    ]
-    soak_figure(out / "soak.png", {metrics["law"]: metrics}, config.name)
-    return metrics, lines
-
-
-RUNNERS = {
-    "pendulum-friction": _pendulum_friction,
-    "baxter-exp1": _baxter_exp1,
-    "baxter-exp1-ideal": _baxter_exp1,
-    "baxter-exp1-tuned": _baxter_exp1,
-    "baxter-exp2": _baxter_exp2,
-    "baxter-exp2-ideal": _baxter_exp2,
-    "baxter-exp2-tuned": _baxter_exp2,
-    "baxter-soak": _baxter_soak,
-}
+    if name not in REGISTRY:
+        raise ValueError(f"unknown scenario {name!r}; choose from {', '.join(REGISTRY)}")
+    return with_overrides(REGISTRY[name].config(), overrides or {})
 
 
 def run_experiment(name: str, out: str | Path | None = None, overrides=None, progress=True):
@@ -302,13 +34,13 @@ def run_experiment(name: str, out: str | Path | None = None, overrides=None, pro
         {
             "scenario": name,
             "config": config_dict(config),
-            "deviations_from_paper": DEVIATIONS[name],
+            "deviations_from_paper": REGISTRY[name].deviations,
             "jax": jax.__version__,
             "device": str(jax.devices()[0].device_kind),
             "date": time.strftime("%Y-%m-%d"),
         },
     )
-    metrics, lines = RUNNERS[name](config, out, progress)
+    metrics, lines = REGISTRY[name].protocol(config, out, progress)
     write_json(out / "metrics.json", metrics)
     write_text_atomic(out / "table.md", "\n".join(lines) + "\n")
     return metrics

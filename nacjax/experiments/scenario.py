@@ -1,7 +1,8 @@
 """The scenario base: fields every paper scenario has, and how they become a program.
 
-Subclasses set ``name``, ``TRACED`` (fields that are rollout inputs, batchable)
-and the plant, network and reference; this class turns the common fields into
+Subclasses set ``name``, their own fields (traced ones, rollout inputs a sweep
+can batch, declared with :func:`~nacjax.experiments.common.traced`) and the plant,
+network and reference; this class turns the common fields into
 the controller, the loop and online-learning configs and the traced inputs.
 """
 
@@ -22,6 +23,7 @@ from nacjax.experiments.common import (
     check_positive,
     load_network,
     per_joint,
+    traced,
 )
 from nacjax.loops.fast import LoopConfig, make_inputs
 from nacjax.loops.slow import (
@@ -33,32 +35,6 @@ from nacjax.loops.slow import (
     update_due,
 )
 from nacjax.loops.slow_update import SlowUpdateConfig
-
-# Fields shared by the scenarios that a sweep can batch (traced rollout inputs).
-COMMON_TRACED = (
-    "lam",
-    "ks",
-    "k",
-    "phi",
-    "P",
-    "k1",
-    "k2",
-    "sigma",
-    "dead_zone",
-    "radius",
-    "online_learning",
-    "adapt_on_s",
-    "collect_on_s",
-    "first_update_s",
-    "slow_period_s",
-    "latency_s",
-    "learning_rate",
-    "prox",
-    "l2",
-    "noise_q",
-    "noise_qd",
-    "seed",
-)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,7 +61,6 @@ class Scenario:
     """
 
     name: ClassVar[str] = ""
-    TRACED: ClassVar[tuple[str, ...]] = COMMON_TRACED
     learning: ClassVar[bool] = True
 
     duration_s: float = 10.0
@@ -94,34 +69,34 @@ class Scenario:
     network: str = ""
     controller: str = "adaptive"
     switching: str = "saturation"
-    lam: tuple[float, ...] = (1.0,)
-    ks: tuple[float, ...] = (0.1,)
-    k: float = 0.0
-    phi: float = 0.05
-    P: float = 0.05
-    k1: float = 0.2
-    k2: float = 0.1
+    lam: tuple[float, ...] = traced((1.0,))
+    ks: tuple[float, ...] = traced((0.1,))
+    k: float = traced(0.0)
+    phi: float = traced(0.05)
+    P: float = traced(0.05)
+    k1: float = traced(0.2)
+    k2: float = traced(0.1)
     modifications: str = ""
-    sigma: float = 0.0
-    dead_zone: float = 0.0
-    radius: float = 1e3
-    online_learning: bool = True
-    adapt_on_s: float = 0.0
-    collect_on_s: float = 0.0
-    first_update_s: float = math.inf
-    slow_period_s: float = 25.0
-    latency_s: float = 0.0
+    sigma: float = traced(0.0)
+    dead_zone: float = traced(0.0)
+    radius: float = traced(1e3)
+    online_learning: bool = traced(True)
+    adapt_on_s: float = traced(0.0)
+    collect_on_s: float = traced(0.0)
+    first_update_s: float = traced(math.inf)
+    slow_period_s: float = traced(25.0)
+    latency_s: float = traced(0.0)
     update_steps: int = 50
     batch_size: int = 256
-    learning_rate: float = 1e-3
-    prox: float = 1e-3
-    l2: float = 0.0
+    learning_rate: float = traced(1e-3)
+    prox: float = traced(1e-3)
+    l2: float = traced(0.0)
     buffer_s: float = 25.0
     buffer_hz: float = 100.0
     block_s: float = 0.5
-    noise_q: float = 0.0
-    noise_qd: float = 0.0
-    seed: int = 0
+    noise_q: float = traced(0.0)
+    noise_qd: float = traced(0.0)
+    seed: int = traced(0)
     divergence_bound: float = 3.0
 
     def __post_init__(self):

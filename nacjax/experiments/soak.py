@@ -18,7 +18,7 @@ from typing import ClassVar
 import numpy as np
 
 from nacjax import plants
-from nacjax.experiments.common import ConfigError, check_positive
+from nacjax.experiments.common import ConfigError, check_positive, traced
 from nacjax.experiments.paper import IDEAL_BAXTER_DEVIATIONS, BaxterExp2Ideal
 
 SOAK_DEVIATIONS = {
@@ -39,15 +39,13 @@ class BaxterSoak(BaxterExp2Ideal):
     """An hour of ``baxter-exp2`` with sensor noise and a payload that keeps changing."""
 
     name: ClassVar[str] = "baxter-soak"
-    TRACED: ClassVar[tuple[str, ...]] = BaxterExp2Ideal.TRACED + ("payload_max_kg", "payload_seed")
-
     duration_s: float = 3600.0
     noise_q: float = 1e-4
     modifications: str = "sigma"
     sigma: float = 0.05
     payload_change_s: float = 300.0
-    payload_max_kg: float = 1.5
-    payload_seed: int = 0
+    payload_max_kg: float = traced(1.5)
+    payload_seed: int = traced(0)
 
     def validate(self):
         super().validate()

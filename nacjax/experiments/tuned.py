@@ -71,10 +71,3 @@ class BaxterExp2Tuned(BaxterExp2Ideal):
     name: ClassVar[str] = "baxter-exp2-tuned"
     network: str = "baxter-position"
     ks: tuple[float, ...] = (0.1,)
-
-
-TUNED_SCENARIOS = {c.name: c for c in (BaxterExp1Tuned, BaxterExp2Tuned)}
-TUNED_DEVIATIONS = {
-    BaxterExp1Tuned.name: EXP1_TUNED_DEVIATIONS,
-    BaxterExp2Tuned.name: EXP2_TUNED_DEVIATIONS,
-}
