@@ -22,9 +22,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import NamedTuple
 
-import jax
 import jax.numpy as jnp
 import numpy as np
+
+from nacjax._tree import tree_where
 
 
 class AdaptationLaw(NamedTuple):
@@ -210,5 +211,5 @@ def adapt(law: AdaptationLaw, state, a_hat, signals, dt, active=True):
     """
     a_dot, new_state = law.update(jnp.zeros_like(a_hat), state, a_hat, signals, dt)
     a_dot = jnp.where(active, a_dot, jnp.zeros_like(a_dot))
-    new_state = jax.tree_util.tree_map(lambda n, o: jnp.where(active, n, o), new_state, state)
+    new_state = tree_where(active, new_state, state)
     return a_hat + dt * a_dot, new_state, a_dot

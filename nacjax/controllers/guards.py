@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import dataclasses
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from nacjax._tree import tree_where
 from nacjax.controllers.base import Controller
 
 # StepInfo.fault bits
@@ -98,10 +98,6 @@ def _all_finite(*xs):
     return jnp.all(jnp.asarray([jnp.all(jnp.isfinite(x)) for x in xs]))
 
 
-def _tree_where(c, a, b):
-    return jax.tree_util.tree_map(lambda x, y: jnp.where(c, x, y), a, b)
-
-
 def fault_guard(controller: Controller) -> Controller:
     """``controller`` that never sends a non-finite command (see the module docstring).
 
@@ -131,7 +127,7 @@ def fault_guard(controller: Controller) -> Controller:
         ).astype(jnp.int32)
         new = new._replace(
             a_hat=jnp.where(keep, new.a_hat, state.a_hat),
-            adapt_state=_tree_where(keep, new.adapt_state, state.adapt_state),
+            adapt_state=tree_where(keep, new.adapt_state, state.adapt_state),
             last_command=theta_m,
         )
         info = info.replace(

@@ -120,9 +120,11 @@ class Log:
 
     All at the start of the tick, time ``t`` (s): ``q``, ``qd`` (true joint state),
     ``q_d`` (reference), ``theta_m`` (the command sent for this tick), ``e = q − q_d``,
-    ``s = ė + Λe`` (true, without sensor noise), ``a_norm`` (``‖â‖``), ``V`` (Lyapunov
-    value, NaN where undefined), ``saturated`` (a limit bit this tick), ``adapting``,
-    ``fault`` (the controller's fault bits this tick, ``controllers.FAULT_BITS``; 0 = none).
+    ``s = ė + Λe`` (true, without sensor noise; Λ of ``gains.adaptive`` for either
+    controller, so PD and adaptive runs log the same surface), ``a_norm`` (``‖â‖``),
+    ``V`` (Lyapunov value, NaN where undefined), ``saturated`` (a limit bit this
+    tick), ``adapting``, ``fault`` (the controller's fault bits this tick,
+    ``controllers.FAULT_BITS``; 0 = none).
     """
 
     t: jnp.ndarray

@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
+from nacjax._tree import tree_where
 from nacjax.controllers import Controller
 from nacjax.loops.buffer import Buffer, buffer_init, buffer_push
 from nacjax.loops.fast import Carry, LoopConfig, RolloutInputs, initial_carry, make_tick
@@ -227,10 +228,6 @@ class LearnCarry(NamedTuple):
     key: jax.Array
 
 
-def _tree_where(c, a, b):
-    return jax.tree_util.tree_map(lambda x, y: jnp.where(c, x, y), a, b)
-
-
 def make_learning_rollout(
     plant: Plant,
     controller: Controller,
@@ -268,7 +265,7 @@ def make_learning_rollout(
     def fast_block(lc: LearnCarry, inputs: RolloutInputs, ticks: ScheduleTicks, b):
         def fast_tick(lc: LearnCarry, k):
             ls = lc.learner
-            reg = _tree_where(k >= ls.apply_tick, ls.pending, ls.active)
+            reg = tree_where(k >= ls.apply_tick, ls.pending, ls.active)
             fast, log, (meas, theta_m) = tick(lc.fast, inputs, reg, k)
             since = k - ticks.collect
             record = (since >= 0) & (since % online.buffer_stride == 0)
@@ -317,7 +314,7 @@ def make_learning_rollout(
         ls = lc.learner
         learner = LearnerState(
             active=ls.active,
-            pending=jax.vmap(_tree_where)(due, new_reg, ls.pending),
+            pending=jax.vmap(tree_where)(due, new_reg, ls.pending),
             apply_tick=jnp.where(due, end + ticks.latency, ls.apply_tick),
         )
         record = UpdateLog(

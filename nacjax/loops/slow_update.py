@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
+from nacjax._tree import tree_where
 from nacjax.loops.buffer import Buffer, buffer_samples
 
 
@@ -173,7 +174,7 @@ def slow_update(
     mse_before = mse_on(w0, all_idx, mask)
     if cfg.require_improvement:
         ok = ok & (mse_on(w1, all_idx, mask) <= mse_before)
-    w_new = jax.tree_util.tree_map(lambda n, o: jnp.where(ok, n, o), w1, w0)
+    w_new = tree_where(ok, w1, w0)
     info = UpdateInfo(
         mse_before=mse_before,
         mse_after=mse_on(w_new, all_idx, mask),
