@@ -1,0 +1,184 @@
+"""Do the committed experiment results reproduce on the code as it is now?
+
+For every ``results/*/config.json`` written by ``nacjax experiment`` (or the folders
+named), run the scenario again with the recorded config (every field that differs
+from today's default passed as an override, so a default changed since keeps the
+recorded value) into a temporary folder, and compare each number of the new
+``metrics.json`` with the committed one (``wall_s`` left out). Writes
+``OUT/reproduce.json`` and ``OUT/reproduce.md``: per folder the largest relative
+difference, where it is, and the run's wall time.
+
+    python benchmarks/reproduce.py --out benchmarks/results/DATE-DEVICE-reproduce
+    python benchmarks/reproduce.py --out OUT --only pendulum-friction baxter-exp1 --jobs 2
+
+``--jobs N`` runs N folders at once, each in its own process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import dataclasses
+import datetime
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+IGNORED = {"wall_s"}
+# fields added after some results were recorded: what was in effect before they existed
+# (no dead-zone width: a dead zone was not selectable; no drive: every Baxter scenario
+# was the ideal plant of eq. 1)
+ABSENT = {"dead_zone": 0.0, "drive": "ideal"}
+
+
+def recorded(folder: Path) -> tuple[str, dict] | None:
+    """``(scenario, overrides)`` of an experiment folder, ``None`` for other results."""
+    path = folder / "config.json"
+    if not path.exists():
+        return None
+    saved = json.loads(path.read_text())
+    if "scenario" not in saved or not (folder / "metrics.json").exists():
+        return None
+    from nacjax.experiments import SCENARIOS
+
+    default = SCENARIOS[saved["scenario"]]()
+    overrides = {}
+    fields = {f.name for f in dataclasses.fields(default)}
+    config = {**{k: v for k, v in ABSENT.items() if k in fields}, **saved["config"]}
+    for field, value in config.items():
+        now = getattr(default, field)  # a field removed since fails here, by name
+        if value != (list(now) if isinstance(now, tuple) else now):
+            overrides[field] = value
+    return saved["scenario"], overrides
+
+
+def _numbers(tree, path=""):
+    """``{path: float}`` of every number in a JSON tree."""
+    out = {}
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            if k not in IGNORED:
+                out.update(_numbers(v, f"{path}.{k}" if path else k))
+    elif isinstance(tree, list):
+        for i, v in enumerate(tree):
+            out.update(_numbers(v, f"{path}[{i}]"))
+    elif isinstance(tree, bool):
+        out[path] = float(tree)
+    elif isinstance(tree, int | float):
+        out[path] = float(tree)
+    return out
+
+
+def compare(old: dict, new: dict) -> dict:
+    """Largest relative difference over the numbers both hold, and what is missing."""
+    a, b = _numbers(old), _numbers(new)
+    worst, where, n = 0.0, None, 0
+    for key in sorted(set(a) & set(b)):
+        x, y = a[key], b[key]
+        if math.isnan(x) and math.isnan(y) or x == y:
+            n += 1
+            continue
+        rel = abs(x - y) / max(abs(x), abs(y), 1e-30)
+        n += 1
+        if rel > worst:
+            worst, where = rel, f"{key}: {x:.6g} -> {y:.6g}"
+    return {
+        "max_rel_diff": worst,
+        "where": where,
+        "n_compared": n,
+        "only_committed": sorted(set(a) - set(b))[:10],
+        "only_new": sorted(set(b) - set(a))[:10],
+    }
+
+
+def _one(folder: Path) -> dict:
+    scenario, overrides = recorded(folder)
+    with tempfile.TemporaryDirectory() as tmp:
+        code = (
+            "import json, sys; from nacjax import experiments; "
+            "experiments.run_experiment(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]), "
+            "progress=False)"
+        )
+        t0 = time.perf_counter()
+        proc = subprocess.run(
+            [sys.executable, "-c", code, scenario, tmp, json.dumps(overrides)],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        )
+        wall = time.perf_counter() - t0
+        row = {"folder": str(folder.relative_to(ROOT)), "scenario": scenario}
+        row.update({"overrides": overrides, "wall_s": round(wall, 1)})
+        if proc.returncode:
+            return {**row, "error": proc.stderr[-2000:]}
+        new = json.loads((Path(tmp) / "metrics.json").read_text())
+    old = json.loads((folder / "metrics.json").read_text())
+    return {**row, **compare(old, new)}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--only", nargs="*", help="folder names under results/ (default: all)")
+    ap.add_argument("--jobs", type=int, default=1)
+    args = ap.parse_args(argv)
+    folders = sorted(p for p in (ROOT / "results").iterdir() if p.is_dir())
+    if args.only:
+        folders = [ROOT / "results" / n for n in args.only]
+    todo = [f for f in folders if recorded(f) is not None]
+    skipped = [f.name for f in folders if f not in todo]
+    print(f"{len(todo)} experiment folders; not experiments: {', '.join(skipped) or 'none'}")
+    rows = []
+    with cf.ThreadPoolExecutor(args.jobs) as pool:
+        for row in pool.map(_one, todo):
+            rows.append(row)
+            what = row.get("error", "").splitlines()[-1:] or [
+                f"max rel diff {row['max_rel_diff']:.3g} ({row['where']})"
+            ]
+            print(f"{row['folder']}: {what[0]} [{row['wall_s']} s]", flush=True)
+    import jax
+
+    report = {
+        "date": datetime.date.today().isoformat(),
+        "command": "python benchmarks/reproduce.py " + " ".join(argv or sys.argv[1:]),
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs",
+        "jax": jax.__version__,
+        "device": str(jax.devices()[0].device_kind),
+        "rows": rows,
+        "not_experiments": skipped,
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "reproduce.json").write_text(json.dumps(report, indent=1) + "\n")
+    lines = [
+        f"# Committed experiment results rerun ({report['date']})",
+        "",
+        f"`{report['command']}` — {report['machine']}, jax {report['jax']}, "
+        f"{report['device']}. Each folder's scenario rerun with its recorded config; every "
+        "number of `metrics.json` (but `wall_s`) compared with the committed one.",
+        "",
+        "| folder | max relative difference | where | numbers | wall s |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if "error" in r:
+            lines.append(
+                f"| {r['folder']} | failed | {r['error'].splitlines()[-1]} | | {r['wall_s']} |"
+            )
+        else:
+            lines.append(
+                f"| {r['folder']} | {r['max_rel_diff']:.3g} | {r['where'] or '—'} | "
+                f"{r['n_compared']} | {r['wall_s']} |"
+            )
+    lines += ["", f"Not experiment folders (not rerun here): {', '.join(skipped) or 'none'}."]
+    (args.out / "reproduce.md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
