@@ -65,9 +65,13 @@ def test_collection_is_batched_and_deterministic(baxter, small_baxter_data):
     again = training.collect(baxter, cmd)
     for name in ("q", "qd", "qdd", "theta_m"):
         np.testing.assert_array_equal(getattr(ds, name), getattr(again, name))
-    # each trajectory equals its own single-trajectory collection
-    alone = training.collect(baxter, cmd[2:3])
-    np.testing.assert_allclose(alone.q[0], ds.q[2], atol=1e-6)
+    # trajectories do not interact: other commands beside trajectory 2 leave it as it was
+    # (same batch shape, so the compiled program is shared)
+    other = cmd.copy()
+    other[[0, 1, 3, 4]] = cmd[[4, 3, 1, 0]] * 0.5
+    beside = training.collect(baxter, other)
+    assert not np.allclose(beside.q[0], ds.q[0])
+    np.testing.assert_allclose(beside.q[2], ds.q[2], atol=1e-6)
 
 
 def test_split_by_trajectory(small_baxter_data):

@@ -8,6 +8,7 @@ loaded without pickle.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import sys
 import zipfile
@@ -112,6 +113,16 @@ class Dataset:
         return ds
 
 
+def _collect_one(plant: plants.Plant, variation: plants.Variation, u):
+    _, meas = plants.rollout(plant, variation, plants.reset(plant, u[0]), u, record="before")
+    return meas.q, meas.qd
+
+
+# one compiled program per plant structure and batch shape, shared by every call (the
+# plant and the variation are arguments, not constants of the program)
+_collect_batch = _xla.jit(jax.vmap(_collect_one, in_axes=(None, None, 0)))
+
+
 def collect(
     plant: plants.Plant,
     commands,
@@ -138,12 +149,7 @@ def collect(
     if not (isinstance(chunk, int) and chunk >= 1):
         raise DatasetError(f"chunk must be an integer >= 1, got {chunk!r}")
     variation = plants.nominal(plant) if variation is None else variation
-
-    def one(u):
-        _, meas = plants.rollout(plant, variation, plants.reset(plant, u[0]), u, record="before")
-        return meas.q, meas.qd
-
-    run = _xla.jit(jax.vmap(one))
+    run = functools.partial(_collect_batch, plant, variation)
     if parts_dir is None:
         q, qd = run(jnp.asarray(commands))
         q, qd = np.asarray(q), np.asarray(qd)
