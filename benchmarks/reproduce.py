@@ -22,13 +22,13 @@ import dataclasses
 import datetime
 import json
 import math
-import os
-import platform
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from nacjax.storage import machine
 
 ROOT = Path(__file__).resolve().parents[1]
 IGNORED = {"wall_s"}
@@ -98,6 +98,9 @@ def compare(old: dict, new: dict) -> dict:
     }
 
 
+KEEP: Path | None = None
+
+
 def _one(folder: Path) -> dict:
     scenario, overrides = recorded(folder)
     with tempfile.TemporaryDirectory() as tmp:
@@ -120,6 +123,8 @@ def _one(folder: Path) -> dict:
             return {**row, "error": proc.stderr[-2000:]}
         new = json.loads((Path(tmp) / "metrics.json").read_text())
     old = json.loads((folder / "metrics.json").read_text())
+    if KEEP is not None:  # the new metrics, for a comparison across code versions
+        (KEEP / f"{folder.name}.json").write_text(json.dumps(new, indent=1) + "\n")
     return {**row, **compare(old, new)}
 
 
@@ -128,7 +133,12 @@ def main(argv=None):
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--only", nargs="*", help="folder names under results/ (default: all)")
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--keep", type=Path, help="also save each new metrics.json here")
     args = ap.parse_args(argv)
+    global KEEP
+    KEEP = args.keep
+    if KEEP is not None:
+        KEEP.mkdir(parents=True, exist_ok=True)
     folders = sorted(p for p in (ROOT / "results").iterdir() if p.is_dir())
     if args.only:
         folders = [ROOT / "results" / n for n in args.only]
@@ -148,7 +158,7 @@ def main(argv=None):
     report = {
         "date": datetime.date.today().isoformat(),
         "command": "python benchmarks/reproduce.py " + " ".join(argv or sys.argv[1:]),
-        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs",
+        "machine": machine(),
         "jax": jax.__version__,
         "device": str(jax.devices()[0].device_kind),
         "rows": rows,

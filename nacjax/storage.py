@@ -70,3 +70,23 @@ def fingerprint(*parts) -> str:
         else:
             h.update(json.dumps(p, sort_keys=True, default=str).encode())
     return h.hexdigest()[:16]
+
+
+def machine() -> str:
+    """The CPU this runs on, as results record it: model, vector extensions that change
+    XLA:CPU's code (and so float32 rounding), core count."""
+    import platform
+
+    model, flags = platform.processor() or platform.machine(), set()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key.strip() == "model name":
+                model = value.strip()
+            elif key.strip() == "flags":
+                flags = set(value.split())
+                break
+    except OSError:
+        pass
+    isa = "avx512f" if "avx512f" in flags else "avx2" if "avx2" in flags else "baseline"
+    return f"{model} ({isa}), {os.cpu_count()} CPUs"

@@ -87,9 +87,27 @@ def pendulum_net():
     return checkpoint.shipped("pendulum")
 
 
-def _pendulum_setup(pendulum, pendulum_net, seconds, period, first, latency=0.0):
-    net, params, _ = pendulum_net
+SECONDS = 4.0  # every closed-loop test here runs 4 s, so they share one compiled program
+
+
+@pytest.fixture(scope="module")
+def pendulum_program(pendulum, pendulum_net):
+    """``(controller, loop, jitted learning rollout)``, compiled once for the module."""
+    net, _, _ = pendulum_net
     ctrl = controllers.make_controller(net, plant=pendulum, switching="saturation")
+    loop = loops.LoopConfig(n_ticks=round(SECONDS / pendulum.control_dt))
+    cfg = OnlineConfig(
+        block_ticks=50,
+        buffer_capacity=300,
+        update=loops.SlowUpdateConfig(
+            steps=20, batch_size=64, learning_rate=3e-4, require_improvement=False
+        ),
+    )
+    return ctrl, loop, nacjax.jit(make_learning_rollout(pendulum, ctrl, loop, cfg))
+
+
+def _pendulum_setup(pendulum, pendulum_net, program, period, first, latency=0.0):
+    _, params, _ = pendulum_net
     gains = controllers.default_gains(1, lam=5.0, ks=0.05, k=0.0).replace(
         adaptation=controllers.default_gains(1).adaptation.replace(P=jnp.float32(0.01))
     )
@@ -108,27 +126,20 @@ def _pendulum_setup(pendulum, pendulum_net, seconds, period, first, latency=0.0)
         adapt_on_time=1.0,
         q0=jnp.zeros(1),
     )
-    n_ticks = round(seconds / pendulum.control_dt)
-    loop = loops.LoopConfig(n_ticks=n_ticks)
-    cfg = OnlineConfig(
-        block_ticks=50,
-        buffer_capacity=300,
-        update=loops.SlowUpdateConfig(
-            steps=20, batch_size=64, learning_rate=3e-4, require_improvement=False
-        ),
-    )
-    run = nacjax.jit(make_learning_rollout(pendulum, ctrl, loop, cfg))
+    ctrl, loop, run = program
     schedule = online_schedule(
         collect_on_time=1.0, first_update_time=first, period=period, latency=latency
     )
     return ctrl, loop, inputs, run, schedule
 
 
-def test_learning_run_with_no_update_equals_the_plain_run(pendulum, pendulum_net):
+def test_learning_run_with_no_update_equals_the_plain_run(pendulum, pendulum_net, pendulum_program):
     """No update due: the weights in use stay the initial ones exactly, and the run is
     the plain run. The two are different XLA programs, whose fusions may round one
     float32 operation differently (1 ulp), so the logs are compared to rounding."""
-    ctrl, loop, inputs, run, schedule = _pendulum_setup(pendulum, pendulum_net, 3.0, 1.0, np.inf)
+    ctrl, loop, inputs, run, schedule = _pendulum_setup(
+        pendulum, pendulum_net, pendulum_program, 1.0, np.inf
+    )
     final, log_learn, updates = run(inputs, schedule)
     _, log_plain = nacjax.jit(loops.make_rollout(pendulum, ctrl, loop))(inputs)
     assert not bool(np.asarray(updates.due).any())
@@ -144,10 +155,14 @@ def test_learning_run_with_no_update_equals_the_plain_run(pendulum, pendulum_net
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-5)
 
 
-def test_block_log_sums_every_stride_th_tick_of_the_full_log(pendulum, pendulum_net):
+def test_block_log_sums_every_stride_th_tick_of_the_full_log(
+    pendulum, pendulum_net, pendulum_program
+):
     """The same run logged per tick and per block (metric stride 5): each block's
     ``e_sq`` is the sum of ``e²`` over its ticks ``k`` with ``k % 5 == 0``."""
-    ctrl, loop, inputs, run, schedule = _pendulum_setup(pendulum, pendulum_net, 2.0, 1.0, 1.5)
+    ctrl, loop, inputs, run, schedule = _pendulum_setup(
+        pendulum, pendulum_net, pendulum_program, 1.0, 1.5
+    )
     cfg = OnlineConfig(
         block_ticks=50,
         buffer_capacity=300,
@@ -161,13 +176,14 @@ def test_block_log_sums_every_stride_th_tick_of_the_full_log(pendulum, pendulum_
     _, full, _ = run(inputs, schedule)
     _, blocks, _ = blocks_run(inputs, schedule)
     e = np.asarray(full.e, np.float64)
-    by_hand = np.stack([np.sum(e[b * 50 : (b + 1) * 50 : 5] ** 2, axis=0) for b in range(4)])
+    n_blocks = e.shape[0] // 50
+    by_hand = np.stack([np.sum(e[b * 50 : (b + 1) * 50 : 5] ** 2, axis=0) for b in range(n_blocks)])
     np.testing.assert_allclose(np.asarray(blocks.e_sq), by_hand, rtol=1e-4)
 
 
-def test_updates_happen_on_schedule_and_leave_a_untouched(pendulum, pendulum_net):
+def test_updates_happen_on_schedule_and_leave_a_untouched(pendulum, pendulum_net, pendulum_program):
     _, _, inputs, run, schedule = _pendulum_setup(
-        pendulum, pendulum_net, 4.0, 1.0, 2.5, latency=0.3
+        pendulum, pendulum_net, pendulum_program, 1.0, 2.5, latency=0.3
     )
     final, log, updates = run(inputs, schedule)
     due_times = np.asarray(updates.time)[np.asarray(updates.due)]
@@ -187,11 +203,13 @@ def test_updates_happen_on_schedule_and_leave_a_untouched(pendulum, pendulum_net
     assert np.all(np.isfinite(np.asarray(log.e)))
 
 
-def test_new_weights_take_effect_exactly_latency_after_the_update(pendulum, pendulum_net):
+def test_new_weights_take_effect_exactly_latency_after_the_update(
+    pendulum, pendulum_net, pendulum_program
+):
     """An update due at 2.5 s with latency 0.3 s: every command before 2.8 s is the
     one the run without updates sends, the command at 2.8 s is not."""
     _, _, inputs, run, schedule = _pendulum_setup(
-        pendulum, pendulum_net, 3.0, 10.0, 2.5, latency=0.3
+        pendulum, pendulum_net, pendulum_program, 10.0, 2.5, latency=0.3
     )
     _, log_up, updates = run(inputs, schedule)
     _, log_never, _ = run(inputs, schedule.replace(first_update_time=jnp.float32(jnp.inf)))
@@ -202,15 +220,18 @@ def test_new_weights_take_effect_exactly_latency_after_the_update(pendulum, pend
     assert not np.array_equal(a[switch], b[switch])
 
 
-def test_slow_update_never_touches_a(pendulum, pendulum_net):
+def test_slow_update_never_touches_a(pendulum, pendulum_net, pendulum_program):
     """With the fast law off, â stays at its initial value through every update,
     while the regressor's weights change."""
-    _, _, inputs, run, schedule = _pendulum_setup(pendulum, pendulum_net, 3.0, 1.0, 2.0)
+    _, _, inputs, run, schedule = _pendulum_setup(
+        pendulum, pendulum_net, pendulum_program, 1.0, 2.0
+    )
     inputs = inputs.replace(adapt_on_time=jnp.float32(jnp.inf))
     final, _, updates = run(inputs, schedule)
-    # updates at 2 s; the one due at the final block (3 s) could never act and is not run
+    # updates at 2 and 3 s; the one due at the final block (4 s) could never act and is
+    # not run
     due = np.asarray(updates.due)
-    assert int(due.sum()) == 1
+    assert int(due.sum()) == 2
     # the blocks without an update record zeros (UpdateLog's contract)
     for field in ("mse_before", "mse_after", "samples", "weight_change"):
         np.testing.assert_array_equal(np.asarray(getattr(updates, field))[~due], 0)

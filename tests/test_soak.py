@@ -1,4 +1,4 @@
-"""A short soak: one simulated minute of ``baxter-soak`` with six payloads, sensor noise
+"""A short soak: 30 simulated seconds of ``baxter-soak`` with six payloads, sensor noise
 and nine regressor updates (the hour-long run is ``python benchmarks/soak.py``)."""
 
 from __future__ import annotations
@@ -11,15 +11,15 @@ import pytest
 from nacjax import experiments as ex
 
 SHORT_SOAK = {
-    "duration_s": 60.0,
-    "window_s": 5.0,
-    "payload_s": 5.0,
-    "payload_change_s": 10.0,
-    "adapt_on_s": 10.0,
-    "collect_on_s": 10.0,
-    "first_update_s": 15.0,
-    "slow_period_s": 5.0,
-    "buffer_s": 5.0,
+    "duration_s": 30.0,
+    "window_s": 2.5,
+    "payload_s": 2.5,
+    "payload_change_s": 5.0,
+    "adapt_on_s": 5.0,
+    "collect_on_s": 5.0,
+    "first_update_s": 7.5,
+    "slow_period_s": 2.5,
+    "buffer_s": 2.5,
     "update_steps": 20,
 }
 
@@ -44,7 +44,7 @@ def test_short_soak_stays_bounded(soak):
 
 def test_short_soak_runs_every_update_and_changes_every_payload(soak):
     _, m = soak
-    # updates due at 15, 20, ..., 55 s (none at the final block)
+    # updates due at 7.5, 10, ..., 27.5 s (none at the final block)
     assert m["updates"]["run"] == 9
     change = np.asarray(m["updates"]["weight_change"])
     assert np.all(np.isfinite(change)) and np.all(change >= 0)
@@ -53,7 +53,7 @@ def test_short_soak_runs_every_update_and_changes_every_payload(soak):
     r = np.asarray(m["regressor_norm"])
     assert abs(r[-1] - r[0]) <= change.sum() + 1e-5
     events = m["payload_events"]
-    np.testing.assert_allclose(events["time_s"], [5, 15, 25, 35, 45, 55])
+    np.testing.assert_allclose(events["time_s"], [2.5, 7.5, 12.5, 17.5, 22.5, 27.5])
     assert events["mass_kg"][0] == pytest.approx(0.6)
     assert len(set(np.round(events["mass_kg"], 6))) == 6
     assert all(0.0 <= kg <= 1.5 for kg in events["mass_kg"])

@@ -15,7 +15,7 @@ import jax
 
 from nacjax.experiments.common import config_dict, with_overrides, write_json
 from nacjax.experiments.registry import REGISTRY
-from nacjax.storage import write_text_atomic
+from nacjax.storage import machine, write_text_atomic
 
 
 def get_config(name: str, overrides: dict | None = None):
@@ -37,6 +37,7 @@ def run_experiment(name: str, out: str | Path | None = None, overrides=None, pro
             "deviations_from_paper": REGISTRY[name].deviations,
             "jax": jax.__version__,
             "device": str(jax.devices()[0].device_kind),
+            "machine": machine(),
             "date": time.strftime("%Y-%m-%d"),
         },
     )
