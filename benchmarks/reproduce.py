@@ -76,9 +76,21 @@ def _numbers(tree, path=""):
     return out
 
 
+def _is_error_norm(key: str) -> bool:
+    """The tracking errors themselves (ℓ2, ℓ∞, window Frobenius norms), not numbers
+    derived from them (an improvement in percent is unbounded near zero)."""
+    return any(f".{k}[" in key for k in ("l2", "linf", "frobenius")) and "improvement" not in key
+
+
 def compare(old: dict, new: dict) -> dict:
-    """Largest relative difference over the numbers both hold, and what is missing."""
+    """Largest relative difference over the numbers both hold (all of them, and the
+    error norms alone), and what is missing."""
     a, b = _numbers(old), _numbers(new)
+    norms = [
+        abs(a[k] - b[k]) / max(abs(a[k]), abs(b[k]), 1e-30)
+        for k in set(a) & set(b)
+        if _is_error_norm(k) and math.isfinite(a[k]) and math.isfinite(b[k])
+    ]
     worst, where, n = 0.0, None, 0
     for key in sorted(set(a) & set(b)):
         x, y = a[key], b[key]
@@ -90,6 +102,8 @@ def compare(old: dict, new: dict) -> dict:
         if rel > worst:
             worst, where = rel, f"{key}: {x:.6g} -> {y:.6g}"
     return {
+        "max_rel_diff_error_norms": max(norms, default=0.0),
+        "median_rel_diff_error_norms": float(sorted(norms)[len(norms) // 2]) if norms else 0.0,
         "max_rel_diff": worst,
         "where": where,
         "n_compared": n,
@@ -99,6 +113,17 @@ def compare(old: dict, new: dict) -> dict:
 
 
 KEEP: Path | None = None
+
+
+def _compared(folder: Path, kept: Path) -> dict:
+    """A finished run's kept metrics against the committed ones (no run)."""
+    scenario, overrides = recorded(folder)
+    new = json.loads((kept / f"{folder.name}.json").read_text())
+    old = json.loads((folder / "metrics.json").read_text())
+    row = {"folder": str(folder.relative_to(ROOT)), "scenario": scenario}
+    wall = new.get("wall_s")
+    wall = round(wall, 1) if isinstance(wall, float) else "—"
+    return {**row, "overrides": overrides, "wall_s": wall, **compare(old, new)}
 
 
 def _one(folder: Path) -> dict:
@@ -134,6 +159,9 @@ def main(argv=None):
     ap.add_argument("--only", nargs="*", help="folder names under results/ (default: all)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--keep", type=Path, help="also save each new metrics.json here")
+    ap.add_argument(
+        "--compared", type=Path, help="no runs: compare the metrics a --keep folder holds"
+    )
     args = ap.parse_args(argv)
     global KEEP
     KEEP = args.keep
@@ -146,8 +174,11 @@ def main(argv=None):
     skipped = [f.name for f in folders if f not in todo]
     print(f"{len(todo)} experiment folders; not experiments: {', '.join(skipped) or 'none'}")
     rows = []
+    if args.compared is not None:
+        todo = [f for f in todo if (args.compared / f"{f.name}.json").exists()]
+    work = _one if args.compared is None else (lambda f: _compared(f, args.compared))
     with cf.ThreadPoolExecutor(args.jobs) as pool:
-        for row in pool.map(_one, todo):
+        for row in pool.map(work, todo):
             rows.append(row)
             what = row.get("error", "").splitlines()[-1:] or [
                 f"max rel diff {row['max_rel_diff']:.3g} ({row['where']})"
@@ -173,8 +204,9 @@ def main(argv=None):
         f"{report['device']}. Each folder's scenario rerun with its recorded config; every "
         "number of `metrics.json` (but `wall_s`) compared with the committed one.",
         "",
-        "| folder | max relative difference | where | numbers | wall s |",
-        "|---|---|---|---|---|",
+        "| folder | error norms: max / median relative difference | all numbers: max | where "
+        "| numbers | wall s |",
+        "|---|---|---|---|---|---|",
     ]
     for r in rows:
         if "error" in r:
@@ -183,8 +215,9 @@ def main(argv=None):
             )
         else:
             lines.append(
-                f"| {r['folder']} | {r['max_rel_diff']:.3g} | {r['where'] or '—'} | "
-                f"{r['n_compared']} | {r['wall_s']} |"
+                f"| {r['folder']} | {r['max_rel_diff_error_norms']:.3g} / "
+                f"{r['median_rel_diff_error_norms']:.3g} | {r['max_rel_diff']:.3g} | "
+                f"{r['where'] or '—'} | {r['n_compared']} | {r['wall_s']} |"
             )
     lines += ["", f"Not experiment folders (not rerun here): {', '.join(skipped) or 'none'}."]
     (args.out / "reproduce.md").write_text("\n".join(lines) + "\n")
