@@ -82,6 +82,19 @@ def _is_error_norm(key: str) -> bool:
     return any(f".{k}[" in key for k in ("l2", "linf", "frobenius")) and "improvement" not in key
 
 
+def headline(m: dict) -> str:
+    """The number a reader takes from a folder: the last window's Frobenius error of
+    systems I / II, or the mean ℓ2 improvement over PD."""
+    if "systems" in m:
+        return "I/II {:.2f}/{:.2f} rad".format(
+            *(m["systems"][s]["frobenius"][-1] for s in ("I", "II"))
+        )
+    if "improvement_percent" in m:
+        l2 = m["improvement_percent"]["l2"]
+        return f"{sum(l2) / len(l2):.1f} %"
+    return "—"
+
+
 def compare(old: dict, new: dict) -> dict:
     """Largest relative difference over the numbers both hold (all of them, and the
     error norms alone), and what is missing."""
@@ -102,6 +115,7 @@ def compare(old: dict, new: dict) -> dict:
         if rel > worst:
             worst, where = rel, f"{key}: {x:.6g} -> {y:.6g}"
     return {
+        "headline": {"committed": headline(old), "now": headline(new)},
         "max_rel_diff_error_norms": max(norms, default=0.0),
         "median_rel_diff_error_norms": float(sorted(norms)[len(norms) // 2]) if norms else 0.0,
         "max_rel_diff": worst,
@@ -204,18 +218,21 @@ def main(argv=None):
         f"{report['device']}. Each folder's scenario rerun with its recorded config; every "
         "number of `metrics.json` (but `wall_s`) compared with the committed one.",
         "",
-        "| folder | error norms: max / median relative difference | all numbers: max | where "
-        "| numbers | wall s |",
-        "|---|---|---|---|---|---|",
+        "| folder | headline (last window's Frobenius error of systems I/II, or mean ℓ2 "
+        "improvement over PD), committed → now | error norms: max / median relative difference "
+        "| all numbers: max | where | numbers | wall s |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if "error" in r:
             lines.append(
-                f"| {r['folder']} | failed | {r['error'].splitlines()[-1]} | | {r['wall_s']} |"
+                f"| {r['folder']} | | failed | | {r['error'].splitlines()[-1]} | | {r['wall_s']} |"
             )
         else:
+            h = r["headline"]
             lines.append(
-                f"| {r['folder']} | {r['max_rel_diff_error_norms']:.3g} / "
+                f"| {r['folder']} | {h['committed']} → {h['now']} | "
+                f"{r['max_rel_diff_error_norms']:.3g} / "
                 f"{r['median_rel_diff_error_norms']:.3g} | {r['max_rel_diff']:.3g} | "
                 f"{r['where'] or '—'} | {r['n_compared']} | {r['wall_s']} |"
             )
