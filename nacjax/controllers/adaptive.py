@@ -129,9 +129,6 @@ def neural_adaptive(
             dt,
             adapt_active,
         )
-        info = StepInfo(
-            signals=signals, saturated=jnp.zeros(q.shape, bool), a_dot=a_dot, fault=jnp.int32(0)
-        )
-        return cmd, ControllerState(a_hat, law_state, cmd), info
+        return cmd, ControllerState(a_hat, law_state, cmd), StepInfo.unguarded(signals, a_dot)
 
     return Controller(init=init, step=step, dt=dt, network=network, adaptive=True)

@@ -95,6 +95,16 @@ class StepInfo:
     a_dot: jnp.ndarray
     fault: jnp.ndarray
 
+    @classmethod
+    def unguarded(cls, signals: Signals, a_dot) -> StepInfo:
+        """What a controller reports before any wrapper: nothing saturated, no fault."""
+        return cls(
+            signals=signals,
+            saturated=jnp.zeros(signals.e.shape, bool),
+            a_dot=a_dot,
+            fault=jnp.int32(0),
+        )
+
 
 @dataclasses.dataclass(frozen=True)
 class Controller:

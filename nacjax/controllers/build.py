@@ -64,5 +64,5 @@ def make_controller(
     if kind == "pd":
         base = pd(dt)
     else:
-        base = neural_adaptive(network, adaptation or AdaptationConfig(), switching, dt)
+        base = neural_adaptive(network, adaptation, switching, dt)
     return fault_guard(base if limits is None else saturated(base, limits))

@@ -55,12 +55,7 @@ def pd(dt: float = 0.01) -> Controller:
     def step(gains, regressor_params, state, q, qd, ref, adapt_active=True):
         del regressor_params, adapt_active
         cmd, signals = pd_command(gains.pd, q, qd, ref)
-        info = StepInfo(
-            signals=signals,
-            saturated=jnp.zeros(q.shape, bool),
-            a_dot=jnp.zeros_like(state.a_hat),
-            fault=jnp.int32(0),
-        )
+        info = StepInfo.unguarded(signals, jnp.zeros_like(state.a_hat))
         return cmd, state._replace(last_command=cmd), info
 
     return Controller(init=init, step=step, dt=dt)

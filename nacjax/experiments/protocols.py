@@ -15,10 +15,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from nacjax.experiments.common import (
-    diverged,
-    index_tree,
-)
+from nacjax.experiments.common import diverged, index_tree
 from nacjax.experiments.program import batch_inputs, program, run_configs
 from nacjax.metrics import (
     at_window_ends,

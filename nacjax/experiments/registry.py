@@ -39,6 +39,9 @@ class Registration:
 
 
 REGISTRY: dict[str, Registration] = {}
+# name -> class and name -> deviations, kept in step with the registry by ``register``
+SCENARIOS: dict[str, type[Scenario]] = {}
+DEVIATIONS: dict[str, dict] = {}
 
 
 def register(config: type[Scenario], protocol: Callable, deviations: dict) -> None:
@@ -46,6 +49,8 @@ def register(config: type[Scenario], protocol: Callable, deviations: dict) -> No
     if config.name in REGISTRY:
         raise ValueError(f"scenario {config.name!r} is registered already")
     REGISTRY[config.name] = Registration(config, protocol, deviations)
+    SCENARIOS[config.name] = config
+    DEVIATIONS[config.name] = deviations
 
 
 register(PendulumFriction, protocols.pendulum_friction, PENDULUM_DEVIATIONS)
@@ -56,7 +61,3 @@ register(BaxterExp2Ideal, protocols.baxter_exp2, IDEAL_BAXTER_DEVIATIONS)
 register(BaxterSoak, protocols.baxter_soak, SOAK_DEVIATIONS)
 register(BaxterExp1Tuned, protocols.baxter_exp1, EXP1_TUNED_DEVIATIONS)
 register(BaxterExp2Tuned, protocols.baxter_exp2, EXP2_TUNED_DEVIATIONS)
-
-# name -> class and name -> deviations, views of the registry
-SCENARIOS = {name: r.config for name, r in REGISTRY.items()}
-DEVIATIONS = {name: r.deviations for name, r in REGISTRY.items()}
