@@ -124,7 +124,7 @@ def _update_inputs(cfg, batch: int):
     buf = random_full_buffer(online.buffer_capacity, net.config.n_joints)
     rep = lambda t: jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch, *x.shape)), t)  # noqa: E731
     keys = jax.random.split(jax.random.PRNGKey(0), batch)
-    dt_buf = online.buffer_stride / cfg.control_hz
+    dt_buf = online.buffer_stride / cfg.run.control_hz
     fn = jax.jit(
         jax.vmap(lambda reg, a, b, k: slow_update(net, online.update, reg, a, b, dt_buf, k)[0])
     )
@@ -154,7 +154,7 @@ def profile_batch(batch: int, workload: dict, repeats: int, trace: bool, row: di
     steps = batch * cfg.n_ticks * plant.n_substeps
     inputs, schedule = batch_inputs([cfg] * batch)
     never = schedule.replace(first_update_time=jnp.full_like(schedule.first_update_time, jnp.inf))
-    row.update(batch=batch, sim_s=cfg.duration_s, env_steps=steps, n_updates=n_updates(cfg))
+    row.update(batch=batch, sim_s=cfg.run.duration_s, env_steps=steps, n_updates=n_updates(cfg))
     c, r, s, compiled = timed(fn, inputs, schedule, repeats=repeats)
     row["learning"] = {"compile_s": c, "run_s": r, "spread_s": s, "env_steps_per_s": steps / r}
     save()

@@ -33,7 +33,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from nacjax._mjx import mjx  # noqa: E402
-from nacjax.experiments import BaxterExp1, get_config  # noqa: E402
+from nacjax.experiments import BaxterExp1, get_config, with_overrides  # noqa: E402
 from nacjax.experiments.program import run_configs  # noqa: E402
 from nacjax.metrics import per_joint_norms  # noqa: E402
 from nacjax.networks import NetworkParams  # noqa: E402
@@ -76,7 +76,7 @@ class OracleExp1(BaxterExp1):
     network: str = "baxter"
 
     def network_and_params(self):
-        if self.controller != "adaptive":
+        if self.controller.kind != "adaptive":
             return None, None
         net = InverseModelRegressor(self.make_plant())
         return net, NetworkParams(regressor={}, a=jnp.ones((1,), jnp.float32))
@@ -103,29 +103,29 @@ def main(argv=None) -> int:
     args.out = args.out or ROOT / "results" / f"{args.scenario}-oracle"
     overrides = dict(kv.split("=", 1) for kv in args.set)
     base = get_config(args.scenario, overrides)
-    pd_cfg = dataclasses.replace(base, controller="pd")
+    pd_cfg = with_overrides(base, {"controller.kind": "pd"})
     _, _, logs, _ = run_configs([pd_cfg])
     rows = {"pd": _l2(pd_cfg, logs, 0)}
-    gains = args.P or [base.P]
-    net_cfgs = [dataclasses.replace(base, P=float(p)) for p in gains]
+    gains = args.P or [base.law.P]
+    net_cfgs = [with_overrides(base, {"law.P": float(p)}) for p in gains]
     _, _, logs, _ = run_configs(net_cfgs)
     for i, p in enumerate(gains):
         rows[f"network P={p:g}"] = _l2(net_cfgs[i], logs, i)
     fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
     oracle = OracleExp1(**fields)
     _, _, logs, _ = run_configs([oracle])
-    rows[f"oracle P={base.P:g}"] = _l2(oracle, logs, 0)
+    rows[f"oracle P={base.law.P:g}"] = _l2(oracle, logs, 0)
     pd = rows["pd"]
     imp = {k: 100 * (1 - v / pd) for k, v in rows.items() if k != "pd"}
     names = list(base.make_plant().joint_names)
     cmd = " ".join(sys.argv[1:] if argv is None else argv)
     cols = list(imp)
     lines = [
-        f"# {args.scenario}: PD, the network ({base.network}) and the exact inverse model",
+        f"# {args.scenario}: PD, the network ({base.controller.network}) and the exact inverse model",
         "",
         f"Command: `python benchmarks/oracle_exp1.py {cmd}` (jax {jax.__version__}, "
         f"{jax.devices()[0].platform}). ℓ2 of the tracking error per joint (rad, "
-        f"{base.metric_hz:g} Hz samples) and the improvement over PD in percent.",
+        f"{base.run.metric_hz:g} Hz samples) and the improvement over PD in percent.",
         "",
         "| joint | PD ℓ2 | " + " | ".join(f"{c} ℓ2 | %" for c in cols) + " |",
         "|---|---|" + "---|---|" * len(cols),

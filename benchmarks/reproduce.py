@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
-import dataclasses
 import datetime
 import json
 import math
@@ -39,7 +38,11 @@ ABSENT = {"dead_zone": 0.0, "drive": "ideal"}
 
 
 def recorded(folder: Path) -> tuple[str, dict] | None:
-    """``(scenario, overrides)`` of an experiment folder, ``None`` for other results."""
+    """``(scenario, overrides)`` of an experiment folder, ``None`` for other results.
+
+    ``config.json`` holds the config by section (or, written by earlier versions, as
+    flat names); the overrides are the fields that differ from today's defaults, by path.
+    """
     path = folder / "config.json"
     if not path.exists():
         return None
@@ -47,16 +50,30 @@ def recorded(folder: Path) -> tuple[str, dict] | None:
     if "scenario" not in saved or not (folder / "metrics.json").exists():
         return None
     from nacjax.experiments import SCENARIOS
+    from nacjax.experiments.fields import flatten, get, paths, resolve
 
     default = SCENARIOS[saved["scenario"]]()
+    known = set(paths(default))
+    absent = {resolve(default, k): v for k, v in ABSENT.items() if _resolves(default, k)}
+    config = {**absent, **{resolve(default, k): v for k, v in flatten(saved["config"]).items()}}
     overrides = {}
-    fields = {f.name for f in dataclasses.fields(default)}
-    config = {**{k: v for k, v in ABSENT.items() if k in fields}, **saved["config"]}
     for field, value in config.items():
-        now = getattr(default, field)  # a field removed since fails here, by name
+        assert field in known, field  # a field removed since fails here, by name
+        now = get(default, field)
         if value != (list(now) if isinstance(now, tuple) else now):
             overrides[field] = value
     return saved["scenario"], overrides
+
+
+def _resolves(config, name: str) -> bool:
+    from nacjax.experiments import ConfigError
+    from nacjax.experiments.fields import resolve
+
+    try:
+        resolve(config, name)
+    except ConfigError:
+        return False
+    return True
 
 
 def _numbers(tree, path=""):

@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     net, params = cfg.network_and_params()
     online = cfg.online()
     buf = random_full_buffer(online.buffer_capacity, net.config.n_joints)
-    dt_buf = online.buffer_stride / cfg.control_hz
+    dt_buf = online.buffer_stride / cfg.run.control_hz
     args_ = (params.regressor, params.a, buf, jax.random.PRNGKey(0))
     if args.batch > 1:
         rep = lambda t: jax.tree_util.tree_map(  # noqa: E731

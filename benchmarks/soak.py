@@ -28,7 +28,8 @@ import numpy as np  # noqa: E402
 
 from nacjax.bench.timing import device_name  # noqa: E402
 from nacjax.experiments import get_config, run_experiment  # noqa: E402
-from nacjax.experiments.common import config_dict, write_json  # noqa: E402
+from nacjax.experiments.common import write_json  # noqa: E402
+from nacjax.experiments.fields import config_dict  # noqa: E402
 from nacjax.plotting import soak_figure  # noqa: E402
 
 LAWS = {
@@ -95,7 +96,7 @@ def main(argv=None) -> int:
         args.out / "soak.png",
         runs,
         f"baxter-soak: {duration / 60:g} min, payload changes every "
-        f"{config.payload_change_s / 60:g} min, noise {config.noise_q:g} rad",
+        f"{config.plant.payload_change_s / 60:g} min, noise {config.plant.noise_q:g} rad",
     )
     print(f"results in {args.out}/")
     return 0

@@ -81,8 +81,16 @@ def _collect(args) -> int:
 
 
 def _experiment(args) -> int:
-    from nacjax.experiments import parse_set, run_experiment
+    from nacjax.experiments import get_config, parse_set, run_experiment
 
+    if args.fields:
+        from nacjax.experiments.fields import get, paths, traced_fields
+
+        config = get_config(args.name, parse_set(args.set))
+        traced = traced_fields(config)
+        for p in paths(config):
+            print(f"{p} = {get(config, p)!r}" + ("  (traced)" if p in traced else ""))
+        return 0
     out = args.out or Path("results") / args.name
     metrics = run_experiment(args.name, out, parse_set(args.set), progress=not args.quiet)
     print((out / "table.md").read_text())
@@ -236,7 +244,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--set",
         action="append",
         metavar="FIELD=VALUE",
-        help="override a config field (repeatable), e.g. --set duration_s=30",
+        help="override a config field (repeatable) by its path, e.g. --set "
+        "run.duration_s=30, or by its name where one section has it (--set duration_s=30)",
+    )
+    ex.add_argument(
+        "--fields",
+        action="store_true",
+        help="print every config field (path = value; traced ones batch in a sweep) and exit",
     )
     ex.add_argument("--quiet", action="store_true", help="no progress messages")
     ex.set_defaults(func=_experiment)
@@ -258,7 +272,10 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", type=Path, help="output folder (default results/sweep-SCENARIO)")
     sw.add_argument("--chunk", type=int, default=64, help="grid points per batch (default 64)")
     sw.add_argument(
-        "--set", action="append", metavar="FIELD=VALUE", help="override a base config field"
+        "--set",
+        action="append",
+        metavar="FIELD=VALUE",
+        help="override a base config field (path or name, as for nacjax experiment)",
     )
     sw.add_argument("--resume", action="store_true", help="finish an interrupted sweep in --out")
     sw.add_argument("--heatmap", nargs=2, metavar=("X", "Y"), help="grid axes of the heat map")

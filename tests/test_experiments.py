@@ -7,6 +7,7 @@ horizons (those run in ``nacjax experiment``; results under ``results/``).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -60,6 +61,58 @@ def test_bad_config_is_refused_with_the_field_named(name, overrides, match):
             cfg.gains(7)
 
 
+def test_fields_are_set_by_path_by_name_and_by_their_earlier_flat_names():
+    """``--set controller.lam=…``, ``--set lam=…`` (one section has it) and the flat
+    names of earlier ``config.json`` files all reach the same field; an ambiguous name
+    is refused with the paths to choose from."""
+    from nacjax.experiments.fields import config_dict, flatten, with_overrides
+    from nacjax.experiments.paper import SinusoidSection
+
+    base = ex.get_config("baxter-exp2")
+    by_path = ex.get_config(
+        "baxter-exp2",
+        {"controller.lam": "[1, 2, 3, 4, 5, 6, 7]", "update.steps": 3, "reference.seed": 5},
+    )
+    by_name = ex.get_config(
+        "baxter-exp2", {"lam": "1,2,3,4,5,6,7", "steps": "3", "reference.seed": 5}
+    )
+    flat = ex.get_config(
+        "baxter-exp2", {"lam": [1, 2, 3, 4, 5, 6, 7], "update_steps": 3, "ref_seed": 5}
+    )
+    nested = ex.get_config(
+        "baxter-exp2",
+        {
+            "controller": {"lam": [1, 2, 3, 4, 5, 6, 7]},
+            "update": {"steps": 3},
+            "reference": {"seed": 5},
+        },
+    )
+    assert by_path == by_name == flat == nested != base
+    assert by_path.controller.lam == (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0)
+    assert (by_path.update.steps, by_path.reference.seed, by_path.run.seed) == (3, 5, 0)
+    assert ex.get_config("baxter-exp2", {"controller": "pd"}).controller.kind == "pd"
+    assert ex.get_config("baxter-exp2", {"seed": 4}).run.seed == 4  # the noise seed, as before
+    # a config.json read back (nested, or flattened to paths) is the same config
+    assert ex.get_config("baxter-exp2", config_dict(by_path)) == by_path
+    assert ex.get_config("baxter-exp2", flatten(config_dict(by_path))) == by_path
+    with pytest.raises(ex.ConfigError, match="unknown field"):
+        ex.get_config("baxter-exp2", {"controller.bogus": 1})
+    with pytest.raises(ex.ConfigError, match=r"lam needs 1 or 7 values"):
+        ex.get_config("baxter-exp2", {"controller.lam": "[1, 2]"}).gains(7)
+
+    @dataclasses.dataclass(frozen=True)
+    class SeededSinusoid(SinusoidSection):
+        seed: int = 0
+
+    @dataclasses.dataclass(frozen=True)
+    class TwoSeeds(ex.PendulumFriction):
+        reference: SeededSinusoid = SeededSinusoid()
+
+    with pytest.raises(ex.ConfigError, match="ambiguous, say which: run.seed, reference.seed"):
+        with_overrides(TwoSeeds(), {"seed": 1})
+    assert with_overrides(TwoSeeds(), {"reference.seed": 1}).reference.seed == 1
+
+
 def test_unknown_scenario_and_bad_set_give_one_line_errors(capsys, tmp_path):
     with pytest.raises(SystemExit):
         cli_main(["experiment", "nope"])
@@ -70,30 +123,54 @@ def test_unknown_scenario_and_bad_set_give_one_line_errors(capsys, tmp_path):
 
 def test_paper_defaults_are_the_papers_where_not_listed_as_deviations():
     c = ex.BaxterExp2()
-    assert c.lam == (3.0, 6.0, 3.0, 20.0, 10.0, 10.0, 10.0)
-    assert c.ks == (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01)
-    assert (c.k1, c.k2, c.payload_kg, c.payload_s, c.adapt_on_s) == (0.2, 0.1, 0.6, 25.0, 50.0)
-    assert (c.first_update_s, c.slow_period_s, c.duration_s) == (75.0, 25.0, 125.0)
+    assert c.controller.lam == (3.0, 6.0, 3.0, 20.0, 10.0, 10.0, 10.0)
+    assert c.controller.ks == (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01)
+    assert (
+        c.controller.k1,
+        c.controller.k2,
+        c.plant.payload_kg,
+        c.plant.payload_s,
+        c.law.adapt_on_s,
+    ) == (0.2, 0.1, 0.6, 25.0, 50.0)
+    assert (c.schedule.first_update_s, c.schedule.slow_period_s, c.run.duration_s) == (
+        75.0,
+        25.0,
+        125.0,
+    )
     # the calibrated arm at the paper's 100 Hz and P; the ideal plant needs 500 Hz
-    assert (c.drive, c.control_hz, c.P, c.network) == ("rethink", 100.0, 1e-4, "baxter-rethink")
-    assert {"drive", "k", "P", "network"} <= set(ex.DEVIATIONS["baxter-exp2"])
-    assert "control_hz" not in ex.DEVIATIONS["baxter-exp2"]
+    assert (c.plant.drive, c.run.control_hz, c.law.P, c.controller.network) == (
+        "rethink",
+        100.0,
+        1e-4,
+        "baxter-rethink",
+    )
+    assert {"plant.drive", "controller.k", "law.P", "controller.network"} <= set(
+        ex.DEVIATIONS["baxter-exp2"]
+    )
+    assert "run.control_hz" not in ex.DEVIATIONS["baxter-exp2"]
     ideal = ex.BaxterExp2Ideal()
-    assert (ideal.drive, ideal.control_hz, ideal.P, ideal.network) == (
+    assert (ideal.plant.drive, ideal.run.control_hz, ideal.law.P, ideal.controller.network) == (
         "ideal",
         500.0,
         0.005,
         "baxter",
     )
-    assert {"drive", "control_hz", "k", "P"} <= set(ex.DEVIATIONS["baxter-exp2-ideal"])
+    assert {"plant.drive", "run.control_hz", "controller.k", "law.P"} <= set(
+        ex.DEVIATIONS["baxter-exp2-ideal"]
+    )
     p = ex.PendulumFriction()
-    assert (p.friction_switch_s, p.adapt_on_s, p.first_update_s, p.slow_period_s) == (
+    assert (
+        p.plant.friction_switch_s,
+        p.law.adapt_on_s,
+        p.schedule.first_update_s,
+        p.schedule.slow_period_s,
+    ) == (
         5.0,
         15.0,
         21.0,
         6.0,
     )
-    assert p.first_update_s + p.latency_s == 21.5
+    assert p.schedule.first_update_s + p.schedule.latency_s == 21.5
 
 
 def test_pendulum_friction_short_run(tmp_path):
@@ -111,7 +188,7 @@ def test_pendulum_friction_short_run(tmp_path):
     assert sys1["frobenius"][:n_same] == sys2["frobenius"][:n_same]
     assert not sys1["diverged"] and not sys2["diverged"]
     cfg = json.loads((tmp_path / "config.json").read_text())
-    assert cfg["config"]["duration_s"] == 6.0 and "gains" in cfg["deviations_from_paper"]
+    assert cfg["config"]["run"]["duration_s"] == 6.0 and "gains" in cfg["deviations_from_paper"]
 
 
 def test_baxter_exp2_short_run_has_the_issue_shape(tmp_path):
@@ -151,25 +228,27 @@ def test_tuned_scenarios_change_only_what_they_document():
     """Each ``*-tuned`` scenario differs from the paper's in the fields its deviations
     name (and no others), and its network has the position feature."""
     from nacjax import checkpoint
-    from nacjax.experiments.common import field_names
+    from nacjax.experiments.fields import get, paths
 
     for name, cls in ex.SCENARIOS.items():
         if not name.endswith("-tuned"):
             continue
         paper = ex.SCENARIOS[name.removesuffix("-tuned") + "-ideal"]()
         tuned = cls()
-        changed = {f for f in field_names(type(paper)) if getattr(paper, f) != getattr(tuned, f)}
+        changed = {p for p in paths(paper) if get(paper, p) != get(tuned, p)}
         documented = {k.strip() for key in ex.DEVIATIONS[name] for k in key.split(",")}
         assert changed and changed <= documented, (name, changed)
-        net, _, _ = checkpoint.shipped(tuned.network)
+        net, _, _ = checkpoint.shipped(tuned.controller.network)
         assert net.config.position_feature
 
 
 def test_the_dead_zone_width_reaches_the_law():
     """``--set modifications=dead_zone --set dead_zone=W``: the law gets width W (a width
     left out would run a dead zone of 0, which never acts)."""
-    cfg = ex.get_config("pendulum-friction", {"modifications": "dead_zone", "dead_zone": 0.3})
-    assert cfg.modification_tuple() == ("dead_zone",)
+    cfg = ex.get_config(
+        "pendulum-friction", {"law.modifications": "dead_zone", "law.dead_zone": 0.3}
+    )
+    assert cfg.law.modification_tuple() == ("dead_zone",)
     assert float(cfg.gains(1).adaptation.dead_zone) == pytest.approx(0.3)
     inputs, _ = cfg.traced_inputs(cfg.make_plant())
     assert float(inputs.gains.adaptation.dead_zone) == pytest.approx(0.3)
@@ -198,15 +277,21 @@ def test_every_traced_field_reaches_the_inputs_and_shares_the_program(name):
     traced field that never reached them would be silently ignored by a sweep)."""
     import jax
 
-    from nacjax.experiments.common import static_key, traced_fields
+    from nacjax.experiments.fields import get, static_key, traced_fields
 
     base = ex.get_config(name)
     plant = base.make_plant()
     leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves(base.traced_inputs(plant))]
-    fields = sorted(traced_fields(type(base)))
-    assert {"lam", "P", "slow_period_s", "learning_rate", "seed"} <= set(fields)
+    fields = sorted(traced_fields(base))
+    assert {
+        "controller.lam",
+        "law.P",
+        "schedule.slow_period_s",
+        "update.learning_rate",
+        "run.seed",
+    } <= set(fields)
     for field in fields:
-        other = ex.get_config(name, {field: _nudged(field, getattr(base, field))})
+        other = ex.get_config(name, {field: _nudged(field, get(base, field))})
         assert static_key(other) == static_key(base), field
         new = [np.asarray(x) for x in jax.tree_util.tree_leaves(other.traced_inputs(plant))]
         assert len(new) == len(leaves)

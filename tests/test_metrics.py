@@ -56,7 +56,7 @@ def test_block_sums_use_every_stride_th_tick_and_windows_add_them_up():
 
 def test_scenario_samples_at_the_metric_rate():
     cfg = get_config("baxter-exp1-ideal")
-    assert cfg.control_hz == 500 and cfg.metric_hz == 100
+    assert cfg.run.control_hz == 500 and cfg.run.metric_hz == 100
     t = np.arange(50) / 500.0
     e = np.arange(50, dtype=np.float64)[:, None]
     ts, es = cfg.samples(t, e)

@@ -58,8 +58,8 @@ class NumpyController:
         n = plant.n_joints
         self.lam = np.asarray(cfg.gains(n).adaptive.lam, np.float32)
         self.ks = np.asarray(cfg.gains(n).adaptive.ks, np.float32)
-        self.P = np.float32(cfg.P)
-        self.dt = np.float32(1.0 / cfg.control_hz)
+        self.P = np.float32(cfg.law.P)
+        self.dt = np.float32(1.0 / cfg.run.control_hz)
         self.lo, self.hi = (np.asarray(plant.joint_range, np.float32)[:, i] for i in (0, 1))
         self.step_max = np.asarray(plant.velocity_limit, np.float32) * self.dt
         self.set_regressor(params.regressor)
@@ -110,8 +110,8 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
     m = mujoco.MjModel.from_xml_path(plant.path)
     n_sub = plant.n_substeps
     n_ticks = cfg.n_ticks
-    dt = 1.0 / cfg.control_hz
-    ref = cfg.reference(plant)
+    dt = 1.0 / cfg.run.control_hz
+    ref = cfg.make_reference(plant)
     ref_at = _numpy_reference(ref)
     ctrl = NumpyController(cfg, plant, params, batch, network.config.position_feature)
     q0 = np.asarray(cfg.initial_position(plant, ref), np.float64)
@@ -121,7 +121,7 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
     bufs = [([], [], []) for _ in range(batch)]
     update = _update_fn(network, online.update, dt * stride)
     # the update keys of nacjax's slow loop: one split per block of the carried key
-    key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), 1)
+    key = jax.random.fold_in(jax.random.PRNGKey(cfg.run.seed), 1)
     regs = None
     pay_body = plant.payload_body
     if kind != "sequential":  # one MjData per rollout thread
@@ -136,19 +136,19 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
     state[:] = state[0]
     last = np.tile(q0.astype(np.float32), (batch, 1))
     errs = np.zeros((batch, n_ticks, plant.n_joints), np.float32)
-    collect_tick = math.ceil(cfg.collect_on_s / dt - 1e-6)
+    collect_tick = math.ceil(cfg.schedule.collect_on_s / dt - 1e-6)
     update_ticks = set(cfg.update_ticks().tolist())
     t0 = time.perf_counter()
     for k in range(n_ticks):
         t = k * dt
-        if t >= cfg.payload_s and m.body_mass[pay_body] != cfg.payload_kg:
-            m.body_mass[pay_body] = cfg.payload_kg  # the same for every rollout here
+        if t >= cfg.plant.payload_s and m.body_mass[pay_body] != cfg.plant.payload_kg:
+            m.body_mass[pay_body] = cfg.plant.payload_kg  # the same for every rollout here
             r = plant.payload_radius
-            m.body_inertia[pay_body] = 0.4 * cfg.payload_kg * float(r) ** 2
+            m.body_inertia[pay_body] = 0.4 * cfg.plant.payload_kg * float(r) ** 2
         q = state[:, 1 : 1 + m.nq].astype(np.float32)
         qd = state[:, 1 + m.nq : 1 + m.nq + m.nv].astype(np.float32)
         r_t = ref_at(t)
-        cmd, e = ctrl(q, qd, r_t, last, adapt=t >= cfg.adapt_on_s)
+        cmd, e = ctrl(q, qd, r_t, last, adapt=t >= cfg.law.adapt_on_s)
         errs[:, k] = e
         if k >= collect_tick and (k - collect_tick) % stride == 0:
             for b in range(batch):

@@ -94,7 +94,7 @@ def _scaling_row(cfg, batch: int, repeats: int) -> dict:
         "joints": plant.n_joints,
         "n_features": cfg.n_features if isinstance(cfg, ScalingArm) else 200,
         "batch": batch,
-        "sim_s": cfg.duration_s,
+        "sim_s": cfg.run.duration_s,
         "compile_s": round(c, 2),
         "run_s": r,
         "ticks_per_s": batch * cfg.n_ticks / r,

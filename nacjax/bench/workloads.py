@@ -8,7 +8,6 @@ collection and two slow updates keep the paper's order), so a row costs seconds.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import time
 
@@ -17,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from nacjax.bench.timing import timed
-from nacjax.experiments import get_config, program
+from nacjax.experiments import get_config, program, with_overrides
 from nacjax.experiments.program import batch_inputs
 
 SHORT_EXP2 = {
@@ -57,7 +56,7 @@ def workload_config(kind: str, overrides: dict | None = None):
         ov = {k: v for k, v in ov.items() if k in ("duration_s",)}
         return get_config("baxter-exp1-ideal", {**ov, "controller": "pd"})
     cfg = get_config("baxter-exp2-ideal", ov)
-    return dataclasses.replace(cfg, online_learning=(kind == "learning"))
+    return with_overrides(cfg, {"schedule.online_learning": kind == "learning"})
 
 
 def timed_batch(cfg, batch: int, repeats: int):
@@ -75,13 +74,13 @@ def rollout_row(kind: str, batch: int, repeats: int, overrides=None) -> dict:
     return {
         "workload": kind,
         "batch": batch,
-        "sim_s": cfg.duration_s,
-        "control_hz": cfg.control_hz,
+        "sim_s": cfg.run.duration_s,
+        "control_hz": cfg.run.control_hz,
         "compile_s": round(c, 2),
         "run_s": r,
         "spread_s": spread,
         "env_steps_per_s": steps / r,
-        "sim_s_per_wall_s": batch * cfg.duration_s / r,
+        "sim_s_per_wall_s": batch * cfg.run.duration_s / r,
     }
 
 
@@ -92,8 +91,15 @@ def baseline_rows(batch_threaded: int, workload: dict) -> list[dict]:
     plant, controller, _ = program(cfg, log="blocks")
     net, params = cfg.network_and_params()
     rows = []
-    warm = dataclasses.replace(  # a 1 s run with one update: compiles the update
-        cfg, duration_s=1.0, collect_on_s=0.0, adapt_on_s=0.0, first_update_s=0.5, slow_period_s=0.5
+    warm = with_overrides(  # a 1 s run with one update: compiles the update
+        cfg,
+        {
+            "duration_s": 1.0,
+            "collect_on_s": 0.0,
+            "adapt_on_s": 0.0,
+            "first_update_s": 0.5,
+            "slow_period_s": 0.5,
+        },
     )
     for kind, batch in (("sequential", 1), ("threaded", batch_threaded)):
         run_baseline(warm, plant, net, params, batch, kind)  # warm-up: jit of the slow update
@@ -104,10 +110,10 @@ def baseline_rows(batch_threaded: int, workload: dict) -> list[dict]:
                 "workload": f"mujoco-c+numpy-{kind}",
                 "batch": batch,
                 "threads": 1 if kind == "sequential" else os.cpu_count(),
-                "sim_s": cfg.duration_s,
+                "sim_s": cfg.run.duration_s,
                 "run_s": wall,
                 "env_steps_per_s": steps / wall,
-                "sim_s_per_wall_s": batch * cfg.duration_s / wall,
+                "sim_s_per_wall_s": batch * cfg.run.duration_s / wall,
             }
         )
     return rows

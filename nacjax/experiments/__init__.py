@@ -5,10 +5,12 @@
 
 from nacjax import experiments
 metrics = experiments.run_experiment("baxter-exp2", "results/baxter-exp2")
-cfg = experiments.get_config("baxter-exp2", {"payload_kg": 1.0})
+cfg = experiments.get_config("baxter-exp2", {"plant.payload_kg": 1.0})
+cfg.plant.payload_kg, cfg.controller.lam
 """
 
-from nacjax.experiments.common import ConfigError, parse_set, with_overrides
+from nacjax.experiments.common import ConfigError
+from nacjax.experiments.fields import parse_set, with_overrides
 from nacjax.experiments.paper import (
     BaxterExp1,
     BaxterExp1Ideal,

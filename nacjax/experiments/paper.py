@@ -15,8 +15,17 @@ from typing import ClassVar
 import numpy as np
 
 from nacjax import plants, references
-from nacjax.experiments.common import check_positive, traced
+from nacjax.experiments.common import ConfigError, check_positive, traced
 from nacjax.experiments.scenario import Scenario
+from nacjax.experiments.sections import (
+    ControllerSection,
+    LawSection,
+    PlantSection,
+    ReferenceSection,
+    RunSection,
+    ScheduleSection,
+    UpdateSection,
+)
 
 PAPER_LAMBDA = (3.0, 6.0, 3.0, 20.0, 10.0, 10.0, 10.0)
 PAPER_KS = (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01)
@@ -24,12 +33,12 @@ PAPER_KS = (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01)
 # The scenarios on the ideal plant (eq. 1, the command on the spring at once):
 # baxter-exp1-ideal, baxter-exp2-ideal and the tuned ones
 IDEAL_BAXTER_DEVIATIONS = {
-    "drive": (
+    "plant.drive": (
         "ideal: the paper's eq. 1, the motor position command on the spring at once "
         "(no servo, no joint friction beyond the MJCF's damping). On this plant the PD "
         "baseline is 5-26x better than on the real arm (README)."
     ),
-    "control_hz": (
+    "run.control_hz": (
         "500, not the paper's 100: with the URDF's link inertias the velocity feedback "
         "of the paper's gains (K2 = 0.1, K_s s) is unstable under a 100 Hz zero-order "
         "hold on e0, e1, w0, w1, w2 (per-sample gain K2 k_p dt / I_ii > 2; measured, "
@@ -37,43 +46,45 @@ IDEAL_BAXTER_DEVIATIONS = {
         "use the samples at 100 Hz (metric_hz), as the paper's table; the buffer "
         "records at 100 Hz (buffer_hz)."
     ),
-    "k": (
+    "controller.k": (
         "0, not the paper's 5: a switching term of 5 rad (the joint ranges are 3-6 rad) "
         "saturates every command; set k and phi to study it."
     ),
-    "switching": "saturation (boundary layer phi), so that k > 0 does not chatter",
-    "P": (
+    "controller.switching": "saturation (boundary layer phi), so that k > 0 does not chatter",
+    "law.P": (
         "0.005, not the paper's 0.05: P scales with the network's output size, which "
         "differs from the paper's. Measured on baxter-exp2-ideal (--set P=0.05): with "
         "P = 0.05 turning adaptation on raises the [50,75] s Frobenius error from 14.5 "
         "to 17.7 rad and online learning makes it worse still; with 0.005 it falls to 9.3."
     ),
-    "learning_rate, update_steps": "3e-4 and 100 Adam steps per update (the paper's are not given)",
+    "update.learning_rate, update.steps": "3e-4 and 100 Adam steps per update (the paper's are not given)",
 }
 
 # baxter-exp1 and baxter-exp2: the arm with the drive calibrated on the paper's PD
 # baseline, at the paper's 100 Hz with the paper's gains
 BAXTER_DEVIATIONS = {
-    "drive": (
+    "plant.drive": (
         "rethink: a motor servo (time constant) with gravity compensation and joint "
         "viscous friction between the command and the spring (nacjax/plants/drive.py), "
         "the parameters fitted to the paper's PD column only (assets/baxter_drive.json, "
         "benchmarks/calibrate_baxter.py); the adaptive controller played no part in it."
     ),
-    "network": (
+    "controller.network": (
         "baxter-rethink: the paper's network and recipe (30 sinusoids x 2500 set-points "
         "at 100 Hz, spline acceleration, Adam 1e-3, batch 256), trained on this plant; "
         "100 epochs, not 5 (README, Offline training)"
     ),
-    "k": IDEAL_BAXTER_DEVIATIONS["k"],
-    "P": (
+    "controller.k": IDEAL_BAXTER_DEVIATIONS["controller.k"],
+    "law.P": (
         "1e-4, not the paper's 0.05: on this plant the paper's P makes baxter-exp1 diverge "
         "(mean l2 926-949 % above PD, l-inf up to 2.4 rad), and every P >= 1e-3 is 5-9x "
         "worse than PD; 1e-4 is the largest tried with bounded errors (results/baxter-exp1-oracle/, "
         "python benchmarks/oracle_exp1.py --P 1e-6 1e-4 1e-3 5e-3 5e-2)"
     ),
-    "switching": IDEAL_BAXTER_DEVIATIONS["switching"],
-    "learning_rate, update_steps": IDEAL_BAXTER_DEVIATIONS["learning_rate, update_steps"],
+    "controller.switching": IDEAL_BAXTER_DEVIATIONS["controller.switching"],
+    "update.learning_rate, update.steps": IDEAL_BAXTER_DEVIATIONS[
+        "update.learning_rate, update.steps"
+    ],
 }
 
 PENDULUM_DEVIATIONS = {
@@ -85,33 +96,11 @@ PENDULUM_DEVIATIONS = {
 
 
 @dataclasses.dataclass(frozen=True)
-class PendulumFriction(Scenario):
-    """Paper, Simulation: systems I (online learning) and II (none) on the pendulum.
+class PendulumPlantSection(PlantSection):
+    """The pendulum's friction: viscous + Coulomb until ``friction_switch_s``, then
+    Stribeck (``static_after`` at rest, falling to ``coulomb_after`` over
+    ``stribeck_velocity``)."""
 
-    0-5 s trained network, â fixed; at ``friction_switch_s`` the friction changes
-    from viscous + Coulomb to Stribeck; at ``adapt_on_s`` adaptation and data
-    collection start; from ``first_update_s`` a regressor update every
-    ``slow_period_s`` (taking effect ``latency_s`` later: 21.5, 27.5, 33.5 s …).
-    """
-
-    name: ClassVar[str] = "pendulum-friction"
-    duration_s: float = 45.0
-    network: str = "pendulum"
-    lam: tuple[float, ...] = (5.0,)
-    ks: tuple[float, ...] = (0.05,)
-    P: float = 0.01
-    adapt_on_s: float = 15.0
-    collect_on_s: float = 15.0
-    first_update_s: float = 21.0
-    slow_period_s: float = 6.0
-    latency_s: float = 0.5
-    buffer_s: float = 6.0
-    update_steps: int = 200
-    learning_rate: float = 3e-4
-    prox: float = 0.0
-    amplitude: float = traced(0.5)
-    frequency_hz: float = traced(0.25)
-    initial_error: float = traced(0.25)
     friction_switch_s: float = traced(5.0)
     viscous_before: float = traced(0.02)
     coulomb_before: float = traced(0.02)
@@ -119,11 +108,10 @@ class PendulumFriction(Scenario):
     coulomb_after: float = traced(0.4)
     static_after: float = traced(1.0)
     stribeck_velocity: float = traced(0.1)
-    window_s: float = 6.0
 
-    def validate(self):
-        super().validate()
-        check_positive(self, "amplitude", "frequency_hz", "stribeck_velocity", "window_s")
+    def __post_init__(self):
+        super().__post_init__()
+        check_positive(self, "stribeck_velocity")
         check_positive(
             self,
             "viscous_before",
@@ -133,97 +121,150 @@ class PendulumFriction(Scenario):
             allow_zero=True,
         )
         if self.static_after < self.coulomb_after:
-            from nacjax.experiments.common import ConfigError
+            raise ConfigError("plant.static_after must be >= coulomb_after")
 
-            raise ConfigError(f"{self.name}: static_after must be >= coulomb_after")
+
+@dataclasses.dataclass(frozen=True)
+class SinusoidSection(ReferenceSection):
+    """``amplitude`` sin(2π ``frequency_hz`` t), starting ``initial_error`` away."""
+
+    amplitude: float = traced(0.5)
+    frequency_hz: float = traced(0.25)
+    initial_error: float = traced(0.25)
+
+    def __post_init__(self):
+        check_positive(self, "amplitude", "frequency_hz")
+
+
+@dataclasses.dataclass(frozen=True)
+class PendulumFriction(Scenario):
+    """Paper, Simulation: systems I (online learning) and II (none) on the pendulum.
+
+    0-5 s trained network, â fixed; at ``plant.friction_switch_s`` the friction
+    changes from viscous + Coulomb to Stribeck; at ``law.adapt_on_s`` adaptation and
+    data collection start; from ``schedule.first_update_s`` a regressor update every
+    ``slow_period_s`` (taking effect ``latency_s`` later: 21.5, 27.5, 33.5 s …).
+    """
+
+    name: ClassVar[str] = "pendulum-friction"
+    run: RunSection = RunSection(duration_s=45.0, window_s=6.0)
+    plant: PendulumPlantSection = PendulumPlantSection()
+    reference: SinusoidSection = SinusoidSection()
+    controller: ControllerSection = ControllerSection(network="pendulum", lam=(5.0,), ks=(0.05,))
+    law: LawSection = LawSection(P=0.01, adapt_on_s=15.0)
+    schedule: ScheduleSection = ScheduleSection(
+        collect_on_s=15.0, first_update_s=21.0, slow_period_s=6.0, latency_s=0.5, buffer_s=6.0
+    )
+    update: UpdateSection = UpdateSection(steps=200, learning_rate=3e-4, prox=0.0)
 
     def make_plant(self):
-        return plants.pendulum(control_dt=1.0 / self.control_hz)
+        return plants.pendulum(control_dt=1.0 / self.run.control_hz)
 
-    def reference(self, plant):
-        return references.sinusoids([self.amplitude], [self.frequency_hz])
+    def make_reference(self, plant):
+        return references.sinusoids([self.reference.amplitude], [self.reference.frequency_hz])
 
     def initial_position(self, plant, reference):
-        return reference(0.0).q + self.initial_error
+        return reference(0.0).q + self.reference.initial_error
 
     def variation(self, plant):
+        p = self.plant
         return plants.nominal(
             plant,
-            friction_before=plants.viscous_coulomb(1, self.viscous_before, self.coulomb_before),
+            friction_before=plants.viscous_coulomb(1, p.viscous_before, p.coulomb_before),
             friction_after=plants.stribeck(
-                1,
-                self.viscous_after,
-                self.coulomb_after,
-                self.static_after,
-                self.stribeck_velocity,
+                1, p.viscous_after, p.coulomb_after, p.static_after, p.stribeck_velocity
             ),
-            friction_switch_time=self.friction_switch_s,
-            noise_std_q=self.noise_q,
-            noise_std_qd=self.noise_qd,
+            friction_switch_time=p.friction_switch_s,
+            noise_std_q=p.noise_q,
+            noise_std_qd=p.noise_qd,
         )
 
     def windows(self):
         """[2 s, friction switch, adaptation on, first update, then every ``window_s``]."""
-        edges = [2.0, self.friction_switch_s, self.adapt_on_s, self.first_update_s]
-        t = self.first_update_s + self.window_s
-        while t < self.duration_s - 1e-9:
+        first, end = self.schedule.first_update_s, self.run.duration_s
+        edges = [2.0, self.plant.friction_switch_s, self.law.adapt_on_s, first]
+        t = first + self.run.window_s
+        while t < end - 1e-9:
             edges.append(t)
-            t += self.window_s
-        edges.append(self.duration_s)
-        edges = sorted({e for e in edges if 0 <= e <= self.duration_s})
+            t += self.run.window_s
+        edges.append(end)
+        edges = sorted({e for e in edges if 0 <= e <= end})
         return [[a, b] for a, b in itertools.pairwise(edges)]
 
 
 @dataclasses.dataclass(frozen=True)
-class _Baxter(Scenario):
-    """Baxter's left arm; ``drive`` is ``'rethink'`` (calibrated) or ``'ideal'`` (eq. 1)."""
+class BaxterPlantSection(PlantSection):
+    """``drive``: ``'rethink'`` (the calibrated servo between command and spring) or
+    ``'ideal'`` (eq. 1); a payload of ``payload_kg`` at the gripper from ``payload_s``."""
 
     drive: str = "rethink"
-    control_hz: float = 100.0
-    network: str = "baxter-rethink"
-    lam: tuple[float, ...] = PAPER_LAMBDA
-    ks: tuple[float, ...] = PAPER_KS
-    k: float = 0.0
-    P: float = 1e-4
-    learning_rate: float = 3e-4
-    update_steps: int = 100
-    ref_seed: int = traced(101)
-    ref_fill: float = 0.4
-    ref_freq_min_hz: float = 0.1
-    ref_freq_max_hz: float = 0.25
     payload_kg: float = traced(0.0)
     payload_s: float = traced(math.inf)
 
-    def validate(self):
-        super().validate()
+    def __post_init__(self):
+        super().__post_init__()
         if self.drive not in ("rethink", "ideal"):
-            from nacjax.experiments.common import ConfigError
-
-            raise ConfigError(
-                f"{self.name}: drive must be 'rethink' or 'ideal', got {self.drive!r}"
-            )
-        check_positive(self, "ref_fill", "ref_freq_min_hz", "ref_freq_max_hz")
+            raise ConfigError(f"plant.drive must be 'rethink' or 'ideal', got {self.drive!r}")
         check_positive(self, "payload_kg", allow_zero=True)
         check_positive(self, "payload_s", allow_zero=True, allow_inf=True)
 
-    def make_plant(self):
-        return plants.baxter(control_dt=1.0 / self.control_hz, drive=self.drive)
 
-    def reference(self, plant):
+@dataclasses.dataclass(frozen=True)
+class RandomSinusoidSection(ReferenceSection):
+    """Sums of sinusoids per joint drawn with ``seed``, frequencies in
+    [``freq_min_hz``, ``freq_max_hz``], filling ``fill`` of each joint's range."""
+
+    seed: int = traced(101)
+    fill: float = 0.4
+    freq_min_hz: float = 0.1
+    freq_max_hz: float = 0.25
+
+    def __post_init__(self):
+        check_positive(self, "fill", "freq_min_hz", "freq_max_hz")
+
+
+@dataclasses.dataclass(frozen=True)
+class _Baxter(Scenario):
+    """Baxter's left arm with the paper's gains."""
+
+    renamed: ClassVar[dict] = {
+        **Scenario.renamed,
+        "seed": "run.seed",
+        "ref_seed": "reference.seed",
+        "ref_fill": "reference.fill",
+        "ref_freq_min_hz": "reference.freq_min_hz",
+        "ref_freq_max_hz": "reference.freq_max_hz",
+    }
+
+    run: RunSection = RunSection(duration_s=25.0)
+    plant: BaxterPlantSection = BaxterPlantSection()
+    reference: RandomSinusoidSection = RandomSinusoidSection()
+    controller: ControllerSection = ControllerSection(
+        network="baxter-rethink", lam=PAPER_LAMBDA, ks=PAPER_KS
+    )
+    law: LawSection = LawSection(P=1e-4)
+    update: UpdateSection = UpdateSection(steps=100, learning_rate=3e-4)
+
+    def make_plant(self):
+        return plants.baxter(control_dt=1.0 / self.run.control_hz, drive=self.plant.drive)
+
+    def make_reference(self, plant):
+        r = self.reference
         return references.random_sinusoids(
-            self.ref_seed,
+            r.seed,
             np.asarray(plant.joint_range),
-            freq_range=(self.ref_freq_min_hz, self.ref_freq_max_hz),
-            fill=self.ref_fill,
+            freq_range=(r.freq_min_hz, r.freq_max_hz),
+            fill=r.fill,
         )
 
     def variation(self, plant):
+        p = self.plant
         return plants.nominal(
             plant,
-            payload_mass=self.payload_kg,
-            payload_time=self.payload_s,
-            noise_std_q=self.noise_q,
-            noise_std_qd=self.noise_qd,
+            payload_mass=p.payload_kg,
+            payload_time=p.payload_s,
+            noise_std_q=p.noise_q,
+            noise_std_qd=p.noise_qd,
         )
 
 
@@ -233,7 +274,6 @@ class BaxterExp1(_Baxter):
 
     name: ClassVar[str] = "baxter-exp1"
     learning: ClassVar[bool] = False
-    duration_s: float = 25.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -246,48 +286,53 @@ class BaxterExp2(_Baxter):
     """
 
     name: ClassVar[str] = "baxter-exp2"
-    duration_s: float = 125.0
-    ref_seed: int = 202
-    payload_kg: float = 0.6
-    payload_s: float = 25.0
-    adapt_on_s: float = 50.0
-    collect_on_s: float = 50.0
-    first_update_s: float = 75.0
-    slow_period_s: float = 25.0
-    buffer_s: float = 25.0
-    window_s: float = 25.0
-
-    def validate(self):
-        super().validate()
-        check_positive(self, "window_s")
+    run: RunSection = RunSection(duration_s=125.0, window_s=25.0)
+    plant: BaxterPlantSection = BaxterPlantSection(payload_kg=0.6, payload_s=25.0)
+    reference: RandomSinusoidSection = RandomSinusoidSection(seed=202)
+    law: LawSection = dataclasses.replace(_Baxter.law, adapt_on_s=50.0)
+    schedule: ScheduleSection = ScheduleSection(
+        collect_on_s=50.0, first_update_s=75.0, slow_period_s=25.0, buffer_s=25.0
+    )
 
     def windows(self):
-        edges = np.arange(0.0, self.duration_s + 1e-9, self.window_s).tolist()
-        if edges[-1] < self.duration_s:
-            edges.append(self.duration_s)
+        end, w = self.run.duration_s, self.run.window_s
+        edges = np.arange(0.0, end + 1e-9, w).tolist()
+        if edges[-1] < end:
+            edges.append(end)
         return [[a, b] for a, b in itertools.pairwise(edges)]
 
 
+def on_the_ideal_plant(cls):
+    """The section defaults that put Baxter scenario ``cls`` on the ideal plant
+    (eq. 1): 500 Hz, the ``baxter`` network, P = 0.005."""
+    return {
+        "run": dataclasses.replace(cls.run, control_hz=500.0),
+        "plant": dataclasses.replace(cls.plant, drive="ideal"),
+        "controller": dataclasses.replace(cls.controller, network="baxter"),
+        "law": dataclasses.replace(cls.law, P=0.005),
+    }
+
+
+_IDEAL1, _IDEAL2 = on_the_ideal_plant(BaxterExp1), on_the_ideal_plant(BaxterExp2)
+
+
 @dataclasses.dataclass(frozen=True)
-class _IdealPlant:
-    """The fields that put a Baxter scenario on the ideal plant (eq. 1): 500 Hz, the
-    ``baxter`` network, P = 0.005 (listed first among the bases, so they win)."""
-
-    drive: str = "ideal"
-    control_hz: float = 500.0
-    network: str = "baxter"
-    P: float = 0.005
-
-
-@dataclasses.dataclass(frozen=True)
-class BaxterExp1Ideal(_IdealPlant, BaxterExp1):
+class BaxterExp1Ideal(BaxterExp1):
     """``baxter-exp1`` on the ideal plant (eq. 1) at 500 Hz with the ``baxter`` network."""
 
     name: ClassVar[str] = "baxter-exp1-ideal"
+    run: RunSection = _IDEAL1["run"]
+    plant: BaxterPlantSection = _IDEAL1["plant"]
+    controller: ControllerSection = _IDEAL1["controller"]
+    law: LawSection = _IDEAL1["law"]
 
 
 @dataclasses.dataclass(frozen=True)
-class BaxterExp2Ideal(_IdealPlant, BaxterExp2):
+class BaxterExp2Ideal(BaxterExp2):
     """``baxter-exp2`` on the ideal plant (eq. 1) at 500 Hz with the ``baxter`` network."""
 
     name: ClassVar[str] = "baxter-exp2-ideal"
+    run: RunSection = _IDEAL2["run"]
+    plant: BaxterPlantSection = _IDEAL2["plant"]
+    controller: ControllerSection = _IDEAL2["controller"]
+    law: LawSection = _IDEAL2["law"]

@@ -11,7 +11,8 @@ import dataclasses
 import functools
 
 from nacjax import _xla
-from nacjax.experiments.common import ConfigError, stack_trees, static_key
+from nacjax.experiments.common import ConfigError, stack_trees
+from nacjax.experiments.fields import from_static_key, static_key
 from nacjax.loops.fast import make_rollout
 from nacjax.loops.slow import make_learning_rollout
 
@@ -26,7 +27,7 @@ def group_by_static(configs: list) -> dict[tuple, list[int]]:
 
 @functools.lru_cache(maxsize=16)
 def _program(key: tuple, cls, log: str, progress: bool):
-    config = cls(**dict(key))  # traced fields take their defaults: only statics matter
+    config = from_static_key(cls, key)  # traced fields at defaults: only statics matter
     plant = config.make_plant()
     controller = config.make_controller(plant)
     if config.learning:

@@ -8,7 +8,6 @@ Scenarios are tied to their protocol in :mod:`nacjax.experiments.registry`.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from pathlib import Path
 
@@ -16,6 +15,7 @@ import jax
 import numpy as np
 
 from nacjax.experiments.common import diverged, index_tree
+from nacjax.experiments.fields import with_overrides
 from nacjax.experiments.program import batch_inputs, program, run_configs
 from nacjax.metrics import (
     at_window_ends,
@@ -81,8 +81,8 @@ def _window_table(title: str, windows, systems, key: str, digits: int) -> list[s
 def run_two_systems(config, progress=True):
     """Systems I (``online_learning``) and II (not) of ``config``, in one batch."""
     configs = [
-        dataclasses.replace(config, online_learning=True),
-        dataclasses.replace(config, online_learning=False),
+        with_overrides(config, {"schedule.online_learning": True}),
+        with_overrides(config, {"schedule.online_learning": False}),
     ]
     plant, logs, updates, wall = _timed_run(configs, progress, config.name)
     t = np.asarray(logs.t[0])
@@ -97,9 +97,9 @@ def run_two_systems(config, progress=True):
             "frobenius": window_frobenius(ts, es[i], windows),
             "mean_abs": [float(np.mean(np.abs(es[i][m]))) if m.any() else 0.0 for m in sel],
             "max_abs": [float(np.max(np.abs(es[i][m]))) if m.any() else 0.0 for m in sel],
-            "diverged": diverged(es[i], config.divergence_bound),
+            "diverged": diverged(es[i], config.run.divergence_bound),
             "a_norm_end": float(np.asarray(logs.a_norm)[i, -1]),
-            "updates": _update_rows(updates, i, config.control_hz),
+            "updates": _update_rows(updates, i, config.run.control_hz),
         }
     return plant, t, e, windows, systems, wall
 
@@ -128,10 +128,10 @@ def pendulum_friction(config, out: Path, progress):
         "Pendulum: absolute tracking error (t < 2 s not shown)",
         t_min=2.0,
         events={
-            "friction": config.friction_switch_s,
-            "adapt": config.adapt_on_s,
+            "friction": config.plant.friction_switch_s,
+            "adapt": config.law.adapt_on_s,
             **{
-                f"u{j + 1}": u["start_s"] + config.latency_s
+                f"u{j + 1}": u["start_s"] + config.schedule.latency_s
                 for j, u in enumerate(systems["I"]["updates"][:3])
             },
         },
@@ -160,7 +160,7 @@ def baxter_exp2(config, out: Path, progress):
         {"I: online learning": e[0], "II: no online learning": e[1]},
         list(plant.joint_names),
         "Baxter, 0.6 kg payload: absolute tracking error",
-        events={"payload": config.payload_s, "adapt": config.adapt_on_s},
+        events={"payload": config.plant.payload_s, "adapt": config.law.adapt_on_s},
     )
     return metrics, lines
 
@@ -170,7 +170,7 @@ def baxter_exp1(config, out: Path, progress):
 
     runs = {}
     for kind in ("pd", "adaptive"):
-        c = dataclasses.replace(config, controller=kind)
+        c = with_overrides(config, {"controller.kind": kind})
         plant, logs, _, wall = _timed_run([c], progress, f"{config.name} {kind}")
         runs[kind] = (logs, wall)
     t = np.asarray(runs["pd"][0].t[0])
@@ -179,7 +179,7 @@ def baxter_exp1(config, out: Path, progress):
         ts, es = config.samples(t, np.asarray(logs.e[0]))
         controllers[kind] = {
             **per_joint_norms(es),
-            "diverged": diverged(es, config.divergence_bound),
+            "diverged": diverged(es, config.run.divergence_bound),
             "wall_s": wall,
         }
     imp = {
@@ -194,7 +194,7 @@ def baxter_exp1(config, out: Path, progress):
     lines = [
         f"# {config.name}",
         "",
-        f"Tracking error per joint over {len(ts)} samples at {config.metric_hz:g} Hz (rad):",
+        f"Tracking error per joint over {len(ts)} samples at {config.run.metric_hz:g} Hz (rad):",
         "",
         "| joint | PD ℓ2 | PD ℓ∞ | adaptive ℓ2 | adaptive ℓ∞ | ℓ2 improvement % | ℓ∞ improvement % |",
         "|---|---|---|---|---|---|---|",
@@ -223,7 +223,7 @@ def baxter_soak(config, out: Path, progress):
     from nacjax.plotting import soak_figure
 
     t0 = time.perf_counter()
-    _say(progress, f"{config.name}: compiling and running {config.duration_s:g} s …")
+    _say(progress, f"{config.name}: compiling and running {config.run.duration_s:g} s …")
     plant, _, fn = program(config, log="blocks", progress=progress)
     inputs, schedule = batch_inputs([config])
     _, blocks, updates = fn(inputs, schedule)
@@ -238,13 +238,13 @@ def baxter_soak(config, out: Path, progress):
     metrics = {
         "joints": list(plant.joint_names),
         "windows": windows,
-        "law": config.modifications or "paper",
-        "frobenius": block_window_frobenius(blocks.e_sq, config.block_s, windows),
-        "a_norm": at_window_ends(blocks.a_norm, config.block_s, windows),
-        "regressor_norm": at_window_ends(updates.regressor_norm, config.block_s, windows),
+        "law": config.law.modifications or "paper",
+        "frobenius": block_window_frobenius(blocks.e_sq, config.schedule.block_s, windows),
+        "a_norm": at_window_ends(blocks.a_norm, config.schedule.block_s, windows),
+        "regressor_norm": at_window_ends(updates.regressor_norm, config.schedule.block_s, windows),
         "payload_events": {"time_s": times.tolist(), "mass_kg": masses.tolist()},
         "max_abs_error": e_max,
-        "diverged": (not bool(np.all(blocks.finite))) or e_max > config.divergence_bound,
+        "diverged": (not bool(np.all(blocks.finite))) or e_max > config.run.divergence_bound,
         "updates": {
             "run": int(due.sum()),
             "accepted": int((updates.accepted & due).sum()),
@@ -254,9 +254,9 @@ def baxter_soak(config, out: Path, progress):
     }
     f = metrics["frobenius"]
     lines = [
-        f"# {config.name} ({metrics['law']} law, {config.duration_s / 60:.1f} min)",
+        f"# {config.name} ({metrics['law']} law, {config.run.duration_s / 60:.1f} min)",
         "",
-        f"Frobenius error per {config.window_s:g} s window: first {f[0]:.2f}, "
+        f"Frobenius error per {config.run.window_s:g} s window: first {f[0]:.2f}, "
         f"median {np.median(f):.2f}, max {max(f):.2f}, last {f[-1]:.2f} rad; "
         f"‖â‖ {metrics['a_norm'][0]:.3f} → {metrics['a_norm'][-1]:.3f}; regressor weight norm "
         f"{metrics['regressor_norm'][0]:.2f} → {metrics['regressor_norm'][-1]:.2f}; "

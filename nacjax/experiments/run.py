@@ -13,7 +13,8 @@ from pathlib import Path
 
 import jax
 
-from nacjax.experiments.common import config_dict, with_overrides, write_json
+from nacjax.experiments.common import write_json
+from nacjax.experiments.fields import config_dict, with_overrides
 from nacjax.experiments.registry import REGISTRY
 from nacjax.storage import machine, write_text_atomic
 

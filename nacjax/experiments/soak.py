@@ -6,7 +6,7 @@ sensor noise and a new payload every ``payload_change_s`` seconds: the first is
 ``payload_kg``, the later ones are drawn uniformly from ``[0, payload_max_kg]``
 with ``payload_seed``. The adaptation law defaults to σ-modification, the
 configuration that stays bounded over long runs (measured by
-``python benchmarks/soak.py``); ``--set modifications=`` gives the paper's law.
+``python benchmarks/soak.py``); ``--set law.modifications=`` gives the paper's law.
 """
 
 from __future__ import annotations
@@ -19,7 +19,12 @@ import numpy as np
 
 from nacjax import plants
 from nacjax.experiments.common import ConfigError, check_positive, traced
-from nacjax.experiments.paper import IDEAL_BAXTER_DEVIATIONS, BaxterExp2Ideal
+from nacjax.experiments.paper import (
+    IDEAL_BAXTER_DEVIATIONS,
+    BaxterExp2Ideal,
+    BaxterPlantSection,
+)
+from nacjax.experiments.sections import LawSection, RunSection
 
 SOAK_DEVIATIONS = {
     **IDEAL_BAXTER_DEVIATIONS,
@@ -27,7 +32,7 @@ SOAK_DEVIATIONS = {
         "not in the paper: Experiment II continued for an hour with sensor noise and a "
         "payload that changes every payload_change_s seconds"
     ),
-    "modifications": (
+    "law.modifications": (
         "sigma (sigma = 0.05), not the paper's plain gradient law: over long runs the plain "
         "law lets the output layer drift and the error grow (docs/reliability.md)"
     ),
@@ -35,32 +40,41 @@ SOAK_DEVIATIONS = {
 
 
 @dataclasses.dataclass(frozen=True)
-class BaxterSoak(BaxterExp2Ideal):
-    """An hour of ``baxter-exp2`` with sensor noise and a payload that keeps changing."""
+class SoakPlantSection(BaxterPlantSection):
+    """A new payload every ``payload_change_s``: the first ``payload_kg`` (at
+    ``payload_s``), the later ones uniform in [0, ``payload_max_kg``] (``payload_seed``)."""
 
-    name: ClassVar[str] = "baxter-soak"
-    duration_s: float = 3600.0
-    noise_q: float = 1e-4
-    modifications: str = "sigma"
-    sigma: float = 0.05
     payload_change_s: float = 300.0
     payload_max_kg: float = traced(1.5)
     payload_seed: int = traced(0)
 
-    def validate(self):
-        super().validate()
+    def __post_init__(self):
+        super().__post_init__()
         check_positive(self, "payload_change_s", "payload_max_kg")
         if not math.isfinite(self.payload_s):
-            raise ConfigError(f"{self.name}: payload_s must be finite (the first payload)")
+            raise ConfigError("plant.payload_s must be finite (the first payload)")
+
+
+@dataclasses.dataclass(frozen=True)
+class BaxterSoak(BaxterExp2Ideal):
+    """An hour of ``baxter-exp2`` with sensor noise and a payload that keeps changing."""
+
+    name: ClassVar[str] = "baxter-soak"
+    run: RunSection = dataclasses.replace(BaxterExp2Ideal.run, duration_s=3600.0)
+    plant: SoakPlantSection = SoakPlantSection(
+        **{**dataclasses.asdict(BaxterExp2Ideal.plant), "noise_q": 1e-4}
+    )
+    law: LawSection = dataclasses.replace(BaxterExp2Ideal.law, modifications="sigma", sigma=0.05)
 
     def payload_schedule(self) -> tuple[np.ndarray, np.ndarray]:
         """``(times, masses)`` of the payload events; the count depends only on the
         duration and ``payload_change_s`` (static fields), so batches stack."""
-        count = max(1, math.ceil(self.duration_s / self.payload_change_s))
-        times = self.payload_s + self.payload_change_s * np.arange(count)
-        rng = np.random.default_rng(self.payload_seed)
-        masses = rng.uniform(0.0, self.payload_max_kg, count)
-        masses[0] = self.payload_kg
+        p = self.plant
+        count = max(1, math.ceil(self.run.duration_s / p.payload_change_s))
+        times = p.payload_s + p.payload_change_s * np.arange(count)
+        rng = np.random.default_rng(p.payload_seed)
+        masses = rng.uniform(0.0, p.payload_max_kg, count)
+        masses[0] = p.payload_kg
         return times, masses
 
     def variation(self, plant):
@@ -69,6 +83,6 @@ class BaxterSoak(BaxterExp2Ideal):
             plant,
             payload_mass=masses,
             payload_time=times,
-            noise_std_q=self.noise_q,
-            noise_std_qd=self.noise_qd,
+            noise_std_q=self.plant.noise_q,
+            noise_std_qd=self.plant.noise_qd,
         )

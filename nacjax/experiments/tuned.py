@@ -20,10 +20,11 @@ from nacjax.experiments.paper import (
     BaxterExp1Ideal,
     BaxterExp2Ideal,
 )
+from nacjax.experiments.sections import ControllerSection, LawSection
 
 EXP1_TUNED_DEVIATIONS = {
     **IDEAL_BAXTER_DEVIATIONS,
-    "network": (
+    "controller.network": (
         "baxter-position: the paper's network with θ itself as the first column of Y "
         "(position_feature), trained on the same data. The plant's inverse is θ plus a "
         "dynamics part of a few hundredths of a radian; the paper's layers must rebuild θ "
@@ -31,12 +32,12 @@ EXP1_TUNED_DEVIATIONS = {
         "is worse than PD on 6 of 7 joints while the exact inverse model with the same "
         "gains is better on 5 (results/baxter-exp1-ideal-oracle/)"
     ),
-    "ks": (
+    "controller.ks": (
         "0.1 on every joint, not the paper's (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01): with "
         "K_s = 0.01 even the exact inverse model (benchmarks/oracle_exp1.py) is worse than PD "
         "on e0 and equal on w1"
     ),
-    "P, modifications, sigma": (
+    "law.P, law.modifications, law.sigma": (
         "P = 1e-5 with sigma-modification (sigma = 0.05): on exp1 the network is already "
         "close to the exact model and there is nothing for â to learn; larger P only adds "
         "drift (mean improvement over PD 45.7 % at 1e-5, 37 % at 1e-4, 6 % at 1e-3, "
@@ -50,17 +51,18 @@ class BaxterExp1Tuned(BaxterExp1Ideal):
     """``baxter-exp1-ideal`` with the position-feature network and gains tuned for it."""
 
     name: ClassVar[str] = "baxter-exp1-tuned"
-    network: str = "baxter-position"
-    ks: tuple[float, ...] = (0.1,)
-    P: float = 1e-5
-    modifications: str = "sigma"
-    sigma: float = 0.05
+    controller: ControllerSection = dataclasses.replace(
+        BaxterExp1Ideal.controller, network="baxter-position", ks=(0.1,)
+    )
+    law: LawSection = dataclasses.replace(
+        BaxterExp1Ideal.law, P=1e-5, modifications="sigma", sigma=0.05
+    )
 
 
 EXP2_TUNED_DEVIATIONS = {
     **IDEAL_BAXTER_DEVIATIONS,
-    "network": EXP1_TUNED_DEVIATIONS["network"],
-    "ks": "0.1 on every joint, as baxter-exp1-tuned",
+    "controller.network": EXP1_TUNED_DEVIATIONS["controller.network"],
+    "controller.ks": "0.1 on every joint, as baxter-exp1-tuned",
 }
 
 
@@ -69,5 +71,6 @@ class BaxterExp2Tuned(BaxterExp2Ideal):
     """``baxter-exp2-ideal`` with the position-feature network and ``K_s = 0.1``."""
 
     name: ClassVar[str] = "baxter-exp2-tuned"
-    network: str = "baxter-position"
-    ks: tuple[float, ...] = (0.1,)
+    controller: ControllerSection = dataclasses.replace(
+        BaxterExp2Ideal.controller, network="baxter-position", ks=(0.1,)
+    )

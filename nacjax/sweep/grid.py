@@ -1,4 +1,5 @@
-"""The grid of a sweep: fields and their values, one config per point."""
+"""The grid of a sweep: fields (by path, ``schedule.slow_period_s``, or by name where
+that is unambiguous, ``slow_period_s``) and their values, one config per point."""
 
 from __future__ import annotations
 
@@ -6,10 +7,8 @@ import itertools
 import json
 from pathlib import Path
 
-from nacjax.experiments.common import (
-    field_names,
-    with_overrides,
-)
+from nacjax.experiments.common import ConfigError
+from nacjax.experiments.fields import resolve, with_overrides
 from nacjax.experiments.registry import SCENARIOS
 from nacjax.sweep.ratio import first_update_follows_period
 
@@ -36,13 +35,12 @@ def load_grid(grid, scenario: str) -> dict[str, list]:
             raise SweepError(f"grid file {grid} is not valid JSON: {err}") from None
     if not isinstance(grid, dict) or not grid:
         raise SweepError("the grid must be a JSON object mapping field names to lists")
-    names = field_names(cls)
     out = {}
     for k, v in grid.items():
-        if k not in names:
-            raise SweepError(
-                f"grid field {k!r} is not a field of {scenario}; known: {', '.join(names)}"
-            )
+        try:
+            resolve(cls(), k)
+        except ConfigError as err:
+            raise SweepError(f"grid field {k!r} is not a field of {scenario}: {err}") from None
         vals = v if isinstance(v, list) else [v]
         if not vals:
             raise SweepError(f"grid field {k!r} has no values")

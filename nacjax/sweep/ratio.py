@@ -1,26 +1,38 @@
 """The update-rate ratio study inside a sweep: the swept update period
-(``slow_period_s``; the ratio is its length in control ticks), the first update that
-follows it, the best period per payload and the error-against-ratio figure."""
+(``schedule.slow_period_s``; the ratio is its length in control ticks), the first
+update that follows it, the best period per payload and the error-against-ratio figure.
+
+A grid names a field as the user wrote it (``slow_period_s`` or its path); the
+study finds its axes by the paths they resolve to."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 
-RATIO_FIELD = "slow_period_s"
+from nacjax.experiments.fields import resolve, with_overrides
+
+RATIO_PATH = "schedule.slow_period_s"
+PAYLOAD_PATH = "plant.payload_kg"
+
+
+def grid_key(base, names, path: str) -> str | None:
+    """The name among ``names`` (grid keys) that stands for field ``path``, if any."""
+    return next((k for k in names if resolve(base, k) == path), None)
 
 
 def first_update_follows_period(cfg, point: dict):
     """Where the update period is swept and the first update time is not, the first
     update comes one period after collection starts, as in the paper's schedule."""
-    if RATIO_FIELD in point and "first_update_s" not in point:
-        return dataclasses.replace(cfg, first_update_s=cfg.collect_on_s + cfg.slow_period_s)
+    swept = {resolve(cfg, k) for k in point}
+    if RATIO_PATH in swept and "schedule.first_update_s" not in swept:
+        s = cfg.schedule
+        return with_overrides(cfg, {"schedule.first_update_s": s.collect_on_s + s.slow_period_s})
     return cfg
 
 
-def _mean_last(table, by: str, key: str = RATIO_FIELD):
+def _mean_last(table, by: str, key: str):
     """``{by value: {ratio value: (mean last-window error, diverged count)}}`` over the other axes."""
     acc: dict = {}
     for t in table:
@@ -29,10 +41,10 @@ def _mean_last(table, by: str, key: str = RATIO_FIELD):
     return acc
 
 
-def _best_per(table, by: str):
+def _best_per(table, by: str, key: str):
     out = {}
-    for v, per in _mean_last(table, by).items():
+    for v, per in _mean_last(table, by, key).items():
         means = {k: float(np.mean(x)) for k, x in per.items()}
         kbest = min(means, key=means.get)
-        out[str(v)] = {RATIO_FIELD: kbest, "mean_last_window_frobenius": means[kbest]}
+        out[str(v)] = {key: kbest, "mean_last_window_frobenius": means[kbest]}
     return out

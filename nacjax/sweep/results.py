@@ -8,11 +8,9 @@ import time
 
 import jax
 
-from nacjax.experiments.common import (
-    write_json,
-)
+from nacjax.experiments.common import write_json
 from nacjax.storage import write_text_atomic
-from nacjax.sweep.ratio import RATIO_FIELD, _best_per
+from nacjax.sweep.ratio import PAYLOAD_PATH, RATIO_PATH, _best_per, grid_key
 
 
 def _write_results(out, scenario, base, grid, points, configs, rows, n_groups, wall):
@@ -35,7 +33,7 @@ def _write_results(out, scenario, base, grid, points, configs, rows, n_groups, w
     )
     table = []
     for p, c, r in zip(points, configs, rows, strict=True):
-        ratio = c.slow_period_s * c.control_hz
+        ratio = c.schedule.slow_period_s * c.run.control_hz
         w.writerow(
             [
                 *(p[k] for k in keys),
@@ -66,18 +64,19 @@ def _write_results(out, scenario, base, grid, points, configs, rows, n_groups, w
         "device": jax.devices()[0].device_kind,
         "date": time.strftime("%Y-%m-%d"),
     }
-    if "payload_kg" in grid and RATIO_FIELD in grid:
-        summary["best_ratio_per_payload"] = _best_per(table, "payload_kg")
+    ratio, payload = grid_key(base, grid, RATIO_PATH), grid_key(base, grid, PAYLOAD_PATH)
+    if ratio and payload:
+        summary["best_ratio_per_payload"] = _best_per(table, payload, ratio)
     return summary
 
 
-def _figures(out, grid, points, rows, heatmap):
+def _figures(out, base, grid, points, rows, heatmap):
     from nacjax.plotting import heatmap_figure, ratio_figure
 
     table = [{**p, **r} for p, r in zip(points, rows, strict=True)]
-    if RATIO_FIELD in grid:
-        by = "payload_kg" if "payload_kg" in grid else None
-        ratio_figure(out / "error_vs_ratio.png", table, RATIO_FIELD, by)
+    ratio = grid_key(base, grid, RATIO_PATH)
+    if ratio:
+        ratio_figure(out / "error_vs_ratio.png", table, ratio, grid_key(base, grid, PAYLOAD_PATH))
     axes = heatmap or _default_heatmap(grid)
     if axes:
         heatmap_figure(out / f"heatmap_{axes[0]}_{axes[1]}.png", table, *axes)

@@ -14,12 +14,8 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from nacjax.experiments.common import (
-    ConfigError,
-    config_dict,
-    with_overrides,
-    write_json,
-)
+from nacjax.experiments.common import ConfigError, write_json
+from nacjax.experiments.fields import config_dict, with_overrides
 from nacjax.experiments.program import batch_inputs, group_by_static, program
 from nacjax.experiments.registry import SCENARIOS
 from nacjax.metrics import block_window_frobenius
@@ -46,7 +42,7 @@ def _run_chunk(configs, sharding, windows):
     base = configs[0]
     rows = []
     for i, cfg in enumerate(configs):
-        frob = block_window_frobenius(blocks.e_sq[i], base.block_s, windows)
+        frob = block_window_frobenius(blocks.e_sq[i], base.schedule.block_s, windows)
         finite = bool(np.all(blocks.finite[i]))
         e_max = float(np.max(blocks.e_abs_max[i]))
         due = updates.due[i]
@@ -59,7 +55,7 @@ def _run_chunk(configs, sharding, windows):
                 "n_accepted": int((updates.accepted[i] & due).sum()),
                 "diverged": (not finite)
                 or (not math.isfinite(e_max))
-                or e_max > cfg.divergence_bound,
+                or e_max > cfg.run.divergence_bound,
             }
         )
     return rows
@@ -170,7 +166,7 @@ def run_sweep(
     pid, nproc = _distributed_setup(distributed)
     # checkpoint restores are collective under jax.distributed: every process loads
     # every network of the grid here, in the same order, before splitting the work
-    for cfg in {c.network: c for c in configs}.values():
+    for cfg in {c.controller.network: c for c in configs}.values():
         cfg.network_and_params()
     n_dev, sharding = _mesh()
     size = int(math.ceil(chunk / n_dev) * n_dev)  # every device gets the same share
@@ -244,7 +240,7 @@ def run_sweep(
             {"chunks_run": ran, "chunk_size": size, "devices": n_dev, "processes": nproc}
         )
         write_json(out / "summary.json", summary)
-        _figures(out, grid, points, rows, heatmap)
+        _figures(out, base, grid, points, rows, heatmap)
         return summary
 
 

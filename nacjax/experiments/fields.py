@@ -1,0 +1,169 @@
+"""Fields of a nested scenario config by dotted path: overrides, traced/static, JSON.
+
+A scenario holds sections (``run``, ``plant``, ``reference``, ``controller``,
+``law``, ``schedule``, ``update``); a field is ``section.name``
+(``controller.lam``). Overrides (``--set``, sweep grids, the API) name a field by
+its path or by its name alone where that is unambiguous (``lam``), and a few
+names the flat configs of earlier versions used are kept
+(:attr:`Scenario.renamed <nacjax.experiments.scenario.Scenario.renamed>`:
+``update_steps`` is ``update.steps``), so recorded ``config.json`` files still load.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import typing
+from functools import cache
+
+import numpy as np
+
+from nacjax.experiments.common import ConfigError
+
+
+def sections(config) -> dict:
+    """``{name: section}`` of a scenario config (or the defaults of its class)."""
+    if isinstance(config, type):
+        config = _defaults(config)
+    return {f.name: getattr(config, f.name) for f in dataclasses.fields(config)}
+
+
+@cache
+def _defaults(cls):
+    return cls()
+
+
+def paths(config) -> list[str]:
+    """Every field's dotted path, section by section."""
+    return [f"{s}.{f.name}" for s, sec in sections(config).items() for f in dataclasses.fields(sec)]
+
+
+def get(config, path: str):
+    section, name = path.split(".", 1)
+    return getattr(getattr(config, section), name)
+
+
+def resolve(config, name: str) -> str:
+    """The dotted path ``name`` stands for (a path, a renamed flat name or a field's
+    name where only one section has it); unknown or ambiguous names are refused."""
+    known = paths(config)
+    if name in known:
+        return name
+    renamed = getattr(type(config), "renamed", {})
+    if name in renamed:
+        return renamed[name]
+    matches = [p for p in known if p.split(".", 1)[1] == name]
+    if len(matches) == 1:
+        return matches[0]
+    if matches:
+        raise ConfigError(f"{config.name}: {name!r} is ambiguous, say which: {', '.join(matches)}")
+    raise ConfigError(f"unknown field(s) [{name!r}] for {config.name}; known: {', '.join(known)}")
+
+
+def flatten(tree: dict, prefix: str = "") -> dict:
+    """``{'run': {'duration_s': 4}}`` -> ``{'run.duration_s': 4}`` (flat keys kept)."""
+    out = {}
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            out.update(flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _coerce(section_cls, path: str, value):
+    name = path.split(".", 1)[1]
+    hint = typing.get_type_hints(section_cls)[name]
+    origin = typing.get_origin(hint)
+    try:
+        if hint is bool:
+            if isinstance(value, str):
+                if value.lower() in ("1", "true", "yes", "on"):
+                    return True
+                if value.lower() in ("0", "false", "no", "off"):
+                    return False
+                raise ValueError(value)
+            return bool(value)
+        if hint is int:
+            if isinstance(value, float) and not value.is_integer():
+                raise ValueError(value)
+            return int(value)
+        if hint is float:
+            return float(value)
+        if hint is str:
+            return str(value)
+        if origin is tuple:
+            if isinstance(value, str):
+                value = json.loads(value) if value.strip().startswith("[") else value.split(",")
+            if np.ndim(value) == 0:
+                value = [value]
+            return tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{path}: cannot read {value!r} as {hint}") from None
+    return value
+
+
+def with_overrides(config, overrides: dict):
+    """``config`` with ``overrides`` applied: field (path or name) -> value, strings
+    parsed; nested dicts (``{'run': {'duration_s': 4}}``) are read as paths.
+
+    Unknown names are refused with the list of known paths; the result is checked
+    (every section, then the scenario) as a new config is.
+    """
+    per_section: dict = {}
+    for name, value in flatten(overrides).items():
+        path = resolve(config, name)
+        section, field = path.split(".", 1)
+        cls = type(getattr(config, section))
+        per_section.setdefault(section, {})[field] = _coerce(cls, path, value)
+    new = {s: dataclasses.replace(getattr(config, s), **f) for s, f in per_section.items()}
+    return dataclasses.replace(config, **new)
+
+
+def parse_set(items: list[str]) -> dict:
+    """``['a=1', 'b.c=x']`` -> ``{'a': '1', 'b.c': 'x'}`` (values parsed by the config)."""
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ConfigError(f"--set needs NAME=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def _traced_in(section_cls) -> frozenset[str]:
+    """Fields of a section class declared traced in it or a base class (a subclass
+    that changes a default, ``P: float = 1e-4``, keeps the field traced)."""
+    return frozenset(
+        name
+        for klass in section_cls.__mro__
+        for name, f in getattr(klass, "__dataclass_fields__", {}).items()
+        if f.metadata.get("traced")
+    )
+
+
+def traced_fields(config) -> frozenset[str]:
+    """Dotted paths of the traced fields of a scenario config (or class)."""
+    return frozenset(
+        f"{s}.{name}" for s, sec in sections(config).items() for name in _traced_in(type(sec))
+    )
+
+
+def static_key(config) -> tuple:
+    """The config's static fields as a hashable ``((path, value), ...)`` (configs with
+    equal keys share one compiled program)."""
+    skip = traced_fields(config)
+    return tuple((p, get(config, p)) for p in paths(config) if p not in skip)
+
+
+def from_static_key(cls, key: tuple):
+    """A config of ``cls`` with the static fields of ``key`` (traced ones at defaults)."""
+    return with_overrides(cls(), dict(key))
+
+
+def config_dict(config) -> dict:
+    """``{section: {field: value}}`` (tuples as lists), as ``config.json`` holds it."""
+    return {
+        s: {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(sec).items()}
+        for s, sec in sections(config).items()
+    }

@@ -1,0 +1,176 @@
+"""A scenario's config, one section per concern of the block diagram.
+
+A scenario (:class:`~nacjax.experiments.scenario.Scenario`) holds ``run``,
+``plant``, ``reference``, ``controller``, ``law``, ``schedule`` and ``update``;
+each is one of the frozen dataclasses here, checked on its own when made
+(the checks that span sections are the scenario's). A field declared with
+:func:`~nacjax.experiments.common.traced` is a rollout input (a sweep batches it
+into one program); the others are static (they shape the program). A field is
+named by its dotted path, ``controller.lam``; see :mod:`nacjax.experiments.fields`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import ClassVar
+
+from nacjax import controllers
+from nacjax.adaptation import AdaptationConfig
+from nacjax.experiments.common import (
+    ConfigError,
+    check_multiple,
+    check_order,
+    check_positive,
+    traced,
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSection:
+    """``duration_s``; ``control_hz``; ``metric_hz`` (error norms use the samples at
+    this rate, the paper's control rate); ``window_s`` (the tables' windows, where a
+    protocol has them); ``seed`` (sensor noise); ``divergence_bound`` (rad)."""
+
+    section: ClassVar[str] = "run"
+
+    duration_s: float = 10.0
+    control_hz: float = 100.0
+    metric_hz: float = 100.0
+    window_s: float = 25.0
+    seed: int = traced(0)
+    divergence_bound: float = 3.0
+
+    def __post_init__(self):
+        check_positive(
+            self, "duration_s", "control_hz", "metric_hz", "window_s", "divergence_bound"
+        )
+        check_multiple(self, "duration_s", 1.0 / self.control_hz, "the control period")
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantSection:
+    """What every plant has: sensor noise (std of ``q``, ``q̇``)."""
+
+    section: ClassVar[str] = "plant"
+
+    noise_q: float = traced(0.0)
+    noise_qd: float = traced(0.0)
+
+    def __post_init__(self):
+        check_positive(self, "noise_q", "noise_qd", allow_zero=True)
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceSection:
+    """The reference trajectory; each scenario's subclass of this has its fields."""
+
+    section: ClassVar[str] = "reference"
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerSection:
+    """``kind`` (``'adaptive'``: eq. 6, ``'pd'``: eq. 4) and its gains: ``network`` (a
+    shipped name or checkpoint path), ``switching``, ``lam`` (Λ), ``ks`` (K_s), ``k``
+    and ``phi`` (switching gain and boundary layer); ``k1``, ``k2`` for PD. Per-joint
+    gains take 1 value (every joint) or one per joint."""
+
+    section: ClassVar[str] = "controller"
+
+    kind: str = "adaptive"
+    network: str = ""
+    switching: str = "saturation"
+    lam: tuple[float, ...] = traced((1.0,))
+    ks: tuple[float, ...] = traced((0.1,))
+    k: float = traced(0.0)
+    phi: float = traced(0.05)
+    k1: float = traced(0.2)
+    k2: float = traced(0.1)
+
+    def __post_init__(self):
+        check_positive(self, "lam", "phi")
+        check_positive(self, "ks", "k", "k1", "k2", allow_zero=True)
+        if self.kind not in controllers.KINDS:
+            raise ConfigError(f"controller.kind must be one of {controllers.KINDS}")
+        if self.switching not in controllers.SWITCHING:
+            raise ConfigError(f"controller.switching must be one of {controllers.SWITCHING}")
+
+
+@dataclasses.dataclass(frozen=True)
+class LawSection:
+    """The adaptation law of â and its gains: ``modifications`` (comma-separated
+    names of ``nacjax.adaptation.MODIFICATIONS``; empty is the paper's gradient law),
+    ``P``, ``sigma``, ``dead_zone`` (its width in ‖s‖, rad/s), ``radius``
+    (projection), ``adapt_on_s`` (â adapts from then)."""
+
+    section: ClassVar[str] = "law"
+
+    modifications: str = ""
+    P: float = traced(0.05)
+    sigma: float = traced(0.0)
+    dead_zone: float = traced(0.0)
+    radius: float = traced(1e3)
+    adapt_on_s: float = traced(0.0)
+
+    def __post_init__(self):
+        check_positive(self, "P", "radius")
+        check_positive(self, "sigma", "dead_zone", allow_zero=True)
+        check_positive(self, "adapt_on_s", allow_zero=True, allow_inf=True)
+        try:
+            AdaptationConfig(self.modification_tuple())
+        except ValueError as err:
+            raise ConfigError(f"law.modifications: {err}") from None
+
+    def modification_tuple(self) -> tuple[str, ...]:
+        return tuple(m.strip() for m in self.modifications.split(",") if m.strip())
+
+
+@dataclasses.dataclass(frozen=True)
+class ScheduleSection:
+    """When the slow loop records and updates (s): ``collect_on_s`` (the buffer
+    records from then, ``buffer_s`` seconds at ``buffer_hz``), ``first_update_s`` and
+    ``slow_period_s`` (regressor updates, each in effect ``latency_s`` later),
+    ``block_s`` (the slow tick; event times are multiples of it);
+    ``online_learning`` false is the paper's system II."""
+
+    section: ClassVar[str] = "schedule"
+
+    online_learning: bool = traced(True)
+    collect_on_s: float = traced(0.0)
+    first_update_s: float = traced(math.inf)
+    slow_period_s: float = traced(25.0)
+    latency_s: float = traced(0.0)
+    block_s: float = 0.5
+    buffer_s: float = 25.0
+    buffer_hz: float = 100.0
+
+    def __post_init__(self):
+        check_positive(self, "slow_period_s", "block_s", "buffer_hz")
+        check_positive(self, "latency_s", allow_zero=True)
+        check_positive(self, "collect_on_s", allow_zero=True, allow_inf=True)
+        for f in ("first_update_s", "slow_period_s"):
+            check_multiple(self, f, self.block_s, "block_s")
+        check_order(self, "collect_on_s", "first_update_s")
+        if round(self.buffer_s * self.buffer_hz) < 8:
+            raise ConfigError("schedule.buffer_s * buffer_hz must be >= 8 samples")
+
+
+@dataclasses.dataclass(frozen=True)
+class UpdateSection:
+    """One slow update of the regressor: ``steps`` Adam steps on minibatches of
+    ``batch_size`` with ``learning_rate``; ``prox`` pulls the weights towards those
+    before the update, ``l2`` towards zero."""
+
+    section: ClassVar[str] = "update"
+
+    steps: int = 50
+    batch_size: int = 256
+    learning_rate: float = traced(1e-3)
+    prox: float = traced(1e-3)
+    l2: float = traced(0.0)
+
+    def __post_init__(self):
+        check_positive(self, "learning_rate")
+        check_positive(self, "prox", "l2", allow_zero=True)
+        if self.steps < 0 or self.batch_size < 1:
+            raise ConfigError("update.steps must be >= 0 and update.batch_size >= 1")
