@@ -9,17 +9,19 @@ data, training), ``experiments`` (the paper's scenarios), ``sweep``, ``bench``,
 ``checkpoint``, ``metrics``.
 """
 
-from nacjax import (
-    _xla,  # noqa: F401  (sets the XLA:CPU workaround before JAX starts)
-    adaptation,
-    controllers,
-    loops,
-    networks,
-    plants,
-    references,
-)
+import importlib
+
+from nacjax import _xla  # noqa: F401  (sets the XLA:CPU workaround before JAX starts)
 from nacjax._xla import jit
 
 __version__ = "0.1.0"
 
 __all__ = ["adaptation", "controllers", "jit", "loops", "networks", "plants", "references"]
+
+
+def __getattr__(name: str):
+    """Submodules load on first use (``nacjax.plants``), so that ``import nacjax`` and
+    the command line start without JAX."""
+    if name in __all__:
+        return importlib.import_module(f"nacjax.{name}")
+    raise AttributeError(f"module 'nacjax' has no attribute {name!r}")

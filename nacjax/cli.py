@@ -6,14 +6,15 @@ import argparse
 import json
 import signal
 import sys
-import threading
 from pathlib import Path
+
+from nacjax.stopping import stop_at_once
 
 
 def _demo(args) -> int:
     from nacjax.demo import run_demo
 
-    metrics = run_demo(args.out)
+    metrics = run_demo(args.out, force=args.force)
     print(json.dumps(metrics, indent=1))
     print(f"figures and metrics in {args.out}/")
     return 0
@@ -23,9 +24,14 @@ def _train(args) -> int:
     import dataclasses
 
     from nacjax.training import NETWORK_DEFAULTS, TrainConfig, train_plant
+    from nacjax.training.recipe import plant_of_dataset
 
-    if (args.plant is None) == (args.model is None):
-        raise ValueError("give exactly one of --plant or --model")
+    if args.plant is not None and args.model is not None:
+        raise ValueError("give one of --plant or --model, not both")
+    if args.plant is None and args.model is None:
+        if args.data is None:
+            raise ValueError("give --plant or --model (or --data: the plant it was collected on)")
+        args.plant, args.model = plant_of_dataset(args.data)
     name = args.plant or Path(args.model).stem
     base = NETWORK_DEFAULTS.get(name, TrainConfig())
     overrides = {
@@ -34,7 +40,7 @@ def _train(args) -> int:
         if getattr(args, k) is not None
     }
     cfg = dataclasses.replace(base, **overrides)
-    out = args.out or Path("results") / f"train-{name}"
+    out = args.out or Path("runs") / f"train-{name}"
     report = train_plant(
         out,
         plant=args.plant,
@@ -47,6 +53,7 @@ def _train(args) -> int:
         n_samples=args.n_samples,
         progress=not args.no_progress,
         resume=args.resume,
+        force=args.force,
     )
     test = report["test"]
     print(
@@ -65,7 +72,7 @@ def _collect(args) -> int:
     if (args.plant is None) == (args.model is None):
         raise ValueError("give exactly one of --plant or --model")
     name = args.plant or Path(args.model).stem
-    out = args.out or Path("results") / f"data-{name}"
+    out = args.out or Path("runs") / f"data-{name}"
     _, ds = collect_plant(
         out,
         plant=args.plant,
@@ -75,6 +82,7 @@ def _collect(args) -> int:
         n_samples=args.n_samples,
         resume=args.resume,
         progress=not args.no_progress,
+        force=args.force,
     )
     print(f"{ds.q.shape[0]} trajectories x {ds.q.shape[1]} samples; saved to {out}/dataset.npz")
     return 0
@@ -86,14 +94,24 @@ def _experiment(args) -> int:
     if args.fields:
         from nacjax.experiments.fields import get, paths, traced_fields
 
-        config = get_config(args.name, parse_set(args.set))
+        config = get_config(args.name, parse_set(args.set), args.model, args.network)
         traced = traced_fields(config)
         for p in paths(config):
             print(f"{p} = {get(config, p)!r}" + ("  (traced)" if p in traced else ""))
         return 0
-    out = args.out or Path("results") / args.name
-    metrics = run_experiment(args.name, out, parse_set(args.set), progress=not args.quiet)
+    out = args.out or Path("runs") / args.name
+    metrics = run_experiment(
+        args.name,
+        out,
+        parse_set(args.set),
+        progress=not args.quiet,
+        model=args.model,
+        network=args.network,
+        force=args.force,
+    )
     print((out / "table.md").read_text())
+    for w in metrics.get("warnings", []):
+        print(f"warning: {w}", file=sys.stderr)
     bad = [
         k
         for k, v in {**metrics.get("systems", {}), **metrics.get("controllers", {})}.items()
@@ -116,7 +134,7 @@ def _sweep(args) -> int:
             "num_processes": args.num_processes,
             "process_id": args.process_id,
         }
-    out = args.out or Path("results") / f"sweep-{args.scenario}"
+    out = args.out or Path("runs") / f"sweep-{args.scenario}"
     summary = run_sweep(
         args.scenario,
         args.grid,
@@ -127,6 +145,9 @@ def _sweep(args) -> int:
         progress=not args.no_progress,
         distributed=dist,
         heatmap=tuple(args.heatmap) if args.heatmap else None,
+        model=args.model,
+        network=args.network,
+        force=args.force,
     )
     if summary:
         print(
@@ -170,9 +191,10 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument(
         "--out",
         type=Path,
-        default=Path("results/demo"),
-        help="output folder (default results/demo)",
+        default=Path("runs/demo"),
+        help="output folder (default runs/demo)",
     )
+    _force_argument(demo)
     demo.set_defaults(func=_demo)
 
     tr = sub.add_parser(
@@ -185,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--plant", choices=["baxter", "baxter-rethink", "pendulum"], help="a shipped plant"
     )
     tr.add_argument("--model", help="or any MJCF whose joints are driven by position actuators")
-    tr.add_argument("--out", type=Path, help="output folder (default results/train-PLANT)")
+    tr.add_argument("--out", type=Path, help="output folder (default runs/train-PLANT)")
     tr.add_argument("--data", help="train on this dataset.npz instead of collecting")
     tr.add_argument("--epochs", type=int)
     tr.add_argument("--learning-rate", type=float, dest="learning_rate")
@@ -206,6 +228,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
+    _force_argument(tr)
     tr.set_defaults(func=_train)
 
     co = sub.add_parser(
@@ -219,7 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--plant", choices=["baxter", "baxter-rethink", "pendulum"], help="a shipped plant"
     )
     co.add_argument("--model", help="or any MJCF whose joints are driven by position actuators")
-    co.add_argument("--out", type=Path, help="output folder (default results/data-PLANT)")
+    co.add_argument("--out", type=Path, help="output folder (default runs/data-PLANT)")
     co.add_argument("--seed", type=int)
     co.add_argument("--n-traj", type=int, dest="n_traj", help="excitation trajectories")
     co.add_argument("--n-samples", type=int, dest="n_samples", help="samples per trajectory")
@@ -227,6 +250,7 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument(
         "--resume", action="store_true", help="continue an interrupted collection in --out"
     )
+    _force_argument(co)
     co.set_defaults(func=_collect)
 
     from nacjax.experiments.registry import SCENARIOS
@@ -239,7 +263,7 @@ def build_parser() -> argparse.ArgumentParser:
         "and figures.",
     )
     ex.add_argument("name", choices=sorted(SCENARIOS))
-    ex.add_argument("--out", type=Path, help="output folder (default results/NAME)")
+    ex.add_argument("--out", type=Path, help="output folder (default runs/NAME)")
     ex.add_argument(
         "--set",
         action="append",
@@ -247,12 +271,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="override a config field (repeatable) by its path, e.g. --set "
         "run.duration_s=30, or by its name where one section has it (--set duration_s=30)",
     )
+    _model_arguments(ex)
     ex.add_argument(
         "--fields",
         action="store_true",
         help="print every config field (path = value; traced ones batch in a sweep) and exit",
     )
     ex.add_argument("--quiet", action="store_true", help="no progress messages")
+    _force_argument(ex)
     ex.set_defaults(func=_experiment)
 
     sw = sub.add_parser(
@@ -269,7 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="a scenario with online learning (default baxter-exp2)",
     )
     sw.add_argument("--grid", required=True, help="JSON file: field name -> list of values")
-    sw.add_argument("--out", type=Path, help="output folder (default results/sweep-SCENARIO)")
+    sw.add_argument("--out", type=Path, help="output folder (default runs/sweep-SCENARIO)")
     sw.add_argument("--chunk", type=int, default=64, help="grid points per batch (default 64)")
     sw.add_argument(
         "--set",
@@ -277,6 +303,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FIELD=VALUE",
         help="override a base config field (path or name, as for nacjax experiment)",
     )
+    _model_arguments(sw)
     sw.add_argument("--resume", action="store_true", help="finish an interrupted sweep in --out")
     sw.add_argument("--heatmap", nargs=2, metavar=("X", "Y"), help="grid axes of the heat map")
     sw.add_argument("--no-progress", action="store_true")
@@ -284,6 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--coordinator", help="coordinator address host:port (with --distributed)")
     sw.add_argument("--num-processes", type=int, dest="num_processes")
     sw.add_argument("--process-id", type=int, dest="process_id")
+    _force_argument(sw)
     sw.set_defaults(func=_sweep)
 
     be = sub.add_parser(
@@ -322,37 +350,50 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-class _Terminated(KeyboardInterrupt):
-    """SIGTERM, turned into the same clean stop as Ctrl-C."""
+def _force_argument(parser) -> None:
+    parser.add_argument(
+        "--force", action="store_true", help="replace a finished run in --out (refused without)"
+    )
 
 
-def _on_sigterm(signum, frame):
-    raise _Terminated
+def _model_arguments(parser) -> None:
+    parser.add_argument(
+        "--model",
+        metavar="PATH",
+        help="an MJCF of your own (position actuators on hinge joints) in place of the "
+        "scenario's arm; runs on the ideal drive (eq. 1)",
+    )
+    parser.add_argument(
+        "--network",
+        metavar="PATH",
+        help="the regressor network: the --out folder of nacjax train (or its network/)",
+    )
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    previous = None
-    if threading.current_thread() is threading.main_thread():
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
-        return args.func(args)
-    except (
-        ValueError,
-        FileNotFoundError,
-    ) as err:  # includes ModelError, DatasetError, CheckpointError, ConfigError, SweepError
-        print(f"nacjax {args.command}: error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt as stop:
-        again = (
-            " Run the same command with --resume to continue." if hasattr(args, "resume") else ""
-        )
-        what = "terminated" if isinstance(stop, _Terminated) else "interrupted"
-        print(f"nacjax {args.command}: {what}; what finished is saved.{again}", file=sys.stderr)
-        return 143 if isinstance(stop, _Terminated) else 130
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in argv if not a.startswith("-")), "")
+    resumable = command in ("collect", "train", "sweep")
+    again = " Run the same command with --resume to continue." if resumable else ""
+
+    def stopped(signum) -> str:
+        what = "terminated" if signum == signal.SIGTERM else "interrupted"
+        return f"nacjax {command}: {what}; what finished is saved.{again}"
+
+    # from the first moment: building the parser already imports JAX
+    with stop_at_once(stopped):
+        args = build_parser().parse_args(argv)
+        try:
+            return args.func(args)
+        except (
+            ValueError,
+            FileNotFoundError,
+        ) as err:  # includes ModelError, DatasetError, CheckpointError, ConfigError, SweepError
+            print(f"nacjax {args.command}: error: {err}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:  # outside the main thread, where signals stay Python's
+            print(stopped(signal.SIGINT), file=sys.stderr)
+            return 130
 
 
 if __name__ == "__main__":

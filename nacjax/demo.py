@@ -11,6 +11,7 @@ Writes ``metrics.json``, ``pendulum.png`` and ``baxter_pd.png`` under ``--out``.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import jax
@@ -21,6 +22,7 @@ from nacjax import _xla, controllers, loops, networks, plants, references
 from nacjax.adaptation import adaptation_gains
 from nacjax.metrics import per_joint_norms
 from nacjax.plotting import error_figure
+from nacjax.storage import claim_output, write_text_atomic
 
 
 def pendulum_demo(seconds: float = 20.0):
@@ -69,8 +71,16 @@ def baxter_pd_demo(seconds: float = 10.0):
     return plant, log
 
 
-def run_demo(out: Path) -> dict:
-    out.mkdir(parents=True, exist_ok=True)
+def run_demo(out: Path, force: bool = False, progress: bool = True) -> dict:
+    """Both demos; figures and ``metrics.json`` in ``out`` (a finished demo there only
+    with ``force``)."""
+    out = Path(out)
+    claim_output(out, {"demo": 1}, finished="metrics.json", what="demo", force=force)
+    def say(msg):
+        if progress:
+            print(msg, file=sys.stderr, flush=True)
+
+    say("pendulum: the adaptive controller with the true regressor (compiling) …")
     p_plant, p_log = pendulum_demo()
     V = np.asarray(p_log.V)
     e = np.asarray(p_log.e)
@@ -82,6 +92,7 @@ def run_demo(out: Path) -> dict:
         ["hinge"],
         "Pendulum, true regressor, wrong initial a: tracking error",
     )
+    say("Baxter: PD tracking (compiling) …")
     b_plant, b_log = baxter_pd_demo()
     be = np.asarray(b_log.e)
     error_figure(
@@ -103,5 +114,5 @@ def run_demo(out: Path) -> dict:
         },
         "baxter_pd": {"joints": list(b_plant.joint_names), **per_joint_norms(be)},
     }
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
+    write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=1))
     return metrics

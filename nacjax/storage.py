@@ -18,12 +18,23 @@ from pathlib import Path
 import numpy as np
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file, ``fsync`` and a rename."""
+    """Write ``data`` to ``path`` through a temporary file, ``fsync`` and a rename.
+
+    The file gets the mode a plain ``open`` would give it (``0o666`` less the umask),
+    not the temporary file's ``0o600``.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
@@ -58,6 +69,66 @@ def load_npz(path: str | Path) -> tuple[dict, dict] | None:
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
         return None
     return arrays, meta
+
+
+class OutputExistsError(ValueError):
+    """An output folder holds a finished run, or another run's unfinished one."""
+
+
+def claim_output(
+    out: str | Path,
+    settings: dict,
+    finished: str,
+    what: str,
+    resume: bool = False,
+    force: bool = False,
+) -> Path:
+    """Make ``out`` this run's folder, recording ``settings`` in ``out/run.json``.
+
+    A folder holding a finished run (its file ``finished``) is refused unless ``force``;
+    ``resume`` with settings other than those recorded is refused, naming each field
+    that differs (so a resumed run never mixes two configurations).
+    """
+    out = Path(out)
+    record = out / "run.json"
+    if resume and force:
+        raise OutputExistsError("give --resume or --force, not both")
+    if (out / finished).exists() and not force:
+        raise OutputExistsError(
+            f"{out} holds a finished {what} ({finished}); add --force to replace it, "
+            "or choose another --out"
+        )
+    settings = json.loads(json.dumps(settings, default=str))
+    if resume and record.exists():
+        try:
+            old = json.loads(record.read_text())
+        except ValueError:
+            old = None
+        if isinstance(old, dict) and old != settings:
+            a, b = _leaves(old), _leaves(settings)
+            diff = [
+                f"{k}: {a.get(k)!r} -> {b.get(k)!r}"
+                for k in sorted(set(a) | set(b))
+                if a.get(k) != b.get(k)
+            ]
+            raise OutputExistsError(
+                f"--resume with settings other than those of the run in {out}: "
+                + "; ".join(diff)
+                + " (run it with the same settings, or choose another --out)"
+            )
+    write_text_atomic(record, json.dumps(settings, indent=1, sort_keys=True) + "\n")
+    return out
+
+
+def _leaves(tree: dict, prefix: str = "") -> dict:
+    """``{'a': {'b': 1}}`` -> ``{'a.b': 1}``."""
+    out = {}
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            out.update(_leaves(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
 
 
 def fingerprint(*parts) -> str:

@@ -113,6 +113,25 @@ def test_fields_are_set_by_path_by_name_and_by_their_earlier_flat_names():
     assert with_overrides(TwoSeeds(), {"reference.seed": 1}).reference.seed == 1
 
 
+def test_events_after_the_end_are_warned_of():
+    """A shortened run whose events never happen (adaptation at 15 s, 10 s long) says
+    so instead of reporting two identical systems without a word."""
+    w = ex.get_config("pendulum-friction", {"duration_s": 10}).warnings()
+    assert any(x.startswith("law.adapt_on_s = 15 s is not before the end") for x in w), w
+    assert any(x.startswith("schedule.first_update_s = 21 s") for x in w), w
+    assert any(x.startswith("plant.friction_switch_s") for x in w) is False
+    assert ex.get_config("pendulum-friction").warnings() == []
+    assert ex.get_config("baxter-exp2").warnings() == []
+
+
+def test_a_finished_experiment_is_not_replaced_without_force(tmp_path, capsys):
+    (tmp_path / "metrics.json").write_text("{}")
+    assert cli_main(["experiment", "pendulum-friction", "--out", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "holds a finished experiment" in err and "--force" in err
+    assert (tmp_path / "metrics.json").read_text() == "{}"
+
+
 def test_unknown_scenario_and_bad_set_give_one_line_errors(capsys, tmp_path):
     with pytest.raises(SystemExit):
         cli_main(["experiment", "nope"])
@@ -131,7 +150,7 @@ def test_paper_defaults_are_the_papers_where_not_listed_as_deviations():
         c.plant.payload_kg,
         c.plant.payload_s,
         c.law.adapt_on_s,
-    ) == (0.2, 0.1, 0.6, 25.0, 50.0)
+    ) == ((0.2,), (0.1,), 0.6, 25.0, 50.0)
     assert (c.schedule.first_update_s, c.schedule.slow_period_s, c.run.duration_s) == (
         75.0,
         25.0,

@@ -148,9 +148,9 @@ def test_train_killed_in_collection_and_interrupted_in_training_resumes_to_the_s
     assert not (run / "train-state.npz").exists()
 
 
-def test_a_damaged_training_state_is_not_taken_as_valid(tmp_path):
-    """A state file cut short, or one from another run, is ignored: training starts
-    over and ends as a fresh run does."""
+def test_a_damaged_training_state_is_not_taken_as_valid(tmp_path, capsys):
+    """A state file cut short, or one from another run, is ignored, and said so:
+    training starts over and ends as a fresh run does."""
     rng = np.random.default_rng(0)
     q = rng.uniform(-0.5, 0.5, (2, 300, 1)).astype(np.float32)
     ds = training.Dataset(theta_m=q * 1.1, q=q, qd=q * 0.5, qdd=q * 0.1, dt=0.01, config={})
@@ -162,14 +162,18 @@ def test_a_damaged_training_state_is_not_taken_as_valid(tmp_path):
     assert first.report["resumed_from_epoch"] == 0 and state.exists()
     for damage in (state.read_bytes()[:100], b"not a zip file"):
         state.write_bytes(damage)
+        capsys.readouterr()
         again = training.train(net, ds, cfg, progress=False, state_path=state)
         assert again.report["resumed_from_epoch"] == 0
         assert again.report["epoch_train_mse"] == fresh.report["epoch_train_mse"]
+        assert f"{state} cannot be read" in capsys.readouterr().err
     # a state of another run (another seed) is not continued from
     other = dataclasses.replace(cfg, seed=1)
     training.train(net, ds, other, progress=False, state_path=state)
+    capsys.readouterr()
     again = training.train(net, ds, cfg, progress=False, state_path=state)
     assert again.report["resumed_from_epoch"] == 0
+    assert f"{state} is of another run" in capsys.readouterr().err
 
 
 # ---- sweeps ---------------------------------------------------------------------------

@@ -319,22 +319,25 @@ def test_collect_command_then_train_on_its_data(tmp_path):
     assert not (data / "collect-parts").exists()
     ds = training.Dataset.load(data / "dataset.npz")
     assert ds.theta_m.shape == (3, 300, 2)
-    r = _cli(
-        "train",
-        "--model",
-        str(model),
-        "--data",
-        str(data / "dataset.npz"),
-        "--out",
-        str(tmp_path / "net"),
-        "--epochs",
-        "1",
-        "--batch-size",
-        "64",
-        "--no-progress",
-    )
+    # the dataset says which plant it came from: no --model needed
+    net = tmp_path / "net"
+    train = ["train", "--data", str(data / "dataset.npz"), "--out", str(net), "--epochs", "1"]
+    train += ["--batch-size", "64", "--no-progress"]
+    r = _cli(*train)
     assert r.returncode == 0, r.stderr[-2000:]
-    assert (tmp_path / "net" / "network").is_dir()
+    assert (net / "network").is_dir()
+    assert json.loads((net / "report.json").read_text())["plant"] == str(model)
+    # a finished run is not replaced without --force
+    r = _cli(*train)
+    assert r.returncode == 2 and "holds a finished training" in r.stderr and "--force" in r.stderr
+    assert (net / "network").is_dir()
+    # --resume of a run with other settings is refused, naming what differs
+    (net / "report.json").unlink()
+    r = _cli(*train, "--resume", "--learning-rate", "0.5")
+    assert r.returncode == 2 and "train_config.learning_rate: 0.001 -> 0.5" in r.stderr, r.stderr
+    r = _cli(*train, "--force")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (net / "report.json").exists()
 
 
 def test_collect_records_the_state_when_each_command_is_sent(pendulum):

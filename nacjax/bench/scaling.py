@@ -13,7 +13,8 @@ import jax
 
 from nacjax import plants
 from nacjax.bench.workloads import timed_batch, workload_config
-from nacjax.experiments import BaxterExp2Ideal
+from nacjax.experiments import BaxterExp2Ideal, with_overrides
+from nacjax.experiments.sections import ControllerSection
 
 CHAIN_LINK = """
 <body name="l{i}" pos="0 0 {z}">
@@ -56,24 +57,34 @@ def _untrained(n_joints: int, n_features: int):
 
 
 @dataclasses.dataclass(frozen=True)
+class UntrainedController(ControllerSection):
+    """The adaptive controller with an untrained network of ``n_features`` columns of
+    ``Y`` (the cost does not depend on training)."""
+
+    n_features: int = 200
+
+
+@dataclasses.dataclass(frozen=True)
 class ScalingArm(BaxterExp2Ideal):
-    """The benchmark workload on another arm or network width: ``chain`` links
-    (0: Baxter) and an untrained network with ``n_features`` columns of ``Y``."""
+    """The benchmark workload on another arm (``plant.model``: a generated chain;
+    empty: Baxter) or network width (``controller.n_features``)."""
 
     name: ClassVar[str] = "bench-scaling"
-    chain: int = 0
-    n_features: int = 200
-    lam: tuple[float, ...] = (5.0,)
-    ks: tuple[float, ...] = (0.02,)
-
-    def make_plant(self):
-        if self.chain == 0:
-            return super().make_plant()
-        return plants.load_plant(_chain_file(self.chain), control_dt=1.0 / self.control_hz)
+    controller: UntrainedController = UntrainedController(
+        **{**dataclasses.asdict(BaxterExp2Ideal.controller), "lam": (5.0,), "ks": (0.02,)}
+    )
 
     def network_and_params(self):
-        n = self.chain or 7
-        return _untrained(n, self.n_features)
+        n = plants.load_mjmodel(self.plant.model).nu if self.plant.model else 7
+        return _untrained(n, self.controller.n_features)
+
+
+def scaling_arm(chain: int = 0, n_features: int = 200) -> ScalingArm:
+    """The scaling workload on a chain of ``chain`` links (0: Baxter), width ``n_features``."""
+    overrides = {**SCALING_RUN, "controller.n_features": n_features}
+    if chain:
+        overrides["plant.model"] = _chain_file(chain)
+    return with_overrides(ScalingArm(), overrides)
 
 
 SCALING_RUN = {
@@ -92,7 +103,7 @@ def _scaling_row(cfg, batch: int, repeats: int) -> dict:
     plant, c, r, _ = timed_batch(cfg, batch, repeats)
     return {
         "joints": plant.n_joints,
-        "n_features": cfg.n_features if isinstance(cfg, ScalingArm) else 200,
+        "n_features": getattr(cfg.controller, "n_features", 200),
         "batch": batch,
         "sim_s": cfg.run.duration_s,
         "compile_s": round(c, 2),
@@ -112,6 +123,6 @@ def scaling_rows(repeats: int, on_gpu: bool):
         ov = {k: v * d / 5.0 for k, v in SCALING_RUN.items()}
         yield "horizon", _scaling_row(workload_config("learning", ov), b, repeats)
     for n in (1, 3, 7):
-        yield "joints", _scaling_row(ScalingArm(chain=n, **SCALING_RUN), b, repeats)
+        yield "joints", _scaling_row(scaling_arm(chain=n), b, repeats)
     for width in (50, 100, 200, 400):
-        yield "n_features", _scaling_row(ScalingArm(n_features=width, **SCALING_RUN), b, repeats)
+        yield "n_features", _scaling_row(scaling_arm(n_features=width), b, repeats)

@@ -77,13 +77,16 @@ _NETWORK_CACHE: dict = {}
 
 def load_network(name_or_path: str):
     """``(network, params)`` of a shipped network (a folder name under
-    ``assets/networks/``: ``'baxter'``, ``'baxter-position'``, ``'pendulum'``) or a
-    checkpoint path."""
+    ``assets/networks/``: ``'baxter'``, ``'baxter-position'``, ``'pendulum'``), a
+    checkpoint path, or the output folder of ``nacjax train`` (its ``network/``)."""
     if name_or_path not in _NETWORK_CACHE:
         if checkpoint.is_shipped(name_or_path):
             net, params, _ = checkpoint.shipped(name_or_path)
         else:
-            net, params, _ = checkpoint.restore(name_or_path)
+            path = Path(name_or_path)
+            if (path / "network" / "config.json").exists():  # nacjax train's --out
+                path = path / "network"
+            net, params, _ = checkpoint.restore(path)
         _NETWORK_CACHE[name_or_path] = (net, params)
     return _NETWORK_CACHE[name_or_path]
 

@@ -157,27 +157,32 @@ class PendulumFriction(Scenario):
     )
     update: UpdateSection = UpdateSection(steps=200, learning_rate=3e-4, prox=0.0)
 
-    def make_plant(self):
+    def shipped_plant(self):
         return plants.pendulum(control_dt=1.0 / self.run.control_hz)
 
     def make_reference(self, plant):
-        return references.sinusoids([self.reference.amplitude], [self.reference.frequency_hz])
+        """The same sinusoid on every joint (one joint: the pendulum's)."""
+        n, r = plant.n_joints, self.reference
+        return references.sinusoids([r.amplitude] * n, [r.frequency_hz] * n)
 
     def initial_position(self, plant, reference):
         return reference(0.0).q + self.reference.initial_error
 
     def variation(self, plant):
-        p = self.plant
+        p, n = self.plant, plant.n_joints
         return plants.nominal(
             plant,
-            friction_before=plants.viscous_coulomb(1, p.viscous_before, p.coulomb_before),
+            friction_before=plants.viscous_coulomb(n, p.viscous_before, p.coulomb_before),
             friction_after=plants.stribeck(
-                1, p.viscous_after, p.coulomb_after, p.static_after, p.stribeck_velocity
+                n, p.viscous_after, p.coulomb_after, p.static_after, p.stribeck_velocity
             ),
             friction_switch_time=p.friction_switch_s,
             noise_std_q=p.noise_q,
             noise_std_qd=p.noise_qd,
         )
+
+    def events(self):
+        return {**super().events(), "plant.friction_switch_s": self.plant.friction_switch_s}
 
     def windows(self):
         """[2 s, friction switch, adaptation on, first update, then every ``window_s``]."""
@@ -195,7 +200,8 @@ class PendulumFriction(Scenario):
 @dataclasses.dataclass(frozen=True)
 class BaxterPlantSection(PlantSection):
     """``drive``: ``'rethink'`` (the calibrated servo between command and spring) or
-    ``'ideal'`` (eq. 1); a payload of ``payload_kg`` at the gripper from ``payload_s``."""
+    ``'ideal'`` (eq. 1; the only one for a ``model`` of your own); a payload of
+    ``payload_kg`` at the gripper from ``payload_s``."""
 
     drive: str = "rethink"
     payload_kg: float = traced(0.0)
@@ -205,6 +211,11 @@ class BaxterPlantSection(PlantSection):
         super().__post_init__()
         if self.drive not in ("rethink", "ideal"):
             raise ConfigError(f"plant.drive must be 'rethink' or 'ideal', got {self.drive!r}")
+        if self.model and self.drive != "ideal":
+            raise ConfigError(
+                "plant.drive 'rethink' is Baxter's calibrated drive; a model of your own "
+                "(plant.model) runs on the ideal drive: --set plant.drive=ideal"
+            )
         check_positive(self, "payload_kg", allow_zero=True)
         check_positive(self, "payload_s", allow_zero=True, allow_inf=True)
 
@@ -245,7 +256,7 @@ class _Baxter(Scenario):
     law: LawSection = LawSection(P=1e-4)
     update: UpdateSection = UpdateSection(steps=100, learning_rate=3e-4)
 
-    def make_plant(self):
+    def shipped_plant(self):
         return plants.baxter(control_dt=1.0 / self.run.control_hz, drive=self.plant.drive)
 
     def make_reference(self, plant):
@@ -256,6 +267,10 @@ class _Baxter(Scenario):
             freq_range=(r.freq_min_hz, r.freq_max_hz),
             fill=r.fill,
         )
+
+    def events(self):
+        ev = super().events()
+        return {**ev, "plant.payload_s": self.plant.payload_s} if self.plant.payload_kg else ev
 
     def variation(self, plant):
         p = self.plant

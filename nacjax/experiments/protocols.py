@@ -30,6 +30,11 @@ def _say(progress, msg):
         print(msg, flush=True)
 
 
+def _arm(config, plant, shipped: str) -> str:
+    """The arm's name for a figure title: the scenario's, or the model file's."""
+    return Path(plant.path).stem if config.plant.model else shipped
+
+
 def _timed_run(configs, progress, label):
     t0 = time.perf_counter()
     _say(progress, f"{label}: compiling and running {len(configs)} rollout(s) …")
@@ -55,6 +60,25 @@ def _update_rows(updates, i, control_hz):
             }
         )
     return rows
+
+
+SATURATED_WARNING = 0.5  # of the ticks
+
+
+def _saturated_fraction(logs) -> np.ndarray:
+    """Per rollout, the fraction of ticks whose command was clipped to a limit."""
+    return np.mean(np.asarray(logs.saturated) != 0, axis=-1)
+
+
+def _saturation_warnings(frac, labels) -> list[str]:
+    """A warning for each rollout whose command sat at a limit on most ticks."""
+    return [
+        f"{label}: the command was at a position or rate limit on {100 * f:.0f} % of the "
+        "ticks; the gains are too strong for this arm (lower controller.k2 for PD, "
+        "controller.ks or law.P for the adaptive controller)"
+        for label, f in zip(labels, frac, strict=True)
+        if f > SATURATED_WARNING
+    ]
 
 
 def _improvement(a, b):
@@ -91,6 +115,7 @@ def run_two_systems(config, progress=True):
     es = [config.samples(t, e[i])[1] for i in range(2)]
     windows = config.windows()
     systems = {}
+    saturated = _saturated_fraction(logs)
     for i, label in enumerate(("I", "II")):
         sel = [(ts >= a) & (ts < b) for a, b in windows]
         systems[label] = {
@@ -100,8 +125,14 @@ def run_two_systems(config, progress=True):
             "diverged": diverged(es[i], config.run.divergence_bound),
             "a_norm_end": float(np.asarray(logs.a_norm)[i, -1]),
             "updates": _update_rows(updates, i, config.run.control_hz),
+            "saturated_fraction": float(saturated[i]),
         }
     return plant, t, e, windows, systems, wall
+
+
+def _system_warnings(systems) -> list[str]:
+    frac = [systems[s]["saturated_fraction"] for s in ("I", "II")]
+    return _saturation_warnings(frac, ("system I", "system II"))
 
 
 def pendulum_friction(config, out: Path, progress):
@@ -109,6 +140,7 @@ def pendulum_friction(config, out: Path, progress):
 
     plant, t, e, windows, systems, wall = run_two_systems(config, progress)
     metrics = {"windows": windows, "systems": systems, "wall_s": wall}
+    metrics["warnings"] = _system_warnings(systems)
     lines = [f"# {config.name}", ""]
     lines += _window_table(
         "Mean absolute tracking error (rad) per window, systems I (online learning) and II (none):",
@@ -125,7 +157,7 @@ def pendulum_friction(config, out: Path, progress):
         t,
         {"I: online learning": e[0], "II: no online learning": e[1]},
         list(plant.joint_names),
-        "Pendulum: absolute tracking error (t < 2 s not shown)",
+        f"{_arm(config, plant, 'Pendulum')}: absolute tracking error (t < 2 s not shown)",
         t_min=2.0,
         events={
             "friction": config.plant.friction_switch_s,
@@ -146,9 +178,10 @@ def baxter_exp2(config, out: Path, progress):
     plant, t, e, windows, systems, wall = run_two_systems(config, progress)
     metrics = {"joints": list(plant.joint_names), "windows": windows, "systems": systems}
     metrics["wall_s"] = wall
+    metrics["warnings"] = _system_warnings(systems)
     lines = [f"# {config.name}", ""]
     lines += _window_table(
-        "Frobenius norm of the 7-joint tracking error (rad) per window:",
+        f"Frobenius norm of the {plant.n_joints}-joint tracking error (rad) per window:",
         windows,
         systems,
         "frobenius",
@@ -159,7 +192,8 @@ def baxter_exp2(config, out: Path, progress):
         t,
         {"I: online learning": e[0], "II: no online learning": e[1]},
         list(plant.joint_names),
-        "Baxter, 0.6 kg payload: absolute tracking error",
+        f"{_arm(config, plant, 'Baxter')}, {config.plant.payload_kg:g} kg payload: "
+        "absolute tracking error",
         events={"payload": config.plant.payload_s, "adapt": config.law.adapt_on_s},
     )
     return metrics, lines
@@ -180,6 +214,7 @@ def baxter_exp1(config, out: Path, progress):
         controllers[kind] = {
             **per_joint_norms(es),
             "diverged": diverged(es, config.run.divergence_bound),
+            "saturated_fraction": float(_saturated_fraction(logs)[0]),
             "wall_s": wall,
         }
     imp = {
@@ -191,6 +226,16 @@ def baxter_exp1(config, out: Path, progress):
         "improvement_percent": imp,
         "samples": int(len(ts)),
     }
+    warnings = _saturation_warnings(
+        [controllers[k]["saturated_fraction"] for k in runs], ("PD", "adaptive")
+    )
+    if np.nanmean(imp["l2"]) < 0:
+        warnings.append(
+            "the adaptive controller is worse than PD on this arm (mean ℓ2 improvement "
+            f"{np.nanmean(imp['l2']):.1f} %): try a smaller law.P, a larger controller.ks, "
+            "or a network with θ as a feature (nacjax train --position-feature)"
+        )
+    metrics["warnings"] = warnings
     lines = [
         f"# {config.name}",
         "",
@@ -212,9 +257,10 @@ def baxter_exp1(config, out: Path, progress):
         t,
         np.asarray(logs_pd.q_d[0]),
         {"PD": np.asarray(logs_pd.q[0]), "adaptive": np.asarray(logs_ad.q[0])},
-        [0, 2, 4],
+        [j for j in (0, 2, 4) if j < plant.n_joints],
         list(plant.joint_names),
-        "Baxter: unseen sinusoid, PD baseline against the adaptive controller",
+        f"{_arm(config, plant, 'Baxter')}: unseen sinusoid, PD baseline against the adaptive "
+        "controller",
     )
     return metrics, lines
 

@@ -1,6 +1,6 @@
 """``nacjax experiment NAME``: run a scenario, write its results.
 
-Writes to ``results/NAME/`` (or ``--out``): ``config.json`` (every field, the
+Writes to ``runs/NAME/`` (or ``--out``): ``config.json`` (every field, the
 deviations from the paper and why), ``metrics.json`` (every number of the
 tables), ``table.md`` and PNG figures. Files are written atomically, so an
 interrupted run leaves the previous results or none, never half a file.
@@ -16,20 +16,51 @@ import jax
 from nacjax.experiments.common import write_json
 from nacjax.experiments.fields import config_dict, with_overrides
 from nacjax.experiments.registry import REGISTRY
-from nacjax.storage import machine, write_text_atomic
+from nacjax.storage import claim_output, machine, write_text_atomic
 
 
-def get_config(name: str, overrides: dict | None = None):
+def get_config(
+    name: str,
+    overrides: dict | None = None,
+    model: str | Path | None = None,
+    network: str | Path | None = None,
+):
+    """The config of scenario ``name``: on ``model`` (an MJCF of your own, see
+    :meth:`Scenario.on_model`) with ``network`` (a checkpoint) where given, then
+    ``overrides`` (field path or name -> value)."""
     if name not in REGISTRY:
         raise ValueError(f"unknown scenario {name!r}; choose from {', '.join(REGISTRY)}")
-    return with_overrides(REGISTRY[name].config(), overrides or {})
+    config = REGISTRY[name].config()
+    if model is not None:
+        config = config.on_model(model)
+    if network is not None:
+        config = with_overrides(config, {"controller.network": str(network)})
+    return with_overrides(config, overrides or {})
 
 
-def run_experiment(name: str, out: str | Path | None = None, overrides=None, progress=True):
-    """Run scenario ``name`` (with field ``overrides``) and write its results to ``out``."""
-    config = get_config(name, overrides)
-    out = Path(out) if out is not None else Path("results") / name
-    out.mkdir(parents=True, exist_ok=True)
+def run_experiment(
+    name: str,
+    out: str | Path | None = None,
+    overrides=None,
+    progress=True,
+    model: str | Path | None = None,
+    network: str | Path | None = None,
+    force: bool = False,
+):
+    """Run scenario ``name`` (on ``model`` with ``network``, with field ``overrides``)
+    and write its results to ``out`` (a folder with finished results only with
+    ``force``). Returns the metrics; ``metrics['warnings']`` (where present) says
+    what makes the numbers mean less than they seem."""
+    config = get_config(name, overrides, model=model, network=network)
+    config.preflight()
+    out = Path(out) if out is not None else Path("runs") / name
+    claim_output(
+        out,
+        {"scenario": name, "config": config_dict(config)},
+        finished="metrics.json",
+        what="experiment",
+        force=force,
+    )
     write_json(
         out / "config.json",
         {
@@ -43,6 +74,10 @@ def run_experiment(name: str, out: str | Path | None = None, overrides=None, pro
         },
     )
     metrics, lines = REGISTRY[name].protocol(config, out, progress)
+    warnings = config.warnings() + metrics.pop("warnings", [])
+    if warnings:
+        metrics["warnings"] = warnings
+        lines += ["", *(f"Warning: {w}" for w in warnings)]
     write_json(out / "metrics.json", metrics)
     write_text_atomic(out / "table.md", "\n".join(lines) + "\n")
     return metrics

@@ -12,11 +12,14 @@ import dataclasses
 import math
 from typing import ClassVar
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from nacjax import controllers, plants
 from nacjax.adaptation import AdaptationConfig, adaptation_gains
 from nacjax.experiments.common import ConfigError, check_multiple, load_network, per_joint
+from nacjax.experiments.fields import with_overrides
 from nacjax.experiments.sections import (
     ControllerSection,
     LawSection,
@@ -77,7 +80,8 @@ class Scenario:
             )
 
     # ---- what subclasses provide ---------------------------------------------------
-    def make_plant(self) -> plants.Plant:
+    def shipped_plant(self) -> plants.Plant:
+        """The scenario's own arm (used where ``plant.model`` is empty)."""
         raise NotImplementedError
 
     def make_reference(self, plant):
@@ -91,7 +95,85 @@ class Scenario:
     def initial_position(self, plant, reference):
         return reference(0.0).q
 
+    def events(self) -> dict[str, float]:
+        """``{path: time}`` of the scenario's events (s), for the warning when one falls
+        after the end; subclasses add their own (a payload, a friction change)."""
+        ev = {"law.adapt_on_s": self.law.adapt_on_s}
+        if self.learning and self.schedule.online_learning:
+            ev["schedule.first_update_s"] = self.schedule.first_update_s
+        return ev
+
+    # ---- a model of your own, and the checks before anything compiles ----------------
+    def on_model(self, path):
+        """This scenario on an MJCF of your own: ``plant.model = path``, the ideal drive
+        where the scenario has a drive, and gains for its joints. A per-joint gain given
+        for another joint count (the paper's seven for Baxter) becomes its median over
+        those joints; then the velocity gains (PD's ``k2``, the adaptive ``ks``) are
+        capped per joint at half the gain at which the sampled loop goes unstable
+        (:func:`nacjax.plants.velocity_gain_bound`: a light link on a stiff spring at
+        100 Hz cannot take the paper's K₂ = 0.1). ``--set`` after this sets any of them."""
+        dt = 1.0 / self.run.control_hz
+        mj = plants.load_mjmodel(path)
+        plants.check_flexible_joint_model(mj, path)
+        n = mj.nu
+        cap = 0.5 * plants.velocity_gain_bound(path, dt)
+        overrides = {"plant.model": str(path)}
+        if hasattr(self.plant, "drive"):
+            overrides["plant.drive"] = "ideal"
+        for f in ("lam", "ks", "k1", "k2"):
+            v = np.asarray(getattr(self.controller, f), np.float64)
+            v = np.full(n, np.median(v)) if v.size not in (1, n) else np.broadcast_to(v, (n,))
+            if f in ("ks", "k2"):
+                v = np.minimum(v, cap)
+            overrides[f"controller.{f}"] = tuple(float(x) for x in v)
+        return with_overrides(self, overrides)
+
+    def preflight(self):
+        """Build the plant, controller and one rollout's inputs, and check that they fit
+        together (network and plant, reference and joint range, payload and model), so
+        that a bad combination is one message before anything compiles. Returns the plant."""
+        plant = self.make_plant()
+        self.make_controller(plant)
+        try:
+            self.traced_inputs(plant)
+        except ValueError as err:
+            if "no payload body" in str(err):
+                raise ConfigError(
+                    f"{self.name}: {plant.path} has no body named 'payload' for plant.payload_kg"
+                    f' = {self.plant.payload_kg}: add <body name="payload" pos="…"/> at the'
+                    " tip of the last link, or run without one: --set plant.payload_kg=0"
+                ) from None
+            raise
+        ref = self.make_reference(plant)
+        t = np.arange(0.0, self.run.duration_s, 1.0 / self.run.metric_hz)
+        q = np.asarray(jax.vmap(lambda x: ref(x).q)(jnp.asarray(t, jnp.float32)))
+        lo, hi = np.asarray(plant.joint_range).T
+        outside = np.flatnonzero(((q < lo - 1e-6) | (q > hi + 1e-6)).any(0))
+        if outside.size:
+            names = ", ".join(plant.joint_names[j] for j in outside)
+            raise ConfigError(
+                f"{self.name}: the reference leaves the joint range of {names} "
+                f"({plant.path}); choose a smaller reference (reference.*)"
+            )
+        return plant
+
+    def warnings(self) -> list[str]:
+        """What makes a run's numbers mean less than they seem (an event after the end)."""
+        end = self.run.duration_s
+        return [
+            f"{path} = {t:g} s is not before the end (run.duration_s = {end:g} s): "
+            "that event never happens in this run"
+            for path, t in self.events().items()
+            if math.isfinite(t) and t >= end
+        ]
+
     # ---- derived ----------------------------------------------------------------------
+    def make_plant(self) -> plants.Plant:
+        """The plant at the control rate: ``plant.model`` if given, else the scenario's."""
+        if not self.plant.model:
+            return self.shipped_plant()
+        return plants.load_plant(self.plant.model, control_dt=1.0 / self.run.control_hz)
+
     @property
     def n_ticks(self) -> int:
         return round(self.run.duration_s * self.run.control_hz)
@@ -110,10 +192,24 @@ class Scenario:
 
     def network_and_params(self):
         c = self.controller
-        return load_network(c.network) if c.kind == "adaptive" else (None, None)
+        if c.kind != "adaptive":
+            return None, None
+        if not c.network:
+            raise ConfigError(
+                f"{self.name}: the adaptive controller needs controller.network (--network: "
+                "a checkpoint of nacjax train --model MODEL)"
+            )
+        return load_network(c.network)
 
     def make_controller(self, plant):
         net, _ = self.network_and_params()
+        if net is not None and net.config.n_joints != plant.n_joints:
+            raise ConfigError(
+                f"{self.name}: network {self.controller.network!r} is for "
+                f"{net.config.n_joints} joint(s), the plant {plant.path} has {plant.n_joints}; "
+                f"train one for it: nacjax train --model {plant.path} --out DIR, then "
+                "--network DIR"
+            )
         return controllers.make_controller(
             net,
             kind=self.controller.kind,
@@ -125,7 +221,7 @@ class Scenario:
     def gains(self, n: int) -> controllers.Gains:
         c, law = self.controller, self.law
         return controllers.Gains(
-            pd=controllers.pd_gains(n, c.k1, c.k2),
+            pd=controllers.pd_gains(n, per_joint(c, "k1", n), per_joint(c, "k2", n)),
             adaptive=controllers.adaptive_gains(
                 n, lam=per_joint(c, "lam", n), ks=per_joint(c, "ks", n), k=c.k, phi=c.phi
             ),

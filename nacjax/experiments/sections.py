@@ -50,10 +50,13 @@ class RunSection:
 
 @dataclasses.dataclass(frozen=True)
 class PlantSection:
-    """What every plant has: sensor noise (std of ``q``, ``q̇``)."""
+    """What every plant has: ``model`` (an MJCF file of your own, position actuators
+    on hinge joints, in place of the scenario's arm; empty: the scenario's) and
+    sensor noise (std of ``q``, ``q̇``)."""
 
     section: ClassVar[str] = "plant"
 
+    model: str = ""
     noise_q: float = traced(0.0)
     noise_qd: float = traced(0.0)
 
@@ -84,8 +87,8 @@ class ControllerSection:
     ks: tuple[float, ...] = traced((0.1,))
     k: float = traced(0.0)
     phi: float = traced(0.05)
-    k1: float = traced(0.2)
-    k2: float = traced(0.1)
+    k1: tuple[float, ...] = traced((0.2,))
+    k2: tuple[float, ...] = traced((0.1,))
 
     def __post_init__(self):
         check_positive(self, "lam", "phi")

@@ -17,6 +17,7 @@ from nacjax.plants.model import (
     load_mjmodel,
     load_plant,
     pendulum,
+    velocity_gain_bound,
 )
 from nacjax.plants.step import Measurement, PlantState, model_at, observe, reset, rollout, step
 from nacjax.plants.variation import (
@@ -53,6 +54,7 @@ __all__ = [
     "observe",
     "payload_at",
     "pendulum",
+    "velocity_gain_bound",
     "randomize",
     "reset",
     "rollout",

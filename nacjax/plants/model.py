@@ -130,6 +130,25 @@ def check_flexible_joint_model(m: mujoco.MjModel, path: str | Path = "<model>") 
     return joints
 
 
+def velocity_gain_bound(path: str | Path, control_dt: float) -> np.ndarray:
+    """Per joint, the velocity-feedback gain at which the sampled loop goes unstable.
+
+    A command ``θ_m = … − K θ̇`` held for ``Δt`` over a spring ``k_p`` is a per-sample
+    velocity gain ``K k_p Δt (M⁻¹)ᵢᵢ``, with ``M`` the joint-space inertia at the
+    model's ``qpos0`` (armature included; ``(M⁻¹)ᵢᵢ`` is the joint's response to its own
+    torque with the other links free, larger than ``1 / Mᵢᵢ`` where links are
+    coupled); above 2 it diverges, so the bound is ``K = 2 / (k_p Δt (M⁻¹)ᵢᵢ)``.
+    """
+    m = load_mjmodel(path)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)
+    dofs = m.jnt_dofadr[m.actuator_trnid[:, 0]]
+    mobility = np.diag(np.linalg.inv(full))[dofs]
+    return 2.0 / (m.actuator_gainprm[:, 0] * control_dt * mobility)
+
+
 def _velocity_limit(m: mujoco.MjModel) -> np.ndarray:
     for i in range(m.nnumeric):
         if m.numeric(i).name == "velocity_limit":

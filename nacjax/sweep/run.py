@@ -8,6 +8,7 @@ import hashlib
 import json
 import math
 import os
+import shutil
 import time
 from pathlib import Path
 
@@ -15,10 +16,11 @@ import jax
 import numpy as np
 
 from nacjax.experiments.common import ConfigError, write_json
-from nacjax.experiments.fields import config_dict, with_overrides
+from nacjax.experiments.fields import config_dict
 from nacjax.experiments.program import batch_inputs, group_by_static, program
-from nacjax.experiments.registry import SCENARIOS
+from nacjax.experiments.run import get_config
 from nacjax.metrics import block_window_frobenius
+from nacjax.stopping import cleanup
 from nacjax.sweep.grid import SweepError, grid_points, load_grid, point_config
 from nacjax.sweep.results import _figures, _write_results
 
@@ -98,7 +100,8 @@ def _lock(out: Path):
     try:
         os.write(fd, str(os.getpid()).encode())
         os.close(fd)
-        yield
+        with cleanup(lambda: lock.unlink(missing_ok=True)):  # a Ctrl-C removes it too
+            yield
     finally:
         lock.unlink(missing_ok=True)
 
@@ -151,19 +154,28 @@ def run_sweep(
     progress: bool = True,
     distributed: dict | None = None,
     heatmap: tuple[str, str] | None = None,
+    model: str | Path | None = None,
+    network: str | Path | None = None,
+    force: bool = False,
 ) -> dict:
-    """Run the sweep and write ``results.csv``, ``results.json``, ``summary.json`` and figures."""
+    """Run the sweep and write ``results.csv``, ``results.json``, ``summary.json`` and figures.
+
+    ``model``, ``network``: the scenario on an MJCF of your own with its network (as
+    ``nacjax experiment --model --network``). A folder that holds a sweep is
+    refused unless ``resume`` (the same sweep, finished where it stopped) or ``force``
+    (its files are replaced)."""
     t0 = time.perf_counter()
     grid = load_grid(grid, scenario)
     if not (isinstance(chunk, int) and chunk >= 1):
         raise SweepError(f"chunk must be an integer >= 1, got {chunk!r}")
-    base = with_overrides(SCENARIOS[scenario](), base_overrides or {})
+    base = get_config(scenario, base_overrides, model=model, network=network)
     points = grid_points(grid)
     try:
         configs = [point_config(base, p) for p in points]
     except ConfigError as err:
         raise SweepError(f"a grid point is not a valid config: {err}") from None
-    pid, nproc = _distributed_setup(distributed)
+    pid, nproc = _distributed_setup(distributed)  # before anything starts JAX's backend
+    base.preflight()
     # checkpoint restores are collective under jax.distributed: every process loads
     # every network of the grid here, in the same order, before splitting the work
     for cfg in {c.controller.network: c for c in configs}.values():
@@ -177,14 +189,23 @@ def run_sweep(
     with _lock(out) if pid == 0 else contextlib.nullcontext():
         manifest = out / "sweep.json"
         if pid == 0:
+            if force and resume:
+                raise SweepError("give --resume or --force, not both")
+            if force:
+                manifest.unlink(missing_ok=True)
+                shutil.rmtree(chunk_dir, ignore_errors=True)
             if manifest.exists():
                 old = json.loads(manifest.read_text())
                 if old.get("fingerprint") != fp:
                     raise SweepError(
-                        f"{out} holds results of a different sweep; choose another --out"
+                        f"{out} holds results of a different sweep; choose another --out "
+                        "(or --force to replace them)"
                     )
                 if not resume:
-                    raise SweepError(f"{out} already holds this sweep; add --resume to finish it")
+                    raise SweepError(
+                        f"{out} already holds this sweep; add --resume to finish it "
+                        "(or --force to run it again)"
+                    )
             elif chunk_dir.exists() and any(chunk_dir.iterdir()):
                 raise SweepError(f"{out}/chunks has files of an unknown sweep")
             write_json(

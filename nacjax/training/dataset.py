@@ -182,6 +182,9 @@ def _collect_in_parts(plant, run, commands, variation, parts_dir: Path, chunk: i
             q, qd = saved[0]["q"], saved[0]["qd"]
             reused += 1
         else:
+            if path.exists():
+                why = "cannot be read" if saved is None else "is of another collection"
+                print(f"collect: {path} {why}; collecting that part again", file=sys.stderr)
             q, qd = (np.asarray(x) for x in run(jnp.asarray(u)))
             save_npz(path, {"fingerprint": tag}, q=q, qd=qd)
         qs.append(q)

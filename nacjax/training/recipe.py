@@ -16,7 +16,7 @@ import numpy as np
 
 from nacjax import checkpoint, plants
 from nacjax.networks import NetworkConfig, RegressorNetwork
-from nacjax.storage import write_text_atomic
+from nacjax.storage import claim_output, write_text_atomic
 from nacjax.training.dataset import Dataset, DatasetError, collect
 from nacjax.training.excitation import (
     MultisineExcitation,
@@ -54,6 +54,22 @@ def load_target_plant(
             f"plant must be one of {tuple(PLANTS)} (or give a model file), got {plant!r}"
         )
     return plant, PLANTS[plant]()
+
+
+def plant_of_dataset(data: str | Path) -> tuple[str | None, str | None]:
+    """``(plant, model)`` for :func:`load_target_plant`: the plant ``data`` was
+    collected on (a shipped one by name, else its model file)."""
+    config = Dataset.load(data).config
+    path = config.get("plant")
+    if not path:
+        raise DatasetError(
+            f"{data} does not say which plant it was collected on; give --plant or --model"
+        )
+    for name, make in PLANTS.items():
+        p = make()
+        if p.path == path and plants.drive_as_dict(p.drive) == config.get("drive"):
+            return name, None
+    return None, path
 
 
 def excitation_for(
@@ -101,17 +117,30 @@ def collect_plant(
     resume: bool = False,
     progress: bool = True,
     chunk: int = 8,
+    force: bool = False,
 ) -> tuple[plants.Plant, Dataset]:
     """Excite the plant and write ``out/dataset.npz``; ``(plant, dataset)``.
 
     Trajectories run ``chunk`` at a time, each chunk saved under ``out/collect-parts/``
     as it finishes; with ``resume`` an interrupted collection continues from the
-    saved chunks (and a finished ``dataset.npz`` from the same commands is reused).
+    saved chunks. A folder with a finished ``dataset.npz`` is refused unless
+    ``force``; ``resume`` with other settings than the interrupted run's is refused.
     """
     out = Path(out)
     _, p = load_target_plant(plant, model)
-    _check_unfinished(out, resume)
+    settings = {"plant": p.path, "seed": seed, "n_traj": n_traj, "n_samples": n_samples}
+    _claim(out, settings, "dataset.npz", "collection", resume, force)
     return p, _collect_into(out, p, seed, n_traj, n_samples, resume, progress, chunk)
+
+
+def _claim(out: Path, settings: dict, finished: str, what: str, resume: bool, force: bool):
+    """``out`` for this run (:func:`nacjax.storage.claim_output`); with ``force`` the
+    partial files of the run it replaces are removed first."""
+    claim_output(out, settings, finished=finished, what=what, resume=resume, force=force)
+    if force:
+        shutil.rmtree(out / PARTS, ignore_errors=True)
+        (out / STATE).unlink(missing_ok=True)
+    _check_unfinished(out, resume)
 
 
 def _collect_into(out: Path, p, seed, n_traj, n_samples, resume, progress, chunk=8) -> Dataset:
@@ -151,6 +180,7 @@ def train_plant(
     progress: bool = True,
     resume: bool = False,
     position_feature: bool = False,
+    force: bool = False,
 ) -> dict:
     """Collect data (or load ``data``), train, save ``dataset.npz``, ``network/``, ``report.json``.
 
@@ -160,11 +190,29 @@ def train_plant(
     Collection and training save their progress as they go (chunks of trajectories,
     then the state after every epoch); ``resume`` continues an interrupted run and
     ends with the same files as an uninterrupted one. Without ``resume`` an output
-    folder holding an interrupted run is refused.
+    folder holding an interrupted run is refused, and one holding a finished run
+    (``report.json``) without ``force``; ``resume`` with other settings than the
+    interrupted run's is refused, naming the fields.
+
+    ``plant`` and ``model`` may both be left out with ``data``: the plant is the one
+    the data set was collected on.
     """
     out = Path(out)
+    if plant is None and model is None and data is not None:
+        plant, model = plant_of_dataset(data)
     name, p = load_target_plant(plant, model)
-    _check_unfinished(out, resume)
+    tcfg = train_config or NETWORK_DEFAULTS.get(name, TrainConfig())
+    ncfg = network_config or NetworkConfig(n_joints=p.n_joints, position_feature=position_feature)
+    settings = {
+        "plant": p.path,
+        "data": None if data is None else str(Path(data).absolute()),
+        "seed": seed,
+        "n_traj": n_traj,
+        "n_samples": n_samples,
+        "train_config": dataclasses.asdict(tcfg),
+        "network_config": dataclasses.asdict(ncfg),
+    }
+    _claim(out, settings, "report.json", "training", resume, force)
     t0 = time.perf_counter()
     if data is not None:
         ds = Dataset.load(data)
@@ -174,8 +222,6 @@ def train_plant(
     if ds.n_joints != p.n_joints:
         raise ValueError(f"data set has {ds.n_joints} joints, {p.path} has {p.n_joints}")
     collect_s = time.perf_counter() - t0
-    tcfg = train_config or NETWORK_DEFAULTS.get(name, TrainConfig())
-    ncfg = network_config or NetworkConfig(n_joints=p.n_joints, position_feature=position_feature)
     result = train(RegressorNetwork(ncfg), ds, tcfg, progress=progress, state_path=out / STATE)
     report = {
         "plant": p.path,

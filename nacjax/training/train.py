@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -233,6 +234,12 @@ def train(
         saved = _load_state(state_path, tag, (trainable, opt_state))
         if saved is not None:
             (trainable, opt_state), key, first, history = saved
+        elif Path(state_path).exists():
+            why = "cannot be read" if load_npz(state_path) is None else "is of another run"
+            print(
+                f"train: {state_path} {why}; it is not used, and training starts at epoch 0",
+                file=sys.stderr,
+            )
     bar = tqdm(
         total=cfg.epochs * steps_per_epoch,
         initial=first * steps_per_epoch,
