@@ -25,9 +25,10 @@ ENV = {
 }
 
 
-def _in_terminal(argv, delay: float, key: bytes = b"\x03"):
-    """Run ``argv`` on a pseudo-terminal, type ``key`` after ``delay`` s; ``(exit
-    status, seconds from the key to the end, what the terminal showed)``."""
+def _in_terminal(argv, delay: float, after: bytes = b"", key: bytes = b"\x03"):
+    """Run ``argv`` on a pseudo-terminal, type ``key`` ``delay`` s after the terminal
+    first shows ``after`` (after the start for ``b""``); ``(exit status, seconds from
+    the key to the end, what the terminal showed)``."""
     pid, fd = pty.fork()
     if pid == 0:  # the child: a new session whose controlling terminal is the pty
         # as a shell starts a foreground job: SIGINT at its default (a test runner
@@ -35,8 +36,11 @@ def _in_terminal(argv, delay: float, key: bytes = b"\x03"):
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         os.execve(sys.executable, [sys.executable, *argv], ENV)
     shown, t0, sent, status = b"", time.monotonic(), None, None
+    seen = time.monotonic() if not after else None
     while status is None:
-        if sent is None and time.monotonic() - t0 >= delay:
+        if seen is None and after in shown:
+            seen = time.monotonic()
+        if sent is None and seen is not None and time.monotonic() - seen >= delay:
             os.write(fd, key)
             sent = time.monotonic()
         if select.select([fd], [], [], 0.02)[0]:
@@ -58,11 +62,22 @@ def _in_terminal(argv, delay: float, key: bytes = b"\x03"):
 ARGV = ["-m", "nacjax", "experiment", "pendulum-friction", "--set", "duration_s=90", "--force"]
 
 
-@pytest.mark.parametrize("delay", [0.2, 1.0, 2.5, 5.0, 8.0])
-def test_ctrl_c_in_a_terminal_stops_at_once_and_cleanly(delay, tmp_path):
-    """Five tries from start-up through tracing and compiling to the compiled run (the
-    whole command takes well over 10 s, so every ^C lands while it works)."""
-    status, lag, shown = _in_terminal([*ARGV, "--out", str(tmp_path / "o")], delay)
+@pytest.mark.parametrize(
+    "after,delay",
+    [
+        (b"", 1.5),
+        (b"compiling", 0.0),
+        (b"compiling", 1.0),
+        (b"compiling", 3.0),
+        (b"compiling", 6.0),
+    ],
+)
+def test_ctrl_c_in_a_terminal_stops_at_once_and_cleanly(after, delay, tmp_path):
+    """Five tries: while the command loads JAX, the plant and the network, then from
+    the moment it starts tracing through compiling into the compiled run (which takes
+    well over 6 s, so every ^C lands while it works). A ^C in the first instants,
+    while Python itself starts and before nacjax runs, is Python's own."""
+    status, lag, shown = _in_terminal([*ARGV, "--out", str(tmp_path / "o")], delay, after)
     assert status == 130, shown[-2000:]
     assert lag is not None and lag < 5.0, (lag, shown[-2000:])
     assert "nacjax experiment: interrupted; what finished is saved." in shown

@@ -3,6 +3,9 @@
 Without it, jitted kinematics of the 7-link arm takes ~0.4 s per call on the CPU
 (measured with jaxlib 0.10.2); with it, ~70 µs (mostly call overhead). If this fails, the flag
 was retired or stopped working: see nacjax/_xla.py and DESIGN.md (Known traps).
+
+From jaxlib 0.11 the flag no longer exists and nacjax sets nothing; the same timing then
+says whether the slowdown is gone with that version (measured, not assumed).
 """
 
 import os
@@ -19,7 +22,10 @@ from nacjax._mjx import mjx
 
 @pytest.mark.skipif(jax.default_backend() != "cpu", reason="CPU backend only")
 def test_kinematics_of_the_arm_is_fast_on_cpu(baxter):
-    assert "xla_cpu_use_fusion_emitters=false" in os.environ.get("XLA_FLAGS", "")
+    from nacjax import _xla
+
+    if _xla.ENABLED:
+        assert "xla_cpu_use_fusion_emitters=false" in os.environ.get("XLA_FLAGS", "")
     model = baxter.model
     data = mjx.make_data(model)
     # only qpos goes in and body positions come out, so the time is the kinematics,
