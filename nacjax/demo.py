@@ -76,6 +76,7 @@ def run_demo(out: Path, force: bool = False, progress: bool = True) -> dict:
     with ``force``)."""
     out = Path(out)
     claim_output(out, {"demo": 1}, finished="metrics.json", what="demo", force=force)
+
     def say(msg):
         if progress:
             print(msg, file=sys.stderr, flush=True)
