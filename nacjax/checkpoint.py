@@ -41,7 +41,12 @@ def _ocp():
 def _abstract(tree):
     # restored onto this process's first device, also under jax.distributed (where
     # orbax's default placement would span every process's devices)
-    local = jax.sharding.SingleDeviceSharding(jax.local_devices()[0])
+    # (jax 0.12 deprecates SingleDeviceSharding for make_single_device_sharding)
+    device = jax.local_devices()[0]
+    if hasattr(jax.sharding, "make_single_device_sharding"):
+        local = jax.sharding.make_single_device_sharding(device)
+    else:
+        local = jax.sharding.SingleDeviceSharding(device)
     return jax.tree_util.tree_map(
         lambda x: jax.ShapeDtypeStruct(np.shape(x), np.asarray(x).dtype, sharding=local), tree
     )
