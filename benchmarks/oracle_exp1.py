@@ -61,9 +61,10 @@ class InverseModelRegressor:
         del regressor_params, qd1
         d = mjx.make_data(self.model).replace(qpos=q, qvel=qd2, qacc=qdd)
         tau = mjx.inverse(self.model, d).qfrc_inverse
-        tau = tau - friction_torque(self.drive.losses, qd2)
-        bias = mjx.forward(self.model, d).qfrc_bias
-        tau = tau - self.drive.gravity_ff * bias
+        if self.drive is not None:  # the ideal plant (eq. 1) has none
+            tau = tau - friction_torque(self.drive.losses, qd2)
+            bias = mjx.forward(self.model, d).qfrc_bias
+            tau = tau - self.drive.gravity_ff * bias
         return (q + tau / self.stiffness)[:, None]
 
     def apply(self, params, qd1, q, qd2, qdd):
@@ -73,7 +74,6 @@ class InverseModelRegressor:
 @dataclasses.dataclass(frozen=True)
 class OracleExp1(BaxterExp1):
     name: ClassVar[str] = "baxter-exp1-oracle"
-    network: str = "baxter"
 
     def network_and_params(self):
         if self.controller.kind != "adaptive":

@@ -90,9 +90,17 @@ def tracking_figure(
     return _save(fig, path)
 
 
-def ratio_figure(path: Path, table: list[dict], ratio_key: str, by: str | None) -> Path:
-    """Last-window error against the update period, one curve per ``by`` value
-    (mean over the other grid axes; diverged points drawn as crosses at the top)."""
+def ratio_figure(
+    path: Path,
+    table: list[dict],
+    ratio_key: str,
+    by: str | None,
+    xlabel: str | None = None,
+    log: bool = True,
+) -> Path:
+    """Last-window error against the update period (or the grid axis ``ratio_key``
+    with ``xlabel``), one curve per ``by`` value (mean over the other grid axes;
+    diverged points drawn as crosses at the top)."""
     groups: dict = {}
     for row in table:
         groups.setdefault(row.get(by) if by else "all", []).append(row)
@@ -110,12 +118,14 @@ def ratio_figure(path: Path, table: list[dict], ratio_key: str, by: str | None) 
         (line,) = ax.plot(xs, ys, "o-", ms=3, label=name)
         if bad:
             ax.plot(bad, [top * 1.1] * len(bad), "x", color=line.get_color())
-    ax.set_xscale("log")
-    ax.set_xlabel(f"{ratio_key} (regressor update period, s)")
+    if log:
+        ax.set_xscale("log")
+    ax.set_xlabel(xlabel or f"{ratio_key} (regressor update period, s)")
     ax.set_ylabel("Frobenius norm of the error, last window (rad)")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    ax.set_title("Error after learning against the update period (x: diverged)", fontsize=10)
+    what = ratio_key if xlabel else "the update period"
+    ax.set_title(f"Error after learning against {what} (x: diverged)", fontsize=10)
     return _save(fig, path)
 
 

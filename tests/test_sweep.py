@@ -197,3 +197,6 @@ def test_unstable_gain_sets_are_marked_and_spoil_nothing(tmp_path):
     stable = [r for r in rows if r["P"] == 0.01]
     assert stable == _rows(tmp_path / "c")
     assert s1["best"]["P"] == 0.01
+    # a sweep along one axis draws the error along it; the summary says what columns mean
+    assert (tmp_path / "c" / "error_vs_seed.png").stat().st_size > 0
+    assert "control ticks" in s2["columns"]["ratio"]

@@ -230,10 +230,16 @@ def baxter_exp1(config, out: Path, progress):
         [controllers[k]["saturated_fraction"] for k in runs], ("PD", "adaptive")
     )
     if np.nanmean(imp["l2"]) < 0:
+        net, _ = config.network_and_params()
+        feature = getattr(getattr(net, "config", None), "position_feature", True)
         warnings.append(
             "the adaptive controller is worse than PD on this arm (mean ℓ2 improvement "
-            f"{np.nanmean(imp['l2']):.1f} %): try a smaller law.P, a larger controller.ks, "
-            "or a network with θ as a feature (nacjax train --position-feature)"
+            f"{np.nanmean(imp['l2']):.1f} %): its feedforward is only as good as the network "
+            "and the control rate; try a faster rate (--set run.control_hz=…, a multiple of "
+            "the model's timestep), a more accurate network (nacjax train: more --epochs or "
+            "--n-traj"
+            + ("" if feature else ", --position-feature")
+            + "), or a smaller law.P if â drifts"
         )
     metrics["warnings"] = warnings
     lines = [

@@ -203,10 +203,11 @@ class Scenario:
 
     def make_controller(self, plant):
         net, _ = self.network_and_params()
-        if net is not None and net.config.n_joints != plant.n_joints:
+        n_net = getattr(getattr(net, "config", None), "n_joints", None)  # None: a custom one
+        if n_net is not None and n_net != plant.n_joints:
             raise ConfigError(
                 f"{self.name}: network {self.controller.network!r} is for "
-                f"{net.config.n_joints} joint(s), the plant {plant.path} has {plant.n_joints}; "
+                f"{n_net} joint(s), the plant {plant.path} has {plant.n_joints}; "
                 f"train one for it: nacjax train --model {plant.path} --out DIR, then "
                 "--network DIR"
             )

@@ -61,6 +61,11 @@ def _write_results(out, scenario, base, grid, points, configs, rows, n_groups, w
         "best": {k: v for k, v in best.items() if k in (*grid, "ratio", "frobenius")}
         if best
         else {},
+        "columns": {
+            "ratio": "the regressor update period in control ticks "
+            "(schedule.slow_period_s x run.control_hz)",
+            "frob_A_B": "Frobenius norm of the tracking error over [A, B) s (rad)",
+        },
         "device": jax.devices()[0].device_kind,
         "date": time.strftime("%Y-%m-%d"),
     }
@@ -77,6 +82,14 @@ def _figures(out, base, grid, points, rows, heatmap):
     ratio = grid_key(base, grid, RATIO_PATH)
     if ratio:
         ratio_figure(out / "error_vs_ratio.png", table, ratio, grid_key(base, grid, PAYLOAD_PATH))
+    multi = [k for k, v in grid.items() if len(v) > 1]
+    numeric = multi and all(
+        isinstance(x, int | float) and not isinstance(x, bool) for x in grid[multi[0]]
+    )
+    if len(multi) == 1 and multi[0] != ratio and numeric:  # one axis: the error along it
+        xs = [x for x in grid[multi[0]]]
+        log = min(xs) > 0 and max(xs) / min(xs) >= 10
+        ratio_figure(out / f"error_vs_{multi[0]}.png", table, multi[0], None, multi[0], log)
     axes = heatmap or _default_heatmap(grid)
     if axes:
         heatmap_figure(out / f"heatmap_{axes[0]}_{axes[1]}.png", table, *axes)
