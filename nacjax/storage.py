@@ -105,7 +105,7 @@ def claim_output(
         except ValueError:
             old = None
         if isinstance(old, dict) and old != settings:
-            a, b = _leaves(old), _leaves(settings)
+            a, b = flatten(old), flatten(settings)
             diff = [
                 f"{k}: {a.get(k)!r} -> {b.get(k)!r}"
                 for k in sorted(set(a) | set(b))
@@ -120,12 +120,12 @@ def claim_output(
     return out
 
 
-def _leaves(tree: dict, prefix: str = "") -> dict:
-    """``{'a': {'b': 1}}`` -> ``{'a.b': 1}``."""
+def flatten(tree: dict, prefix: str = "") -> dict:
+    """``{'a': {'b': 1}, 'c': 2}`` -> ``{'a.b': 1, 'c': 2}`` (nested dicts to dotted keys)."""
     out = {}
     for k, v in tree.items():
         if isinstance(v, dict):
-            out.update(_leaves(v, f"{prefix}{k}."))
+            out.update(flatten(v, f"{prefix}{k}."))
         else:
             out[f"{prefix}{k}"] = v
     return out

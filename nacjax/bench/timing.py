@@ -62,3 +62,23 @@ def timed(fn, *args, repeats=3):
     compiled = fn.lower(*args).compile()
     compile_s = time.perf_counter() - t
     return (compile_s, *time_calls(compiled, *args, repeats=repeats), compiled)
+
+
+def kinematics_seconds(plant, repeats: int = 20) -> float:
+    """Median seconds of one call of jitted MJX kinematics of ``plant`` at a fixed pose
+    (only ``qpos`` in, body positions out), after a warm-up: the XLA:CPU canary."""
+    import jax.numpy as jnp
+
+    from nacjax import _xla
+    from nacjax._mjx import mjx
+
+    data = mjx.make_data(plant.model)
+    fn = _xla.jit(lambda q: mjx.kinematics(plant.model, data.replace(qpos=q)).xpos)
+    q = jnp.full(plant.n_joints, 0.1)
+    jax.block_until_ready(fn(q))
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        jax.block_until_ready(fn(q))
+        times.append(time.perf_counter() - t)
+    return float(np.median(times))

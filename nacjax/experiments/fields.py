@@ -19,6 +19,7 @@ from functools import cache
 import numpy as np
 
 from nacjax.experiments.common import ConfigError
+from nacjax.storage import flatten
 
 
 def sections(config) -> dict:
@@ -58,17 +59,6 @@ def resolve(config, name: str) -> str:
     if matches:
         raise ConfigError(f"{config.name}: {name!r} is ambiguous, say which: {', '.join(matches)}")
     raise ConfigError(f"unknown field(s) [{name!r}] for {config.name}; known: {', '.join(known)}")
-
-
-def flatten(tree: dict, prefix: str = "") -> dict:
-    """``{'run': {'duration_s': 4}}`` -> ``{'run.duration_s': 4}`` (flat keys kept)."""
-    out = {}
-    for k, v in tree.items():
-        if isinstance(v, dict):
-            out.update(flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
 
 
 def _coerce(section_cls, path: str, value):
