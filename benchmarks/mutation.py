@@ -151,6 +151,8 @@ def _pytest_cmd(tests: str) -> list[str]:
         sys.executable,
         "-m",
         "pytest",
+        "-o",
+        "addopts=",  # one process per mutant: not the suite's worker processes
         "-x",
         "-q",
         "-p",
