@@ -7,12 +7,17 @@ Layout of a checkpoint folder::
 
 A save writes everything into a temporary sibling folder and renames it into
 place only once orbax has committed and ``config.json`` is on disk, so an
-interrupted save never leaves a folder that loads. Nothing is pickled.
+interrupted save never leaves a folder that loads. ``config.json`` lists every file
+of ``state/`` with its SHA-256, and a restore checks them before orbax reads
+anything: a damaged folder is one message naming the file (orbax itself, given a
+folder with files missing, prints pages of asynchronous tracebacks). Nothing is
+pickled.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import os
 import shutil
@@ -52,6 +57,29 @@ def _abstract(tree):
     )
 
 
+def _digests(state: Path) -> dict[str, str]:
+    return {
+        str(f.relative_to(state)): hashlib.sha256(f.read_bytes()).hexdigest()
+        for f in sorted(state.rglob("*"))
+        if f.is_file()
+    }
+
+
+def _check_files(path: Path, saved: dict[str, str]) -> None:
+    found = _digests(path / "state")
+    for name, digest in saved.items():
+        if name not in found:
+            raise CheckpointError(f"{path} is damaged: state/{name} is missing")
+        if found[name] != digest:
+            raise CheckpointError(f"{path} is damaged: state/{name} is not the file saved")
+
+
+def _orbax_message(err: Exception) -> str:
+    # orbax appends the whole TensorStore spec to the first line
+    line = str(err).splitlines()[0] if str(err) else type(err).__name__
+    return line.split(" See full TensorStore details")[0].split(" [tensorstore_spec")[0][:300]
+
+
 def save(
     path: str | Path,
     network_config: NetworkConfig,
@@ -73,6 +101,7 @@ def save(
             "network": dataclasses.asdict(network_config),
             "has_opt_state": opt_state is not None,
             **(config or {}),
+            "files": _digests(tmp / "state"),
         }
         with open(tmp / "config.json", "w") as f:
             json.dump(meta, f, indent=1)
@@ -129,6 +158,8 @@ def restore(
         raise CheckpointError(f"{path}: bad network config: {err}") from None
     if expect is not None and expect != net_cfg:
         raise CheckpointError(f"{path} holds a network {net_cfg}, expected {expect}")
+    if "files" in cfg:  # checkpoints of earlier versions have no file list
+        _check_files(path, cfg["files"])
     network = RegressorNetwork(net_cfg)
     params0 = network.init(jax.random.PRNGKey(0))
     target = {"params": _abstract(params0)}
@@ -142,7 +173,7 @@ def restore(
     try:
         state = _ocp().StandardCheckpointer().restore(path / "state", target)
     except Exception as err:  # orbax raises several types for a damaged folder
-        raise CheckpointError(f"cannot restore {path}: {str(err).splitlines()[0][:300]}") from None
+        raise CheckpointError(f"cannot restore {path}: {_orbax_message(err)}") from None
     params = state["params"]
     if with_opt_state:
         return network, params, state["opt_state"] if cfg.get("has_opt_state") else None, cfg

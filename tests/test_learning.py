@@ -144,6 +144,31 @@ def test_checkpoint_errors(tmp_path):
         checkpoint.restore(tmp_path / "ck")
 
 
+def test_a_damaged_checkpoint_is_one_message_naming_the_file(tmp_path, capfd):
+    """Files of ``state/`` missing or changed are found before orbax reads anything (it
+    prints pages of asynchronous tracebacks for a folder with files missing); a
+    checkpoint of an earlier version, without the file list, gets orbax's first line
+    without the TensorStore spec."""
+    net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=2, n_features=8))
+    params = net.init(jax.random.PRNGKey(0))
+    for damage, match in (("remove", "is missing"), ("overwrite", "is not the file saved")):
+        ck = checkpoint.save(tmp_path / damage, net.config, params)
+        data = sorted((ck / "state").glob("ocdbt.process_0/d/*"))
+        assert data, "the layout orbax writes has changed"
+        for f in data:
+            f.unlink() if damage == "remove" else f.write_bytes(b"x" * 20)
+        with pytest.raises(checkpoint.CheckpointError, match=f"state/.*{match}"):
+            checkpoint.restore(ck)
+    cfg_file = tmp_path / "overwrite" / "config.json"
+    cfg = json.loads(cfg_file.read_text())
+    del cfg["files"]
+    cfg_file.write_text(json.dumps(cfg))
+    with pytest.raises(checkpoint.CheckpointError, match="cannot restore") as err:
+        checkpoint.restore(tmp_path / "overwrite")
+    assert "TensorStore" not in str(err.value) and len(str(err.value)) < 400
+    assert capfd.readouterr().err == ""
+
+
 def test_checkpoint_with_wrong_shapes_inside_is_refused(tmp_path):
     small = networks.RegressorNetwork(networks.NetworkConfig(n_joints=2, n_features=8))
     checkpoint.save(tmp_path / "ck", small.config, small.init(jax.random.PRNGKey(0)))
