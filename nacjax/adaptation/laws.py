@@ -25,7 +25,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from nacjax._tree import tree_where
+from nacjax._tree import safe_norm, tree_where
 
 
 class AdaptationLaw(NamedTuple):
@@ -157,7 +157,7 @@ def dead_zone(width) -> AdaptationLaw:
         return EmptyState()
 
     def update(a_dot, state, a_hat, signals, dt):
-        return jnp.where(jnp.linalg.norm(signals.s) <= width, jnp.zeros_like(a_dot), a_dot), state
+        return jnp.where(safe_norm(signals.s) <= width, jnp.zeros_like(a_dot), a_dot), state
 
     return AdaptationLaw(init, update)
 
@@ -180,7 +180,7 @@ def projection(radius) -> AdaptationLaw:
 
     def update(a_dot, state, a_hat, signals, dt):
         target = a_hat + dt * a_dot - state.a0
-        norm = jnp.linalg.norm(target)
+        norm = safe_norm(target)
         scale = jnp.where(norm > radius, radius / jnp.maximum(norm, 1e-30), 1.0)
         return (state.a0 + scale * target - a_hat) / dt, state
 

@@ -25,6 +25,7 @@ import numpy as np
 from flax import struct
 
 from nacjax._mjx import mjx  # noqa: E402
+from nacjax._tree import safe_norm
 from nacjax.adaptation import inverse_gain_quadratic
 from nacjax.controllers import Controller, ControllerState, Gains
 from nacjax.networks import NetworkParams
@@ -96,10 +97,14 @@ class LoopConfig:
       n_ticks: control ticks to run.
       lyapunov: log ``V = ½ sᵀ M s + ½ ãᵀ k_p P⁻¹ ã`` (needs ``a_true`` and one
         stiffness ``k_p`` for all joints; otherwise only the ``½ sᵀ M s`` part).
+      remat: each tick under ``jax.checkpoint`` (and each block of the slow loop):
+        reverse-mode gradients keep one carry per tick and recompute the rest, instead
+        of every intermediate of every physics substep. Same values.
     """
 
     n_ticks: int
     lyapunov: bool = False
+    remat: bool = False
 
     def __post_init__(self):
         if not isinstance(self.n_ticks, int) or self.n_ticks < 1:
@@ -193,7 +198,7 @@ def make_tick(plant: Plant, controller: Controller, config: LoopConfig):
             theta_m=theta_m,
             e=e,
             s=s,
-            a_norm=jnp.linalg.norm(a_before),
+            a_norm=safe_norm(a_before),
             V=V,
             saturated=jnp.any(info.saturated),
             adapting=active,
@@ -201,7 +206,7 @@ def make_tick(plant: Plant, controller: Controller, config: LoopConfig):
         )
         return Carry(plant=pstate, ctrl=ctrl, key=key), log, (meas, theta_m)
 
-    return tick
+    return jax.checkpoint(tick) if config.remat else tick
 
 
 def make_rollout(plant: Plant, controller: Controller, config: LoopConfig, batched: bool = False):

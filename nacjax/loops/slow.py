@@ -295,7 +295,8 @@ def make_learning_rollout(
 
     def slow_tick(lc: LearnCarry, b, inputs, ticks: ScheduleTicks, schedule):
         """One block of fast ticks, then the update due at its end (if any)."""
-        lc, logs = jax.vmap(fast_block, in_axes=(0, 0, 0, None))(lc, inputs, ticks, b)
+        block = jax.vmap(fast_block, in_axes=(0, 0, 0, None))
+        lc, logs = (jax.checkpoint(block) if loop.remat else block)(lc, inputs, ticks, b)
         if online.progress:
             jax.debug.callback(
                 functools.partial(_report_progress, n_blocks=n_blocks, block_s=float(bt * dt)),

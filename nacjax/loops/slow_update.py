@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-from nacjax._tree import tree_where
+from nacjax._tree import safe_norm, tree_where
 from nacjax.loops.buffer import Buffer, buffer_samples
 
 
@@ -180,6 +180,6 @@ def slow_update(
         mse_after=mse_on(w_new, all_idx, mask),
         accepted=ok,
         samples=jnp.sum(usable),
-        weight_change=optax.tree.norm(jax.tree_util.tree_map(jnp.subtract, w_new, w0)),
+        weight_change=safe_norm(jax.tree_util.tree_map(jnp.subtract, w_new, w0)),
     )
     return {"weights": w_new, "stats": stats}, info
