@@ -88,13 +88,28 @@ def _collect(args) -> int:
     return 0
 
 
+def _gains_and_sets(args) -> dict:
+    """``--gains FILE`` (a ``nacjax tune`` output: field path -> value), then ``--set``."""
+    from nacjax.experiments import parse_set
+
+    overrides = {}
+    if getattr(args, "gains", None):
+        try:
+            overrides = json.loads(Path(args.gains).read_text())
+        except (OSError, ValueError) as err:
+            raise ValueError(f"--gains {args.gains}: cannot read it ({err})") from None
+        if not isinstance(overrides, dict):
+            raise ValueError(f"--gains {args.gains}: expected a JSON object of field -> value")
+    return {**overrides, **parse_set(args.set)}
+
+
 def _experiment(args) -> int:
-    from nacjax.experiments import get_config, parse_set, run_experiment
+    from nacjax.experiments import get_config, run_experiment
 
     if args.fields:
         from nacjax.experiments.fields import get, paths, traced_fields
 
-        config = get_config(args.name, parse_set(args.set), args.model, args.network)
+        config = get_config(args.name, _gains_and_sets(args), args.model, args.network)
         traced = traced_fields(config)
         for p in paths(config):
             print(f"{p} = {get(config, p)!r}" + ("  (traced)" if p in traced else ""))
@@ -103,7 +118,7 @@ def _experiment(args) -> int:
     metrics = run_experiment(
         args.name,
         out,
-        parse_set(args.set),
+        _gains_and_sets(args),
         progress=not args.quiet,
         model=args.model,
         network=args.network,
@@ -160,6 +175,37 @@ def _sweep(args) -> int:
             )
         )
         print(f"results in {out}/")
+    return 0
+
+
+def _tune(args) -> int:
+    from nacjax.experiments import get_config
+    from nacjax.tuning import TuneConfig, tune
+
+    config = get_config(args.scenario, _gains_and_sets(args), args.model, args.network)
+    fields = {
+        k: getattr(args, k)
+        for k in ("iterations", "learning_rate", "n_train", "n_heldout", "mode", "grad_check")
+        if getattr(args, k) is not None
+    }
+    out = args.out or Path("runs") / f"tune-{args.scenario}"
+    r = tune(
+        config,
+        args.params,
+        out,
+        TuneConfig(**fields),
+        progress=not args.no_progress,
+        force=args.force,
+    )
+    print(
+        json.dumps(
+            {k: r[k] for k in ("final", "train", "heldout", "heldout_improvement", "grad_check")},
+            indent=1,
+        )
+    )
+    print(
+        f"results in {out}/ (run them: nacjax experiment {args.scenario} --gains {out}/tuned.json)"
+    )
     return 0
 
 
@@ -272,6 +318,7 @@ def build_parser() -> argparse.ArgumentParser:
         "run.duration_s=30, or by its name where one section has it (--set duration_s=30)",
     )
     _model_arguments(ex)
+    _gains_argument(ex)
     ex.add_argument(
         "--fields",
         action="store_true",
@@ -314,6 +361,43 @@ def build_parser() -> argparse.ArgumentParser:
     _force_argument(sw)
     sw.set_defaults(func=_sweep)
 
+    from nacjax.tuning import TUNABLE
+
+    tu = sub.add_parser(
+        "tune",
+        help="fit a scenario's gains by gradient descent through the closed loop",
+        description="Adam on log(values) of the fields named, minimising the mean Frobenius "
+        "norm of the tracking error over training trajectories (reference, noise and payload "
+        "seeds); held-out trajectories measure the result. Writes tuned.json (use it with "
+        "nacjax experiment --gains), report.json and loss.png. Tunable: " + ", ".join(TUNABLE),
+    )
+    tu.add_argument("--scenario", required=True, choices=sorted(SCENARIOS))
+    tu.add_argument("--params", nargs="+", required=True, metavar="FIELD", help="fields to tune")
+    tu.add_argument("--iterations", type=int, help="gradient steps (default 20)")
+    tu.add_argument(
+        "--lr", type=float, dest="learning_rate", help="Adam step on log(value) (default 0.1)"
+    )
+    tu.add_argument("--train", type=int, dest="n_train", help="training trajectories (default 4)")
+    tu.add_argument(
+        "--heldout", type=int, dest="n_heldout", help="held-out trajectories (default 4)"
+    )
+    tu.add_argument(
+        "--mode", choices=("forward", "reverse"), help="differentiation mode (default forward)"
+    )
+    tu.add_argument(
+        "--grad-check",
+        type=int,
+        dest="grad_check",
+        help="finite-difference directions checked at the start (default 3; 0: none)",
+    )
+    tu.add_argument("--out", type=Path, help="output folder (default runs/tune-SCENARIO)")
+    tu.add_argument("--set", action="append", metavar="FIELD=VALUE", help="override a config field")
+    _model_arguments(tu)
+    _gains_argument(tu)
+    tu.add_argument("--no-progress", action="store_true")
+    _force_argument(tu)
+    tu.set_defaults(func=_tune)
+
     be = sub.add_parser(
         "bench",
         help="throughput, latency and scaling against MuJoCo C + NumPy on this machine",
@@ -353,6 +437,14 @@ def build_parser() -> argparse.ArgumentParser:
 def _force_argument(parser) -> None:
     parser.add_argument(
         "--force", action="store_true", help="replace a finished run in --out (refused without)"
+    )
+
+
+def _gains_argument(parser) -> None:
+    parser.add_argument(
+        "--gains",
+        metavar="FILE",
+        help="field values from a JSON file (tuned.json of nacjax tune); --set wins over it",
     )
 
 

@@ -197,3 +197,24 @@ def scaling_figure(path: Path, scaling: dict, title: str) -> Path:
         ax.grid(alpha=0.3)
     fig.suptitle(title, fontsize=10)
     return _save(fig, path)
+
+
+def tune_figure(path: Path, report: dict) -> Path:
+    """Training loss per iteration of ``nacjax tune`` (taken-back steps marked), and
+    the held-out error before and after (``report`` is its ``report.json``)."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    loss = [np.nan if x is None else x for x in report["loss"]]
+    it = np.arange(1, len(loss) + 1)
+    ax.plot(it, loss, "o-", ms=3, lw=1.0, label="training trajectories (mean)")
+    for r in report["rejected_iterations"]:
+        ax.axvline(r + 1, color="r", lw=0.6, ls=":")
+    h = report["heldout"]
+    ax.plot([1], [h["initial"]], "ks", ms=5, label="held-out, initial")
+    ax.plot([len(loss)], [h["final"]], "k^", ms=6, label="held-out, tuned")
+    ax.set_yscale("log")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("Frobenius norm of the error (rad)")
+    ax.set_title(f"nacjax tune {report['scenario']}: {', '.join(report['params'])}", fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    return _save(fig, path)

@@ -1,0 +1,121 @@
+"""The closed loop as a differentiable function of the tuned fields.
+
+``closed_loop_loss(config, space, mode)`` gives a pure ``loss(z, inputs, schedule) ->
+(loss, Health)``: the scenario's rollouts (fast loop, and the slow loop with its
+updates where the scenario learns online) with the tuned fields set to ``exp(z)``,
+and the paper's metric, the Frobenius norm of the tracking error at the metric rate
+over the whole run, averaged over the batch of trajectories.
+
+Two ways to differentiate it (:func:`value_and_grad`):
+
+* ``'forward'``: ``jax.jvp`` along every coordinate of ``z`` at once (``vmap``), i.e.
+  one tangent rollout per tuned number. Runs through MJX's constraint solver as it
+  is (its ``while_loop`` has a forward-mode rule).
+* ``'reverse'``: ``jax.value_and_grad`` with each tick and each slow-loop block under
+  ``jax.checkpoint``. MJX's solver loop has no reverse-mode rule for more than one
+  iteration, so this mode runs the plant with ``opt.iterations = 1``: one Newton step,
+  exact while no joint limit is active (the cost is then quadratic); the rollouts
+  reported (train, held-out) always use the plant as configured.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from nacjax.loops.fast import make_rollout
+from nacjax.loops.slow import make_learning_rollout
+
+MODES = ("forward", "reverse")
+
+
+class Health(NamedTuple):
+    """Per rollout: ``frobenius`` (the metric), ``max_abs_error`` (rad), ``finite``."""
+
+    frobenius: jnp.ndarray
+    max_abs_error: jnp.ndarray
+    finite: jnp.ndarray
+
+
+def without_constraints(plant):
+    """``plant`` with MuJoCo's constraints off (``mjDSBL_CONSTRAINT``): no joint-limit
+    rows, so MJX skips its solver (whose ``while_loop`` has no reverse-mode rule)."""
+    import mujoco
+
+    model = plant.model
+    flags = model.opt.disableflags | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    return plant.replace(model=model.replace(opt=model.opt.replace(disableflags=flags)))
+
+
+def closed_loop_errors(config, mode: str = "forward"):
+    """``(plant, errors)``; ``errors(inputs, schedule) -> Health`` of a batch of rollouts
+    of ``config`` (leading batch axis on every input leaf)."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    plant = config.make_plant()
+    if mode == "reverse":
+        plant = without_constraints(plant)
+    controller = config.make_controller(plant)
+    loop = dataclasses.replace(config.loop(), remat=mode == "reverse")
+    stride = config.metric_stride()
+    if config.learning:
+        online = dataclasses.replace(config.online(), log="blocks", metric_stride=stride)
+        rollout = make_learning_rollout(plant, controller, loop, online, batched=True)
+
+        def errors(inputs, schedule):
+            _, blocks, _ = rollout(inputs, schedule)
+            return Health(
+                frobenius=jnp.sqrt(jnp.sum(blocks.e_sq, axis=(1, 2))),
+                max_abs_error=jnp.max(blocks.e_abs_max, axis=(1, 2)),
+                finite=jnp.all(blocks.finite, axis=1),
+            )
+
+    else:
+        rollout = make_rollout(plant, controller, loop, batched=True)
+
+        def errors(inputs, schedule):
+            del schedule
+            _, log = rollout(inputs)
+            e = log.e[:, ::stride]  # the ticks of config.samples
+            return Health(
+                frobenius=jnp.sqrt(jnp.sum(jnp.square(e), axis=(1, 2))),
+                max_abs_error=jnp.max(jnp.abs(log.e), axis=(1, 2)),
+                finite=jnp.all(jnp.isfinite(log.e), axis=(1, 2))
+                & jnp.all(jnp.isfinite(log.theta_m), axis=(1, 2)),
+            )
+
+    return plant, errors
+
+
+def closed_loop_loss(config, space, mode: str = "forward"):
+    """``(plant, loss)``; ``loss(z, inputs, schedule) -> (mean Frobenius, Health)``."""
+    plant, errors = closed_loop_errors(config, mode)
+
+    def loss(z, inputs, schedule):
+        inputs, schedule = jax.vmap(lambda i, s: space.write(i, s, z))(inputs, schedule)
+        health = errors(inputs, schedule)
+        return jnp.mean(health.frobenius), health
+
+    return plant, loss
+
+
+def value_and_grad(loss, mode: str = "forward"):
+    """``f(z, *args) -> ((loss, aux), gradient)`` of ``loss(z, *args) -> (loss, aux)``."""
+    if mode == "reverse":
+        return jax.value_and_grad(loss, has_aux=True)
+    if mode != "forward":
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+
+    def forward(z, *args):
+        def along(v):
+            return jax.jvp(lambda x: loss(x, *args), (z,), (v,), has_aux=True)
+
+        # one tangent per coordinate of z, all under one vmap (the primal is the same
+        # in every lane)
+        values, slopes, aux = jax.vmap(along)(jnp.eye(z.size, dtype=z.dtype))
+        return (values[0], jax.tree_util.tree_map(lambda x: x[0], aux)), slopes
+
+    return forward

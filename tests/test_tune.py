@@ -1,0 +1,146 @@
+"""Gradients through the closed loop (``nacjax tune``): the gradient of the paper's
+metric against central finite differences of the same rollouts, for the fast loop
+alone and with slow updates (Adam steps) inside; reverse mode equal to forward mode;
+the command end to end; what it refuses."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from pathlib import Path
+from typing import ClassVar
+
+import jax
+import numpy as np
+import pytest
+
+from nacjax import _xla
+from nacjax import experiments as ex
+from nacjax.cli import main as cli_main
+from nacjax.experiments.program import batch_inputs
+from nacjax.tuning import (
+    closed_loop_loss,
+    gradient_check,
+    param_space,
+    trajectories,
+    value_and_grad,
+)
+
+sys.path.insert(0, str(Path(__file__).parent))
+from sweep_cases import BASE  # noqa: E402
+
+# 4 s of the pendulum scenario whose two slow updates (2 s, 3 s) are accepted: the
+# metric depends on the slow update's learning rate through its Adam steps
+WITH_UPDATES = {**BASE, "slow_period_s": 1.0, "learning_rate": 1e-4, "update_steps": 50}
+
+
+@dataclasses.dataclass(frozen=True)
+class FastOnly(ex.PendulumFriction):
+    """The pendulum scenario as a fast loop alone (no buffer, no slow loop)."""
+
+    name: ClassVar[str] = "pendulum-fast-only"
+    learning: ClassVar[bool] = False
+
+
+def _check(config, params, mode="forward", n=3, step=1e-2, directions=None):
+    batch = trajectories(config, [1, 2])
+    inputs, schedule = batch_inputs(batch)
+    one = jax.tree_util.tree_map(lambda x: x[0], (inputs, schedule))
+    space = param_space(params, *one)
+    z = space.read(*one)
+    _, loss = closed_loop_loss(config, space, mode)
+    f = _xla.jit(value_and_grad(loss, mode))
+    (value, health), grad = f(z, inputs, schedule)
+    value_of = lambda x: f(x, inputs, schedule)[0][0]  # noqa: E731
+    check = gradient_check(value_of, z, grad, n, step, seed=0, directions=directions)
+    return float(value), np.asarray(grad), check, health
+
+
+def test_gradient_of_the_fast_loop_matches_finite_differences():
+    config = ex.with_overrides(FastOnly(), {**BASE, "duration_s": 2.0})
+    value, grad, check, health = _check(config, ["controller.lam", "controller.ks", "law.P"])
+    assert np.all(np.asarray(health.finite)) and value > 0
+    assert check["max_rel_error"] <= 1e-2, check
+    # the directions checked are not ones the loss hardly sees
+    assert min(abs(d["finite_difference"]) for d in check["directions"]) > 1e-3, check
+    assert np.all(grad != 0)
+
+
+def test_gradient_through_the_slow_updates_matches_finite_differences():
+    config = ex.get_config("pendulum-friction", WITH_UPDATES)
+    params = ["controller.lam", "law.P", "update.learning_rate"]
+    # 50 Adam steps per update make the metric rough at the 1e-3 scale of log(value): a
+    # small step, whose float32 noise (about 6e-4 in the slope) is the floor of the
+    # check; so along each field, not along random mixtures whose slope may be tiny
+    value, grad, check, _ = _check(config, params, step=1e-4, directions=np.eye(3))
+    rel = [
+        abs(d["autodiff"] - d["finite_difference"]) / abs(d["finite_difference"])
+        for d in check["directions"]
+    ]
+    assert rel[0] <= 1e-2 and rel[1] <= 1e-2, check
+    assert rel[2] <= 0.1, check  # a slope of about 0.017: the noise floor is 4 %
+    # the learning rate acts only through the updates' Adam steps: its gradient is not 0
+    # (it is exactly 0 when every update is rejected)
+    assert grad[-1] != 0
+
+
+def test_reverse_mode_gives_the_forward_mode_gradient():
+    """Reverse mode runs without MuJoCo's constraint rows (the joint limit is never
+    reached here), each tick under ``jax.checkpoint``: the same gradient."""
+    config = ex.with_overrides(FastOnly(), {**BASE, "duration_s": 1.0})
+    params = ["controller.lam", "controller.ks"]
+    v_f, g_f, _, _ = _check(config, params, "forward", n=0)
+    v_r, g_r, _, _ = _check(config, params, "reverse", n=0)
+    assert v_r == pytest.approx(v_f, rel=1e-5)
+    np.testing.assert_allclose(g_r, g_f, rtol=1e-3)
+
+
+def test_tune_command_writes_its_files_and_its_gains_run(tmp_path, capsys):
+    out = tmp_path / "tune"
+    argv = ["tune", "--scenario", "pendulum-friction", "--params", "lam", "ks", "--out", str(out)]
+    argv += ["--iterations", "3", "--train", "2", "--heldout", "2", "--grad-check", "1"]
+    argv += [a for k, v in {**BASE, "duration_s": 2.0}.items() for a in ("--set", f"{k}={v}")]
+    assert cli_main(argv) == 0
+    report = json.loads((out / "report.json").read_text())
+    for key in ("params", "initial", "final", "loss", "train", "heldout", "grad_check", "wall_s"):
+        assert key in report, key
+    assert report["params"] == ["controller.lam", "controller.ks"]
+    assert len(report["loss"]) == 3 and report["heldout"]["n_trajectories"] == 2
+    assert report["grad_check"]["n_checked"] == 1
+    # the best iterate is kept: its training loss is the lowest evaluated
+    assert report["train"]["final"] <= report["train"]["initial"] + 1e-6
+    assert (out / "loss.png").stat().st_size > 0 and not (out / "progress.json").exists()
+    err = capsys.readouterr().err
+    assert "iteration 3/3" in err and "gradient check" in err
+    tuned = json.loads((out / "tuned.json").read_text())
+    assert set(tuned) == {"controller.lam", "controller.ks"}
+    # nacjax experiment --gains takes them (--fields: the config it would run)
+    assert (
+        cli_main(
+            ["experiment", "pendulum-friction", "--gains", str(out / "tuned.json"), "--fields"]
+        )
+        == 0
+    )
+    printed = capsys.readouterr().out
+    lam = f"controller.lam = ({tuned['controller.lam'][0]!r},)"
+    assert lam in printed, printed
+    # a finished run is not replaced
+    assert cli_main(argv) == 2
+    assert "--force" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "params,match",
+    [
+        (["bogus"], "unknown field"),
+        (["duration_s"], "cannot be tuned by gradient"),
+        (["lam", "controller.lam"], "named twice"),
+    ],
+)
+def test_what_cannot_be_tuned_is_one_message(params, match, tmp_path, capsys):
+    argv = ["tune", "--scenario", "pendulum-friction", "--out", str(tmp_path / "o"), "--params"]
+    assert cli_main([*argv, *params]) == 2
+    err = capsys.readouterr().err
+    assert match in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "o").exists()
