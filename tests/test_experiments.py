@@ -192,8 +192,10 @@ def test_paper_defaults_are_the_papers_where_not_listed_as_deviations():
     assert p.schedule.first_update_s + p.schedule.latency_s == 21.5
 
 
-def test_pendulum_friction_short_run(tmp_path):
-    m = ex.run_experiment("pendulum-friction", tmp_path, SHORT_PENDULUM, progress=False)
+def test_pendulum_friction_short_run(tmp_path, capsys):
+    m = ex.run_experiment("pendulum-friction", tmp_path, SHORT_PENDULUM, progress=True)
+    # progress while it runs: the simulated time reached, up to the end
+    assert "6 / 6 s simulated (100 %)" in capsys.readouterr().err
     for f in ("config.json", "metrics.json", "table.md", "tracking_error.png"):
         assert (tmp_path / f).stat().st_size > 0
     saved = json.loads((tmp_path / "metrics.json").read_text())
@@ -237,8 +239,8 @@ def test_baxter_exp1_short_run_through_the_cli(tmp_path, capsys):
 
 
 def test_the_same_experiment_twice_is_bit_identical(tmp_path):
-    a = ex.run_experiment("pendulum-friction", tmp_path / "a", SHORT_PENDULUM, progress=False)
-    b = ex.run_experiment("pendulum-friction", tmp_path / "b", SHORT_PENDULUM, progress=False)
+    a = ex.run_experiment("pendulum-friction", tmp_path / "a", SHORT_PENDULUM, progress=True)
+    b = ex.run_experiment("pendulum-friction", tmp_path / "b", SHORT_PENDULUM, progress=True)
     a.pop("wall_s"), b.pop("wall_s")
     assert a == b
 

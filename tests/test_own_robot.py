@@ -1,5 +1,5 @@
 """A robot of the user's own through every command: ``nacjax train --model``, then the
-exp1, exp2 and pendulum protocols and a sweep with ``--model --network``; a model and
+exp1 and pendulum protocols and a sweep of exp2 with ``--model --network``; a model and
 network that do not fit together, a payload the model has no body for and a
 reference outside the joint range are each one message before anything compiles."""
 
@@ -78,26 +78,29 @@ def test_the_paper_protocols_and_a_sweep_run_on_an_arm_of_ones_own(arm, tmp_path
     assert m["controllers"]["pd"]["saturated_fraction"] < 0.5
     assert not any(w.startswith("PD:") for w in m.get("warnings", []))
 
-    for name, short, figure in (
-        ("baxter-exp2", SHORT_EXP2, "tracking_error.png"),
-        ("pendulum-friction", SHORT_PENDULUM, "tracking_error.png"),
-    ):
-        out = tmp_path / name
-        assert cli_main(["experiment", name, "--out", str(out), *own, *_sets(short)]) == 0
-        m = json.loads((out / "metrics.json").read_text())
-        assert set(m["systems"]) == {"I", "II"}, name
-        assert all(math.isfinite(x) for x in m["systems"]["I"]["frobenius"]), name
-        assert len(m["systems"]["I"]["updates"]) >= 1, name
-        assert (out / figure).stat().st_size > 0
+    # exp2 runs below as the sweep's scenario; the pendulum protocol here
+    out = tmp_path / "pendulum-friction"
+    argv = ["experiment", "pendulum-friction", "--out", str(out), *own, *_sets(SHORT_PENDULUM)]
+    assert cli_main(argv) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert set(m["systems"]) == {"I", "II"}
+    assert all(math.isfinite(x) for x in m["systems"]["I"]["frobenius"])
+    assert len(m["systems"]["I"]["updates"]) >= 1
+    assert (out / "tracking_error.png").stat().st_size > 0
 
     grid = tmp_path / "grid.json"
     grid.write_text(json.dumps({"slow_period_s": [0.5, 1.0]}))
     out = tmp_path / "sweep"
     argv = ["sweep", "--scenario", "baxter-exp2", "--grid", str(grid), "--out", str(out)]
-    assert cli_main([*argv, *own[:-1], "--no-progress", *_sets(SHORT_EXP2)]) == 0
+    capsys.readouterr()
+    assert cli_main([*argv, *own[:-1], *_sets(SHORT_EXP2)]) == 0
     rows = json.loads((out / "results.json").read_text())["rows"]
     assert [r["slow_period_s"] for r in rows] == [0.5, 1.0]
-    capsys.readouterr()
+    assert all(math.isfinite(x) for r in rows for x in r["frobenius"])
+    assert all(r["n_updates"] >= 1 for r in rows)
+    # one chunk: the simulated time reached is shown, not a bar that waits at 0 %
+    err = capsys.readouterr().err
+    assert "2 / 2 s simulated (100 %)" in err and "sweep chunks" not in err
 
 
 def test_gains_too_strong_for_the_arm_are_reported_at_the_end(arm, tmp_path, capsys):

@@ -67,9 +67,10 @@ def batch_inputs(configs: list):
     return stack_trees([p[0] for p in pairs]), stack_trees([p[1] for p in pairs])
 
 
-def run_configs(configs: list):
-    """Run configs sharing a program as one batch: ``(plant, carry, logs, updates)``."""
-    plant, _, fn = program(configs[0])
+def run_configs(configs: list, progress: bool = False):
+    """Run configs sharing a program as one batch: ``(plant, carry, logs, updates)``;
+    ``progress``: the simulated time reached, on stderr (learning scenarios)."""
+    plant, _, fn = program(configs[0], progress=progress)
     inputs, schedule = batch_inputs(configs)
     carry, logs, updates = fn(inputs, schedule)
     return plant, carry, logs, updates

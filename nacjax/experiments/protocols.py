@@ -38,7 +38,7 @@ def _arm(config, plant, shipped: str) -> str:
 def _timed_run(configs, progress, label):
     t0 = time.perf_counter()
     _say(progress, f"{label}: compiling and running {len(configs)} rollout(s) …")
-    plant, carry, logs, updates = run_configs(configs)
+    plant, carry, logs, updates = run_configs(configs, progress)
     jax.block_until_ready(logs)
     _say(progress, f"{label}: done in {time.perf_counter() - t0:.1f} s")
     return plant, logs, updates, time.perf_counter() - t0

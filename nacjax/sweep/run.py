@@ -33,9 +33,10 @@ def _mesh():
     return len(devices), NamedSharding(mesh, PartitionSpec("batch"))
 
 
-def _run_chunk(configs, sharding, windows):
-    """Window metrics of a chunk of configs that share one program."""
-    plant, _, fn = program(configs[0], log="blocks")
+def _run_chunk(configs, sharding, windows, progress=False):
+    """Window metrics of a chunk of configs that share one program; ``progress``: the
+    program prints the simulated time reached."""
+    plant, _, fn = program(configs[0], log="blocks", progress=progress)
     inputs, schedule = batch_inputs(configs)
     inputs, schedule = jax.device_put((inputs, schedule), sharding)
     _, blocks, updates = fn(inputs, schedule)
@@ -228,7 +229,10 @@ def run_sweep(
         mine = [(cid, idx) for cid, idx in plan if cid % nproc == pid]
         done: dict[int, list] = {}
         ran = 0
-        bar = _progress(len(mine), progress and pid == 0)
+        # a sweep of one chunk shows the simulated time reached instead of a bar that
+        # stays at 0 until the end (one device: a sharded program would print per device)
+        in_chunk = progress and pid == 0 and len(mine) == 1 and n_dev == 1
+        bar = _progress(len(mine), progress and pid == 0 and not in_chunk)
         for cid, idx in mine:
             path = chunk_dir / f"chunk-{cid:05d}.json"
             if path.exists():
@@ -241,7 +245,8 @@ def run_sweep(
                 except (json.JSONDecodeError, KeyError):
                     pass  # a damaged chunk file is recomputed
             padded = idx + [idx[-1]] * (size - len(idx))
-            rows = _run_chunk([configs[i] for i in padded], sharding, windows)[: len(idx)]
+            chunk_configs = [configs[i] for i in padded]
+            rows = _run_chunk(chunk_configs, sharding, windows, in_chunk)[: len(idx)]
             write_json(path, {"fingerprint": fp, "indices": idx, "rows": rows})
             done[cid] = rows
             ran += 1
