@@ -11,6 +11,7 @@ import pytest
 from models import TWO_LINK
 
 from nacjax import checkpoint, networks, training
+from nacjax.cli import main as cli_main
 
 
 def test_spline_acceleration_matches_analytic_signal():
@@ -323,7 +324,7 @@ def test_train_command_on_a_users_own_arm(tmp_path):
     assert ds.theta_m[..., 0].max() <= 1.4 + 1e-6 and ds.theta_m[..., 1].min() >= -1.9 - 1e-6
 
 
-def test_collect_command_then_train_on_its_data(tmp_path):
+def test_collect_command_then_train_on_its_data(tmp_path, capsys):
     model = tmp_path / "two_link.xml"
     model.write_text(TWO_LINK)
     data = tmp_path / "data"
@@ -352,16 +353,19 @@ def test_collect_command_then_train_on_its_data(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     assert (net / "network").is_dir()
     assert json.loads((net / "report.json").read_text())["plant"] == str(model)
-    # a finished run is not replaced without --force
-    r = _cli(*train)
-    assert r.returncode == 2 and "holds a finished training" in r.stderr and "--force" in r.stderr
+    # a finished run is not replaced without --force (in this process: refused before
+    # anything compiles)
+    capsys.readouterr()
+    assert cli_main(train) == 2
+    err = capsys.readouterr().err
+    assert "holds a finished training" in err and "--force" in err
     assert (net / "network").is_dir()
     # --resume of a run with other settings is refused, naming what differs
     (net / "report.json").unlink()
-    r = _cli(*train, "--resume", "--learning-rate", "0.5")
-    assert r.returncode == 2 and "train_config.learning_rate: 0.001 -> 0.5" in r.stderr, r.stderr
-    r = _cli(*train, "--force")
-    assert r.returncode == 0, r.stderr[-2000:]
+    assert cli_main([*train, "--resume", "--learning-rate", "0.5"]) == 2
+    err = capsys.readouterr().err
+    assert "train_config.learning_rate: 0.001 -> 0.5" in err, err
+    assert cli_main([*train, "--force"]) == 0
     assert (net / "report.json").exists()
 
 
