@@ -35,6 +35,7 @@ from nacjax.tuning.loss import MODES, closed_loop_loss, value_and_grad
 from nacjax.tuning.params import TUNABLE, param_space
 
 HELDOUT_SEED = 10_000  # held-out trajectories use seeds from here on
+GRAD_CHECK_WARNING = 0.1  # a larger relative error of the gradient check is reported
 
 
 class TuneError(ValueError):
@@ -208,7 +209,7 @@ def tune(
     opt = optax.inject_hyperparams(optax.adam)(learning_rate=tc.learning_rate)
     z, state = z0, opt.init(z0)
     prev = (z, state)
-    losses, rejected, seconds = [], [], []
+    losses, rejected, seconds, warnings = [], [], [], []
     best = (math.inf, z0)
     grad_check = None
     for it in range(tc.iterations):
@@ -241,6 +242,14 @@ def tune(
                 f"  gradient check: max relative error {grad_check['max_rel_error']:.2e} "
                 f"over {tc.grad_check} directions"
             )
+            if not grad_check["max_rel_error"] <= GRAD_CHECK_WARNING:
+                warnings.append(
+                    f"the gradient does not match finite differences (max relative error "
+                    f"{grad_check['max_rel_error']:.2g} at step {tc.fd_step:g}): the metric is "
+                    "not smooth at that scale (or the gradient explodes over this horizon); a "
+                    "shorter run.duration_s or fewer fields may help"
+                )
+                say(f"  warning: {warnings[-1]}")
         losses.append(value)
         if value < best[0]:
             best = (value, z)
@@ -273,6 +282,7 @@ def tune(
         "heldout": {"initial": held_i, "final": held_f, "n_trajectories": tc.n_heldout},
         "heldout_improvement": held_i / held_f if held_f > 0 else float("nan"),
         "grad_check": grad_check,
+        "warnings": warnings,
         "mode": tc.mode,
         "s_per_iteration": float(np.median(run_s)),
         "first_iteration_s": seconds[0],
