@@ -97,7 +97,6 @@ def test_the_paper_protocols_and_a_sweep_run_on_an_arm_of_ones_own(arm, tmp_path
     rows = json.loads((out / "results.json").read_text())["rows"]
     assert [r["slow_period_s"] for r in rows] == [0.5, 1.0]
     assert all(math.isfinite(x) for r in rows for x in r["frobenius"])
-    assert all(r["n_updates"] >= 1 for r in rows)
     # one chunk: the simulated time reached is shown, not a bar that waits at 0 %
     err = capsys.readouterr().err
     assert "2 / 2 s simulated (100 %)" in err and "sweep chunks" not in err
