@@ -20,13 +20,16 @@ import numpy as np
 _ACCESS: dict[str, tuple[Callable, Callable]] = {}
 
 
-def _at(path: str, *attrs: str):
-    """Register ``path`` as the leaf ``inputs.attrs[0].attrs[1]…`` (``schedule`` first
-    for the slow update's fields)."""
+_ROOTS = ("inputs", "schedule")
+
+
+def _at(path: str, root: str, *attrs: str):
+    """Register ``path`` as the leaf ``root.attrs[0].attrs[1]…`` of ``(inputs, schedule)``."""
+    i = _ROOTS.index(root)
 
     def read(inputs, schedule):
-        x = schedule if attrs[0] == "schedule" else inputs
-        for a in attrs[1:] if attrs[0] == "schedule" else attrs:
+        x = (inputs, schedule)[i]
+        for a in attrs:
             x = getattr(x, a)
         return x
 
@@ -36,21 +39,21 @@ def _at(path: str, *attrs: str):
                 return value
             return obj.replace(**{names[0]: put(getattr(obj, names[0]), names[1:])})
 
-        if attrs[0] == "schedule":
-            return inputs, put(schedule, list(attrs[1:]))
-        return put(inputs, list(attrs)), schedule
+        pair = [inputs, schedule]
+        pair[i] = put(pair[i], attrs)
+        return tuple(pair)
 
     _ACCESS[path] = (read, write)
 
 
-_at("controller.lam", "gains", "adaptive", "lam")
-_at("controller.ks", "gains", "adaptive", "ks")
-_at("controller.k", "gains", "adaptive", "k")
-_at("controller.phi", "gains", "adaptive", "phi")
-_at("controller.k1", "gains", "pd", "k1")
-_at("controller.k2", "gains", "pd", "k2")
-_at("law.P", "gains", "adaptation", "P")
-_at("law.sigma", "gains", "adaptation", "sigma")
+_at("controller.lam", "inputs", "gains", "adaptive", "lam")
+_at("controller.ks", "inputs", "gains", "adaptive", "ks")
+_at("controller.k", "inputs", "gains", "adaptive", "k")
+_at("controller.phi", "inputs", "gains", "adaptive", "phi")
+_at("controller.k1", "inputs", "gains", "pd", "k1")
+_at("controller.k2", "inputs", "gains", "pd", "k2")
+_at("law.P", "inputs", "gains", "adaptation", "P")
+_at("law.sigma", "inputs", "gains", "adaptation", "sigma")
 _at("update.learning_rate", "schedule", "update", "learning_rate")
 _at("update.prox", "schedule", "update", "prox")
 
