@@ -5,7 +5,8 @@ model, step, drive, friction, variations), ``networks`` (the regressor ``Y`` and
 output layer ``a``), ``controllers`` (PD, neural adaptive, the one-step API),
 ``adaptation`` (laws for ``â``), ``loops`` (the fast loop and the slow loop with its
 buffer and slow update), ``references``; then ``training`` (offline: excitation,
-data, training), ``experiments`` (the paper's scenarios), ``sweep``, ``bench``,
+data, training), ``experiments`` (the paper's scenarios), ``sweep``, ``tuning``
+(gains by gradient), ``identification`` (plant parameters from a log), ``bench``,
 ``checkpoint``, ``metrics``.
 """
 

@@ -209,6 +209,33 @@ def _tune(args) -> int:
     return 0
 
 
+def _identify(args) -> int:
+    from nacjax.identification import IdentifyConfig, identify, load_log, plant_for_log
+
+    log = load_log(args.data)
+    plant = plant_for_log(log, args.plant, args.model)
+    fields = {
+        k: getattr(args, k)
+        for k in ("iterations", "segment_s", "velocity_weight")
+        if getattr(args, k) is not None
+    }
+    name = args.plant or Path(args.model).stem
+    out = args.out or Path("runs") / f"identify-{name}"
+    r = identify(
+        log,
+        plant,
+        args.params,
+        out,
+        IdentifyConfig(**fields),
+        progress=not args.no_progress,
+        force=args.force,
+        source=str(args.data),
+    )
+    print(json.dumps({k: r[k] for k in ("final", "fit")}, indent=1))
+    print(f"results in {out}/ (identified.json, report.json, fit.png)")
+    return 0
+
+
 def _bench(args) -> int:
     from nacjax.bench import run_bench
 
@@ -397,6 +424,38 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--no-progress", action="store_true")
     _force_argument(tu)
     tu.set_defaults(func=_tune)
+
+    from nacjax.identification import PARAMS
+
+    ide = sub.add_parser(
+        "identify",
+        help="fit plant parameters to a logged run by gradients through the plant",
+        description="Levenberg-Marquardt on the plant parameters named (and each segment's "
+        "initial state), matching simulated segments of the log to the measured joints. "
+        "LOG.npz holds t (T,), theta_m (T, n) (held from t[k] to t[k+1]), q (T, n) and "
+        "optionally qd (T, n). Writes identified.json (absolute values, SI units), "
+        "report.json and fit.png. Parameters: " + ", ".join(PARAMS),
+    )
+    ide.add_argument(
+        "--plant", choices=["baxter", "baxter-rethink", "pendulum"], help="a shipped plant"
+    )
+    ide.add_argument("--model", type=Path, help="an MJCF file of your own")
+    ide.add_argument("--data", type=Path, required=True, metavar="LOG.npz", help="the log")
+    ide.add_argument("--params", nargs="+", required=True, metavar="NAME", choices=sorted(PARAMS))
+    ide.add_argument("--iterations", type=int, help="Levenberg-Marquardt steps (default 30)")
+    ide.add_argument(
+        "--segment-s", type=float, dest="segment_s", help="simulated segment length (default 0.2 s)"
+    )
+    ide.add_argument(
+        "--velocity-weight",
+        type=float,
+        dest="velocity_weight",
+        help="rad of position error per rad/s of velocity error (default 0.1)",
+    )
+    ide.add_argument("--out", type=Path, help="output folder (default runs/identify-NAME)")
+    ide.add_argument("--no-progress", action="store_true")
+    _force_argument(ide)
+    ide.set_defaults(func=_identify)
 
     be = sub.add_parser(
         "bench",

@@ -218,3 +218,27 @@ def tune_figure(path: Path, report: dict) -> Path:
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     return _save(fig, path)
+
+
+def identify_figure(path: Path, t, measured, before, after, joints, report: dict) -> Path:
+    """``nacjax identify``: each joint's measured position against the segments
+    simulated with the starting and the fitted parameters."""
+    n = len(joints)
+    fig, axes = plt.subplots(n, 1, figsize=(7.5, 1.6 + 1.3 * n), sharex=True, squeeze=False)
+    for j, ax in enumerate(axes[:, 0]):
+        ax.plot(t, measured[:, j], "k.", ms=1.5, label="measured")
+        ax.plot(
+            t, before[:, j], "-", lw=0.8, color="tab:orange", alpha=0.8, label="starting values"
+        )
+        ax.plot(t, after[:, j], "-", lw=0.9, color="tab:blue", label="identified")
+        ax.set_ylabel(f"{joints[j]} (rad)", fontsize=7)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7, ncol=3, loc="upper right")
+    axes[-1, 0].set_xlabel("time (s); each segment simulated from its own initial state")
+    f = report["fit"]
+    axes[0, 0].set_title(
+        f"nacjax identify {', '.join(report['params'])}: position RMS "
+        f"{f['rms_before']:.2e} -> {f['rms_after']:.2e} rad",
+        fontsize=9,
+    )
+    return _save(fig, path)

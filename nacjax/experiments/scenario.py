@@ -29,6 +29,7 @@ from nacjax.experiments.sections import (
     ScheduleSection,
     UpdateSection,
 )
+from nacjax.identification import params as identification
 from nacjax.loops.fast import LoopConfig, make_inputs
 from nacjax.loops.slow import (
     OnlineConfig,
@@ -169,10 +170,26 @@ class Scenario:
 
     # ---- derived ----------------------------------------------------------------------
     def make_plant(self) -> plants.Plant:
-        """The plant at the control rate: ``plant.model`` if given, else the scenario's."""
+        """The plant at the control rate: ``plant.model`` if given, else the scenario's,
+        with the values of ``plant.identified`` where given."""
         if not self.plant.model:
-            return self.shipped_plant()
-        return plants.load_plant(self.plant.model, control_dt=1.0 / self.run.control_hz)
+            plant = self.shipped_plant()
+        else:
+            plant = plants.load_plant(self.plant.model, control_dt=1.0 / self.run.control_hz)
+        return identification.plant_with(plant, self._identified(plant))
+
+    def identified_variation(self, plant) -> plants.Variation:
+        """The scenario's variation, with ``plant.identified``'s friction (on a plant
+        without a drive) and payload on top."""
+        return identification.variation_with(plant, self.variation(plant), self._identified(plant))
+
+    def _identified(self, plant) -> dict:
+        if not self.plant.identified:
+            return {}
+        try:
+            return identification.load_identified(self.plant.identified, plant)
+        except ValueError as err:
+            raise ConfigError(f"plant.identified: {err}") from None
 
     @property
     def n_ticks(self) -> int:
@@ -239,7 +256,7 @@ class Scenario:
             plant,
             ref,
             self.gains(plant.n_joints),
-            variation=self.variation(plant),
+            variation=self.identified_variation(plant),
             net=params,
             adapt_on_time=self.law.adapt_on_s,
             q0=self.initial_position(plant, ref),

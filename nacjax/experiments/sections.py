@@ -51,12 +51,15 @@ class RunSection:
 @dataclasses.dataclass(frozen=True)
 class PlantSection:
     """What every plant has: ``model`` (an MJCF file of your own, position actuators
-    on hinge joints, in place of the scenario's arm; empty: the scenario's) and
-    sensor noise (std of ``q``, ``q̇``)."""
+    on hinge joints, in place of the scenario's arm; empty: the scenario's),
+    ``identified`` (an ``identified.json`` of ``nacjax identify``: its values replace
+    the plant's, see :func:`nacjax.identification.params.plant_with`) and sensor noise
+    (std of ``q``, ``q̇``)."""
 
     section: ClassVar[str] = "plant"
 
     model: str = ""
+    identified: str = ""
     noise_q: float = traced(0.0)
     noise_qd: float = traced(0.0)
 
