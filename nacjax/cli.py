@@ -185,7 +185,15 @@ def _tune(args) -> int:
     config = get_config(args.scenario, _gains_and_sets(args), args.model, args.network)
     fields = {
         k: getattr(args, k)
-        for k in ("iterations", "learning_rate", "n_train", "n_heldout", "mode", "grad_check")
+        for k in (
+            "iterations",
+            "learning_rate",
+            "n_train",
+            "n_heldout",
+            "mode",
+            "grad_check",
+            "truncate_s",
+        )
         if getattr(args, k) is not None
     }
     out = args.out or Path("runs") / f"tune-{args.scenario}"
@@ -416,6 +424,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         dest="grad_check",
         help="finite-difference directions checked at the start (default 3; 0: none)",
+    )
+    tu.add_argument(
+        "--truncate-s",
+        type=float,
+        dest="truncate_s",
+        help="cut the state's derivatives every this many s (default 0: the exact gradient)",
     )
     tu.add_argument("--out", type=Path, help="output folder (default runs/tune-SCENARIO)")
     tu.add_argument("--set", action="append", metavar="FIELD=VALUE", help="override a config field")

@@ -1,6 +1,7 @@
 """Nothing lost: ``nacjax train`` (collection, then training) and ``nacjax sweep`` killed
-with SIGKILL, interrupted with SIGINT (and SIGTERM), then run again with ``--resume``,
+with SIGKILL, interrupted with SIGINT, then run again with ``--resume``,
 end with the same files as an uninterrupted run, bit for bit.
+(SIGTERM takes the same stop path: ``tests/test_stopping.py``.)
 
 Every command runs in its own process, as a user would run it; the processes share
 the test suite's compilation cache, so only the first compiles.
@@ -213,12 +214,6 @@ def test_sweep_interrupted_and_killed_resumes_to_the_same_rows(tmp_path):
     err = _interrupt_when(p, lambda: _chunks(run) >= 1, signal.SIGINT)
     assert p.returncode == 130 and "--resume" in err and "Traceback" not in err
     assert not (run / ".lock").exists() and not (run / "results.json").exists()
-
-    p = _start(*_sweep_args(grid, run), "--resume")
-    done = _chunks(run)
-    err = _interrupt_when(p, lambda: _chunks(run) > done, signal.SIGTERM)
-    assert p.returncode == 143 and "terminated" in err and "Traceback" not in err
-    assert not (run / ".lock").exists()
 
     p = _start(*_sweep_args(grid, run), "--resume")
     done = _chunks(run)

@@ -67,6 +67,38 @@ def test_gradient_of_the_fast_loop_matches_finite_differences():
     assert np.all(grad != 0)
 
 
+def test_truncated_derivatives_start_at_zero_in_every_window():
+    """``truncate_ticks``: the same rollout, its state's derivatives cut where each
+    window starts (the error there depends on the carried state alone) and not
+    elsewhere."""
+    import jax.numpy as jnp
+
+    from nacjax.loops.fast import make_rollout
+
+    config = ex.with_overrides(FastOnly(), {**BASE, "duration_s": 0.5})
+    plant = config.make_plant()
+    inputs, _ = config.traced_inputs(plant)
+    loop = dataclasses.replace(config.loop(), truncate_ticks=20)
+    rollouts = [
+        make_rollout(plant, config.make_controller(plant), c) for c in (config.loop(), loop)
+    ]
+
+    def errors(rollout, lam):
+        gains = inputs.gains.replace(adaptive=inputs.gains.adaptive.replace(lam=lam))
+        return rollout(inputs.replace(gains=gains))[1].e
+
+    lam = inputs.gains.adaptive.lam
+    full, cut = (
+        _xla.jit(lambda x, r=r: jax.jvp(lambda y: errors(r, y), (x,), (jnp.ones_like(x),)))(lam)
+        for r in rollouts
+    )
+    np.testing.assert_array_equal(full[0], cut[0])  # same values
+    starts = np.arange(50) % 20 == 0
+    assert np.all(np.asarray(cut[1])[starts] == 0) and np.all(np.asarray(full[1])[starts][1:] != 0)
+    np.testing.assert_array_equal(cut[1][:20], full[1][:20])  # the first window is exact
+    assert np.all(np.asarray(cut[1])[~starts][1:] != 0)
+
+
 def test_gradient_through_the_slow_updates_matches_finite_differences():
     config = ex.get_config("pendulum-friction", WITH_UPDATES)
     params = ["controller.lam", "law.P", "update.learning_rate"]

@@ -100,15 +100,23 @@ class LoopConfig:
       remat: each tick under ``jax.checkpoint`` (and each block of the slow loop):
         reverse-mode gradients keep one carry per tick and recompute the rest, instead
         of every intermediate of every physics substep. Same values.
+      truncate_ticks: every this many ticks the carry's derivatives are cut
+        (``lax.stop_gradient``; 0: never): gradients then count how the inputs act
+        within each window of that length, not through the state carried from earlier
+        windows (truncated sensitivities, for a loop whose linearisation grows
+        without bound while its state stays bounded). Same values.
     """
 
     n_ticks: int
     lyapunov: bool = False
     remat: bool = False
+    truncate_ticks: int = 0
 
     def __post_init__(self):
         if not isinstance(self.n_ticks, int) or self.n_ticks < 1:
             raise ValueError(f"n_ticks must be an integer >= 1, got {self.n_ticks!r}")
+        if not isinstance(self.truncate_ticks, int) or self.truncate_ticks < 0:
+            raise ValueError(f"truncate_ticks must be an integer >= 0, got {self.truncate_ticks!r}")
 
 
 class Carry(NamedTuple):
@@ -171,6 +179,11 @@ def make_tick(plant: Plant, controller: Controller, config: LoopConfig):
     dt = plant.control_dt
 
     def tick(carry: Carry, inputs: RolloutInputs, regressor_params, k):
+        if config.truncate_ticks:
+            cut = k % config.truncate_ticks == 0
+            carry = jax.tree_util.tree_map(
+                lambda x: jnp.where(cut, jax.lax.stop_gradient(x), x), carry
+            )
         key, k_obs = jax.random.split(carry.key)
         t = k.astype(jnp.float32) * dt
         meas = observe(plant, inputs.variation, carry.plant, k_obs)

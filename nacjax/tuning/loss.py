@@ -50,16 +50,20 @@ def without_constraints(plant):
     return plant.replace(model=model.replace(opt=model.opt.replace(disableflags=flags)))
 
 
-def closed_loop_errors(config, mode: str = "forward"):
+def closed_loop_errors(config, mode: str = "forward", truncate_ticks: int = 0):
     """``(plant, errors)``; ``errors(inputs, schedule) -> Health`` of a batch of rollouts
-    of ``config`` (leading batch axis on every input leaf)."""
+    of ``config`` (leading batch axis on every input leaf); ``truncate_ticks``: the
+    derivatives of the carried state are cut every this many ticks
+    (:class:`~nacjax.loops.fast.LoopConfig`; the values are unchanged)."""
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     plant = config.make_plant()
     if mode == "reverse":
         plant = without_constraints(plant)
     controller = config.make_controller(plant)
-    loop = dataclasses.replace(config.loop(), remat=mode == "reverse")
+    loop = dataclasses.replace(
+        config.loop(), remat=mode == "reverse", truncate_ticks=int(truncate_ticks)
+    )
     stride = config.metric_stride()
     if config.learning:
         online = dataclasses.replace(config.online(), log="blocks", metric_stride=stride)
@@ -90,9 +94,9 @@ def closed_loop_errors(config, mode: str = "forward"):
     return plant, errors
 
 
-def closed_loop_loss(config, space, mode: str = "forward"):
+def closed_loop_loss(config, space, mode: str = "forward", truncate_ticks: int = 0):
     """``(plant, loss)``; ``loss(z, inputs, schedule) -> (mean Frobenius, Health)``."""
-    plant, errors = closed_loop_errors(config, mode)
+    plant, errors = closed_loop_errors(config, mode, truncate_ticks)
 
     def loss(z, inputs, schedule):
         inputs, schedule = jax.vmap(lambda i, s: space.write(i, s, z))(inputs, schedule)

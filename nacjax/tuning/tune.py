@@ -55,6 +55,12 @@ class TuneConfig:
       fd_step: its step along a unit direction of ``z``.
       payload_spread: training payloads within ``±spread`` of the scenario's mass.
       seed: first training seed is ``seed + 1``; also the check's directions.
+      truncate_s: cut the derivatives of the carried state every this many seconds
+        (0: the exact gradient). Where the loop chatters on a command limit its
+        linearisation grows without bound over a run (``benchmarks/gradient_horizon.py``)
+        and the exact gradient is useless; the truncated one counts each window's own
+        response. It is then no longer the metric's gradient, so the check against
+        finite differences is not expected to agree.
     """
 
     iterations: int = 20
@@ -66,6 +72,7 @@ class TuneConfig:
     fd_step: float = 1e-2
     payload_spread: float = 0.5
     seed: int = 0
+    truncate_s: float = 0.0
 
     def __post_init__(self):
         for name in ("iterations", "n_train", "n_heldout"):
@@ -78,6 +85,8 @@ class TuneConfig:
             raise TuneError("learning_rate and fd_step must be > 0")
         if self.mode not in MODES:
             raise TuneError(f"mode must be one of {MODES}, got {self.mode!r}")
+        if not (self.truncate_s >= 0 and math.isfinite(self.truncate_s)):
+            raise TuneError(f"truncate_s must be >= 0, got {self.truncate_s!r}")
 
 
 def resolve_params(config, names) -> list[str]:
@@ -192,7 +201,10 @@ def tune(
     space = param_space(paths_, *one, bounds)
     z0 = space.read(*one)
 
-    _, loss = closed_loop_loss(config, space, tc.mode)
+    truncate = round(tc.truncate_s * config.run.control_hz)
+    if tc.truncate_s and truncate < 1:
+        raise TuneError(f"truncate_s = {tc.truncate_s} s is shorter than one control tick")
+    _, loss = closed_loop_loss(config, space, tc.mode, truncate)
     _, true_loss = closed_loop_loss(config, space, "forward")  # the plant as configured
     evaluate = _xla.jit(lambda z, i, s: true_loss(z, i, s)[0])
     step_fn = _xla.jit(value_and_grad(loss, tc.mode))
@@ -242,7 +254,9 @@ def tune(
                 f"  gradient check: max relative error {grad_check['max_rel_error']:.2e} "
                 f"over {tc.grad_check} directions"
             )
-            if not grad_check["max_rel_error"] <= GRAD_CHECK_WARNING:
+            if truncate:
+                grad_check["truncated_s"] = tc.truncate_s
+            elif not grad_check["max_rel_error"] <= GRAD_CHECK_WARNING:
                 warnings.append(
                     f"the gradient does not match finite differences (max relative error "
                     f"{grad_check['max_rel_error']:.2g} at step {tc.fd_step:g}): the metric is "
