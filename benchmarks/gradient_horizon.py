@@ -95,8 +95,8 @@ def main(argv=None) -> int:
         "--case",
         action="append",
         default=[],
-        metavar="NAME=F=V,F=V",
-        help="an ablation: its name and its overrides (comma-separated); 'nocon' in the "
+        metavar="NAME=F=V;F=V",
+        help="an ablation: its name and its overrides (separated by ;); 'nocon' in the "
         "name turns MuJoCo's constraints off",
     )
     ap.add_argument("--out", type=Path, required=True)
@@ -105,7 +105,7 @@ def main(argv=None) -> int:
     cases = {}
     for c in args.case or ["paper="]:
         name, _, rest = c.partition("=")
-        cases[name] = _sets(rest.split(",")) if rest else {}
+        cases[name] = _sets(rest.split(";")) if rest else {}
     results = {}
     for name, over in cases.items():
         config = ex.get_config(args.scenario, {**base, **over})

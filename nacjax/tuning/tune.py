@@ -260,8 +260,9 @@ def tune(
                 warnings.append(
                     f"the gradient does not match finite differences (max relative error "
                     f"{grad_check['max_rel_error']:.2g} at step {tc.fd_step:g}): the metric is "
-                    "not smooth at that scale (or the gradient explodes over this horizon); a "
-                    "shorter run.duration_s or fewer fields may help"
+                    "not smooth at that scale, or the gradient explodes over this horizon (a "
+                    "loop chattering on a command limit): --truncate-s 0.1 cuts it per "
+                    "window; a shorter run.duration_s or fewer fields may help"
                 )
                 say(f"  warning: {warnings[-1]}")
         losses.append(value)
