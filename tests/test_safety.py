@@ -139,3 +139,25 @@ def test_it_recovers_when_the_input_is_good_again(kind):
         assert int(info.fault) == 0
     # tracking a reference at 0.3 from rest: the command has moved toward it, rate-limited
     assert np.all(np.asarray(theta) > 0.05)
+
+
+def test_a_non_finite_adaptation_from_good_input_keeps_the_old_a_hat():
+    """Finite measurements, reference and command, but an ``â`` update that is not
+    finite (an infinite gain ``P``): the law's command goes out, ``â`` and the law's
+    state stay as they were, and the fault says adaptation and nothing else."""
+    ctrl = controllers.make_controller(
+        NET, kind="adaptive", adaptation=AdaptationConfig(()), limits=LIMITS, dt=0.01
+    )
+    gains = GAINS.replace(adaptation=GAINS.adaptation.replace(P=jnp.float32(jnp.inf)))
+    state = ctrl.init(PARAMS.a, jnp.zeros(N_JOINTS))
+    q, zero = np.array([0.2, -0.1], np.float32), np.zeros(N_JOINTS, np.float32)
+    ref = Reference(zero, zero, zero)
+    # traced, so the gain's own check (finite P) does not see it
+    step = jax.jit(lambda g, s: ctrl.step(g, PARAMS.regressor, s, q, zero, ref, True))
+    theta, new, info = step(gains, state)
+    assert int(info.fault) == FAULT_BITS["adaptation"]
+    np.testing.assert_array_equal(np.asarray(new.a_hat), np.asarray(state.a_hat))
+    lo, hi = np.maximum(LOWER, -STEP), np.minimum(UPPER, STEP)
+    expected = np.clip(np.asarray(info.signals.command), lo, hi)
+    np.testing.assert_allclose(np.asarray(theta), expected, rtol=1e-6, atol=1e-7)
+    assert np.all(np.isfinite(np.asarray(theta)))
