@@ -21,8 +21,14 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from nacjax import _xla, plants  # noqa: E402
-from nacjax.identification import evaluate, lm_step, problem, record_log, segments  # noqa: E402
-from nacjax.identification.fit import LMState  # noqa: E402
+from nacjax.identification import (  # noqa: E402
+    evaluate,
+    lm_init,
+    lm_step,
+    problem,
+    record_log,
+    segments,
+)
 from nacjax.storage import machine  # noqa: E402
 from nacjax.training.excitation import SinusoidExcitation, sinusoid_commands  # noqa: E402
 
@@ -58,7 +64,7 @@ def main(argv=None) -> int:
     cost = clock("evaluate_first", lambda: jax.block_until_ready(run(u0, dx0, segs)[0]))
     clock("evaluate_again", lambda: jax.block_until_ready(run(u0, dx0, segs)[0]))
     step = _xla.jit(lambda st, s: lm_step(pr, s, st))
-    st = LMState(u0, dx0, jnp.float32(1e-2), cost, jnp.bool_(True))
+    st = lm_init(pr, segs, cost)
     lowered = clock("step_trace_and_lower", lambda: step.lower(st, segs))
     compiled = clock("step_compile", lowered.compile)
     clock("step_run", lambda: jax.block_until_ready(compiled(st, segs)))

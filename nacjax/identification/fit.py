@@ -241,10 +241,13 @@ class LMState(NamedTuple):
     accepted: jnp.ndarray
 
 
-def lm_init(pr: Problem, segs: Segments) -> LMState:
+def lm_init(pr: Problem, segs: Segments, cost=None) -> LMState:
+    """The starting values, no initial-state correction; ``cost``: the loss there if
+    already known (else computed)."""
     S, n = segs.q0.shape
     u, dx = jnp.asarray(pr.u0), jnp.zeros((S, 2 * n))
-    return LMState(u, dx, jnp.float32(1e-2), loss(pr, u, dx, segs), jnp.bool_(True))
+    cost = loss(pr, u, dx, segs) if cost is None else cost
+    return LMState(u, dx, jnp.float32(1e-2), cost, jnp.bool_(True))
 
 
 def lm_step(pr: Problem, segs: Segments, st: LMState) -> LMState:
@@ -291,24 +294,21 @@ def lm_step(pr: Problem, segs: Segments, st: LMState) -> LMState:
 # the fit ends when this many steps in a row do not lower the loss (each raises the damping 4x)
 STOP_AFTER_REFUSED = 4
 
-SHIPPED = {
-    "baxter": lambda dt: plants.baxter(control_dt=dt),
-    "baxter-rethink": lambda dt: plants.baxter(control_dt=dt, drive="rethink"),
-    "pendulum": lambda dt: plants.pendulum(control_dt=dt),
-}
-
 
 def plant_for_log(log: PlantLog, plant: str | None = None, model=None) -> plants.Plant:
-    """The shipped ``plant`` (by name) or the MJCF ``model``, at the log's period."""
+    """The shipped ``plant`` (by name, :data:`nacjax.training.recipe.PLANTS`) or the
+    MJCF ``model``, at the log's period."""
+    from nacjax.training.recipe import PLANTS
+
     if (plant is None) == (model is None):
         raise ValueError("give exactly one of --plant or --model")
     try:
         if model is not None:
             p = plants.load_plant(model, control_dt=log.dt)
-        elif plant in SHIPPED:
-            p = SHIPPED[plant](log.dt)
+        elif plant in PLANTS:
+            p = PLANTS[plant](log.dt)
         else:
-            raise ValueError(f"plant must be one of {tuple(SHIPPED)}, got {plant!r}")
+            raise ValueError(f"plant must be one of {tuple(PLANTS)}, got {plant!r}")
     except plants.ModelError as err:
         if "whole multiple" in str(err):
             raise LogError(
@@ -372,7 +372,7 @@ def identify(
     cost0, sim0 = run(u0, dx0, segs)
     if not np.isfinite(float(cost0)):
         raise LogError("the plant diverges on this log at the starting values")
-    st = LMState(u0, dx0, jnp.float32(1e-2), cost0, jnp.bool_(True))
+    st = lm_init(pr, segs, cost0)
     losses, seconds, refused = [float(cost0)], [], 0
     initial = pr.values(u0)
     for it in range(config.iterations):

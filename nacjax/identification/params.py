@@ -91,7 +91,7 @@ def _dofs(plant: plants.Plant) -> np.ndarray:
     return np.arange(plant.n_joints)
 
 
-def _friction(plant: plants.Plant, variation: plants.Variation) -> plants.FrictionParams:
+def _friction(variation: plants.Variation) -> plants.FrictionParams:
     return variation.drive.losses if variation.drive is not None else variation.friction_before
 
 
@@ -104,7 +104,7 @@ def read(plant: plants.Plant, variation: plants.Variation, names) -> dict[str, j
         elif name == "stiffness":
             out[name] = plant.stiffness * variation.stiffness_scale
         elif name in ("viscous", "coulomb"):
-            out[name] = getattr(_friction(plant, variation), name)
+            out[name] = getattr(_friction(variation), name)
         elif name == "payload_kg":
             out[name] = jnp.asarray(plants.payload_at(variation, 0.0))
         else:
@@ -123,7 +123,7 @@ def apply(plant: plants.Plant, variation: plants.Variation, values: dict):
         stiffness = values["stiffness"] / v.stiffness_scale
     friction = {k: values[k] for k in ("viscous", "coulomb") if k in values}
     if friction:
-        f = _friction(plant, v)
+        f = _friction(v)
         coulomb = friction.get("coulomb", f.coulomb)
         f = f.replace(
             viscous=friction.get("viscous", f.viscous),

@@ -26,11 +26,12 @@ from nacjax.training.excitation import (
 )
 from nacjax.training.train import TrainConfig, train
 
-# shipped plants by name: the ideal Baxter (eq. 1), Baxter with the calibrated drive
+# shipped plants by name (each takes the control period, s): the ideal Baxter (eq. 1),
+# Baxter with the calibrated drive, the pendulum
 PLANTS = {
-    "baxter": lambda: plants.baxter(),
-    "baxter-rethink": lambda: plants.baxter(drive="rethink"),
-    "pendulum": lambda: plants.pendulum(),
+    "baxter": lambda control_dt=0.01: plants.baxter(control_dt),
+    "baxter-rethink": lambda control_dt=0.01: plants.baxter(control_dt, drive="rethink"),
+    "pendulum": lambda control_dt=0.01: plants.pendulum(control_dt),
 }
 
 # Training defaults of the shipped networks, per plant. The paper's 5 epochs leave
