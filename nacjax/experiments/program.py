@@ -3,6 +3,12 @@
 :func:`program` builds (and caches, per static key) the jitted, vmapped rollout
 of a scenario; :func:`batch_inputs` turns a list of configs that share the static
 key into stacked traced inputs. One call of the program runs all of them.
+
+The plant's state at time 0 (``plants.reset``: one MJX forward pass) is computed by
+its own compiled function, one per plant, which :func:`batch_inputs` calls: the
+programs of one plant (PD and adaptive, with and without slow updates) then share
+it instead of each compiling a forward pass of its own (on Baxter about a third of
+a program's trace and compile time).
 """
 
 from __future__ import annotations
@@ -10,11 +16,14 @@ from __future__ import annotations
 import dataclasses
 import functools
 
+import jax
+
 from nacjax import _xla
 from nacjax.experiments.common import ConfigError, stack_trees
 from nacjax.experiments.fields import from_static_key, static_key
 from nacjax.loops.fast import make_rollout
 from nacjax.loops.slow import make_learning_rollout
+from nacjax.plants import reset
 
 
 def group_by_static(configs: list) -> dict[tuple, list[int]]:
@@ -25,10 +34,22 @@ def group_by_static(configs: list) -> dict[tuple, list[int]]:
     return groups
 
 
+def _plant_key(key: tuple) -> tuple:
+    """What of a static key makes the plant: the plant and run sections."""
+    return tuple(item for item in key if item[0].startswith(("plant.", "run.")))
+
+
+@functools.lru_cache(maxsize=16)
+def _plant(plant_key: tuple, cls):
+    """``(plant, reset_fn)``: the plant and its jitted, vmapped reset ``q0 -> PlantState``."""
+    plant = from_static_key(cls, plant_key).make_plant()
+    return plant, _xla.jit(jax.vmap(lambda q0: reset(plant, q0)))
+
+
 @functools.lru_cache(maxsize=16)
 def _program(key: tuple, cls, log: str, progress: bool):
     config = from_static_key(cls, key)  # traced fields at defaults: only statics matter
-    plant = config.make_plant()
+    plant, _ = _plant(_plant_key(key), cls)
     controller = config.make_controller(plant)
     if config.learning:
         online = dataclasses.replace(
@@ -59,12 +80,14 @@ def program(config, log: str = "full", progress: bool = False):
 
 
 def batch_inputs(configs: list):
-    """Stacked ``(RolloutInputs, OnlineSchedule)`` of configs that share one program."""
+    """Stacked ``(RolloutInputs, OnlineSchedule)`` of configs that share one program,
+    with the plant's state at time 0 (``RolloutInputs.initial``) computed."""
     if len(group_by_static(configs)) != 1:
         raise ConfigError("batch_inputs needs configs with the same static fields")
-    plant, _, _ = program(configs[0])
+    plant, reset_fn = _plant(_plant_key(static_key(configs[0])), type(configs[0]))
     pairs = [c.traced_inputs(plant) for c in configs]
-    return stack_trees([p[0] for p in pairs]), stack_trees([p[1] for p in pairs])
+    inputs = stack_trees([p[0] for p in pairs])
+    return inputs.replace(initial=reset_fn(inputs.q0)), stack_trees([p[1] for p in pairs])
 
 
 def run_configs(configs: list, progress: bool = False):

@@ -46,6 +46,10 @@ class RolloutInputs:
       q0: ``(n,)`` initial joint positions, rad (at rest).
       key: PRNG key for the sensor noise.
       a_true: ``(N,)`` true output layer, for the Lyapunov value (zeros if unknown).
+      initial: the plant state at time 0 (``plants.reset(plant, q0)``) computed before
+        the program runs, so every program of one plant shares one compiled reset
+        (:func:`nacjax.experiments.program.batch_inputs` fills it); ``None``: the
+        rollout resets the plant itself.
     """
 
     gains: Gains
@@ -56,6 +60,7 @@ class RolloutInputs:
     q0: jnp.ndarray
     key: jax.Array
     a_true: jnp.ndarray
+    initial: PlantState | None = None
 
 
 def make_inputs(
@@ -155,7 +160,7 @@ class Log:
 
 
 def initial_carry(plant: Plant, controller: Controller, inputs: RolloutInputs) -> Carry:
-    state = reset(plant, inputs.q0)
+    state = reset(plant, inputs.q0) if inputs.initial is None else inputs.initial
     return Carry(plant=state, ctrl=controller.init(inputs.net.a, inputs.q0), key=inputs.key)
 
 

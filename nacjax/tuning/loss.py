@@ -65,12 +65,18 @@ def closed_loop_errors(config, mode: str = "forward", truncate_ticks: int = 0):
         config.loop(), remat=mode == "reverse", truncate_ticks=int(truncate_ticks)
     )
     stride = config.metric_stride()
+
+    def own_reset(inputs):
+        # the reverse mode's plant has no constraint rows, so not the state at t = 0
+        # that batch_inputs computed for the plant as configured: it resets its own
+        return inputs.replace(initial=None) if mode == "reverse" else inputs
+
     if config.learning:
         online = dataclasses.replace(config.online(), log="blocks", metric_stride=stride)
         rollout = make_learning_rollout(plant, controller, loop, online, batched=True)
 
         def errors(inputs, schedule):
-            _, blocks, _ = rollout(inputs, schedule)
+            _, blocks, _ = rollout(own_reset(inputs), schedule)
             return Health(
                 frobenius=jnp.sqrt(jnp.sum(blocks.e_sq, axis=(1, 2))),
                 max_abs_error=jnp.max(blocks.e_abs_max, axis=(1, 2)),
@@ -82,7 +88,7 @@ def closed_loop_errors(config, mode: str = "forward", truncate_ticks: int = 0):
 
         def errors(inputs, schedule):
             del schedule
-            _, log = rollout(inputs)
+            _, log = rollout(own_reset(inputs))
             e = log.e[:, ::stride]  # the ticks of config.samples
             return Health(
                 frobenius=jnp.sqrt(jnp.sum(jnp.square(e), axis=(1, 2))),
