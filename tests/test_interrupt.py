@@ -182,7 +182,7 @@ SWEEP_GRID = {"slow_period_s": [0.5, 1.0, 1.5, 2.0], "seed": [0, 1]}
 
 
 def _sweep_args(grid: Path, out: Path):
-    sets = [a for k, v in {**BASE, "duration_s": 8.0}.items() for a in ("--set", f"{k}={v}")]
+    sets = [a for k, v in BASE.items() for a in ("--set", f"{k}={v}")]
     return (
         "sweep",
         "--scenario",
