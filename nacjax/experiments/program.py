@@ -7,7 +7,7 @@ key into stacked traced inputs. One call of the program runs all of them.
 The plant's state at time 0 (``plants.reset``: one MJX forward pass) is computed by
 its own compiled function, one per plant, which :func:`batch_inputs` calls: the
 programs of one plant (PD and adaptive, with and without slow updates) then share
-it instead of each compiling a forward pass of its own (on Baxter about a third of
+it instead of each compiling a forward pass of its own (on Baxter about half of
 a program's trace and compile time).
 """
 
