@@ -144,6 +144,34 @@ def test_payload_schedule_changes_the_mass_at_each_event(baxter):
     assert batched.payload_mass.shape == (4, 3) and plants.batch_size(batched) == 4
 
 
+def test_payload_inertia_is_mujocos_solid_sphere_and_time_starts_at_zero(baxter):
+    """The payload's inertia is what MuJoCo's compiler gives a solid sphere of that
+    mass and the plant's payload radius; a reset plant is at time 0."""
+    import mujoco
+
+    r, m = float(baxter.payload_radius), 1.5
+    sphere = mujoco.MjModel.from_xml_string(
+        f'<mujoco><worldbody><body><freejoint/><geom type="sphere" size="{r}" mass="{m}"/>'
+        "</body></worldbody></mujoco>"
+    )
+    v = plants.nominal(baxter, payload_mass=m, payload_time=0.0)
+    got = plants.model_at(baxter, v, 0.0).body_inertia[baxter.payload_body]
+    np.testing.assert_allclose(np.asarray(got), sphere.body_inertia[1], rtol=1e-5)
+    assert float(plants.reset(baxter).time(baxter)) == 0.0
+
+
+def test_a_model_without_a_payload_body_keeps_its_masses(tmp_path):
+    from models import TWO_LINK
+
+    path = tmp_path / "bare.xml"
+    path.write_text(TWO_LINK.replace('<body name="payload" pos="0 0 -0.3"/>', ""))
+    plant = plants.load_plant(path)
+    assert plant.payload_body == -1
+    m = plants.model_at(plant, plants.nominal(plant), 1.0)
+    np.testing.assert_array_equal(np.asarray(m.body_mass), np.asarray(plant.model.body_mass))
+    np.testing.assert_array_equal(np.asarray(m.body_inertia), np.asarray(plant.model.body_inertia))
+
+
 def test_sensor_noise(baxter):
     v = plants.nominal(baxter, noise_std_q=0.01, noise_std_qd=0.1)
     s = plants.reset(baxter)
