@@ -8,8 +8,8 @@ backend), ``--repeats`` times; each child builds the ``baxter-exp1`` PD program
 median of three runs, and hashes every array of the log. The persistent compilation
 cache is off.
 
-    python benchmarks/compile_flags.py --repeats 3 \\
-        --out benchmarks/results/DATE-DEVICE-compile-flags.json
+    python benchmarks/program_compile.py --repeats 3 \\
+        --out benchmarks/results/DATE-DEVICE-program-compile.json
 """
 
 from __future__ import annotations
@@ -94,7 +94,7 @@ def main(argv=None) -> int:
     env = {k: v for k, v in os.environ.items() if not k.startswith("JAX_COMPILATION_CACHE")}
     env["JAX_ENABLE_COMPILATION_CACHE"] = "false"
     rows = {}
-    for r in range(args.repeats):  # interleaved, so drift of the machine hits every set
+    for r in range(args.repeats):  # interleaved, so drift of the machine hits every case
         for name in args.cases:
             reset, flags = CASES[name]
             cmd = [sys.executable, __file__, "--child", reset, "--kind", args.kind]
@@ -131,7 +131,7 @@ def main(argv=None) -> int:
     report = {
         "date": time.strftime("%Y-%m-%d"),
         "machine": machine(),
-        "command": "python benchmarks/compile_flags.py " + " ".join(argv or sys.argv[1:]),
+        "command": "python benchmarks/program_compile.py " + " ".join(argv or sys.argv[1:]),
         "workload": f"baxter-exp1 {args.kind}, {args.duration_s} s, batch 1",
         "repeats": args.repeats,
         "summary": summary,
