@@ -68,7 +68,7 @@ TESTS = {
     "nacjax/adaptation/config.py": (_CONTROL,),
     "nacjax/plants/step.py": (
         "tests/test_pendulum_ode.py tests/test_plant_mjx.py::test_pendulum_matches_mujoco_c",
-        "tests/test_plant_mjx.py",
+        "tests/test_plant_mjx.py tests/test_drive.py",
     ),
     "nacjax/plants/drive.py": (
         "tests/test_drive.py -k 'pendulum or checked'",

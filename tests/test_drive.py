@@ -23,9 +23,11 @@ DRIVE = dict(
 )
 
 
-def _drive_c(path, commands, n_substeps, q0, p):
-    """MuJoCo C with the drive in NumPy; q after each tick (float64)."""
+def _drive_c(path, commands, n_substeps, q0, p, stiffness_scale):
+    """MuJoCo C with the drive in NumPy and each spring scaled; q after each tick (float64)."""
     m = mujoco.MjModel.from_xml_path(str(path))
+    m.actuator_gainprm[:, 0] *= stiffness_scale
+    m.actuator_biasprm[:, 1] *= stiffness_scale
     d = mujoco.MjData(m)
     d.qpos[:] = q0
     d.ctrl[:] = q0
@@ -61,12 +63,13 @@ def test_drive_matches_mujoco_c_with_the_drive_in_numpy(which, request):
     cmds = sinusoid_commands(
         n, T, plant.control_dt, amplitude=0.4, seed=3, ranges=np.asarray(plant.joint_range)
     ).astype(np.float32)
-    var = plants.nominal(plant, drive=plants.drive(n, **DRIVE))
+    # springs off their model value, so the feed-forward's K is the scaled one
+    scale = np.linspace(0.7, 1.3, n).astype(np.float32) if n > 1 else np.float32(0.7)
+    var = plants.nominal(plant, drive=plants.drive(n, **DRIVE), stiffness_scale=scale)
     state = plants.reset(plant, cmds[0])
     _, meas = rollout(var, state, cmds)
-    ref = _drive_c(
-        plant.path, cmds.astype(np.float64), plant.n_substeps, cmds[0].astype(np.float64), DRIVE
-    )
+    c_args = (plant.n_substeps, cmds[0].astype(np.float64), DRIVE, scale.astype(np.float64))
+    ref = _drive_c(plant.path, cmds.astype(np.float64), *c_args)
     np.testing.assert_allclose(np.asarray(meas.q), ref, atol=2e-4)
     # the drive matters: the same commands without it end elsewhere; a drive with
     # every stage off is eq. 1 to float32 rounding
