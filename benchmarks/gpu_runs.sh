@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# The GPU measurements of the performance and tuning work, in one call on one machine:
+#
+#   benchmarks/gpu_runs.sh OUT [profile] [tune] [baselines]
+#
+# profile:   where the closed loop's time goes at batches 1024, 4096 and 16384
+#            (benchmarks/closed_loop_profile.py, 5 s rollouts)
+# tune:      one gradient of baxter-exp1's metric over Λ, K_s and P (15 numbers) for
+#            64 trajectories, forward against reverse mode (benchmarks/tune_modes.py)
+# baselines: the threaded MuJoCo C + NumPy baseline at batches 64, 256 and 1024 on
+#            every core (nacjax bench --quick --sections baselines)
+#
+# Each part runs under its own time limit, so one that hangs leaves the others' files.
+set -uo pipefail
+out=${1:?usage: benchmarks/gpu_runs.sh OUT [profile] [tune] [baselines]}
+shift
+parts=${*:-profile tune baselines}
+mkdir -p "$out"
+export PYTHONUNBUFFERED=1
+python3 -c "import jax, mujoco; print('jax', jax.__version__, 'mujoco', mujoco.__version__, jax.devices())"
+for part in $parts; do
+  echo "== $part $(date -u +%H:%M:%S)"
+  case $part in
+    profile)
+      timeout 320 python3 benchmarks/closed_loop_profile.py --batches 1024 4096 16384 --quick \
+        --repeats 2 --out "$out" ;;
+    tune)
+      timeout 200 python3 benchmarks/tune_modes.py --scenario baxter-exp1 --params lam ks P \
+        --set duration_s=5 --train 64 --repeats 3 --out "$out/tune_modes.json" ;;
+    baselines)
+      for b in 64 256 1024; do
+        timeout 200 python3 -m nacjax bench --quick --sections baselines --baseline-batch "$b" \
+          --repeats 1 --out "$out/baselines-$b"
+      done ;;
+    *) echo "unknown part $part" >&2 ;;
+  esac
+done
+echo "== done $(date -u +%H:%M:%S)"
