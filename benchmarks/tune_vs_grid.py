@@ -6,8 +6,8 @@ the same training trajectories as ``tune`` uses (the same seeds, payloads and me
 the Frobenius norm of the tracking error at the metric rate, averaged); the point best
 on the training trajectories is then run on the held-out ones and set beside the
 tuned gains' held-out error. The tuning run is read from ``--tune DIR/report.json``;
-where that report does not exist yet, ``tune`` runs there first with ``--iterations``
-and ``--truncate-s``.
+where that report does not exist yet, ``tune`` runs there first with ``--iterations``,
+``--truncate-s``, ``--train`` and ``--heldout``.
 
     python benchmarks/tune_vs_grid.py --scenario baxter-exp1 --params lam ks P \\
         --set duration_s=5 --iterations 50 --truncate-s 0.1 --tune runs/tune15 \\
@@ -56,6 +56,8 @@ def main(argv=None) -> int:
     ap.add_argument("--tune", type=Path, required=True, help="the tuning run's folder")
     ap.add_argument("--iterations", type=int, default=50, help="for a tuning run not yet made")
     ap.add_argument("--truncate-s", type=float, default=0.0, dest="truncate_s")
+    ap.add_argument("--train", type=int, default=4, help="training trajectories (a new run)")
+    ap.add_argument("--heldout", type=int, default=4, help="held-out trajectories (a new run)")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args(argv)
     config = ex.get_config(args.scenario, ex.parse_set(args.set))
@@ -66,7 +68,12 @@ def main(argv=None) -> int:
             config,
             args.params,
             args.tune,
-            TuneConfig(iterations=args.iterations, truncate_s=args.truncate_s),
+            TuneConfig(
+                iterations=args.iterations,
+                truncate_s=args.truncate_s,
+                n_train=args.train,
+                n_heldout=args.heldout,
+            ),
         )
     report = json.loads(report_path.read_text())
     tc = TuneConfig(**report["tune"])
