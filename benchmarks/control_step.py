@@ -135,14 +135,14 @@ def main(argv=None):
     stepper(params.regressor, state.a_hat, state.adapt_state, state.last_command, *dev)
     compile_s = time.perf_counter() - t0
 
-    def time_calls(fn, with_weights):
+    def time_calls(fn, with_weights, inputs=dev):
         a_hat, adapt_state, last = state.a_hat, state.adapt_state, state.last_command
         head = (params.regressor,) if with_weights else ()
-        jax.block_until_ready(fn(*head, a_hat, adapt_state, last, *dev))
+        jax.block_until_ready(fn(*head, a_hat, adapt_state, last, *inputs))
         ts = []
         for _ in range(args.calls):
             t = time.perf_counter()
-            theta_m, a_hat, adapt_state, last = fn(*head, a_hat, adapt_state, last, *dev)
+            theta_m, a_hat, adapt_state, last = fn(*head, a_hat, adapt_state, last, *inputs)
             theta_m.block_until_ready()
             ts.append(time.perf_counter() - t)
         return percentiles(ts)
@@ -150,7 +150,22 @@ def main(argv=None):
     jit_stats = time_calls(stepper, True)
     baked = nacjax.jit(lambda *a: step(params.regressor, *a))
     baked_stats = time_calls(baked, False)
+    # as a robot's loop calls it: the measurement and reference arrive as NumPy arrays
+    baked_host_stats = time_calls(baked, False, (q, qd, qdes, qdes_d, qdes_dd))
     compiled = stepper
+
+    # the real-time call path: weights and gains compiled in, the state one device
+    # vector, the measurement and reference one NumPy vector per call
+    rt = controllers.RealtimeStep(ctrl, gains, params.regressor, state)
+    host = (q, qd, qdes, qdes_d, qdes_dd)
+    rt_first = np.asarray(controllers.RealtimeStep(ctrl, gains, params.regressor, state)(*host))
+    rt(*host).block_until_ready()
+    ts = []
+    for _ in range(args.calls):
+        t = time.perf_counter()
+        rt(*host).block_until_ready()
+        ts.append(time.perf_counter() - t)
+    rt_stats = percentiles(ts)
 
     # NumPy reference on the same numbers
     w = jax.tree_util.tree_map(np.asarray, params.regressor["weights"])
@@ -176,6 +191,7 @@ def main(argv=None):
         compiled(params.regressor, state.a_hat, state.adapt_state, state.last_command, *dev)[0]
     )
     max_diff = float(np.abs(cmd_np - cmd_jax).max())
+    rt_diff = float(np.abs(rt_first - cmd_jax).max())
     ts = []
     a_np = a0
     for _ in range(args.calls):
@@ -208,10 +224,13 @@ def main(argv=None):
         "compile_s": compile_s,
         "nacjax_jit": jit_stats,
         "nacjax_jit_baked_weights": baked_stats,
+        "nacjax_jit_baked_weights_numpy_inputs": baked_host_stats,
+        "nacjax_realtime_step": rt_stats,
         "numpy": np_stats,
         "max_abs_command_difference": max_diff,
+        "realtime_vs_jit_command_difference": rt_diff,
         "target_median_us": 25.0,
-        "meets_target": jit_stats["median_us"] <= 25.0,
+        "meets_target": rt_stats["median_us"] <= 25.0,
     }
     args.out.mkdir(parents=True, exist_ok=True)
     stem = args.out / f"{today}-{device}-control_step"
@@ -221,9 +240,12 @@ def main(argv=None):
         "| implementation | median µs | p5 µs | p95 µs |\n|---|---|---|---|\n"
         f"| nacjax jitted step, weights as arguments | {jit_stats['median_us']:.1f} | {jit_stats['p5_us']:.1f} | {jit_stats['p95_us']:.1f} |\n"
         f"| nacjax jitted step, weights baked in | {baked_stats['median_us']:.1f} | {baked_stats['p5_us']:.1f} | {baked_stats['p95_us']:.1f} |\n"
+        f"| nacjax jitted step, weights baked in, NumPy inputs | {baked_host_stats['median_us']:.1f} | {baked_host_stats['p5_us']:.1f} | {baked_host_stats['p95_us']:.1f} |\n"
+        f"| nacjax `RealtimeStep` (weights compiled in, one state vector, NumPy in) | {rt_stats['median_us']:.1f} | {rt_stats['p5_us']:.1f} | {rt_stats['p95_us']:.1f} |\n"
         f"| NumPy, same arithmetic | {np_stats['median_us']:.1f} | {np_stats['p5_us']:.1f} | {np_stats['p95_us']:.1f} |\n\n"
-        f"Commands agree to {max_diff:.2e} rad. Target: median <= 25 µs "
-        f"({'met' if result['meets_target'] else 'missed'}).\n"
+        f"Commands agree to {max_diff:.2e} rad (NumPy against the jitted step); "
+        f"`RealtimeStep` against the jitted step: {rt_diff:.2e} rad. Target: "
+        f"`RealtimeStep`'s median <= 25 µs ({'met' if result['meets_target'] else 'missed'}).\n"
     )
     stem.with_suffix(".md").write_text(md)
     print(md)

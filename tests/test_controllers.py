@@ -186,3 +186,36 @@ def test_limits_from_plant_margin_and_no_rate_limit(baxter):
     assert bool(active.all())
     with pytest.raises(ValueError, match="empty joint range"):
         controllers.limits_from_plant(baxter, margin=10.0)
+
+
+def test_realtime_step_gives_the_steps_commands_and_keeps_its_state():
+    """The lean call path (weights compiled in, the state one vector) against
+    ``Controller.step`` tick by tick, across a swap of the regressor's weights."""
+    n = 2
+    net, params, ctrl, gains = _setup(n, "saturation", "all")
+    other = net.init(jax.random.PRNGKey(99)).regressor
+    rng = np.random.default_rng(0)
+    # small errors on the even ticks (the command within its rate limit), large on the odd
+    ticks = [
+        [rng.normal(0, 0.5 if k % 2 else 0.01, n).astype(np.float32) for _ in range(5)]
+        for k in range(12)
+    ]
+    state = ctrl.init(params.a, jnp.asarray(ticks[0][0]))
+    rt = controllers.RealtimeStep(ctrl, gains, params.regressor, state)
+    step = nacjax.jit(ctrl.step)
+    regressor, saturated_ticks = params.regressor, 0  # joint-ticks at a limit
+    for k, (q, qd, rq, rqd, rqdd) in enumerate(ticks):
+        if k == 6:  # a slow update's new weights: the state carries on
+            regressor = other
+            rt.set_regressor(other)
+        ref = controllers.Reference(q=jnp.asarray(rq), qd=jnp.asarray(rqd), qdd=jnp.asarray(rqdd))
+        want, state, info = step(gains, regressor, state, jnp.asarray(q), jnp.asarray(qd), ref)
+        got = rt(q, qd, rq, rqd, rqdd)
+        np.testing.assert_allclose(np.asarray(got), np.asarray(want), atol=1e-6)
+        np.testing.assert_array_equal(rt.saturated, np.asarray(info.saturated))
+        assert rt.fault == int(info.fault) == 0
+        saturated_ticks += int(np.sum(rt.saturated))
+    np.testing.assert_allclose(np.asarray(rt.state.a_hat), np.asarray(state.a_hat), atol=1e-6)
+    assert 0 < saturated_ticks < n * len(ticks)  # flags compared both ways
+    with pytest.raises(ValueError, match=r"must each have shape \(2,\)"):
+        rt(np.zeros(3), *ticks[0][1:])

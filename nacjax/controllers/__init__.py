@@ -28,6 +28,7 @@ from nacjax.controllers.guards import (
     saturated,
 )
 from nacjax.controllers.pd_baseline import PDGains, pd, pd_command, pd_gains
+from nacjax.controllers.realtime import RealtimeStep
 
 __all__ = [
     "FAULT_BITS",
@@ -39,6 +40,7 @@ __all__ = [
     "ControllerState",
     "Gains",
     "PDGains",
+    "RealtimeStep",
     "Reference",
     "Signals",
     "StepInfo",
