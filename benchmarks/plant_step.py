@@ -91,7 +91,7 @@ def bench_nacjax(plant, batch, ticks, shape, repeats):
 
 
 def bench_mujoco_c(plant, batch, ticks, repeats):
-    m = mujoco.MjModel.from_xml_path(plant.path)
+    m = plants.load_mjmodel(plant.path)  # the model MJX runs (static bodies fused)
     nstep = ticks * plant.n_substeps
     ctrl = 0.2 * np.sin(np.linspace(0, 6, nstep))[:, None] * np.ones(m.nu)
     rows = []

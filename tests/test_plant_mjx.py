@@ -172,6 +172,32 @@ def test_a_model_without_a_payload_body_keeps_its_masses(tmp_path):
     np.testing.assert_array_equal(np.asarray(m.body_inertia), np.asarray(plant.model.body_inertia))
 
 
+@pytest.mark.parametrize("payload_kg", [0.0, 0.6])
+def test_static_bodies_are_fused_the_payload_kept_and_the_dynamics_unchanged(payload_kg):
+    """``load_mjmodel`` merges bodies without joints into their parents but keeps the
+    payload body: against MuJoCo C on the file as written, the same accelerations, bias
+    forces and payload position (float64) at a random state, with and without a payload."""
+    import mujoco
+
+    path = plants.asset_path("baxter_left_arm.xml")
+    raw, fused = mujoco.MjModel.from_xml_path(str(path)), plants.load_mjmodel(path)
+    assert (raw.nbody, fused.nbody) == (24, 9) and (raw.nv, raw.nu) == (fused.nv, fused.nu)
+    ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "payload") for m in (raw, fused)]
+    assert fused.body(int(fused.body_parentid[ids[1]])).name == "left_wrist"
+    rng = np.random.default_rng(7)
+    q, qd, u = rng.uniform(-0.8, 0.8, (3, raw.nq))
+    out = []
+    for m, pid in zip((raw, fused), ids, strict=True):
+        m.body_mass[pid] = payload_kg
+        m.body_inertia[pid] = 0.4 * payload_kg * 0.03**2
+        d = mujoco.MjData(m)
+        d.qpos[:], d.qvel[:], d.ctrl[:] = q, qd, u
+        mujoco.mj_forward(m, d)
+        out.append((d.qacc.copy(), d.qfrc_bias.copy(), d.xpos[pid].copy()))
+    for a, b in zip(*out, strict=True):
+        np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-9)
+
+
 def test_sensor_noise(baxter):
     v = plants.nominal(baxter, noise_std_q=0.01, noise_std_qd=0.1)
     s = plants.reset(baxter)

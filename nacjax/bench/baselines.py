@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
+from nacjax import plants
 from nacjax.controllers import Reference
 from nacjax.loops.buffer import Buffer
 from nacjax.loops.slow_update import slow_update
@@ -107,7 +108,7 @@ def _numpy_reference(ref):
 
 def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: int | None = None):
     """Run ``batch`` rollouts of ``cfg`` the ``kind`` way; ``(wall_s, errors (B, T, n))``."""
-    m = mujoco.MjModel.from_xml_path(plant.path)
+    m = plants.load_mjmodel(plant.path)  # the model nacjax runs (static bodies fused)
     n_sub = plant.n_substeps
     n_ticks = cfg.n_ticks
     dt = 1.0 / cfg.run.control_hz

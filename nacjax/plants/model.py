@@ -83,15 +83,43 @@ class Plant:
         return self.n_substeps * self.timestep
 
 
-def load_mjmodel(path: str | Path) -> mujoco.MjModel:
-    """Load an MJCF file as a MuJoCo model, with a readable error on failure."""
+def load_mjmodel(path: str | Path, keep: str | None = "payload") -> mujoco.MjModel:
+    """Load an MJCF file as a MuJoCo model, with a readable error on failure.
+
+    Bodies without joints are merged into their parents (MuJoCo's ``fusestatic``),
+    except ``keep`` (the payload body, whose mass the plant sets at run time): the
+    same dynamics (to float64 rounding) with fewer bodies, so fewer kinematic levels
+    to trace, compile and run (Baxter's 24 bodies become 9). ``keep=None``: none kept
+    apart.
+    """
     path = Path(path)
     if not path.is_file():
         raise ModelError(f"model file not found: {path}")
     try:
-        return mujoco.MjModel.from_xml_path(str(path))
+        spec = mujoco.MjSpec.from_file(str(path))
+        spec.compile()  # the file's own errors, as MuJoCo words them
+        return _fuse_static(spec, keep)
     except ValueError as err:
         raise ModelError(f"cannot load MJCF {path}: {err}") from None
+
+
+def _fuse_static(spec: mujoco.MjSpec, keep: str | None) -> mujoco.MjModel:
+    body = spec.body(keep) if keep else None
+    if body is None or body.first_joint() is not None:
+        spec.compiler.fusestatic = True
+        return spec.compile()
+    # a joint (and, while it is there, a mass) keeps the body out of the fusion; the
+    # fusion happens in the spec, so the body comes back without them
+    inertial = (body.mass, np.array(body.inertia), np.array(body.ipos), body.explicitinertial)
+    joint = body.add_joint(name="nacjax_keep", type=mujoco.mjtJoint.mjJNT_SLIDE)
+    body.mass, body.inertia, body.explicitinertial = 1.0, [1.0, 1.0, 1.0], True
+    spec.compiler.fusestatic = True
+    spec.compile()
+    spec.delete(joint)
+    body = spec.body(keep)
+    body.mass, body.inertia, body.ipos, body.explicitinertial = inertial
+    spec.compiler.fusestatic = False
+    return spec.compile()
 
 
 def check_flexible_joint_model(m: mujoco.MjModel, path: str | Path = "<model>") -> list[int]:
