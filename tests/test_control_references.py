@@ -382,6 +382,44 @@ def test_slow_update_mse_of_a_single_usable_sample(small_net):
     assert float(none) == 0.0
 
 
+def test_slow_update_needs_one_usable_sample_and_keeps_the_weights_without(small_net):
+    """An empty buffer (an update due before any sample): rejected, the weights exactly
+    the old ones. A window of exactly one usable sample (``2 edge + 1`` pushed): the
+    update runs on it and is accepted."""
+    net, params = small_net
+    cfg = loops.SlowUpdateConfig(
+        steps=5, batch_size=8, learning_rate=1e-2, edge=3, require_improvement=False
+    )
+    run = jax.jit(
+        lambda b: loops.slow_update(
+            net,
+            cfg,
+            params.regressor,
+            params.a,
+            b,
+            0.01,
+            jax.random.PRNGKey(0),
+            loops.slow_update_gains(1e-2, 0.0, 0.0),
+        )
+    )
+    empty = loops.buffer_init(32, N_JOINTS)
+    new, info = run(empty)
+    assert not bool(info.accepted) and int(info.samples) == 0
+    for got, old in zip(
+        jax.tree_util.tree_leaves(new["weights"]),
+        jax.tree_util.tree_leaves(params.regressor["weights"]),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(np.asarray(got), np.asarray(old))
+    one = empty
+    for i in range(2 * cfg.edge + 1):
+        v = jnp.full(N_JOINTS, 0.1 * i, jnp.float32)
+        one = loops.buffer_push(one, v + 0.2, v, jnp.full(N_JOINTS, 0.1), True)
+    _, info = run(one)
+    assert int(info.samples) == 1 and bool(info.accepted)
+    assert float(info.weight_change) > 0
+
+
 def test_prox_and_l2_shape_the_update(small_net):
     """The same update with a large pull toward the old weights moves them less; with a
     large L2 weight the new weights are smaller than the old."""

@@ -35,7 +35,10 @@ def test_jax_spline_matches_scipy_for_each_end_condition(end, n_valid):
     ``CubicSpline`` with the same end condition through the same samples."""
     dt = 0.01
     t = np.arange(300) * dt
-    qd = np.stack([np.sin(2 * np.pi * 0.7 * t), np.cos(2 * np.pi * 1.3 * t) * t], axis=1)
+    # offsets: no sample at either end is 0, so each end formula's every term counts
+    qd = np.stack(
+        [np.sin(2 * np.pi * 0.7 * t) + 0.5, np.cos(2 * np.pi * 1.3 * t) * t - 0.3], axis=1
+    )
     ours = np.asarray(
         spline_acceleration_jax(
             jnp.asarray(qd, jnp.float32), dt, None if n_valid is None else jnp.int32(n_valid), end
@@ -190,6 +193,9 @@ def test_updates_happen_on_schedule_and_leave_a_untouched(pendulum, pendulum_net
     np.testing.assert_allclose(due_times, [2.5, 3.5])
     sel = np.asarray(updates.due)
     assert bool(np.asarray(updates.accepted)[sel].all())
+    # a block without an update records none: nothing accepted, no samples, no change
+    assert not np.asarray(updates.accepted)[~sel].any()
+    assert not np.asarray(updates.weight_change)[~sel].any()
     # each update trained on the written samples less 5 at each end: 1.0-2.5 s and
     # 1.0-3.5 s at 100 Hz (a partly filled buffer of 300)
     np.testing.assert_array_equal(np.asarray(updates.samples)[sel], [150 - 10, 250 - 10])
