@@ -209,6 +209,39 @@ def test_updates_happen_on_schedule_and_leave_a_untouched(pendulum, pendulum_net
     assert np.all(np.isfinite(np.asarray(log.e)))
 
 
+def test_a_rollout_not_due_records_no_update_when_another_of_the_batch_is(
+    pendulum, pendulum_net, pendulum_program
+):
+    """A batch of two: the first rollout's updates at 2.5 and 3.5 s, the second's never.
+    The update is computed for the whole batch at those blocks; the second rollout's
+    record holds none (nothing accepted, zeros) and its weights stay the initial ones."""
+    ctrl, loop, inputs, _, schedule = _pendulum_setup(
+        pendulum, pendulum_net, pendulum_program, 1.0, 2.5
+    )
+    never = schedule.replace(first_update_time=jnp.float32(jnp.inf))
+    pair = lambda a, b: jax.tree_util.tree_map(lambda x, y: jnp.stack([x, y]), a, b)  # noqa: E731
+    cfg = OnlineConfig(
+        block_ticks=50,
+        buffer_capacity=300,
+        update=loops.SlowUpdateConfig(
+            steps=20, batch_size=64, learning_rate=3e-4, require_improvement=False
+        ),
+    )
+    run = nacjax.jit(make_learning_rollout(pendulum, ctrl, loop, cfg, batched=True))
+    final, _, updates = run(pair(inputs, inputs), pair(schedule, never))
+    due = np.asarray(updates.due)
+    assert due[0].sum() == 2 and not due[1].any()
+    assert bool(np.asarray(updates.accepted)[0][due[0]].all())
+    for field in ("accepted", "mse_before", "mse_after", "samples", "weight_change"):
+        assert not np.asarray(getattr(updates, field))[1].any(), field
+    for a, b in zip(
+        jax.tree_util.tree_leaves(final.learner.active),
+        jax.tree_util.tree_leaves(inputs.net.regressor),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(np.asarray(a)[1], np.asarray(b))
+
+
 def test_new_weights_take_effect_exactly_latency_after_the_update(
     pendulum, pendulum_net, pendulum_program
 ):

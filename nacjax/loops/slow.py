@@ -192,8 +192,8 @@ def update_due(ticks: ScheduleTicks, end):
 @struct.dataclass
 class UpdateLog:
     """Per block: ``due`` (an update starts at the block's end), that update's
-    :class:`~nacjax.loops.slow_update.UpdateInfo` fields (zeros where none is due;
-    ``accepted`` only where due), ``tick``/``time`` of the block's end and
+    :class:`~nacjax.loops.slow_update.UpdateInfo` fields (zeros, and ``accepted``
+    false, where none is due, also when another rollout of the batch was due), ``tick``/``time`` of the block's end and
     ``regressor_norm``, the norm of the internal weights in use there."""
 
     due: jnp.ndarray
@@ -318,13 +318,16 @@ def make_learning_rollout(
             pending=jax.vmap(tree_where)(due, new_reg, ls.pending),
             apply_tick=jnp.where(due, end + ticks.latency, ls.apply_tick),
         )
+        # the update ran for the whole batch if any rollout was due: a rollout that
+        # was not records none
+        only_due = lambda x: jnp.where(due, x, jnp.zeros_like(x))  # noqa: E731
         record = UpdateLog(
             due=due,
-            mse_before=info.mse_before,
-            mse_after=info.mse_after,
+            mse_before=only_due(info.mse_before),
+            mse_after=only_due(info.mse_after),
             accepted=info.accepted & due,
-            samples=info.samples,
-            weight_change=info.weight_change,
+            samples=only_due(info.samples),
+            weight_change=only_due(info.weight_change),
             tick=jnp.broadcast_to(end, due.shape),  # exact; time = tick * dt
             time=jnp.broadcast_to(end.astype(jnp.float32) * dt, due.shape),
             # the regressor in use at the block's end (its internal weights)
