@@ -182,6 +182,10 @@ def test_block_log_sums_every_stride_th_tick_of_the_full_log(
     n_blocks = e.shape[0] // 50
     by_hand = np.stack([np.sum(e[b * 50 : (b + 1) * 50 : 5] ** 2, axis=0) for b in range(n_blocks)])
     np.testing.assert_allclose(np.asarray(blocks.e_sq), by_hand, rtol=1e-4)
+    # and each block's ‖â‖ is the one at its last tick
+    a_norm = np.asarray(full.a_norm)
+    np.testing.assert_allclose(np.asarray(blocks.a_norm), a_norm[49::50], rtol=1e-6)
+    assert np.any(a_norm[49::50] != a_norm[48::50])  # â adapts: the tick matters
 
 
 def test_updates_happen_on_schedule_and_leave_a_untouched(pendulum, pendulum_net, pendulum_program):
