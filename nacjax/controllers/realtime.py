@@ -40,8 +40,7 @@ class RealtimeStep:
         self._controller, self._gains, self._adapt = controller, gains, bool(adapt)
         leaves, self._treedef = jax.tree_util.tree_flatten(state)
         self._shapes = [np.shape(x) for x in leaves]
-        self._dtypes = [jnp.asarray(x).dtype for x in leaves]
-        if any(d != jnp.float32 for d in self._dtypes):
+        if any(jnp.asarray(x).dtype != jnp.float32 for x in leaves):
             raise ValueError("RealtimeStep keeps float32 controller states only")
         self._n = int(np.shape(state.last_command)[0])
         self._size = sum(int(np.prod(x)) for x in self._shapes)

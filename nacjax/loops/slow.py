@@ -193,8 +193,9 @@ def update_due(ticks: ScheduleTicks, end):
 class UpdateLog:
     """Per block: ``due`` (an update starts at the block's end), that update's
     :class:`~nacjax.loops.slow_update.UpdateInfo` fields (zeros, and ``accepted``
-    false, where none is due, also when another rollout of the batch was due), ``tick``/``time`` of the block's end and
-    ``regressor_norm``, the norm of the internal weights in use there."""
+    false, where none is due, also when another rollout of the batch was due),
+    ``tick``/``time`` of the block's end and ``regressor_norm``, the norm of the
+    internal weights in use there."""
 
     due: jnp.ndarray
     mse_before: jnp.ndarray

@@ -96,9 +96,7 @@ def load_mjmodel(path: str | Path, keep: str | None = "payload") -> mujoco.MjMod
     if not path.is_file():
         raise ModelError(f"model file not found: {path}")
     try:
-        spec = mujoco.MjSpec.from_file(str(path))
-        spec.compile()  # the file's own errors, as MuJoCo words them
-        return _fuse_static(spec, keep)
+        return _fuse_static(mujoco.MjSpec.from_file(str(path)), keep)
     except ValueError as err:
         raise ModelError(f"cannot load MJCF {path}: {err}") from None
 
@@ -207,7 +205,7 @@ def load_plant(
     Returns:
       The plant, with ``control_dt / timestep`` physics substeps per control tick.
     """
-    m = load_mjmodel(path)
+    m = load_mjmodel(path, keep=payload_body)
     check_flexible_joint_model(m, path)
     if not (math.isfinite(control_dt) and control_dt > 0):
         raise ModelError(f"control_dt must be > 0, got {control_dt}")
