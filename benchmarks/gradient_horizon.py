@@ -30,7 +30,7 @@ from nacjax import experiments as ex  # noqa: E402
 from nacjax.experiments.program import batch_inputs  # noqa: E402
 from nacjax.loops.fast import make_rollout  # noqa: E402
 from nacjax.storage import machine  # noqa: E402
-from nacjax.tuning import param_space, trajectories  # noqa: E402
+from nacjax.tuning import differentiable, param_space, trajectories  # noqa: E402
 from nacjax.tuning.loss import without_constraints  # noqa: E402
 from nacjax.tuning.tune import resolve_params  # noqa: E402
 
@@ -108,7 +108,7 @@ def main(argv=None) -> int:
         cases[name] = _sets(rest.split(";")) if rest else {}
     results = {}
     for name, over in cases.items():
-        config = ex.get_config(args.scenario, {**base, **over})
+        config = differentiable(ex.get_config(args.scenario, {**base, **over}))
         params = args.params
         if config.controller.kind == "pd":
             params = ["k1", "k2"]

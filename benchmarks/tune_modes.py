@@ -25,7 +25,13 @@ from nacjax import _xla  # noqa: E402
 from nacjax import experiments as ex  # noqa: E402
 from nacjax.experiments.program import batch_inputs  # noqa: E402
 from nacjax.storage import machine  # noqa: E402
-from nacjax.tuning import closed_loop_loss, param_space, trajectories, value_and_grad  # noqa: E402
+from nacjax.tuning import (
+    closed_loop_loss,
+    differentiable,
+    param_space,
+    trajectories,
+    value_and_grad,
+)  # noqa: E402
 from nacjax.tuning.tune import resolve_params  # noqa: E402
 
 
@@ -38,7 +44,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args(argv)
-    config = ex.get_config(args.scenario, ex.parse_set(args.set))
+    config = differentiable(ex.get_config(args.scenario, ex.parse_set(args.set)))
     paths = resolve_params(config, args.params)
     inputs, schedule = batch_inputs(trajectories(config, range(1, args.train + 1)))
     one = jax.tree_util.tree_map(lambda x: x[0], (inputs, schedule))

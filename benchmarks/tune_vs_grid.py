@@ -36,7 +36,7 @@ from nacjax import _xla  # noqa: E402
 from nacjax import experiments as ex  # noqa: E402
 from nacjax.experiments.program import batch_inputs  # noqa: E402
 from nacjax.storage import machine  # noqa: E402
-from nacjax.tuning.loss import closed_loop_loss  # noqa: E402
+from nacjax.tuning.loss import closed_loop_loss, differentiable  # noqa: E402
 from nacjax.tuning.params import param_space  # noqa: E402
 from nacjax.tuning.tune import (  # noqa: E402
     HELDOUT_SEED,
@@ -60,7 +60,7 @@ def main(argv=None) -> int:
     ap.add_argument("--heldout", type=int, default=4, help="held-out trajectories (a new run)")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args(argv)
-    config = ex.get_config(args.scenario, ex.parse_set(args.set))
+    config = differentiable(ex.get_config(args.scenario, ex.parse_set(args.set)))
 
     report_path = args.tune / "report.json"
     if not report_path.exists():

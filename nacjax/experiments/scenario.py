@@ -42,6 +42,15 @@ from nacjax.loops.slow import (
 from nacjax.loops.slow_update import SlowUpdateConfig
 
 
+def physics_for(physics: str, plant) -> str:
+    """``run.physics`` resolved for ``plant``: ``'auto'`` is MuJoCo C (``'c'``) on a CPU
+    for a plant without a drive (the faster path there; the C path has no drive), else
+    ``'mjx'``."""
+    if physics != "auto":
+        return physics
+    return "c" if jax.default_backend() == "cpu" and plant.drive is None else "mjx"
+
+
 @dataclasses.dataclass(frozen=True)
 class Scenario:
     """A scenario: one section per concern (subclasses give the paper's values).
@@ -171,12 +180,16 @@ class Scenario:
     # ---- derived ----------------------------------------------------------------------
     def make_plant(self) -> plants.Plant:
         """The plant at the control rate: ``plant.model`` if given, else the scenario's,
-        with the values of ``plant.identified`` where given."""
+        with the values of ``plant.identified`` where given, stepped by ``run.physics``."""
         if not self.plant.model:
             plant = self.shipped_plant()
         else:
             plant = plants.load_plant(self.plant.model, control_dt=1.0 / self.run.control_hz)
-        return identification.plant_with(plant, self._identified(plant))
+        plant = identification.plant_with(plant, self._identified(plant))
+        try:
+            return plants.with_physics(plant, physics_for(self.run.physics, plant))
+        except ValueError as err:
+            raise ConfigError(f"{self.name}: run.physics: {err}") from None
 
     def identified_variation(self, plant) -> plants.Variation:
         """The scenario's variation, with ``plant.identified``'s friction (on a plant

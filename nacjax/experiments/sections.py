@@ -30,9 +30,13 @@ from nacjax.experiments.common import (
 class RunSection:
     """``duration_s``; ``control_hz``; ``metric_hz`` (error norms use the samples at
     this rate, the paper's control rate); ``window_s`` (the tables' windows, where a
-    protocol has them); ``seed`` (sensor noise); ``divergence_bound`` (rad)."""
+    protocol has them); ``seed`` (sensor noise); ``divergence_bound`` (rad);
+    ``physics``: what steps the plant, ``'mjx'``, ``'c'`` (MuJoCo C through a callback,
+    :mod:`nacjax.plants.mujoco_c`) or ``'auto'`` (``'c'`` on a CPU for a plant without a
+    drive, else ``'mjx'``; gradients, in ``tune``, always take ``'mjx'``)."""
 
     section: ClassVar[str] = "run"
+    PHYSICS: ClassVar[tuple] = ("auto", "mjx", "c")
 
     duration_s: float = 10.0
     control_hz: float = 100.0
@@ -40,11 +44,14 @@ class RunSection:
     window_s: float = 25.0
     seed: int = traced(0)
     divergence_bound: float = 3.0
+    physics: str = "auto"
 
     def __post_init__(self):
         check_positive(
             self, "duration_s", "control_hz", "metric_hz", "window_s", "divergence_bound"
         )
+        if self.physics not in self.PHYSICS:
+            raise ConfigError(f"run.physics must be one of {self.PHYSICS}, got {self.physics!r}")
         check_multiple(self, "duration_s", 1.0 / self.control_hz, "the control period")
 
 

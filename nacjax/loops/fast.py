@@ -24,12 +24,11 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from nacjax._mjx import mjx  # noqa: E402
 from nacjax._tree import safe_norm
 from nacjax.adaptation import inverse_gain_quadratic
 from nacjax.controllers import Controller, ControllerState, Gains
 from nacjax.networks import NetworkParams
-from nacjax.plants import Plant, PlantState, Variation, observe, reset, step
+from nacjax.plants import Plant, PlantState, Variation, mass_matrix, observe, reset, step
 from nacjax.references import Sinusoids
 
 
@@ -169,9 +168,9 @@ def _uniform_stiffness(plant: Plant):
     return float(k[0]) if np.allclose(k, k[0]) else None
 
 
-def lyapunov_value(plant: Plant, data, s, a_tilde, P, kp) -> jnp.ndarray:
-    """``½ sᵀ M(θ) s + ½ k_p ãᵀ P⁻¹ ã`` (the second term only where ``kp`` is known)."""
-    M = mjx.full_m(plant.model, data)
+def lyapunov_value(M, s, a_tilde, P, kp) -> jnp.ndarray:
+    """``½ sᵀ M s + ½ k_p ãᵀ P⁻¹ ã`` (the second term only where ``kp`` is known), with
+    ``M`` the joint-space inertia (:func:`nacjax.plants.mass_matrix`)."""
     v = 0.5 * s @ M @ s
     if kp is None:
         return v
@@ -202,9 +201,8 @@ def make_tick(plant: Plant, controller: Controller, config: LoopConfig):
         e = q - ref.q
         s = qd - ref.qd + inputs.gains.adaptive.lam * e
         if config.lyapunov and controller.adaptive:
-            V = lyapunov_value(
-                plant, carry.plant.data, s, a_before - inputs.a_true, inputs.gains.adaptation.P, kp
-            )
+            M = mass_matrix(plant, inputs.variation, carry.plant)
+            V = lyapunov_value(M, s, a_before - inputs.a_true, inputs.gains.adaptation.P, kp)
         else:
             V = jnp.float32(jnp.nan)
         pstate = step(plant, inputs.variation, carry.plant, theta_m)

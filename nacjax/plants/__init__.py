@@ -1,4 +1,5 @@
-"""MJX flexible-joint plants: loading, the drive, friction models, variations, stepping."""
+"""Flexible-joint plants: loading, the drive, friction models, variations, stepping (MJX,
+or MuJoCo C on the CPU)."""
 
 from nacjax.plants.drive import Drive, DriveState, drive, drive_as_dict, ideal_drive
 from nacjax.plants.friction import (
@@ -19,7 +20,17 @@ from nacjax.plants.model import (
     pendulum,
     velocity_gain_bound,
 )
-from nacjax.plants.step import Measurement, PlantState, model_at, observe, reset, rollout, step
+from nacjax.plants.mujoco_c import PHYSICS, with_physics
+from nacjax.plants.step import (
+    Measurement,
+    PlantState,
+    mass_matrix,
+    model_at,
+    observe,
+    reset,
+    rollout,
+    step,
+)
 from nacjax.plants.variation import (
     Variation,
     batch_size,
@@ -36,6 +47,7 @@ __all__ = [
     "drive_as_dict",
     "ideal_drive",
     "FrictionParams",
+    "PHYSICS",
     "Measurement",
     "ModelError",
     "Plant",
@@ -48,6 +60,7 @@ __all__ = [
     "friction_torque",
     "load_mjmodel",
     "load_plant",
+    "mass_matrix",
     "model_at",
     "no_friction",
     "nominal",
@@ -62,4 +75,5 @@ __all__ = [
     "step",
     "stribeck",
     "viscous_coulomb",
+    "with_physics",
 ]

@@ -56,6 +56,9 @@ class Plant:
       payload_body: body id of the payload (``-1``: the model has none).
       joint_names: names of the ``n`` driven joints, in actuator order.
       path: the MJCF file the plant was built from.
+      payload_name: the name of the payload body (kept apart when static bodies fuse).
+      physics: what steps it, ``'mjx'`` (differentiable, any device) or ``'c'``
+        (MuJoCo C through a callback, the CPU's faster path; :mod:`nacjax.plants.mujoco_c`).
       drive: the command path between ``θ_m`` and the spring that a rollout gets by
         default (``None``: none, eq. 1; a :class:`~nacjax.plants.Variation` may carry
         another).
@@ -72,6 +75,8 @@ class Plant:
     payload_body: int = struct.field(pytree_node=False)
     joint_names: tuple[str, ...] = struct.field(pytree_node=False)
     path: str = struct.field(pytree_node=False)
+    payload_name: str = struct.field(pytree_node=False)
+    physics: str = struct.field(pytree_node=False, default="mjx")
 
     @property
     def n_joints(self) -> int:
@@ -235,6 +240,7 @@ def load_plant(
         payload_body=int(pid),
         joint_names=tuple(m.joint(int(m.actuator_trnid[i, 0])).name for i in range(m.nu)),
         path=str(path),
+        payload_name=payload_body,
     )
 
 

@@ -10,6 +10,10 @@
    position on the spring (``ctrl``) and adds its torques; friction torque (before/after the switch) plus those into
    ``qfrc_applied``; ``mjx.step``.
 
+A plant with ``physics='c'`` hands stage 2 to MuJoCo C instead
+(:mod:`nacjax.plants.mujoco_c`; its state's ``data`` is a
+:class:`~nacjax.plants.mujoco_c.CData` with the same ``qpos`` and ``qvel``).
+
 Events are evaluated at the start of each control tick: a payload or friction
 switch at time ``t`` acts from the first tick that starts at or after ``t``.
 Time is an integer count of physics steps, so long runs do not drift.
@@ -22,6 +26,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from nacjax._mjx import mjx
+from nacjax.plants import mujoco_c
 from nacjax.plants.drive import DriveState, drive_init, drive_substep, end_of_tick
 from nacjax.plants.friction import friction_torque, select
 from nacjax.plants.model import Plant
@@ -33,12 +38,13 @@ class PlantState:
     """State of one rollout.
 
     Attributes:
-      data: the MJX data (``qpos``, ``qvel`` of shape ``(n,)``, …).
+      data: the MJX data (``qpos``, ``qvel`` of shape ``(n,)``, …), or with
+        ``plant.physics == 'c'`` MuJoCo C's state (:class:`~nacjax.plants.mujoco_c.CData`).
       tick: physics steps taken since reset (int32), so time = ``tick * timestep``.
       drive: the command path's state (setpoint, servo integral, motor position).
     """
 
-    data: mjx.Data
+    data: mjx.Data | mujoco_c.CData
     tick: jnp.ndarray
     drive: DriveState
 
@@ -68,6 +74,8 @@ def reset(plant: Plant, qpos=None, qvel=None) -> PlantState:
     data = mjx.make_data(plant.model)
     q = jnp.zeros(n) if qpos is None else _check_vector("qpos", qpos, n)
     v = jnp.zeros(n) if qvel is None else _check_vector("qvel", qvel, n)
+    if plant.physics == "c":
+        return PlantState(data=mujoco_c.reset(plant, q, v), tick=jnp.int32(0), drive=drive_init(q))
     data = mjx.forward(plant.model, data.replace(qpos=q, qvel=v, ctrl=q))  # qM etc. valid at t = 0
     return PlantState(data=data, tick=jnp.int32(0), drive=drive_init(q))
 
@@ -92,6 +100,9 @@ def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> Plan
     """Advance one control tick with motor positions ``theta_m`` (rad, shape ``(n,)``)."""
     theta_m = _check_vector("theta_m", theta_m, plant.n_joints)
     t = state.time(plant)
+    if plant.physics == "c":
+        data = mujoco_c.step(plant, variation, state.data, t, theta_m)
+        return state.replace(data=data, tick=state.tick + plant.n_substeps)
     m = model_at(plant, variation, t)
     friction = select(
         t >= variation.friction_switch_time, variation.friction_before, variation.friction_after
@@ -116,6 +127,14 @@ def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> Plan
         substep, (state.data, state.drive), jnp.arange(plant.n_substeps, dtype=jnp.int32)
     )
     return PlantState(data=data, tick=state.tick + plant.n_substeps, drive=end_of_tick(ds, theta_m))
+
+
+def mass_matrix(plant: Plant, variation: Variation, state: PlantState) -> jnp.ndarray:
+    """The joint-space inertia ``M(θ)`` ``(n, n)`` of the state (MJX: the one its last
+    substep computed)."""
+    if plant.physics == "c":
+        return mujoco_c.mass_matrix(plant, variation, state.data, state.time(plant))
+    return mjx.full_m(plant.model, state.data)
 
 
 def observe(plant: Plant, variation: Variation, state: PlantState, key: jax.Array) -> Measurement:

@@ -7,7 +7,13 @@
 * :mod:`~nacjax.tuning.tune`: the optimisation, its checks and files.
 """
 
-from nacjax.tuning.loss import Health, closed_loop_errors, closed_loop_loss, value_and_grad
+from nacjax.tuning.loss import (
+    Health,
+    closed_loop_errors,
+    closed_loop_loss,
+    differentiable,
+    value_and_grad,
+)
 from nacjax.tuning.params import TUNABLE, ParamSpace, param_space
 from nacjax.tuning.tune import TuneConfig, TuneError, gradient_check, trajectories, tune
 
@@ -18,6 +24,7 @@ __all__ = [
     "TuneConfig",
     "TuneError",
     "closed_loop_errors",
+    "differentiable",
     "closed_loop_loss",
     "gradient_check",
     "param_space",

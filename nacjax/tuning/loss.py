@@ -16,6 +16,9 @@ Two ways to differentiate it (:func:`value_and_grad`):
   iteration, so this mode runs the plant with ``opt.iterations = 1``: one Newton step,
   exact while no joint limit is active (the cost is then quadratic); the rollouts
   reported (train, held-out) always use the plant as configured.
+
+Either way the plant is MJX's: a config goes through :func:`differentiable` first
+(``run.physics='auto'`` becomes ``'mjx'``; MuJoCo C has no derivatives).
 """
 
 from __future__ import annotations
@@ -40,6 +43,19 @@ class Health(NamedTuple):
     finite: jnp.ndarray
 
 
+def differentiable(config):
+    """``config`` with its plant stepped by MJX (``run.physics='mjx'``); one set to
+    ``'c'`` is refused."""
+    from nacjax.experiments import ConfigError, with_overrides
+
+    if config.run.physics == "c":
+        raise ConfigError(
+            f"{config.name}: gradients run through MJX, MuJoCo C has none: "
+            "run.physics must be 'mjx' or 'auto' to tune"
+        )
+    return with_overrides(config, {"run.physics": "mjx"})
+
+
 def without_constraints(plant):
     """``plant`` with MuJoCo's constraints off (``mjDSBL_CONSTRAINT``): no joint-limit
     rows, so MJX skips its solver (whose ``while_loop`` has no reverse-mode rule)."""
@@ -58,6 +74,8 @@ def closed_loop_errors(config, mode: str = "forward", truncate_ticks: int = 0):
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     plant = config.make_plant()
+    if plant.physics != "mjx":
+        raise ValueError("closed_loop_errors needs an MJX plant: pass differentiable(config)")
     if mode == "reverse":
         plant = without_constraints(plant)
     controller = config.make_controller(plant)

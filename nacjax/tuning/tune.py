@@ -31,7 +31,7 @@ from nacjax.experiments.common import ConfigError, write_json
 from nacjax.experiments.fields import config_dict, paths, resolve, with_overrides
 from nacjax.experiments.program import batch_inputs
 from nacjax.storage import claim_output, machine
-from nacjax.tuning.loss import MODES, closed_loop_loss, value_and_grad
+from nacjax.tuning.loss import MODES, closed_loop_loss, differentiable, value_and_grad
 from nacjax.tuning.params import TUNABLE, param_space
 
 HELDOUT_SEED = 10_000  # held-out trajectories use seeds from here on
@@ -178,6 +178,7 @@ def tune(
     Returns the report (also ``out/report.json``)."""
     tc = tune_config
     t_start = time.perf_counter()
+    config = differentiable(config)
     paths_ = resolve_params(config, params)
     config.preflight()
     out = Path(out)
