@@ -254,6 +254,7 @@ def _bench(args) -> int:
         baseline_batch=args.baseline_batch,
         quick=args.quick,
         sections=args.sections,
+        physics=args.physics,
     )
     from nacjax.bench.report import markdown
 
@@ -502,6 +503,12 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         help="run only these: rollouts baselines slow_update floor ceilings rollouts_other "
         "training scaling",
+    )
+    be.add_argument(
+        "--physics",
+        nargs="+",
+        choices=("mjx", "c"),
+        help="the rollouts' physics paths (default: c mjx on a CPU, mjx on a GPU)",
     )
     be.set_defaults(func=_bench)
     return ap

@@ -12,7 +12,7 @@ from nacjax.cli import main as cli_main
 def test_bench_quick_writes_its_tables(tmp_path, capsys):
     argv = ["bench", "--quick", "--repeats", "1", "--out", str(tmp_path)]
     argv += ["--batches", "2", "--baseline-batch", "3"]
-    argv += ["--sections", "rollouts", "baselines", "slow_update", "training"]
+    argv += ["--sections", "rollouts", "baselines", "slow_update", "training", "--physics", "c"]
     assert cli_main(argv) == 0
     (result,) = tmp_path.glob("*-bench.json")
     r = json.loads(result.read_text())
@@ -20,14 +20,16 @@ def test_bench_quick_writes_its_tables(tmp_path, capsys):
     assert "ceilings" not in r and "floor" not in r  # not among --sections
     (row,) = r["rollouts"]
     assert row["workload"] == "learning" and row["batch"] == 2 and row["sim_s"] == 5.0
+    assert row["physics"] == "c"
     assert row["env_steps_per_s"] > 0 and row["compile_s"] > 0
     batches = {b["workload"]: b["batch"] for b in r["baselines"]}
     assert batches == {"mujoco-c+numpy-sequential": 1, "mujoco-c+numpy-threaded": 3}
     assert all(b["env_steps_per_s"] > 0 for b in r["baselines"])
-    assert "nacjax learning @2 / mujoco-c+numpy-threaded" in r["ratios"]
+    assert "nacjax learning (c) @2 / mujoco-c+numpy-threaded" in r["ratios"]
     assert r["slow_update"]["run_s"] > 0 and r["training"]["s_per_epoch"] > 0
     assert "--batches 2 --repeats 1 --baseline-batch 3 --sections rollouts" in r["command"]
+    assert r["command"].endswith("--physics c")
     md = (tmp_path / result.name.replace(".json", ".md")).read_text()
-    assert "| learning | 2 |" in md and "mujoco-c+numpy-sequential" in md
+    assert "| learning | c | 2 |" in md and "mujoco-c+numpy-sequential" in md
     assert any(p.suffix == ".png" for p in tmp_path.iterdir())
     assert "mujoco-c+numpy-threaded" in capsys.readouterr().out

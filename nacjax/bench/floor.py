@@ -59,7 +59,7 @@ def floor_row() -> dict:
     from nacjax._mjx import mjx
     from nacjax.plants import reset
 
-    cfg = workload_config("adaptive")
+    cfg = workload_config("adaptive", {"run.physics": "mjx"})  # the cost of MJX's step
     plant, controller, _ = program(cfg, log="blocks")
     inputs, _ = batch_inputs([cfg])
     one = jax.tree_util.tree_map(lambda x: x[0], inputs)

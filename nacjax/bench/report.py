@@ -13,15 +13,18 @@ def markdown(r: dict) -> str:
         f"{r['workload']['overrides']['duration_s']:g} s rollouts (payload, adaptation, two "
         "slow updates), 500 Hz control, 1 kHz physics.",
         "",
-        "| workload | batch | compile s | run s | env-steps/s | sim-s / wall-s |",
-        "|---|---|---|---|---|---|",
+        "| workload | physics | batch | compile s | run s | env-steps/s | sim-s / wall-s |",
+        "|---|---|---|---|---|---|---|",
     ]
     for x in r["rollouts"] + r["baselines"]:
+        phys = x.get("physics", "c" if x["workload"].startswith("mujoco-c") else "mjx")
         if "run_s" not in x:
-            lines.append(f"| {x['workload']} | {x['batch']} | | {x.get('error', '')} | | |")
+            lines.append(
+                f"| {x['workload']} | {phys} | {x['batch']} | | {x.get('error', '')} | | |"
+            )
             continue
         lines.append(
-            f"| {x['workload']} | {x['batch']} | {x.get('compile_s', '')} | {x['run_s']:.3f} | "
+            f"| {x['workload']} | {phys} | {x['batch']} | {x.get('compile_s', '')} | {x['run_s']:.3f} | "
             f"{x['env_steps_per_s']:.3g} | {x['sim_s_per_wall_s']:.3g} |"
         )
     if "ratios" in r:
@@ -83,14 +86,19 @@ def _plot(path: Path, r: dict):
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for kind in ("learning", "adaptive", "pd"):
-        rows = [x for x in r["rollouts"] if x["workload"] == kind and "run_s" in x]
-        if rows:
-            ax.plot(
-                [x["batch"] for x in rows],
-                [x["env_steps_per_s"] for x in rows],
-                "o-",
-                label=f"nacjax {kind}",
-            )
+        for phys in ("mjx", "c"):
+            rows = [
+                x
+                for x in r["rollouts"]
+                if x["workload"] == kind and x.get("physics", "mjx") == phys and "run_s" in x
+            ]
+            if rows:
+                ax.plot(
+                    [x["batch"] for x in rows],
+                    [x["env_steps_per_s"] for x in rows],
+                    "o-" if phys == "mjx" else "s-",
+                    label=f"nacjax {kind} ({'MJX' if phys == 'mjx' else 'MuJoCo C'} physics)",
+                )
     for x in r["baselines"]:
         ax.axhline(
             x["env_steps_per_s"],

@@ -102,6 +102,7 @@ SCALING_RUN = {
 def _scaling_row(cfg, batch: int, repeats: int) -> dict:
     plant, c, r, _ = timed_batch(cfg, batch, repeats)
     return {
+        "physics": plant.physics,
         "joints": plant.n_joints,
         "n_features": getattr(cfg.controller, "n_features", 200),
         "batch": batch,

@@ -36,11 +36,17 @@ from nacjax.bench.workloads import (
 from nacjax.storage import write_text_atomic
 
 
-def _sections(batches, repeats, baseline_batch, quick, on_gpu):
+def _sections(batches, repeats, baseline_batch, quick, on_gpu, physics):
     """``(name, thunk)`` in priority order: a run cut short keeps the first ones.
-    ``quick``: 5 s rollouts, no other controllers, no floor, no scaling tables."""
+    ``quick``: 5 s rollouts, no other controllers, no floor, no scaling tables;
+    ``physics``: the rollouts' physics paths (``run.physics`` values)."""
     work = QUICK_EXP2 if quick else SHORT_EXP2
-    out = [("rollouts", lambda: (_safe_row("learning", b, repeats, work) for b in batches))]
+    out = [
+        (
+            "rollouts",
+            lambda: (_safe_row("learning", b, repeats, work, p) for p in physics for b in batches),
+        )
+    ]
     out.append(("baselines", lambda: baseline_rows(baseline_batch, work)))
     out.append(("slow_update", lambda: slow_update_row(repeats)))
     if not quick:
@@ -62,11 +68,12 @@ def _sections(batches, repeats, baseline_batch, quick, on_gpu):
     return out
 
 
-def _safe_row(kind, b, repeats, workload):
+def _safe_row(kind, b, repeats, workload, physics="auto"):
     try:
-        row = rollout_row(kind, b, repeats, workload)
+        row = rollout_row(kind, b, repeats, workload, physics)
     except Exception as err:  # out of memory at the largest batches
-        row = {"workload": kind, "batch": b, "error": str(err).splitlines()[0][:200]}
+        msg = str(err).splitlines()[0][:200]
+        row = {"workload": kind, "physics": physics, "batch": b, "error": msg}
     return row
 
 
@@ -76,16 +83,20 @@ def _derived(result):
         return
     best = max(ok, key=lambda r: r["env_steps_per_s"])
     base = {r["workload"]: r for r in result["baselines"]}
-    result["ratios"] = {
-        f"nacjax learning @{best['batch']} / {k}": best["env_steps_per_s"] / v["env_steps_per_s"]
-        for k, v in base.items()
-    }
-    one = next((r for r in ok if r["batch"] == 1), None)
-    if one:
-        seq = base["mujoco-c+numpy-sequential"]
-        result["ratios"]["one rollout: nacjax time / sequential time"] = (
-            seq["env_steps_per_s"] / one["env_steps_per_s"]
-        )
+    result["ratios"] = {}
+    for phys in dict.fromkeys(r.get("physics", "mjx") for r in ok):
+        mine = [r for r in ok if r.get("physics", "mjx") == phys]
+        top = max(mine, key=lambda r: r["env_steps_per_s"])
+        for k, v in base.items():
+            result["ratios"][f"nacjax learning ({phys}) @{top['batch']} / {k}"] = (
+                top["env_steps_per_s"] / v["env_steps_per_s"]
+            )
+        one = next((r for r in mine if r["batch"] == 1), None)
+        if one and "mujoco-c+numpy-sequential" in base:
+            seq = base["mujoco-c+numpy-sequential"]
+            result["ratios"][f"one rollout ({phys}): nacjax time / sequential time"] = (
+                seq["env_steps_per_s"] / one["env_steps_per_s"]
+            )
     if "floor" in result and "ceilings" in result:
         f, c = result["floor"], result["ceilings"]
         f["achieved_flops_fraction"] = (
@@ -103,10 +114,14 @@ def run_bench(
     baseline_batch: int | None = None,
     quick: bool = False,
     sections: list[str] | None = None,
+    physics: list[str] | None = None,
 ) -> dict:
     """Run every section (or only ``sections``), rewriting the result files after each (a run cut short keeps
-    what it measured)."""
+    what it measured). ``physics``: the rollouts' physics paths (default: MuJoCo C and
+    MJX on a CPU, MJX on a GPU)."""
     on_gpu = jax.devices()[0].platform != "cpu"
+    if physics is None:
+        physics = ["mjx"] if on_gpu else ["c", "mjx"]
     if batches is None:
         batches = [1, 16, 256, 4096, 16384] if on_gpu else [1, 16]
         if quick:
@@ -126,14 +141,15 @@ def run_bench(
         + (" --quick" if quick else "")
         + f" --batches {' '.join(map(str, batches))} --repeats {repeats}"
         + (f" --baseline-batch {baseline_batch}" if baseline_batch else "")
-        + (f" --sections {' '.join(sections)}" if sections else ""),
+        + (f" --sections {' '.join(sections)}" if sections else "")
+        + f" --physics {' '.join(physics)}",
         "rollouts": [],
         "baselines": [],
     }
     out.mkdir(parents=True, exist_ok=True)
     stem = out / f"{result['date']}-{result['device']}-bench"
     for name, thunk in _sections(
-        batches, repeats, baseline_batch or os.cpu_count() * 4, quick, on_gpu
+        batches, repeats, baseline_batch or os.cpu_count() * 4, quick, on_gpu, physics
     ):
         if sections and name not in sections:
             continue

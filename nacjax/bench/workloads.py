@@ -67,12 +67,15 @@ def timed_batch(cfg, batch: int, repeats: int):
     return plant, c, r, spread
 
 
-def rollout_row(kind: str, batch: int, repeats: int, overrides=None) -> dict:
-    cfg = workload_config(kind, overrides)
+def rollout_row(kind: str, batch: int, repeats: int, overrides=None, physics="auto") -> dict:
+    """One row: ``kind``'s workload at ``batch``, its plant stepped by ``physics``
+    (``run.physics``: ``'mjx'``, ``'c'`` or ``'auto'``)."""
+    cfg = workload_config(kind, {**(overrides or {}), "run.physics": physics})
     plant, c, r, spread = timed_batch(cfg, batch, repeats)
     steps = batch * cfg.n_ticks * plant.n_substeps
     return {
         "workload": kind,
+        "physics": plant.physics,
         "batch": batch,
         "sim_s": cfg.run.duration_s,
         "control_hz": cfg.run.control_hz,
