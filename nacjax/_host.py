@@ -7,7 +7,8 @@ against well under 0.1 ms for the call itself. :func:`host_call` is the same
 primitive without that step: ``fn`` gets the NumPy arrays XLA hands over and
 returns NumPy arrays. Under ``vmap`` every argument gets the batch axis in front
 (``vmap_method='broadcast_all'`` of ``pure_callback``), so ``fn`` must accept
-leading batch axes. No derivatives (as ``pure_callback``).
+leading batch axes. No derivatives: differentiating one raises ``ValueError`` with
+the caller's ``no_derivative`` message.
 
 It lowers through JAX's own callback emitter (``jax._src.callback``); where a JAX
 version does not have it, :func:`host_call` falls back to ``jax.pure_callback``,
@@ -27,7 +28,7 @@ try:  # JAX internals: the emitter ``pure_callback`` lowers through
     from jax._src import dispatch as _dispatch
     from jax._src.interpreters import batching
     from jax.extend.core import Primitive
-    from jax.interpreters import mlir
+    from jax.interpreters import ad, mlir
 
     _emit = _callback.emit_python_callback
     _op_sharding = _callback._callback_op_sharding
@@ -35,7 +36,7 @@ except (ImportError, AttributeError):  # pragma: no cover - other JAX versions
     _emit = None
 
 
-def host_call(fn, result_shapes, *args):
+def host_call(fn, result_shapes, *args, no_derivative: str = "a host call has no derivative"):
     """``fn(*numpy_args) -> tuple of numpy arrays`` of ``result_shapes``
     (``jax.ShapeDtypeStruct``), called from inside a compiled program."""
     result_shapes = tuple(result_shapes)
@@ -46,7 +47,7 @@ def host_call(fn, result_shapes, *args):
             *args,
             vmap_method="broadcast_all",
         )
-    return tuple(_host_p.bind(*args, fn=fn, shapes=result_shapes))
+    return tuple(_host_p.bind(*args, fn=fn, shapes=result_shapes, why=no_derivative))
 
 
 if _emit is not None:
@@ -55,11 +56,13 @@ if _emit is not None:
     _host_p.def_impl(functools.partial(_dispatch.apply_primitive, _host_p))
 
     @_host_p.def_abstract_eval
-    def _abstract(*avals, fn, shapes):
-        del avals, fn
+    def _abstract(*avals, fn, shapes, why):
+        del avals, fn, why
         return [_core.ShapedArray(s.shape, s.dtype) for s in shapes]
 
-    def _lower(ctx, *args, fn, shapes):
+    def _lower(ctx, *args, fn, shapes, why):
+        del why
+
         def call(*xs):
             out = fn(*xs)
             return tuple(
@@ -83,11 +86,16 @@ if _emit is not None:
 
     mlir.register_lowering(_host_p, _lower)
 
-    def _batch(args, dims, fn, shapes):
+    def _batch(args, dims, fn, shapes, why):
         pairs = list(zip(args, dims, strict=True))
         size = next(a.shape[d] for a, d in pairs if d is not None)
         args = [batching.bdim_at_front(a, d, size) for a, d in pairs]
         shapes = tuple(jax.ShapeDtypeStruct((size, *s.shape), s.dtype) for s in shapes)
-        return _host_p.bind(*args, fn=fn, shapes=shapes), [0] * len(shapes)
+        return _host_p.bind(*args, fn=fn, shapes=shapes, why=why), [0] * len(shapes)
 
     batching.primitive_batchers[_host_p] = _batch
+
+    def _no_jvp(primals, tangents, fn, shapes, why):
+        raise ValueError(why)
+
+    ad.primitive_jvps[_host_p] = _no_jvp

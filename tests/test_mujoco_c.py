@@ -162,6 +162,14 @@ def test_the_c_path_refuses_a_drive_and_gradients():
         get_config("pendulum-friction", {"run.physics": "C"})
     with pytest.raises(ConfigError, match="gradients"):
         differentiable(get_config("pendulum-friction", {"run.physics": "c"}))
+    c = plants.with_physics(plants.pendulum(), "c")
+    var = plants.nominal(c)
+
+    def final_q(u):
+        return plants.rollout(c, var, plants.reset(c, u[0]), u)[0].data.qpos
+
+    with pytest.raises(ValueError, match="no derivatives"):
+        jax.jvp(final_q, (jnp.zeros((3, 1)),), (jnp.ones((3, 1)),))
     # auto: MuJoCo C on this CPU for a plant without a drive, MJX with one
     assert get_config("pendulum-friction").make_plant().physics == "c"
     assert get_config("baxter-exp1").make_plant().physics == "mjx"

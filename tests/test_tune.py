@@ -21,6 +21,7 @@ from nacjax.cli import main as cli_main
 from nacjax.experiments.program import batch_inputs
 from nacjax.tuning import (
     closed_loop_loss,
+    differentiable,
     gradient_check,
     param_space,
     trajectories,
@@ -75,7 +76,7 @@ def test_truncated_derivatives_start_at_zero_in_every_window():
 
     from nacjax.loops.fast import make_rollout
 
-    config = ex.with_overrides(FastOnly(), {**BASE, "duration_s": 0.5})
+    config = differentiable(ex.with_overrides(FastOnly(), {**BASE, "duration_s": 0.5}))
     plant = config.make_plant()
     inputs, _ = config.traced_inputs(plant)
     loop = dataclasses.replace(config.loop(), truncate_ticks=20)

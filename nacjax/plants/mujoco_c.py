@@ -249,9 +249,16 @@ def _data(pool: _Models, out) -> CData:
     return CData(qpos=f[:n], qvel=f[n:], bits=out[:w])
 
 
+NO_DERIVATIVE = (
+    "the MuJoCo C physics (physics 'c') has no derivatives: differentiate a plant "
+    "stepped by MJX (plants.with_physics(plant, 'mjx'); for a scenario "
+    "nacjax.tuning.differentiable(config))"
+)
+
+
 def _call(fn, pool: _Models, words) -> CData:
     shape = jax.ShapeDtypeStruct((pool.words + 2 * pool.n,), jnp.uint32)
-    (out,) = host_call(fn, (shape,), words)
+    (out,) = host_call(fn, (shape,), words, no_derivative=NO_DERIVATIVE)
     return _data(pool, out)
 
 
@@ -304,5 +311,7 @@ def mass_matrix(plant, variation, data: CData, t) -> jnp.ndarray:
     n = plant.n_joints
     fn = functools.partial(_mass_host, plant.path, plant.payload_name, plant.payload_body)
     words = jnp.concatenate([data.bits, _words(_payload(plant, variation, t))])
-    (M,) = host_call(fn, (jax.ShapeDtypeStruct((n, n), jnp.float32),), words)
+    (M,) = host_call(
+        fn, (jax.ShapeDtypeStruct((n, n), jnp.float32),), words, no_derivative=NO_DERIVATIVE
+    )
     return M

@@ -70,12 +70,18 @@ def closed_loop_errors(config, mode: str = "forward", truncate_ticks: int = 0):
     """``(plant, errors)``; ``errors(inputs, schedule) -> Health`` of a batch of rollouts
     of ``config`` (leading batch axis on every input leaf); ``truncate_ticks``: the
     derivatives of the carried state are cut every this many ticks
-    (:class:`~nacjax.loops.fast.LoopConfig`; the values are unchanged)."""
+    (:class:`~nacjax.loops.fast.LoopConfig`; the values are unchanged). The plant is
+    MJX's (:func:`differentiable`); inputs built for a MuJoCo C plant (``run.physics``
+    ``'auto'`` on a CPU) carry a state at time 0 of that path, so the rollouts then
+    reset their own."""
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-    plant = config.make_plant()
-    if plant.physics != "mjx":
-        raise ValueError("closed_loop_errors needs an MJX plant: pass differentiable(config)")
+    from nacjax.experiments.scenario import physics_for
+
+    mjx_config = differentiable(config)
+    plant = mjx_config.make_plant()
+    resets_itself = mode == "reverse" or physics_for(config.run.physics, plant) != "mjx"
+    config = mjx_config
     if mode == "reverse":
         plant = without_constraints(plant)
     controller = config.make_controller(plant)
@@ -87,7 +93,7 @@ def closed_loop_errors(config, mode: str = "forward", truncate_ticks: int = 0):
     def own_reset(inputs):
         # the reverse mode's plant has no constraint rows, so not the state at t = 0
         # that batch_inputs computed for the plant as configured: it resets its own
-        return inputs.replace(initial=None) if mode == "reverse" else inputs
+        return inputs.replace(initial=None) if resets_itself else inputs
 
     if config.learning:
         online = dataclasses.replace(config.online(), log="blocks", metric_stride=stride)

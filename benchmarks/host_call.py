@@ -1,0 +1,133 @@
+"""Benchmark: the cost of one call to the host from inside a compiled ``lax.scan``.
+
+``jax.pure_callback`` against ``nacjax._host.host_call`` (the same emitter without
+``pure_callback``'s ``device_put`` of every argument), on a trivial function of
+one array of MuJoCo-C-state size, and the MuJoCo C tick of Baxter at 500 Hz (two
+physics substeps) by ``host_call`` against the same tick called from Python in a
+loop (what the call itself adds). Medians over repeats of a scan of ``--ticks``
+calls, compile apart.
+
+    python benchmarks/host_call.py --out benchmarks/results/DATE-cpu-2core-host_call.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+import nacjax  # noqa: E402
+from nacjax import plants  # noqa: E402
+from nacjax._host import host_call  # noqa: E402
+from nacjax.bench.timing import device_name  # noqa: E402
+
+
+def _median_per_call(fn, x, ticks, repeats):
+    t0 = time.perf_counter()
+    jax.block_until_ready(fn(x))
+    compile_s = time.perf_counter() - t0
+    runs = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(x))
+        runs.append((time.perf_counter() - t0) / ticks)
+    return compile_s, float(np.median(runs)), float(np.ptp(runs))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--ticks", type=int, default=2000)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--out", type=Path, required=True)
+    args = ap.parse_args(argv)
+    ticks = args.ticks
+
+    def plus_one(x):
+        return (np.asarray(x) + np.uint32(1),)
+
+    x = jnp.zeros(30 + 18, jnp.uint32)  # Baxter's state words plus qpos, qvel
+    shape = (jax.ShapeDtypeStruct(x.shape, x.dtype),)
+
+    def scan_of(call):
+        def body(c, _):
+            return call(c), None
+
+        return nacjax.jit(lambda c: jax.lax.scan(body, c, None, length=ticks)[0])
+
+    rows = {}
+    for name, call in (
+        ("pure_callback", lambda c: jax.pure_callback(plus_one, shape, c)[0]),
+        ("host_call", lambda c: host_call(plus_one, shape, c)[0]),
+        ("no call (c + 1 in XLA)", lambda c: c + jnp.uint32(1)),
+    ):
+        c, r, spread = _median_per_call(scan_of(call), x, ticks, args.repeats)
+        rows[name] = {"compile_s": c, "us_per_call": r * 1e6, "spread_us": spread * 1e6}
+        print(name, rows[name], flush=True)
+
+    # the MuJoCo C tick: inside the scan, and the same host function from Python
+    plant = plants.with_physics(plants.baxter(control_dt=0.002), "c")
+    var = plants.nominal(plant)
+    u = jnp.zeros((ticks, 7), jnp.float32)
+    run = nacjax.jit(lambda s: plants.rollout(plant, var, s, u)[0].data.bits)
+    s0 = plants.reset(plant, jnp.zeros(7))
+    c, r, spread = _median_per_call(run, s0, ticks, args.repeats)
+    rows["mujoco-c tick in a scan"] = {"compile_s": c, "us_per_call": r * 1e6}
+    print("mujoco-c tick in a scan", rows["mujoco-c tick in a scan"], flush=True)
+
+    from nacjax.plants import mujoco_c
+
+    words = np.asarray(
+        jnp.concatenate(
+            [
+                s0.data.bits,
+                mujoco_c._words(
+                    jnp.concatenate(
+                        [
+                            u[0],
+                            plant.stiffness,
+                            jnp.zeros(4),
+                            plant.model.dof_damping,
+                            jnp.zeros(21),
+                            jnp.ones(14),
+                        ]
+                    )
+                ),
+            ]
+        )
+    )
+    args_ = (plant.path, plant.payload_name, plant.payload_body, plant.n_substeps, words)
+    runs = []
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        for _ in range(ticks):
+            mujoco_c._tick_host(*args_)
+        runs.append((time.perf_counter() - t0) / ticks)
+    rows["mujoco-c tick from python"] = {"us_per_call": float(np.median(runs)) * 1e6}
+    print("mujoco-c tick from python", rows["mujoco-c tick from python"], flush=True)
+
+    out = {
+        "date": dt.date.today().isoformat(),
+        "device": device_name(),
+        "cpu_count": os.cpu_count(),
+        "jax": jax.__version__,
+        "command": "python benchmarks/host_call.py " + " ".join(argv or sys.argv[1:]),
+        "ticks": ticks,
+        "repeats": args.repeats,
+        "rows": rows,
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()
