@@ -53,7 +53,7 @@ def workload_config(kind: str, overrides: dict | None = None):
     (no updates: system II), ``'pd'`` (the exp1 program with the PD controller)."""
     ov = {**SHORT_EXP2, **(overrides or {})}
     if kind == "pd":
-        ov = {k: v for k, v in ov.items() if k in ("duration_s",)}
+        ov = {k: v for k, v in ov.items() if k in ("duration_s", "run.physics")}
         return get_config("baxter-exp1-ideal", {**ov, "controller": "pd"})
     cfg = get_config("baxter-exp2-ideal", ov)
     return with_overrides(cfg, {"schedule.online_learning": kind == "learning"})

@@ -1,0 +1,97 @@
+"""Benchmark: the closed loop with MJX physics against MuJoCo C physics, side by side.
+
+The bench workload (baxter-exp2-ideal, events x1/5 or with ``--quick`` x1/25) for
+each controller kind asked for (``pd``: no network; ``adaptive``: network and law,
+no slow updates; ``learning``: with the slow updates) at each batch, once per
+physics path (``run.physics``). Compile apart; the runs of the two paths alternate
+(``--repeats`` rounds), so machine drift hits both alike; medians.
+
+    python benchmarks/physics_paths.py --quick --kinds pd adaptive --batches 1 16 \
+        --out benchmarks/results/DATE-cpu-2core-physics_paths.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+
+from nacjax.bench.timing import device_name  # noqa: E402
+from nacjax.bench.workloads import QUICK_EXP2, SHORT_EXP2, workload_config  # noqa: E402
+from nacjax.experiments import program  # noqa: E402
+from nacjax.experiments.program import batch_inputs  # noqa: E402
+
+PATHS = ("mjx", "c")
+
+
+def _prepare(kind, batch, physics, work):
+    cfg = workload_config(kind, {**work, "run.physics": physics})
+    plant, _, fn = program(cfg, log="blocks" if cfg.learning else "full")
+    inputs, schedule = batch_inputs([cfg] * batch)
+    t0 = time.perf_counter()
+    jax.block_until_ready(fn(inputs, schedule))
+    first = time.perf_counter() - t0
+    return cfg, plant, lambda: jax.block_until_ready(fn(inputs, schedule)), first
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--kinds", nargs="+", default=["pd", "adaptive"])
+    ap.add_argument("--batches", type=int, nargs="+", default=[1, 16])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="5 s rollouts (else 25 s)")
+    ap.add_argument("--out", type=Path, required=True)
+    args = ap.parse_args(argv)
+    work = QUICK_EXP2 if args.quick else SHORT_EXP2
+    rows = []
+    for kind in args.kinds:
+        for batch in args.batches:
+            prepared = {p: _prepare(kind, batch, p, work) for p in PATHS}
+            runs = {p: [] for p in PATHS}
+            for _ in range(args.repeats):
+                for p in PATHS:
+                    t0 = time.perf_counter()
+                    prepared[p][2]()
+                    runs[p].append(time.perf_counter() - t0)
+            for p in PATHS:
+                cfg, plant, _, first = prepared[p]
+                run_s = float(np.median(runs[p]))
+                steps = batch * cfg.n_ticks * plant.n_substeps
+                row = {
+                    "kind": kind,
+                    "batch": batch,
+                    "physics": plant.physics,
+                    "first_call_s": first,
+                    "run_s": run_s,
+                    "runs_s": runs[p],
+                    "env_steps_per_s": steps / run_s,
+                }
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+            mjx, c = (float(np.median(runs[p])) for p in PATHS)
+            print(f"{kind} @{batch}: c runs in {c / mjx:.2f}x the time of mjx", flush=True)
+    out = {
+        "date": dt.date.today().isoformat(),
+        "device": device_name(),
+        "cpu_count": os.cpu_count(),
+        "jax": jax.__version__,
+        "command": "python benchmarks/physics_paths.py " + " ".join(argv or sys.argv[1:]),
+        "workload": {"scenario": "baxter-exp2-ideal", "overrides": work},
+        "note": "first_call_s: trace, compile and one run; run_s: median of the alternating runs",
+        "rows": rows,
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()
