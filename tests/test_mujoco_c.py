@@ -23,7 +23,7 @@ TICKS = 25
 def _reference(plant, commands, scale, payload):
     """``(q, qd)`` after each tick from rest at the first command: ``mj_step`` on the
     file, the fields written by hand; ``payload``: ``(mass, time)``."""
-    m = plants.load_mjmodel(plant.path)
+    m = plants.load_mjmodel(plant.path, keep=plant.payload_name)
     d = mujoco.MjData(m)
     d.qpos[:] = commands[0]
     kp = m.actuator_gainprm[:, 0] * np.asarray(scale, np.float64)
@@ -174,3 +174,25 @@ def test_the_c_path_refuses_a_drive_and_gradients():
     assert get_config("pendulum-friction").make_plant().physics == "c"
     assert get_config("baxter-exp1").make_plant().physics == "mjx"
     assert differentiable(get_config("pendulum-friction")).make_plant().physics == "mjx"
+
+
+def test_a_payload_body_named_otherwise_is_kept_and_carries_the_payload(tmp_path):
+    """``load_plant(path, payload_body=NAME)`` keeps that body out of the fusion of
+    static bodies, and both physics paths put the payload's mass on it."""
+    spec = mujoco.MjSpec.from_file(str(plants.asset_path("baxter_left_arm.xml")))
+    spec.body("payload").name = "tool_mass"
+    path = tmp_path / "baxter_renamed.xml"
+    path.write_text(spec.to_xml())
+    plant = plants.with_physics(plants.load_plant(path, payload_body="tool_mass"), "c")
+    m = plants.load_mjmodel(path, keep="tool_mass")
+    assert plant.payload_body == mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool_mass") > 0
+    commands = _commands(plant, 3)
+    seen = _batched_rollout(plant)(
+        plants.stack([plants.nominal(plant, payload_mass=2.0)]),
+        jnp.asarray(commands[:1]),
+        commands[None],
+    )
+    q, _ = _reference(plant, commands, np.ones(7), (2.0, 0.0))
+    np.testing.assert_allclose(np.asarray(seen.q[0]), q, atol=2e-6)
+    q_free, _ = _reference(plant, commands, np.ones(7), (0.0, 0.0))
+    assert np.abs(q - q_free).max() > 1e-3  # the payload acts
