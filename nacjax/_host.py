@@ -32,6 +32,7 @@ try:  # JAX internals: the emitter ``pure_callback`` lowers through
 
     _emit = _callback.emit_python_callback
     _op_sharding = _callback._callback_op_sharding
+    _at_front = batching.bdim_at_front
 except (ImportError, AttributeError):  # pragma: no cover - other JAX versions
     _emit = None
 
@@ -89,7 +90,7 @@ if _emit is not None:
     def _batch(args, dims, fn, shapes, why):
         pairs = list(zip(args, dims, strict=True))
         size = next(a.shape[d] for a, d in pairs if d is not None)
-        args = [batching.bdim_at_front(a, d, size) for a, d in pairs]
+        args = [_at_front(a, d, size) for a, d in pairs]
         shapes = tuple(jax.ShapeDtypeStruct((size, *s.shape), s.dtype) for s in shapes)
         return _host_p.bind(*args, fn=fn, shapes=shapes, why=why), [0] * len(shapes)
 
