@@ -196,3 +196,25 @@ def test_a_payload_body_named_otherwise_is_kept_and_carries_the_payload(tmp_path
     np.testing.assert_allclose(np.asarray(seen.q[0]), q, atol=2e-6)
     q_free, _ = _reference(plant, commands, np.ones(7), (0.0, 0.0))
     assert np.abs(q - q_free).max() > 1e-3  # the payload acts
+
+
+def test_without_the_callback_emitter_the_path_falls_back_to_pure_callback(monkeypatch):
+    """A JAX without the internals ``host_call`` lowers through gets ``pure_callback``:
+    the same steps (a nested batch included)."""
+    from nacjax import _host
+
+    plant = plants.with_physics(plants.pendulum(), "c")
+    var = plants.nominal(plant)
+    u = jnp.asarray(_commands(plant, 5, amplitude=1.0))
+
+    def run(u):
+        return plants.rollout(plant, var, plants.reset(plant, u[0]), u)[1].q
+
+    fast = jax.jit(jax.vmap(run))(jnp.stack([u, -u]))
+    monkeypatch.setattr(_host, "_emit", None)
+    traced = []
+    pure = jax.pure_callback
+    monkeypatch.setattr(jax, "pure_callback", lambda *a, **k: traced.append(1) or pure(*a, **k))
+    slow = jax.jit(jax.vmap(run))(jnp.stack([u, -u]))
+    assert traced  # the fallback was taken
+    np.testing.assert_array_equal(np.asarray(fast), np.asarray(slow))
