@@ -158,6 +158,34 @@ def test_learning_run_with_no_update_equals_the_plain_run(pendulum, pendulum_net
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-5)
 
 
+def test_a_batch_logs_each_rollout_in_its_own_row(pendulum, pendulum_net, pendulum_program):
+    """A batch of two different rollouts with no update due, logged per tick: each
+    row of the learning run's log is that rollout's plain run (the blocks of the slow
+    loop put back in time order per rollout, not interleaved across the batch). On
+    the MuJoCo C pendulum, which compiles without MJX."""
+    ctrl, loop, inputs, _, schedule = _pendulum_setup(
+        pendulum, pendulum_net, pendulum_program, 1.0, np.inf
+    )
+    plant = plants.with_physics(pendulum, "c")
+    other = inputs.replace(reference=references.sinusoids([0.3], [0.7]), q0=jnp.full(1, 0.1))
+    batch = jax.tree_util.tree_map(lambda *x: jnp.stack(x), inputs, other)
+    schedules = jax.tree_util.tree_map(lambda *x: jnp.stack(x), schedule, schedule)
+    cfg = OnlineConfig(
+        block_ticks=50,
+        buffer_capacity=300,
+        update=loops.SlowUpdateConfig(steps=2, batch_size=16, learning_rate=3e-4),
+    )
+    learn = nacjax.jit(make_learning_rollout(plant, ctrl, loop, cfg, batched=True))
+    _, log_learn, _ = learn(batch, schedules)
+    _, log_plain = nacjax.jit(loops.make_rollout(plant, ctrl, loop, batched=True))(batch)
+    assert loop.n_ticks // cfg.block_ticks > 1
+    assert np.abs(np.asarray(log_plain.e[0] - log_plain.e[1])).max() > 0.1  # they differ
+    for a, b in zip(
+        jax.tree_util.tree_leaves(log_learn), jax.tree_util.tree_leaves(log_plain), strict=True
+    ):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-5)
+
+
 def test_block_log_sums_every_stride_th_tick_of_the_full_log(
     pendulum, pendulum_net, pendulum_program
 ):
