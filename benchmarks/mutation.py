@@ -83,7 +83,8 @@ TESTS = {
     ),
     "nacjax/loops/slow.py": (
         "tests/test_metrics.py tests/test_online.py::test_updates_happen_on_schedule_and_leave_a_untouched"
-        " tests/test_online.py::test_a_batch_logs_each_rollout_in_its_own_row",
+        " tests/test_online.py::test_a_batch_logs_each_rollout_in_its_own_row"
+        " tests/test_online.py::test_the_update_sees_the_buffer_spacing_of_its_stride",
         _ONLINE,
     ),
 }

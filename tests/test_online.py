@@ -186,6 +186,55 @@ def test_a_batch_logs_each_rollout_in_its_own_row(pendulum, pendulum_net, pendul
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-5)
 
 
+def test_the_update_sees_the_buffer_spacing_of_its_stride(pendulum, pendulum_net):
+    """At 200 Hz with a 100 Hz buffer (stride 2) the update's buffer MSE before
+    training is the one of ``slow_update`` called by hand on the samples the log
+    shows were recorded, spaced ``2 Δt`` apart (the spacing sets the spline's θ̈)."""
+    from nacjax.loops.buffer import Buffer
+    from nacjax.loops.slow_update import slow_update
+
+    net, params, _ = pendulum_net
+    plant = plants.with_physics(plants.pendulum(control_dt=0.005), "c")
+    ctrl = controllers.make_controller(net, plant=plant, switching="saturation")
+    loop = loops.LoopConfig(n_ticks=300)  # 1.5 s, 6 blocks of 50 ticks
+    cfg = OnlineConfig(
+        block_ticks=50,
+        buffer_capacity=40,
+        buffer_stride=2,
+        update=loops.SlowUpdateConfig(steps=2, batch_size=16, learning_rate=3e-4),
+    )
+    inputs = loops.make_inputs(
+        plant, references.sinusoids([0.6], [0.8]), net=params, adapt_on_time=np.inf
+    )
+    schedule = online_schedule(collect_on_time=0.25, first_update_time=1.0, period=10.0)
+    run = nacjax.jit(make_learning_rollout(plant, ctrl, loop, cfg))
+    _, log, updates = run(inputs, schedule)
+    (block,) = np.flatnonzero(np.asarray(updates.due))
+    end = (block + 1) * cfg.block_ticks  # the update at the end of this block
+    ticks = np.arange(50, end, 2)[-cfg.buffer_capacity :]  # recorded from 0.25 s, stride 2
+    buf = Buffer(
+        theta_m=jnp.asarray(log.theta_m)[ticks],
+        q=jnp.asarray(log.q)[ticks],
+        qd=jnp.asarray(log.qd)[ticks],
+        count=jnp.int32(cfg.buffer_capacity),
+    )
+    _, info = slow_update(
+        net,
+        cfg.update,
+        params.regressor,
+        params.a,
+        buf,
+        2 * plant.control_dt,
+        jax.random.PRNGKey(0),
+    )
+    _, wrong = slow_update(
+        net, cfg.update, params.regressor, params.a, buf, plant.control_dt, jax.random.PRNGKey(0)
+    )
+    got = float(np.asarray(updates.mse_before)[block])
+    np.testing.assert_allclose(got, float(info.mse_before), rtol=1e-4)
+    assert abs(float(wrong.mse_before) - got) > 1e-3 * got  # the spacing shows
+
+
 def test_block_log_sums_every_stride_th_tick_of_the_full_log(
     pendulum, pendulum_net, pendulum_program
 ):
