@@ -187,9 +187,10 @@ def test_a_batch_logs_each_rollout_in_its_own_row(pendulum, pendulum_net, pendul
 
 
 def test_the_update_sees_the_buffer_spacing_of_its_stride(pendulum, pendulum_net):
-    """At 200 Hz with a 100 Hz buffer (stride 2) the update's buffer MSE before
-    training is the one of ``slow_update`` called by hand on the samples the log
-    shows were recorded, spaced ``2 Δt`` apart (the spacing sets the spline's θ̈)."""
+    """At 200 Hz with a 100 Hz buffer (stride 2) the update is ``slow_update`` called
+    by hand on the samples the log shows were recorded, spaced ``2 Δt`` apart (the
+    spacing sets the spline's θ̈), with the key of the loop's rule: the same MSE
+    before training and the same new weights."""
     from nacjax.loops.buffer import Buffer
     from nacjax.loops.slow_update import slow_update
 
@@ -201,14 +202,16 @@ def test_the_update_sees_the_buffer_spacing_of_its_stride(pendulum, pendulum_net
         block_ticks=50,
         buffer_capacity=40,
         buffer_stride=2,
-        update=loops.SlowUpdateConfig(steps=2, batch_size=16, learning_rate=3e-4),
+        update=loops.SlowUpdateConfig(
+            steps=5, batch_size=16, learning_rate=3e-4, require_improvement=False
+        ),
     )
     inputs = loops.make_inputs(
         plant, references.sinusoids([0.6], [0.8]), net=params, adapt_on_time=np.inf
     )
     schedule = online_schedule(collect_on_time=0.25, first_update_time=1.0, period=10.0)
     run = nacjax.jit(make_learning_rollout(plant, ctrl, loop, cfg))
-    _, log, updates = run(inputs, schedule)
+    final, log, updates = run(inputs, schedule)
     (block,) = np.flatnonzero(np.asarray(updates.due))
     end = (block + 1) * cfg.block_ticks  # the update at the end of this block
     ticks = np.arange(50, end, 2)[-cfg.buffer_capacity :]  # recorded from 0.25 s, stride 2
@@ -218,21 +221,29 @@ def test_the_update_sees_the_buffer_spacing_of_its_stride(pendulum, pendulum_net
         qd=jnp.asarray(log.qd)[ticks],
         count=jnp.int32(cfg.buffer_capacity),
     )
-    _, info = slow_update(
-        net,
-        cfg.update,
-        params.regressor,
-        params.a,
-        buf,
-        2 * plant.control_dt,
-        jax.random.PRNGKey(0),
+    # the update's key: the rollout's key folded with 1, split once per block
+    key = jax.random.fold_in(inputs.key, 1)
+    for _ in range(block + 1):
+        key, k_up = jax.random.split(key)
+    gains = schedule.update
+    new, info = slow_update(
+        net, cfg.update, params.regressor, params.a, buf, 2 * plant.control_dt, k_up, gains
     )
     _, wrong = slow_update(
-        net, cfg.update, params.regressor, params.a, buf, plant.control_dt, jax.random.PRNGKey(0)
+        net, cfg.update, params.regressor, params.a, buf, plant.control_dt, k_up, gains
     )
     got = float(np.asarray(updates.mse_before)[block])
     np.testing.assert_allclose(got, float(info.mse_before), rtol=1e-4)
     assert abs(float(wrong.mse_before) - got) > 1e-3 * got  # the spacing shows
+    # the weights it wrote: the same minibatches (its key) and Adam steps
+    for x, y in zip(
+        jax.tree_util.tree_leaves(final.learner.pending),
+        jax.tree_util.tree_leaves(new),
+        strict=True,
+    ):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-4, atol=1e-6)
+    moved = jax.tree_util.tree_map(jnp.subtract, new, params.regressor)
+    assert max(float(jnp.abs(m).max()) for m in jax.tree_util.tree_leaves(moved)) > 1e-6
 
 
 def test_block_log_sums_every_stride_th_tick_of_the_full_log(
