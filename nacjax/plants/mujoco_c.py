@@ -168,12 +168,12 @@ def _tick_host(path, keep, body, n_sub, words):
     words = words.reshape(-1, words.shape[-1])
     state = words[:, :w].view(np.float64)
     x = words[:, w:].view(np.float32)
-    u = x[:, :n].astype(np.float64)
     batch = len(x)
     with pool.lock:
         models = pool.with_fields(x[:, n:], body)
         if batch == 1:  # one rollout: mj_step here, no hand-off to the pool
             return (_one_tick(pool, models[0], n_sub, state[0], x[0, :n]).reshape(lead + (-1,)),)
+        u = x[:, :n].astype(np.float64)
         if not pool.rubbing.any():  # the command held over every substep: one call
             control = np.concatenate([u, np.zeros((batch, n))], axis=1)[:, None]
             state = _rollout(models, pool, state, control, n_sub)
