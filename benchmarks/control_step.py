@@ -167,6 +167,18 @@ def main(argv=None):
         ts.append(time.perf_counter() - t)
     rt_stats = percentiles(ts)
 
+    # the floor of any jitted call on this machine: a trivial program (x + 1) on one
+    # NumPy vector of the same size, called the same way
+    trivial = nacjax.jit(lambda x: x + 1.0)
+    flat = np.concatenate(host)
+    trivial(flat).block_until_ready()
+    ts = []
+    for _ in range(args.calls):
+        t = time.perf_counter()
+        trivial(flat).block_until_ready()
+        ts.append(time.perf_counter() - t)
+    floor_stats = percentiles(ts)
+
     # NumPy reference on the same numbers
     w = jax.tree_util.tree_map(np.asarray, params.regressor["weights"])
     stats = params.regressor["stats"]
@@ -227,6 +239,7 @@ def main(argv=None):
         "nacjax_jit_baked_weights_numpy_inputs": baked_host_stats,
         "nacjax_realtime_step": rt_stats,
         "numpy": np_stats,
+        "trivial_call_floor": floor_stats,
         "max_abs_command_difference": max_diff,
         "realtime_vs_jit_command_difference": rt_diff,
         "target_median_us": 25.0,
@@ -242,6 +255,7 @@ def main(argv=None):
         f"| nacjax jitted step, weights baked in | {baked_stats['median_us']:.1f} | {baked_stats['p5_us']:.1f} | {baked_stats['p95_us']:.1f} |\n"
         f"| nacjax jitted step, weights baked in, NumPy inputs | {baked_host_stats['median_us']:.1f} | {baked_host_stats['p5_us']:.1f} | {baked_host_stats['p95_us']:.1f} |\n"
         f"| nacjax `RealtimeStep` (weights compiled in, one state vector, NumPy in) | {rt_stats['median_us']:.1f} | {rt_stats['p5_us']:.1f} | {rt_stats['p95_us']:.1f} |\n"
+        f"| a trivial jitted call (`x + 1` on one NumPy vector): the floor of any call | {floor_stats['median_us']:.1f} | {floor_stats['p5_us']:.1f} | {floor_stats['p95_us']:.1f} |\n"
         f"| NumPy, same arithmetic | {np_stats['median_us']:.1f} | {np_stats['p5_us']:.1f} | {np_stats['p95_us']:.1f} |\n\n"
         f"Commands agree to {max_diff:.2e} rad (NumPy against the jitted step); "
         f"`RealtimeStep` against the jitted step: {rt_diff:.2e} rad. Target: "
