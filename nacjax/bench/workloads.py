@@ -87,14 +87,10 @@ def rollout_row(kind: str, batch: int, repeats: int, overrides=None, physics="au
     }
 
 
-def baseline_rows(batch_threaded: int, workload: dict) -> list[dict]:
-    from nacjax.bench.baselines import run_baseline
-
-    cfg = workload_config("learning", workload)
-    plant, controller, _ = program(cfg, log="blocks")
-    net, params = cfg.network_and_params()
-    rows = []
-    warm = with_overrides(  # a 1 s run with one update: compiles the update
+def baseline_warm_up(cfg):
+    """A 1 s run of ``cfg`` with one update: run by a baseline before it is timed, it
+    compiles the jitted slow update the baseline calls."""
+    return with_overrides(
         cfg,
         {
             "duration_s": 1.0,
@@ -104,6 +100,16 @@ def baseline_rows(batch_threaded: int, workload: dict) -> list[dict]:
             "slow_period_s": 0.5,
         },
     )
+
+
+def baseline_rows(batch_threaded: int, workload: dict) -> list[dict]:
+    from nacjax.bench.baselines import run_baseline
+
+    cfg = workload_config("learning", workload)
+    plant, controller, _ = program(cfg, log="blocks")
+    net, params = cfg.network_and_params()
+    rows = []
+    warm = baseline_warm_up(cfg)
     for kind, batch in (("sequential", 1), ("threaded", batch_threaded)):
         run_baseline(warm, plant, net, params, batch, kind)  # warm-up: jit of the slow update
         wall, _ = run_baseline(cfg, plant, net, params, batch, kind)
