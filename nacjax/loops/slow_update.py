@@ -172,12 +172,13 @@ def slow_update(
     ok = ok & (jnp.sum(usable) > 0)
     mask = usable.astype(jnp.float32)
     mse_before = mse_on(w0, all_idx, mask)
+    mse_new = mse_on(w1, all_idx, mask)
     if cfg.require_improvement:
-        ok = ok & (mse_on(w1, all_idx, mask) <= mse_before)
+        ok = ok & (mse_new <= mse_before)
     w_new = tree_where(ok, w1, w0)
     info = UpdateInfo(
         mse_before=mse_before,
-        mse_after=mse_on(w_new, all_idx, mask),
+        mse_after=jnp.where(ok, mse_new, mse_before),  # the MSE of the weights kept
         accepted=ok,
         samples=jnp.sum(usable),
         weight_change=safe_norm(jax.tree_util.tree_map(jnp.subtract, w_new, w0)),
