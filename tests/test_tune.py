@@ -100,6 +100,47 @@ def test_truncated_derivatives_start_at_zero_in_every_window():
     assert np.all(np.asarray(cut[1])[~starts][1:] != 0)
 
 
+def test_a_plant_only_truncation_carries_the_derivative_of_a_hat_across_windows():
+    """``truncate_state='plant'``: the plant's derivatives are cut where each window
+    starts (the error there has none), ``â``'s are not, so the derivative with respect
+    to ``â(0)`` reaches the end of the run; cutting all the state leaves none after the
+    first window. The values are the untruncated run's (to rounding)."""
+    import jax.numpy as jnp
+
+    from nacjax.loops.fast import make_rollout
+
+    config = differentiable(ex.with_overrides(FastOnly(), {**BASE, "duration_s": 0.5}))
+    plant = config.make_plant()
+    controller = config.make_controller(plant)
+    inputs, _ = config.traced_inputs(plant)
+
+    def tangents(loop):
+        rollout = make_rollout(plant, controller, loop)
+
+        def run(a0):
+            carry, log = rollout(inputs.replace(net=inputs.net.replace(a=a0)))
+            return log.e, carry.ctrl.a_hat
+
+        a0 = inputs.net.a
+        return _xla.jit(lambda x: jax.jvp(run, (x,), (jnp.ones_like(x),)))(a0)
+
+    cut = lambda state: dataclasses.replace(  # noqa: E731
+        config.loop(), truncate_ticks=20, truncate_state=state
+    )
+    (e_full, _), _ = tangents(config.loop())
+    (e_all, _), (de_all, da_all) = tangents(cut("all"))
+    (e_plant, _), (de_plant, da_plant) = tangents(cut("plant"))
+    np.testing.assert_allclose(e_plant, e_full, rtol=1e-5, atol=1e-7)  # float32 rounding
+    np.testing.assert_allclose(e_all, e_full, rtol=1e-5, atol=1e-7)
+    starts = np.arange(50) % 20 == 0
+    assert np.all(np.asarray(de_plant)[starts] == 0)
+    assert np.all(np.asarray(de_plant)[~starts][1:] != 0)  # â's derivative acts after tick 20
+    assert np.all(np.asarray(da_plant) != 0)
+    assert np.all(np.asarray(de_all)[20:] == 0) and np.all(np.asarray(da_all) == 0)
+    with pytest.raises(ValueError, match="truncate_state"):
+        cut("controller")
+
+
 def test_gradient_through_the_slow_updates_matches_finite_differences():
     config = ex.get_config("pendulum-friction", WITH_UPDATES)
     params = ["controller.lam", "law.P", "update.learning_rate"]

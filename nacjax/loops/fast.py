@@ -93,6 +93,9 @@ def make_inputs(
     )
 
 
+TRUNCATE_STATES = ("all", "plant")
+
+
 @dataclasses.dataclass(frozen=True)
 class LoopConfig:
     """Static shape of the fast loop.
@@ -109,18 +112,27 @@ class LoopConfig:
         within each window of that length, not through the state carried from earlier
         windows (truncated sensitivities, for a loop whose linearisation grows
         without bound while its state stays bounded). Same values.
+      truncate_state: what is cut: ``'all'`` (the plant's state, the controller's
+        ``â`` and law state, the key) or ``'plant'`` (the plant's state alone: the
+        derivative of ``â`` is carried across the windows, so a gain that acts
+        through ``â`` accumulated over seconds, as the law's ``P``, keeps that effect).
     """
 
     n_ticks: int
     lyapunov: bool = False
     remat: bool = False
     truncate_ticks: int = 0
+    truncate_state: str = "all"
 
     def __post_init__(self):
         if not isinstance(self.n_ticks, int) or self.n_ticks < 1:
             raise ValueError(f"n_ticks must be an integer >= 1, got {self.n_ticks!r}")
         if not isinstance(self.truncate_ticks, int) or self.truncate_ticks < 0:
             raise ValueError(f"truncate_ticks must be an integer >= 0, got {self.truncate_ticks!r}")
+        if self.truncate_state not in TRUNCATE_STATES:
+            raise ValueError(
+                f"truncate_state must be one of {TRUNCATE_STATES}, got {self.truncate_state!r}"
+            )
 
 
 class Carry(NamedTuple):
@@ -185,8 +197,13 @@ def make_tick(plant: Plant, controller: Controller, config: LoopConfig):
     def tick(carry: Carry, inputs: RolloutInputs, regressor_params, k):
         if config.truncate_ticks:
             cut = k % config.truncate_ticks == 0
-            carry = jax.tree_util.tree_map(
-                lambda x: jnp.where(cut, jax.lax.stop_gradient(x), x), carry
+            stop = lambda t: jax.tree_util.tree_map(  # noqa: E731
+                lambda x: jnp.where(cut, jax.lax.stop_gradient(x), x), t
+            )
+            carry = (
+                stop(carry)
+                if config.truncate_state == "all"
+                else carry._replace(plant=stop(carry.plant))
             )
         key, k_obs = jax.random.split(carry.key)
         t = k.astype(jnp.float32) * dt

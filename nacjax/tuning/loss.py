@@ -66,11 +66,14 @@ def without_constraints(plant):
     return plant.replace(model=model.replace(opt=model.opt.replace(disableflags=flags)))
 
 
-def closed_loop_errors(config, mode: str = "forward", truncate_ticks: int = 0):
+def closed_loop_errors(
+    config, mode: str = "forward", truncate_ticks: int = 0, truncate_state: str = "all"
+):
     """``(plant, errors)``; ``errors(inputs, schedule) -> Health`` of a batch of rollouts
     of ``config`` (leading batch axis on every input leaf); ``truncate_ticks``: the
-    derivatives of the carried state are cut every this many ticks
-    (:class:`~nacjax.loops.fast.LoopConfig`; the values are unchanged). The plant is
+    derivatives of the carried state (``truncate_state``: all of it, or the plant's)
+    are cut every this many ticks (:class:`~nacjax.loops.fast.LoopConfig`; the values
+    are unchanged). The plant is
     MJX's (:func:`differentiable`); inputs built for a MuJoCo C plant (``run.physics``
     ``'auto'`` on a CPU) carry a state at time 0 of that path, so the rollouts then
     reset their own."""
@@ -86,7 +89,10 @@ def closed_loop_errors(config, mode: str = "forward", truncate_ticks: int = 0):
         plant = without_constraints(plant)
     controller = config.make_controller(plant)
     loop = dataclasses.replace(
-        config.loop(), remat=mode == "reverse", truncate_ticks=int(truncate_ticks)
+        config.loop(),
+        remat=mode == "reverse",
+        truncate_ticks=int(truncate_ticks),
+        truncate_state=truncate_state,
     )
     stride = config.metric_stride()
 
@@ -124,9 +130,11 @@ def closed_loop_errors(config, mode: str = "forward", truncate_ticks: int = 0):
     return plant, errors
 
 
-def closed_loop_loss(config, space, mode: str = "forward", truncate_ticks: int = 0):
+def closed_loop_loss(
+    config, space, mode: str = "forward", truncate_ticks: int = 0, truncate_state: str = "all"
+):
     """``(plant, loss)``; ``loss(z, inputs, schedule) -> (mean Frobenius, Health)``."""
-    plant, errors = closed_loop_errors(config, mode, truncate_ticks)
+    plant, errors = closed_loop_errors(config, mode, truncate_ticks, truncate_state)
 
     def loss(z, inputs, schedule):
         inputs, schedule = jax.vmap(lambda i, s: space.write(i, s, z))(inputs, schedule)
