@@ -11,7 +11,9 @@ difference, where it is, and the run's wall time.
     python benchmarks/reproduce.py --out benchmarks/results/DATE-DEVICE-reproduce
     python benchmarks/reproduce.py --out OUT --only pendulum-friction baxter-exp1 --jobs 2
 
-``--jobs N`` runs N folders at once, each in its own process.
+``--jobs N`` runs N folders at once, each in its own process. ``--set FIELD=VALUE``
+overrides the recorded config in every rerun (``--set run.physics=c`` asks how far
+the MuJoCo C physics is from a result recorded under MJX).
 """
 
 from __future__ import annotations
@@ -33,8 +35,8 @@ ROOT = Path(__file__).resolve().parents[1]
 IGNORED = {"wall_s"}
 # fields added after some results were recorded: what was in effect before they existed
 # (no dead-zone width: a dead zone was not selectable; no drive: every Baxter scenario
-# was the ideal plant of eq. 1)
-ABSENT = {"dead_zone": 0.0, "drive": "ideal"}
+# was the ideal plant of eq. 1; no physics: every plant was stepped by MJX)
+ABSENT = {"dead_zone": 0.0, "drive": "ideal", "physics": "mjx"}
 
 
 def recorded(folder: Path) -> tuple[str, dict] | None:
@@ -157,8 +159,12 @@ def _compared(folder: Path, kept: Path) -> dict:
     return {**row, "overrides": overrides, "wall_s": wall, **compare(old, new)}
 
 
+EXTRA: dict = {}
+
+
 def _one(folder: Path) -> dict:
     scenario, overrides = recorded(folder)
+    overrides = {**overrides, **EXTRA}
     with tempfile.TemporaryDirectory() as tmp:
         code = (
             "import json, sys; from nacjax import experiments; "
@@ -193,9 +199,22 @@ def main(argv=None):
     ap.add_argument(
         "--compared", type=Path, help="no runs: compare the metrics a --keep folder holds"
     )
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override the recorded config in every rerun (repeatable)",
+    )
     args = ap.parse_args(argv)
     global KEEP
     KEEP = args.keep
+    for item in args.set:
+        field, _, value = item.partition("=")
+        try:
+            EXTRA[field] = json.loads(value)
+        except json.JSONDecodeError:
+            EXTRA[field] = value
     if KEEP is not None:
         KEEP.mkdir(parents=True, exist_ok=True)
     folders = sorted(p for p in (ROOT / "results").iterdir() if p.is_dir())
