@@ -6,6 +6,10 @@ ablations of it (each a set of ``--set`` overrides), in one process.
         --set duration_s=5 --case paper= --case ideal-drive=plant.drive=ideal \\
         --out benchmarks/results/DATE-DEVICE-gradient-horizon.json
 
+A case may also set ``truncate_s`` and ``truncate_law_s`` (not config fields: the
+truncated sensitivities of ``nacjax tune``), e.g. ``--case
+law-2s=truncate_s=0.1;truncate_law_s=2``.
+
 For each case: the largest |de/dz·v| over joints at each second and the time it first
 exceeds 1e3 times its value at 0.5 s (``grows_at_s``), with the tracking error itself;
 ``v`` is one fixed random unit direction of ``z = log(values)``.
@@ -14,6 +18,7 @@ exceeds 1e3 times its value at 0.5 s (``grows_at_s``), with the tracking error i
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -44,7 +49,13 @@ def _sets(items):
     return out
 
 
-def measure(config, params, constraints: bool = True) -> dict:
+def measure(
+    config,
+    params,
+    constraints: bool = True,
+    truncate_s: float = 0.0,
+    truncate_law_s: float | None = None,
+) -> dict:
     paths_ = resolve_params(config, params)
     (one,) = trajectories(config, [1])
     inputs, sched = batch_inputs([one])
@@ -54,7 +65,14 @@ def measure(config, params, constraints: bool = True) -> dict:
     plant = config.make_plant()
     if not constraints:
         plant = without_constraints(plant)
-    rollout = make_rollout(plant, config.make_controller(plant), config.loop(), batched=True)
+    loop = dataclasses.replace(
+        config.loop(),
+        truncate_ticks=round(truncate_s * config.run.control_hz),
+        truncate_law_ticks=None
+        if truncate_law_s is None
+        else round(truncate_law_s * config.run.control_hz),
+    )
+    rollout = make_rollout(plant, config.make_controller(plant), loop, batched=True)
 
     def errors(z):
         i, _ = jax.vmap(lambda a, b: space.write(a, b, z))(inputs, sched)
@@ -70,7 +88,7 @@ def measure(config, params, constraints: bool = True) -> dict:
     hz = config.run.control_hz
     tan = np.max(np.abs(de), axis=1)
     err = np.max(np.abs(e), axis=1)
-    marks = [x for x in (0.5, 1, 2, 3, 4, 5, 10, 25) if x * hz <= len(tan)]
+    marks = [x for x in (0.5, 1, 2, 3, 4, 5, 10, 15, 20, 25) if x * hz <= len(tan)]
     ref = tan[int(0.5 * hz) - 1]
     big = np.flatnonzero(~np.isfinite(tan) | (tan > 1e3 * max(ref, 1e-12)))
     worst = int(np.nanargmax(np.where(np.isfinite(tan), tan, np.inf)))
@@ -108,12 +126,16 @@ def main(argv=None) -> int:
         cases[name] = _sets(rest.split(";")) if rest else {}
     results = {}
     for name, over in cases.items():
+        over = dict(over)
+        cut = {"truncate_s": float(over.pop("truncate_s", 0.0))}
+        law = over.pop("truncate_law_s", None)
+        cut["truncate_law_s"] = None if law is None else float(law)
         config = differentiable(ex.get_config(args.scenario, {**base, **over}))
         params = args.params
         if config.controller.kind == "pd":
             params = ["k1", "k2"]
-        r = measure(config, params, constraints="nocon" not in name)
-        r["overrides"], r["params"] = over, params
+        r = measure(config, params, constraints="nocon" not in name, **cut)
+        r["overrides"], r["params"], r["truncation"] = over, params, cut
         results[name] = r
         print(name, json.dumps(r), flush=True)
     record = {

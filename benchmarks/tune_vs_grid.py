@@ -56,7 +56,7 @@ def main(argv=None) -> int:
     ap.add_argument("--tune", type=Path, required=True, help="the tuning run's folder")
     ap.add_argument("--iterations", type=int, default=50, help="for a tuning run not yet made")
     ap.add_argument("--truncate-s", type=float, default=0.0, dest="truncate_s")
-    ap.add_argument("--truncate-state", choices=("all", "plant"), default="all")
+    ap.add_argument("--truncate-law-s", type=float, default=None, dest="truncate_law_s")
     ap.add_argument("--train", type=int, default=4, help="training trajectories (a new run)")
     ap.add_argument("--heldout", type=int, default=4, help="held-out trajectories (a new run)")
     ap.add_argument("--out", type=Path, required=True)
@@ -72,7 +72,7 @@ def main(argv=None) -> int:
             TuneConfig(
                 iterations=args.iterations,
                 truncate_s=args.truncate_s,
-                truncate_state=args.truncate_state,
+                truncate_law_s=args.truncate_law_s,
                 n_train=args.train,
                 n_heldout=args.heldout,
             ),
@@ -119,7 +119,7 @@ def main(argv=None) -> int:
             "report": str(report_path),
             "iterations": len(report["loss"]),
             "truncate_s": tc.truncate_s,
-            "truncate_state": tc.truncate_state,
+            "truncate_law_s": tc.truncate_law_s,
             "rollouts": n_tune_rollouts,
             "train_final": report["train"]["final"],
             "heldout_initial": report["heldout"]["initial"],

@@ -193,7 +193,7 @@ def _tune(args) -> int:
             "mode",
             "grad_check",
             "truncate_s",
-            "truncate_state",
+            "truncate_law_s",
         )
         if getattr(args, k) is not None
     }
@@ -434,11 +434,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="cut the state's derivatives every this many s (default 0: the exact gradient)",
     )
     tu.add_argument(
-        "--truncate-state",
-        choices=("all", "plant"),
-        dest="truncate_state",
-        help="what --truncate-s cuts: all the carried state (default) or the plant's alone "
-        "(the derivative of â carried through)",
+        "--truncate-law-s",
+        type=float,
+        dest="truncate_law_s",
+        help="cut the derivatives of â every this many s instead (default: with the "
+        "state's; 0: never)",
     )
     tu.add_argument("--out", type=Path, help="output folder (default runs/tune-SCENARIO)")
     tu.add_argument("--set", action="append", metavar="FIELD=VALUE", help="override a config field")

@@ -100,45 +100,57 @@ def test_truncated_derivatives_start_at_zero_in_every_window():
     assert np.all(np.asarray(cut[1])[~starts][1:] != 0)
 
 
-def test_a_plant_only_truncation_carries_the_derivative_of_a_hat_across_windows():
-    """``truncate_state='plant'``: the plant's derivatives are cut where each window
-    starts (the error there has none), ``â``'s are not, so the derivative with respect
-    to ``â(0)`` reaches the end of the run; cutting all the state leaves none after the
-    first window. The values are the untruncated run's (to rounding)."""
+def test_a_window_of_its_own_for_a_hat_carries_its_derivative_past_the_plant_cuts():
+    """``truncate_law_ticks``: the plant's derivatives are cut where each of its windows
+    starts (the error there has none), ``â``'s only at its own. The derivative with
+    respect to the law's ``P``, which acts through ``â``, then differs from the one with
+    both cut together after each plant cut inside ``â``'s window, and is the same in the
+    plant window that starts with ``â``'s cut. The values are the untruncated run's (to
+    rounding)."""
     import jax.numpy as jnp
 
     from nacjax.loops.fast import make_rollout
 
-    config = differentiable(ex.with_overrides(FastOnly(), {**BASE, "duration_s": 0.5}))
+    over = {**BASE, "duration_s": 1.0, "adapt_on_s": 0.0}
+    config = differentiable(ex.with_overrides(FastOnly(), over))
     plant = config.make_plant()
     controller = config.make_controller(plant)
     inputs, _ = config.traced_inputs(plant)
 
-    def tangents(loop):
+    def tangents(law):
+        loop = dataclasses.replace(config.loop(), truncate_ticks=20, truncate_law_ticks=law)
         rollout = make_rollout(plant, controller, loop)
 
-        def run(a0):
-            carry, log = rollout(inputs.replace(net=inputs.net.replace(a=a0)))
-            return log.e, carry.ctrl.a_hat
+        def run(P):
+            adaptation = inputs.gains.adaptation.replace(P=P)
+            return rollout(inputs.replace(gains=inputs.gains.replace(adaptation=adaptation)))[1].e
 
-        a0 = inputs.net.a
-        return _xla.jit(lambda x: jax.jvp(run, (x,), (jnp.ones_like(x),)))(a0)
+        P = inputs.gains.adaptation.P
+        e, de = _xla.jit(lambda x: jax.jvp(run, (x,), (jnp.ones_like(x),)))(P)
+        return np.asarray(e), np.asarray(de)[:, 0]
 
-    cut = lambda state: dataclasses.replace(  # noqa: E731
-        config.loop(), truncate_ticks=20, truncate_state=state
-    )
-    (e_full, _), _ = tangents(config.loop())
-    (e_all, _), (de_all, da_all) = tangents(cut("all"))
-    (e_plant, _), (de_plant, da_plant) = tangents(cut("plant"))
-    np.testing.assert_allclose(e_plant, e_full, rtol=1e-5, atol=1e-7)  # float32 rounding
-    np.testing.assert_allclose(e_all, e_full, rtol=1e-5, atol=1e-7)
-    starts = np.arange(50) % 20 == 0
-    assert np.all(np.asarray(de_plant)[starts] == 0)
-    assert np.all(np.asarray(de_plant)[~starts][1:] != 0)  # â's derivative acts after tick 20
-    assert np.all(np.asarray(da_plant) != 0)
-    assert np.all(np.asarray(de_all)[20:] == 0) and np.all(np.asarray(da_all) == 0)
-    with pytest.raises(ValueError, match="truncate_state"):
-        cut("controller")
+    e_full = np.asarray(_xla.jit(make_rollout(plant, controller, config.loop()))(inputs)[1].e)
+    e_both, de_both = tangents(None)  # both every 20 ticks
+    e_40, de_40 = tangents(40)
+    e_never, de_never = tangents(0)
+    for e in (e_both, e_40, e_never):
+        np.testing.assert_allclose(e, e_full, rtol=1e-5, atol=1e-7)  # float32 rounding
+    starts = np.arange(100) % 20 == 0
+    for de in (de_both, de_40, de_never):
+        assert np.all(de[starts] == 0) and np.all(de[2:20] != 0)  # P acts from tick 2
+        np.testing.assert_allclose(de[:20], de_both[:20], rtol=1e-5)  # the first window
+
+    # past a plant cut inside â's window (ticks 20, 60) the derivative â carried acts;
+    # in the plant window that starts with â's cut (ticks 40-59) it is the same
+    def differs(de, start):
+        w = slice(start + 1, start + 20)
+        return np.max(np.abs(de[w] - de_both[w])) > 0.05 * np.max(np.abs(de_both[w]))
+
+    assert differs(de_40, 20) and differs(de_40, 60) and not differs(de_40, 40)
+    np.testing.assert_allclose(de_40[40:60], de_both[40:60], rtol=1e-3, atol=1e-9)
+    assert all(differs(de_never, start) for start in (20, 40, 60, 80))  # never cut
+    with pytest.raises(ValueError, match="truncate_law_ticks"):
+        dataclasses.replace(config.loop(), truncate_law_ticks=-1)
 
 
 def test_gradient_through_the_slow_updates_matches_finite_differences():

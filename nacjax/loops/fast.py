@@ -93,9 +93,6 @@ def make_inputs(
     )
 
 
-TRUNCATE_STATES = ("all", "plant")
-
-
 @dataclasses.dataclass(frozen=True)
 class LoopConfig:
     """Static shape of the fast loop.
@@ -112,27 +109,32 @@ class LoopConfig:
         within each window of that length, not through the state carried from earlier
         windows (truncated sensitivities, for a loop whose linearisation grows
         without bound while its state stays bounded). Same values.
-      truncate_state: what is cut: ``'all'`` (the plant's state, the controller's
-        ``â`` and law state, the key) or ``'plant'`` (the plant's state alone: the
-        derivative of ``â`` is carried across the windows, so a gain that acts
-        through ``â`` accumulated over seconds, as the law's ``P``, keeps that effect).
+      truncate_law_ticks: the controller's carried state (``â``, the law's state) and
+        the key are cut every this many ticks instead (``None``: with the plant, every
+        ``truncate_ticks``; ``0``: never). A longer window for ``â`` than for the plant
+        keeps the effect of a gain that acts through ``â`` over seconds, as the law's
+        ``P``, while the plant's linearisation is still cut often.
     """
 
     n_ticks: int
     lyapunov: bool = False
     remat: bool = False
     truncate_ticks: int = 0
-    truncate_state: str = "all"
+    truncate_law_ticks: int | None = None
 
     def __post_init__(self):
         if not isinstance(self.n_ticks, int) or self.n_ticks < 1:
             raise ValueError(f"n_ticks must be an integer >= 1, got {self.n_ticks!r}")
         if not isinstance(self.truncate_ticks, int) or self.truncate_ticks < 0:
             raise ValueError(f"truncate_ticks must be an integer >= 0, got {self.truncate_ticks!r}")
-        if self.truncate_state not in TRUNCATE_STATES:
-            raise ValueError(
-                f"truncate_state must be one of {TRUNCATE_STATES}, got {self.truncate_state!r}"
-            )
+        law = self.truncate_law_ticks
+        if law is not None and (not isinstance(law, int) or law < 0):
+            raise ValueError(f"truncate_law_ticks must be None or an integer >= 0, got {law!r}")
+
+    @property
+    def law_window(self) -> int:
+        """Ticks between the cuts of the controller's state (0: never)."""
+        return self.truncate_ticks if self.truncate_law_ticks is None else self.truncate_law_ticks
 
 
 class Carry(NamedTuple):
@@ -195,16 +197,19 @@ def make_tick(plant: Plant, controller: Controller, config: LoopConfig):
     dt = plant.control_dt
 
     def tick(carry: Carry, inputs: RolloutInputs, regressor_params, k):
-        if config.truncate_ticks:
-            cut = k % config.truncate_ticks == 0
-            stop = lambda t: jax.tree_util.tree_map(  # noqa: E731
-                lambda x: jnp.where(cut, jax.lax.stop_gradient(x), x), t
+        def cut_every(tree, window):
+            if not window:
+                return tree
+            cut = k % window == 0
+            return jax.tree_util.tree_map(
+                lambda x: jnp.where(cut, jax.lax.stop_gradient(x), x), tree
             )
-            carry = (
-                stop(carry)
-                if config.truncate_state == "all"
-                else carry._replace(plant=stop(carry.plant))
-            )
+
+        carry = Carry(
+            plant=cut_every(carry.plant, config.truncate_ticks),
+            ctrl=cut_every(carry.ctrl, config.law_window),
+            key=cut_every(carry.key, config.law_window),
+        )
         key, k_obs = jax.random.split(carry.key)
         t = k.astype(jnp.float32) * dt
         meas = observe(plant, inputs.variation, carry.plant, k_obs)

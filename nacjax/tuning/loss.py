@@ -67,13 +67,13 @@ def without_constraints(plant):
 
 
 def closed_loop_errors(
-    config, mode: str = "forward", truncate_ticks: int = 0, truncate_state: str = "all"
+    config, mode: str = "forward", truncate_ticks: int = 0, truncate_law_ticks: int | None = None
 ):
     """``(plant, errors)``; ``errors(inputs, schedule) -> Health`` of a batch of rollouts
     of ``config`` (leading batch axis on every input leaf); ``truncate_ticks``: the
-    derivatives of the carried state (``truncate_state``: all of it, or the plant's)
-    are cut every this many ticks (:class:`~nacjax.loops.fast.LoopConfig`; the values
-    are unchanged). The plant is
+    derivatives of the carried state are cut every this many ticks, the controller's
+    every ``truncate_law_ticks`` if given (:class:`~nacjax.loops.fast.LoopConfig`; the
+    values are unchanged). The plant is
     MJX's (:func:`differentiable`); inputs built for a MuJoCo C plant (``run.physics``
     ``'auto'`` on a CPU) carry a state at time 0 of that path, so the rollouts then
     reset their own."""
@@ -92,7 +92,7 @@ def closed_loop_errors(
         config.loop(),
         remat=mode == "reverse",
         truncate_ticks=int(truncate_ticks),
-        truncate_state=truncate_state,
+        truncate_law_ticks=truncate_law_ticks,
     )
     stride = config.metric_stride()
 
@@ -131,10 +131,14 @@ def closed_loop_errors(
 
 
 def closed_loop_loss(
-    config, space, mode: str = "forward", truncate_ticks: int = 0, truncate_state: str = "all"
+    config,
+    space,
+    mode: str = "forward",
+    truncate_ticks: int = 0,
+    truncate_law_ticks: int | None = None,
 ):
     """``(plant, loss)``; ``loss(z, inputs, schedule) -> (mean Frobenius, Health)``."""
-    plant, errors = closed_loop_errors(config, mode, truncate_ticks, truncate_state)
+    plant, errors = closed_loop_errors(config, mode, truncate_ticks, truncate_law_ticks)
 
     def loss(z, inputs, schedule):
         inputs, schedule = jax.vmap(lambda i, s: space.write(i, s, z))(inputs, schedule)

@@ -30,7 +30,6 @@ from nacjax import _xla
 from nacjax.experiments.common import ConfigError, write_json
 from nacjax.experiments.fields import config_dict, paths, resolve, with_overrides
 from nacjax.experiments.program import batch_inputs
-from nacjax.loops.fast import TRUNCATE_STATES
 from nacjax.storage import claim_output, machine
 from nacjax.tuning.loss import MODES, closed_loop_loss, differentiable, value_and_grad
 from nacjax.tuning.params import TUNABLE, param_space
@@ -62,9 +61,11 @@ class TuneConfig:
         and the exact gradient is useless; the truncated one counts each window's own
         response. It is then no longer the metric's gradient, so the check against
         finite differences is not expected to agree.
-      truncate_state: what the truncation cuts: ``'all'`` the carried state, or
-        ``'plant'`` the plant's alone (``â``'s derivative carried through, for gains
-        that act through ``â`` over seconds, as ``P``).
+      truncate_law_s: cut the derivatives of ``â`` (and the law's state) every this
+        many seconds instead (``None``: with the plant's, every ``truncate_s``; 0: never).
+        A window of seconds keeps how ``P`` acts through ``â``; without any cut the
+        derivative of ``â`` grows without bound on Baxter
+        (``benchmarks/gradient_horizon.py``).
     """
 
     iterations: int = 20
@@ -77,7 +78,7 @@ class TuneConfig:
     payload_spread: float = 0.5
     seed: int = 0
     truncate_s: float = 0.0
-    truncate_state: str = "all"
+    truncate_law_s: float | None = None
 
     def __post_init__(self):
         for name in ("iterations", "n_train", "n_heldout"):
@@ -92,10 +93,9 @@ class TuneConfig:
             raise TuneError(f"mode must be one of {MODES}, got {self.mode!r}")
         if not (self.truncate_s >= 0 and math.isfinite(self.truncate_s)):
             raise TuneError(f"truncate_s must be >= 0, got {self.truncate_s!r}")
-        if self.truncate_state not in TRUNCATE_STATES:
-            raise TuneError(
-                f"truncate_state must be one of {TRUNCATE_STATES}, got {self.truncate_state!r}"
-            )
+        law = self.truncate_law_s
+        if law is not None and not (law >= 0 and math.isfinite(law)):
+            raise TuneError(f"truncate_law_s must be >= 0, got {law!r}")
 
 
 def resolve_params(config, names) -> list[str]:
@@ -214,7 +214,10 @@ def tune(
     truncate = round(tc.truncate_s * config.run.control_hz)
     if tc.truncate_s and truncate < 1:
         raise TuneError(f"truncate_s = {tc.truncate_s} s is shorter than one control tick")
-    _, loss = closed_loop_loss(config, space, tc.mode, truncate, tc.truncate_state)
+    law = None if tc.truncate_law_s is None else round(tc.truncate_law_s * config.run.control_hz)
+    if tc.truncate_law_s and law < 1:
+        raise TuneError(f"truncate_law_s = {tc.truncate_law_s} s is shorter than one control tick")
+    _, loss = closed_loop_loss(config, space, tc.mode, truncate, law)
     _, true_loss = closed_loop_loss(config, space, "forward")  # the plant as configured
     evaluate = _xla.jit(lambda z, i, s: true_loss(z, i, s)[0])
     step_fn = _xla.jit(value_and_grad(loss, tc.mode))
@@ -266,7 +269,7 @@ def tune(
             )
             if truncate:
                 grad_check["truncated_s"] = tc.truncate_s
-                grad_check["truncated_state"] = tc.truncate_state
+                grad_check["truncated_law_s"] = tc.truncate_law_s
             elif not grad_check["max_rel_error"] <= GRAD_CHECK_WARNING:
                 warnings.append(
                     f"the gradient does not match finite differences (max relative error "
