@@ -153,6 +153,26 @@ def test_a_window_of_its_own_for_a_hat_carries_its_derivative_past_the_plant_cut
         dataclasses.replace(config.loop(), truncate_law_ticks=-1)
 
 
+def test_a_huge_gradient_still_moves_adam_along_its_direction():
+    """A gradient of 1e20 (an exploding tangent) squared overflows Adam's float32 second
+    moment, and every step is zero from then on; ``tame`` scales it down first, so
+    Adam's first step is ``-lr · sign(g)`` as for any gradient, and a sane gradient is
+    left as it is."""
+    import jax.numpy as jnp
+    import optax
+
+    from nacjax.tuning.tune import tame
+
+    g = jnp.array([1e20, -3e19, 0.0], jnp.float32)
+    opt = optax.adam(0.1)
+    state = opt.init(jnp.zeros(3))
+    raw, _ = opt.update(g, state)
+    np.testing.assert_array_equal(raw, 0.0)  # the stall
+    step, _ = opt.update(tame(g), state)
+    np.testing.assert_allclose(step, [-0.1, 0.1, 0.0], rtol=1e-5)
+    np.testing.assert_array_equal(tame(jnp.array([3.0, -2.0e5])), [3.0, -2.0e5])
+
+
 def test_gradient_through_the_slow_updates_matches_finite_differences():
     config = ex.get_config("pendulum-friction", WITH_UPDATES)
     params = ["controller.lam", "law.P", "update.learning_rate"]

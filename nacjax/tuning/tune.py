@@ -149,6 +149,18 @@ def _healthy(value, health, grad, bound) -> bool:
     )
 
 
+GRAD_CAP = 1e6
+
+
+def tame(grad):
+    """``grad`` scaled down, if need be, so that no component exceeds :data:`GRAD_CAP`:
+    the same direction, and Adam's second moment (``grad²``) stays finite in float32.
+    A gradient of 1e20 (an exploding tangent) would otherwise make that moment
+    infinite and every later step zero, the run stalled without a word."""
+    g = jnp.asarray(grad)
+    return g / jnp.maximum(1.0, jnp.max(jnp.abs(g)) / GRAD_CAP)
+
+
 def gradient_check(value, z, grad, n: int, step: float, seed: int, directions=None) -> dict:
     """``grad · v`` against central differences of ``value(z) -> float`` along ``n``
     random unit directions ``v`` of ``z`` (or the rows of ``directions``)."""
@@ -234,7 +246,7 @@ def tune(
     opt = optax.inject_hyperparams(optax.adam)(learning_rate=tc.learning_rate)
     z, state = z0, opt.init(z0)
     prev = (z, state)
-    losses, rejected, seconds, warnings = [], [], [], []
+    losses, rejected, seconds, warnings, grad_norms = [], [], [], [], []
     best = (math.inf, z0)
     grad_check = None
     for it in range(tc.iterations):
@@ -282,16 +294,18 @@ def tune(
         losses.append(value)
         if value < best[0]:
             best = (value, z)
+        norm = float(np.linalg.norm(np.asarray(grad, np.float64)))
+        grad_norms.append(norm)
         say(
             f"  iteration {it + 1}/{tc.iterations}: loss {value:.4f} rad (train mean Frobenius), "
-            f"|grad| {float(jnp.linalg.norm(grad)):.3g}, {seconds[-1]:.1f} s"
+            f"|grad| {norm:.3g}, {seconds[-1]:.1f} s"
         )
         write_json(
             out / "progress.json",
             {"iteration": it + 1, "loss": losses, "best": space.values(best[1])},
         )
         prev = (z, state)
-        updates, state = opt.update(grad, state, z)
+        updates, state = opt.update(tame(grad), state, z)
         z = space.clip(optax.apply_updates(z, updates))
     z_best = best[1]
     train_i, train_f = (
@@ -307,6 +321,7 @@ def tune(
         "final": space.values(z_best),
         "loss": losses,
         "rejected_iterations": rejected,
+        "grad_norm": grad_norms,
         "train": {"initial": train_i, "final": train_f, "n_trajectories": tc.n_train},
         "heldout": {"initial": held_i, "final": held_f, "n_trajectories": tc.n_heldout},
         "heldout_improvement": held_i / held_f if held_f > 0 else float("nan"),
