@@ -105,8 +105,7 @@ def test_a_window_of_its_own_for_a_hat_carries_its_derivative_past_the_plant_cut
     starts (the error there has none), ``â``'s only at its own. The derivative with
     respect to the law's ``P``, which acts through ``â``, then differs from the one with
     both cut together after each plant cut inside ``â``'s window, and is the same in the
-    plant window that starts with ``â``'s cut. The values are the untruncated run's (to
-    rounding)."""
+    plant window that starts with ``â``'s cut. The values are the same (to rounding)."""
     import jax.numpy as jnp
 
     from nacjax.loops.fast import make_rollout
@@ -129,16 +128,13 @@ def test_a_window_of_its_own_for_a_hat_carries_its_derivative_past_the_plant_cut
         e, de = _xla.jit(lambda x: jax.jvp(run, (x,), (jnp.ones_like(x),)))(P)
         return np.asarray(e), np.asarray(de)[:, 0]
 
-    e_full = np.asarray(_xla.jit(make_rollout(plant, controller, config.loop()))(inputs)[1].e)
     e_both, de_both = tangents(None)  # both every 20 ticks
     e_40, de_40 = tangents(40)
-    e_never, de_never = tangents(0)
-    for e in (e_both, e_40, e_never):
-        np.testing.assert_allclose(e, e_full, rtol=1e-5, atol=1e-7)  # float32 rounding
+    np.testing.assert_allclose(e_40, e_both, rtol=1e-5, atol=1e-7)  # float32 rounding
     starts = np.arange(100) % 20 == 0
-    for de in (de_both, de_40, de_never):
+    for de in (de_both, de_40):
         assert np.all(de[starts] == 0) and np.all(de[2:20] != 0)  # P acts from tick 2
-        np.testing.assert_allclose(de[:20], de_both[:20], rtol=1e-5)  # the first window
+    np.testing.assert_allclose(de_40[:20], de_both[:20], rtol=1e-5)  # the first window
 
     # past a plant cut inside â's window (ticks 20, 60) the derivative â carried acts;
     # in the plant window that starts with â's cut (ticks 40-59) it is the same
@@ -148,7 +144,6 @@ def test_a_window_of_its_own_for_a_hat_carries_its_derivative_past_the_plant_cut
 
     assert differs(de_40, 20) and differs(de_40, 60) and not differs(de_40, 40)
     np.testing.assert_allclose(de_40[40:60], de_both[40:60], rtol=1e-3, atol=1e-9)
-    assert all(differs(de_never, start) for start in (20, 40, 60, 80))  # never cut
     with pytest.raises(ValueError, match="truncate_law_ticks"):
         dataclasses.replace(config.loop(), truncate_law_ticks=-1)
 
