@@ -74,6 +74,7 @@ class _Models:
         self.base = load_mjmodel(path, keep=keep)
         self.models: list[mujoco.MjModel] = []
         self.written: np.ndarray | None = None  # the fields the models hold
+        self.written_key = b""  # their bytes, for the check of each tick
         self.rubbing = np.zeros(0, bool)  # per model: friction on (its fields say)
         self.datas = [mujoco.MjData(self.base) for _ in range(os.cpu_count() or 1)]
         self.lock = threading.Lock()
@@ -85,11 +86,12 @@ class _Models:
         ``(B, 7 n + 4)``: spring stiffness, payload mass and inertia, joint damping,
         the five friction fields) written where it changed."""
         batch, n = len(fields), self.n
-        if self.written is not None and np.array_equal(fields, self.written):
+        key = fields.tobytes()  # the fields of every tick after the first: unchanged
+        if key == self.written_key:
             return self.models[:batch]
         while len(self.models) < batch:
             self.models.append(copy.copy(self.base))
-            self.written = None
+            self.written, self.written_key = None, b""
         if self.written is None or self.written.shape != fields.shape:
             changed = range(batch)
         else:
@@ -104,6 +106,7 @@ class _Models:
                 m.body_inertia[body] = row[n + 1 : n + 4]
             m.dof_damping[:] = row[n + 4 : 2 * n + 4]
         self.written = fields.copy()
+        self.written_key = key
         self.rubbing = fields[:, 2 * n + 4 : 5 * n + 4].any(axis=1)  # viscous, Coulomb, static
         self.friction = x[:, 2 * n + 4 :].reshape(batch, 5, n)
         return self.models[:batch]
