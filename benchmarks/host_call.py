@@ -13,7 +13,6 @@ calls, compile apart.
 from __future__ import annotations
 
 import argparse
-import datetime as dt
 import json
 import os
 import sys
@@ -29,7 +28,7 @@ import numpy as np  # noqa: E402
 import nacjax  # noqa: E402
 from nacjax import plants  # noqa: E402
 from nacjax._host import host_call  # noqa: E402
-from nacjax.bench.timing import device_name  # noqa: E402
+from nacjax.bench.timing import result_header  # noqa: E402
 
 
 def _median_per_call(fn, x, ticks, repeats):
@@ -116,11 +115,8 @@ def main(argv=None):
     print("mujoco-c tick from python", rows["mujoco-c tick from python"], flush=True)
 
     out = {
-        "date": dt.date.today().isoformat(),
-        "device": device_name(),
+        **result_header("benchmarks/host_call.py", argv),
         "cpu_count": os.cpu_count(),
-        "jax": jax.__version__,
-        "command": "python benchmarks/host_call.py " + " ".join(argv or sys.argv[1:]),
         "ticks": ticks,
         "repeats": args.repeats,
         "rows": rows,

@@ -13,7 +13,6 @@ physics path (``run.physics``). Compile apart; the runs of the two paths alterna
 from __future__ import annotations
 
 import argparse
-import datetime as dt
 import json
 import os
 import sys
@@ -25,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nacjax.bench.timing import device_name  # noqa: E402
+from nacjax.bench.timing import result_header  # noqa: E402
 from nacjax.bench.workloads import QUICK_EXP2, SHORT_EXP2, workload_config  # noqa: E402
 from nacjax.experiments import program  # noqa: E402
 from nacjax.experiments.program import batch_inputs  # noqa: E402
@@ -80,11 +79,8 @@ def main(argv=None):
             mjx, c = (float(np.median(runs[p])) for p in PATHS)
             print(f"{kind} @{batch}: c runs in {c / mjx:.2f}x the time of mjx", flush=True)
     out = {
-        "date": dt.date.today().isoformat(),
-        "device": device_name(),
+        **result_header("benchmarks/physics_paths.py", argv),
         "cpu_count": os.cpu_count(),
-        "jax": jax.__version__,
-        "command": "python benchmarks/physics_paths.py " + " ".join(argv or sys.argv[1:]),
         "workload": {"scenario": "baxter-exp2-ideal", "overrides": work},
         "note": "first_call_s: trace, compile and one run; run_s: median of the alternating runs",
         "rows": rows,
