@@ -223,12 +223,16 @@ def tune(
     space = param_space(paths_, *one, bounds)
     z0 = space.read(*one)
 
-    truncate = round(tc.truncate_s * config.run.control_hz)
-    if tc.truncate_s and truncate < 1:
-        raise TuneError(f"truncate_s = {tc.truncate_s} s is shorter than one control tick")
-    law = None if tc.truncate_law_s is None else round(tc.truncate_law_s * config.run.control_hz)
-    if tc.truncate_law_s and law < 1:
-        raise TuneError(f"truncate_law_s = {tc.truncate_law_s} s is shorter than one control tick")
+    def ticks(name):
+        seconds = getattr(tc, name)
+        if seconds is None:
+            return None
+        n = round(seconds * config.run.control_hz)
+        if seconds and n < 1:
+            raise TuneError(f"{name} = {seconds} s is shorter than one control tick")
+        return n
+
+    truncate, law = ticks("truncate_s"), ticks("truncate_law_s")
     _, loss = closed_loop_loss(config, space, tc.mode, truncate, law)
     _, true_loss = closed_loop_loss(config, space, "forward")  # the plant as configured
     evaluate = _xla.jit(lambda z, i, s: true_loss(z, i, s)[0])
