@@ -4,7 +4,8 @@
 ``pure_callback``'s ``device_put`` of every argument), on a trivial function of
 one array of MuJoCo-C-state size, and the MuJoCo C tick of Baxter at 500 Hz (two
 physics substeps) by ``host_call`` against the same tick called from Python in a
-loop (what the call itself adds). Medians over repeats of a scan of ``--ticks``
+loop (what the call itself adds), and one ``mj_step`` of the same model alone (the
+physics the tick has to pay). Medians over repeats of a scan of ``--ticks``
 calls, compile apart.
 
     python benchmarks/host_call.py --out benchmarks/results/DATE-cpu-2core-host_call.json
@@ -113,6 +114,20 @@ def main(argv=None):
         runs.append((time.perf_counter() - t0) / ticks)
     rows["mujoco-c tick from python"] = {"us_per_call": float(np.median(runs)) * 1e6}
     print("mujoco-c tick from python", rows["mujoco-c tick from python"], flush=True)
+
+    # the physics of one substep alone, on the same model: what the tick costs at least
+    import mujoco
+
+    m = plants.load_mjmodel(plant.path, keep=plant.payload_name)
+    d = mujoco.MjData(m)
+    runs = []
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        for _ in range(ticks):
+            mujoco.mj_step(m, d)
+        runs.append((time.perf_counter() - t0) / ticks)
+    rows["mj_step alone (one substep)"] = {"us_per_call": float(np.median(runs)) * 1e6}
+    print("mj_step alone", rows["mj_step alone (one substep)"], flush=True)
 
     out = {
         **result_header("benchmarks/host_call.py", argv),
