@@ -3,8 +3,13 @@
 The reference is a plain ``mj_step`` loop on the model file, with the variation's
 fields (spring stiffness, payload, friction torque from each substep's velocity)
 written in by this test as the plant's docs define them; the path under test runs
-inside a jitted, vmapped scan and hands its substeps to ``mujoco.rollout``.
+inside a jitted, vmapped scan and hands its substeps to the compiled tick
+(:mod:`nacjax.plants.mj_tick`), or with ``NACJAX_C_TICK=python`` to a host call
+(``mj_step`` for one rollout, ``mujoco.rollout`` for a batch).
 """
+
+import shutil
+import warnings
 
 import jax
 import jax.numpy as jnp
@@ -15,6 +20,7 @@ import pytest
 import nacjax
 from nacjax import plants
 from nacjax.experiments import ConfigError, get_config
+from nacjax.plants import mj_tick
 from nacjax.tuning import differentiable
 
 TICKS = 25
@@ -203,6 +209,7 @@ def test_without_the_callback_emitter_the_path_falls_back_to_pure_callback(monke
     the same steps (a nested batch included)."""
     from nacjax import _host
 
+    monkeypatch.setenv("NACJAX_C_TICK", "python")
     plant = plants.with_physics(plants.pendulum(), "c")
     var = plants.nominal(plant)
     u = jnp.asarray(_commands(plant, 5, amplitude=1.0))
@@ -218,3 +225,55 @@ def test_without_the_callback_emitter_the_path_falls_back_to_pure_callback(monke
     slow = jax.jit(jax.vmap(run))(jnp.stack([u, -u]))
     assert traced  # the fallback was taken
     np.testing.assert_array_equal(np.asarray(fast), np.asarray(slow))
+
+
+@pytest.mark.skipif(
+    not (shutil.which("c++") or shutil.which("g++")), reason="no C++ compiler to build the tick"
+)
+def test_the_compiled_tick_steps_as_the_host_call_bit_for_bit(monkeypatch):
+    """The compiled handler against the host call it replaces, on Baxter: a batch of
+    three (stiffness scales, a payload attached mid-run, Stribeck friction switching on)
+    and a single rollout; every state bit equal. The program holds the handler's call
+    (no call back into Python), and the host call's program does not."""
+    assert mj_tick.library() is not None
+    plant = plants.with_physics(plants.baxter(), "c")
+    fric = plants.stribeck(7, viscous=0.05, coulomb=0.2, static=0.3, stribeck_velocity=0.2)
+    variations = [
+        plants.nominal(plant, payload_mass=2.0, payload_time=0.02),
+        plants.nominal(plant, friction_after=fric, friction_switch_time=0.02),
+        plants.nominal(plant, stiffness_scale=np.linspace(0.7, 1.3, 7)),
+    ]
+    commands = np.stack([_commands(plant, i) for i in range(3)])
+    args = (plants.stack(variations), jnp.asarray(commands[:, 0]), commands)
+
+    def bits(v, q0, u):
+        return plants.rollout(plant, v, plants.reset(plant, q0), u)[0].data.bits
+
+    def run(how):
+        monkeypatch.setenv("NACJAX_C_TICK", how)
+        batched, one = jax.jit(jax.vmap(bits)), jax.jit(bits)
+        one_args = jax.tree_util.tree_map(lambda x: x[1], args)
+        text = batched.lower(*args).as_text()
+        return np.asarray(batched(*args)), np.asarray(one(*one_args)), text
+
+    ffi_batch, ffi_one, ffi_text = run("ffi")
+    host_batch, host_one, host_text = run("python")
+    assert mj_tick.TARGET in ffi_text and mj_tick.TARGET not in host_text
+    np.testing.assert_array_equal(ffi_batch, host_batch)
+    np.testing.assert_array_equal(ffi_one, host_one)
+    np.testing.assert_array_equal(ffi_one, ffi_batch[1])
+    assert len({row.tobytes() for row in ffi_batch}) == 3  # the variations act
+
+
+def test_a_tick_that_cannot_be_built_warns_once_and_keeps_the_host_call(monkeypatch, tmp_path):
+    monkeypatch.setenv("CXX", str(tmp_path / "no-such-compiler"))
+    monkeypatch.setenv("NACJAX_CACHE", str(tmp_path / "cache"))
+    mj_tick.library.cache_clear()
+    try:
+        with pytest.warns(RuntimeWarning, match="calls back into Python"):
+            assert mj_tick.library() is None
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            assert not mj_tick.available()  # decided once: no second warning
+    finally:
+        mj_tick.library.cache_clear()

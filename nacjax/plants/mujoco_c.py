@@ -4,9 +4,13 @@ On a CPU, MuJoCo C steps a serial arm several times faster than MJX, and an MJX
 program takes most of its compile time tracing the physics. A plant with
 ``physics='c'`` (:func:`with_physics`) keeps the controller, the adaptation law
 and the slow updates in the compiled program and hands each control tick's
-substeps to MuJoCo C through one host call: a batch of rollouts is one
-call (:func:`nacjax._host.host_call`), stepped by ``mujoco.rollout`` on a persistent thread pool (a single
-rollout by ``mj_step`` directly, without the pool's hand-off).
+substeps to MuJoCo C in one call for the whole batch. On a CPU backend that call is
+the compiled handler of :mod:`nacjax.plants.mj_tick` (C++ built on first use; no
+call back into Python; a batch split over XLA's thread pool). Elsewhere, or where
+it cannot be built, or with ``NACJAX_C_TICK=python``, it is a host call
+(:func:`nacjax._host.host_call`) into the NumPy functions below: a batch stepped by
+``mujoco.rollout`` on a persistent thread pool, a single rollout by ``mj_step``
+directly. Both do the same steps, bit for bit (``tests/test_mujoco_c.py``).
 
 The state between ticks is MuJoCo's full physics state (``mjSTATE_FULLPHYSICS``)
 in float64, carried through the program bit for bit as ``uint32`` words (the
@@ -41,6 +45,7 @@ from flax import struct
 from mujoco import rollout as mj_rollout
 
 from nacjax._host import host_call
+from nacjax.plants import mj_tick
 
 PHYSICS = ("mjx", "c")
 SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -80,6 +85,7 @@ class _Models:
         self.lock = threading.Lock()
         self.n = self.base.nv
         self.words = 2 * mujoco.mj_stateSize(self.base, SPEC)
+        self.ffi_pool = None  # the compiled tick's models and data (mj_tick.pool_number)
 
     def with_fields(self, fields: np.ndarray, body: int) -> list[mujoco.MjModel]:
         """The first ``len(fields)`` models, each with its row of ``fields`` (float32
@@ -303,10 +309,14 @@ def step(plant, variation, data: CData, t, theta_m) -> CData:
         f.smoothing_velocity,
     ]
     pool = _models(plant.path, plant.payload_name)
+    words = jnp.concatenate([data.bits, _words(jnp.concatenate(inputs))])
+    if mj_tick.available():  # the compiled handler: no call back into Python
+        out = mj_tick.tick(pool, words, plant.payload_body, plant.n_substeps, NO_DERIVATIVE)
+        return _data(pool, out)
     fn = functools.partial(
         _tick_host, plant.path, plant.payload_name, plant.payload_body, plant.n_substeps
     )
-    return _call(fn, pool, jnp.concatenate([data.bits, _words(jnp.concatenate(inputs))]))
+    return _call(fn, pool, words)
 
 
 def mass_matrix(plant, variation, data: CData, t) -> jnp.ndarray:

@@ -1,0 +1,206 @@
+// One control tick of MuJoCo C as an XLA FFI handler: the physics of
+// nacjax.plants.mujoco_c without a call back into Python.
+//
+// The words of each rollout are those of mujoco_c._tick_host: the float64 full
+// physics state as uint32 words, then in float32 the command (n) and the fields
+// (7 n + 4: spring stiffness, payload mass and inertia, joint damping, the five
+// friction fields). The result is the state after the tick's substeps, then qpos
+// and qvel in float32. The work is the Python path's, step for step: each
+// rollout's own model, its fields written where they changed, mj_setState, the
+// command held, friction from each substep's velocity, mj_step, mj_getState.
+//
+// A pool (nacjax_pool_new) holds the models and data of one plant file; the
+// handler gets its number as an attribute (a number, not an address, so that the
+// same program traced again in another process is the same program to XLA's
+// compilation cache; the number means that process's pool of the plant it traced). A batch is split over XLA's intra-op
+// thread pool, one mjData per chunk.
+
+#include <mujoco/mujoco.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <condition_variable>
+#include <cstdint>
+#include <cstring>
+#include <mutex>
+#include <vector>
+
+#include "xla/ffi/api/ffi.h"
+
+namespace ffi = xla::ffi;
+
+namespace {
+
+constexpr int kSpec = mjSTATE_FULLPHYSICS;
+
+struct Pool {
+  const mjModel* base = nullptr;
+  int n = 0;      // joints (nq = nv = nu)
+  int words = 0;  // uint32 words of the state
+  std::vector<mjModel*> models;            // one per rollout
+  std::vector<std::vector<float>> fields;  // the fields each model holds
+  std::vector<mjData*> datas;              // one per chunk of a batch
+  std::mutex lock;
+};
+
+void WriteFields(mjModel* m, const float* f, int n, int body) {
+  for (int j = 0; j < n; ++j) {
+    const double k = f[j];
+    m->actuator_gainprm[j * mjNGAIN] = k;
+    m->actuator_biasprm[j * mjNBIAS + 1] = -k;
+    m->dof_damping[j] = f[n + 4 + j];
+  }
+  if (body >= 0) {
+    m->body_mass[body] = f[n];
+    for (int c = 0; c < 3; ++c) m->body_inertia[3 * body + c] = f[n + 1 + c];
+  }
+}
+
+// friction_torque of nacjax.plants.friction, in double as the NumPy path
+void Friction(const float* fr, const double* v, double* tau, int n) {
+  for (int j = 0; j < n; ++j) {
+    const double b = fr[j], fc = fr[n + j], fs = fr[2 * n + j];
+    const double vs = fr[3 * n + j], ve = fr[4 * n + j];
+    const double r = v[j] / vs;
+    const double level = fc + (fs - fc) * std::exp(-(r * r));
+    tau[j] = -(b * v[j] + level * std::tanh(v[j] / ve));
+  }
+}
+
+void OneTick(Pool* p, int i, mjData* d, int body, int n_sub, const uint32_t* in,
+             uint32_t* out) {
+  const int n = p->n, w = p->words, nf = 7 * n + 4;
+  const float* x = reinterpret_cast<const float*>(in + w);
+  const float* f = x + n;
+  std::vector<float>& held = p->fields[i];
+  if (held.size() != static_cast<size_t>(nf) ||
+      std::memcmp(held.data(), f, nf * sizeof(float)) != 0) {
+    WriteFields(p->models[i], f, n, body);
+    held.assign(f, f + nf);
+  }
+  const mjModel* m = p->models[i];
+  double state[4096];
+  std::vector<double> big;
+  double* s = state;
+  if (w / 2 > 4096) {
+    big.resize(w / 2);
+    s = big.data();
+  }
+  std::memcpy(s, in, w * sizeof(uint32_t));
+  mj_setState(m, d, s, kSpec);
+  for (int j = 0; j < n; ++j) d->ctrl[j] = x[j];
+  const float* fr = f + 2 * n + 4;  // viscous, Coulomb, static, Stribeck, smoothing
+  bool rubbing = false;
+  for (int j = 0; j < 3 * n; ++j) rubbing |= fr[j] != 0.0f;
+  if (rubbing) {
+    for (int k = 0; k < n_sub; ++k) {
+      Friction(fr, d->qvel, d->qfrc_applied, n);
+      mj_step(m, d);
+    }
+  } else {
+    mju_zero(d->qfrc_applied, m->nv);
+    for (int k = 0; k < n_sub; ++k) mj_step(m, d);
+  }
+  mj_getState(m, d, s, kSpec);
+  std::memcpy(out, s, w * sizeof(uint32_t));
+  float* q = reinterpret_cast<float*>(out + w);
+  for (int j = 0; j < n; ++j) {
+    q[j] = static_cast<float>(d->qpos[j]);
+    q[n + j] = static_cast<float>(d->qvel[j]);
+  }
+}
+
+std::mutex pools_lock;
+std::vector<Pool*> pools;
+
+ffi::Error Tick(ffi::ThreadPool thread_pool, ffi::Buffer<ffi::U32> words,
+                ffi::ResultBuffer<ffi::U32> result, int64_t pool, int64_t body,
+                int64_t n_sub) {
+  Pool* p = nullptr;
+  {
+    std::lock_guard<std::mutex> g(pools_lock);
+    if (pool >= 0 && pool < static_cast<int64_t>(pools.size())) p = pools[pool];
+  }
+  if (p == nullptr) return ffi::Error::InvalidArgument("nacjax_mj_tick: no such pool");
+  const int n = p->n, w = p->words;
+  const int64_t width_in = w + 8 * n + 4, width_out = w + 2 * n;
+  auto dims = words.dimensions();
+  if (dims.size() == 0 || dims.back() != width_in) {
+    return ffi::Error::InvalidArgument("nacjax_mj_tick: words of the wrong width");
+  }
+  const int64_t batch = words.element_count() / width_in;
+  std::lock_guard<std::mutex> guard(p->lock);
+  while (static_cast<int64_t>(p->models.size()) < batch) {
+    p->models.push_back(mj_copyModel(nullptr, p->base));
+    p->fields.emplace_back();
+  }
+  const uint32_t* in = words.typed_data();
+  uint32_t* out = result->typed_data();
+  const int64_t helpers =
+      std::min<int64_t>(batch, std::max<int64_t>(1, thread_pool.num_threads())) - 1;
+  while (static_cast<int64_t>(p->datas.size()) < helpers + 1) {
+    p->datas.push_back(mj_makeData(p->base));
+  }
+  // Rollouts are claimed one at a time by this thread and by helpers on XLA's pool.
+  // This thread waits only for rollouts a helper has claimed, so a helper that never
+  // gets a thread costs nothing; the shared state outlives a helper that starts late.
+  struct Work {
+    std::atomic<int64_t> next{0};
+    std::atomic<int> worker{0};
+    int64_t done = 0;
+    std::mutex lock;
+    std::condition_variable finished;
+  };
+  auto work = std::make_shared<Work>();
+  // Claims and steps rollouts until none is left; the worker's mjData is looked up
+  // only once it holds a claim (the call is then still running, and p->datas fixed).
+  auto drain = [p, in, out, batch, width_in, width_out, body, n_sub](Work& wk, int w) {
+    int64_t mine = 0;
+    for (int64_t i = wk.next++; i < batch; i = wk.next++, ++mine) {
+      OneTick(p, static_cast<int>(i), p->datas[w], static_cast<int>(body),
+              static_cast<int>(n_sub), in + i * width_in, out + i * width_out);
+    }
+    return mine;
+  };
+  for (int64_t h = 0; h < helpers; ++h) {
+    thread_pool.Schedule([work, drain] {
+      const int64_t mine = drain(*work, ++work->worker);  // datas[0]: the calling thread's
+      if (mine == 0) return;
+      std::lock_guard<std::mutex> g(work->lock);
+      work->done += mine;
+      work->finished.notify_one();
+    });
+  }
+  const int64_t mine = drain(*work, 0);
+  std::unique_lock<std::mutex> g(work->lock);
+  work->done += mine;
+  work->finished.wait(g, [&] { return work->done == batch; });
+  return ffi::Error::Success();
+}
+
+}  // namespace
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(NacjaxMjTick, Tick,
+                              ffi::Ffi::Bind()
+                                  .Ctx<ffi::ThreadPool>()
+                                  .Arg<ffi::Buffer<ffi::U32>>()
+                                  .Ret<ffi::Buffer<ffi::U32>>()
+                                  .Attr<int64_t>("pool")
+                                  .Attr<int64_t>("body")
+                                  .Attr<int64_t>("n_sub"));
+
+extern "C" {
+
+// A new pool for the models of ``base`` (kept alive by the caller); its number.
+int64_t nacjax_pool_new(const mjModel* base) {
+  Pool* p = new Pool;
+  p->base = base;
+  p->n = base->nv;
+  p->words = 2 * mj_stateSize(base, kSpec);
+  std::lock_guard<std::mutex> g(pools_lock);
+  pools.push_back(p);
+  return static_cast<int64_t>(pools.size()) - 1;
+}
+
+}  // extern "C"
