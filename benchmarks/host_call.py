@@ -4,7 +4,8 @@
 ``pure_callback``'s ``device_put`` of every argument), on a trivial function of
 one array of MuJoCo-C-state size, and the MuJoCo C tick of Baxter at 500 Hz (two
 physics substeps) by ``host_call`` against the same tick called from Python in a
-loop (what the call itself adds), and one ``mj_step`` of the same model alone (the
+loop (what the call itself adds), the same tick by the compiled handler of
+:mod:`nacjax.plants.mj_tick` (no call back into Python), and one ``mj_step`` of the same model alone (the
 physics the tick has to pay). Medians over repeats of a scan of ``--ticks``
 calls, compile apart.
 
@@ -78,11 +79,15 @@ def main(argv=None):
     plant = plants.with_physics(plants.baxter(control_dt=0.002), "c")
     var = plants.nominal(plant)
     u = jnp.zeros((ticks, 7), jnp.float32)
-    run = nacjax.jit(lambda s: plants.rollout(plant, var, s, u)[0].data.bits)
     s0 = plants.reset(plant, jnp.zeros(7))
-    c, r, spread = _median_per_call(run, s0, ticks, args.repeats)
-    rows["mujoco-c tick in a scan"] = {"compile_s": c, "us_per_call": r * 1e6}
-    print("mujoco-c tick in a scan", rows["mujoco-c tick in a scan"], flush=True)
+    for name, how in (("compiled handler", "ffi"), ("host call", "python")):
+        os.environ["NACJAX_C_TICK"] = how  # read when the program is traced
+        run = nacjax.jit(lambda s: plants.rollout(plant, var, s, u)[0].data.bits)
+        c, r, spread = _median_per_call(run, s0, ticks, args.repeats)
+        row = f"mujoco-c tick in a scan ({name})"
+        rows[row] = {"compile_s": c, "us_per_call": r * 1e6, "spread_us": spread * 1e6}
+        print(row, rows[row], flush=True)
+    os.environ.pop("NACJAX_C_TICK")
 
     from nacjax.plants import mujoco_c
 
