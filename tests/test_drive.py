@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from reference import sinusoid_commands
 
+import nacjax
 from nacjax import plants
 
 DRIVE = dict(
@@ -55,10 +56,22 @@ def _drive_c(path, commands, n_substeps, q0, p, stiffness_scale):
     return np.array(out)
 
 
+def _c_rollout(plant):
+    c = plants.with_physics(plant, "c")
+    return c, nacjax.jit(lambda v, s, u: plants.rollout(c, v, s, u))
+
+
+@pytest.mark.parametrize("physics", ["mjx", "c"])
 @pytest.mark.parametrize("which", ["pendulum", "baxter"])
-def test_drive_matches_mujoco_c_with_the_drive_in_numpy(which, request):
+def test_drive_matches_mujoco_c_with_the_drive_in_numpy(which, physics, request):
+    """Both physics paths: MJX (float32, to 2e-4 rad) and the compiled MuJoCo C tick
+    (float64 physics, the drive's state rounded to float32 between ticks: 1e-5 rad)."""
     plant = request.getfixturevalue(which)
-    rollout = request.getfixturevalue(f"{which}_rollout")
+    if physics == "mjx":
+        rollout, tol = request.getfixturevalue(f"{which}_rollout"), 2e-4
+    else:
+        plant, rollout = _c_rollout(plant)
+        tol = 1e-5
     n, T = plant.n_joints, 60
     cmds = sinusoid_commands(
         n, T, plant.control_dt, amplitude=0.4, seed=3, ranges=np.asarray(plant.joint_range)
@@ -70,7 +83,7 @@ def test_drive_matches_mujoco_c_with_the_drive_in_numpy(which, request):
     _, meas = rollout(var, state, cmds)
     c_args = (plant.n_substeps, cmds[0].astype(np.float64), DRIVE, scale.astype(np.float64))
     ref = _drive_c(plant.path, cmds.astype(np.float64), *c_args)
-    np.testing.assert_allclose(np.asarray(meas.q), ref, atol=2e-4)
+    np.testing.assert_allclose(np.asarray(meas.q), ref, atol=tol)
     # the drive matters: the same commands without it end elsewhere; a drive with
     # every stage off is eq. 1 to float32 rounding
     _, plain = rollout(plants.nominal(plant), state, cmds)

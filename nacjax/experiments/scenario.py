@@ -40,15 +40,18 @@ from nacjax.loops.slow import (
     update_due,
 )
 from nacjax.loops.slow_update import SlowUpdateConfig
+from nacjax.plants import mujoco_c
 
 
 def physics_for(physics: str, plant) -> str:
     """``run.physics`` resolved for ``plant``: ``'auto'`` is MuJoCo C (``'c'``) on a CPU
-    for a plant without a drive (the faster path there; the C path has no drive), else
-    ``'mjx'``."""
+    (the faster path there) where it can step the plant (a drive needs the compiled
+    tick), else ``'mjx'``."""
     if physics != "auto":
         return physics
-    return "c" if jax.default_backend() == "cpu" and plant.drive is None else "mjx"
+    if jax.default_backend() != "cpu":
+        return "mjx"
+    return "c" if plant.drive is None or mujoco_c.runs_drive() else "mjx"
 
 
 @dataclasses.dataclass(frozen=True)

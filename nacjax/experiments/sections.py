@@ -31,9 +31,10 @@ class RunSection:
     """``duration_s``; ``control_hz``; ``metric_hz`` (error norms use the samples at
     this rate, the paper's control rate); ``window_s`` (the tables' windows, where a
     protocol has them); ``seed`` (sensor noise); ``divergence_bound`` (rad);
-    ``physics``: what steps the plant, ``'mjx'``, ``'c'`` (MuJoCo C through a callback,
-    :mod:`nacjax.plants.mujoco_c`) or ``'auto'`` (``'c'`` on a CPU for a plant without a
-    drive, else ``'mjx'``; gradients, in ``tune``, always take ``'mjx'``)."""
+    ``physics``: what steps the plant, ``'mjx'``, ``'c'`` (MuJoCo C called from the
+    program, :mod:`nacjax.plants.mujoco_c`) or ``'auto'`` (``'c'`` on a CPU where it can
+    step the plant: a drive needs the compiled tick; else ``'mjx'``; gradients, in
+    ``tune``, always take ``'mjx'``)."""
 
     section: ClassVar[str] = "run"
     PHYSICS: ClassVar[tuple] = ("auto", "mjx", "c")

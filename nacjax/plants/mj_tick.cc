@@ -2,12 +2,21 @@
 // nacjax.plants.mujoco_c without a call back into Python.
 //
 // The words of each rollout are those of mujoco_c._tick_host: the float64 full
-// physics state as uint32 words, then in float32 the command (n) and the fields
+// physics state as uint32 words, then in float32 the command (n), the fields
 // (7 n + 4: spring stiffness, payload mass and inertia, joint damping, the five
-// friction fields). The result is the state after the tick's substeps, then qpos
-// and qvel in float32. The work is the Python path's, step for step: each
-// rollout's own model, its fields written where they changed, mj_setState, the
-// command held, friction from each substep's velocity, mj_step, mj_getState.
+// friction fields) and MuJoCo's bias force of the last substep (n). The result is
+// the state after the tick's substeps, then in float32 qpos, qvel and the bias
+// force. The work is the Python path's, step for step: each rollout's own model,
+// its fields written where they changed, mj_setState, the command held, friction
+// from each substep's velocity, mj_step, mj_getState.
+//
+// With the drive (attribute drive = 1; nacjax.plants.drive) the input goes on with
+// the drive's parameters (9 n + 2: rate limit, servo time constant, servo integral
+// gain, spring damping, the five fields of its losses, latency steps, gravity
+// feedforward weight) and state (4 n: setpoint, integral, motor, last command), and
+// the output with the new setpoint, integral and motor (3 n): per substep the
+// drive_substep of drive.py turns the command into the motor position on the
+// spring and a joint torque, in double.
 //
 // A pool (nacjax_pool_new) holds the models and data of one plant file; the
 // handler gets its number as an attribute (a number, not an address, so that the
@@ -68,7 +77,38 @@ void Friction(const float* fr, const double* v, double* tau, int n) {
   }
 }
 
-void OneTick(Pool* p, int i, mjData* d, int body, int n_sub, const uint32_t* in,
+// One physics step of the drive (drive.py, drive_substep) for substep k: the motor
+// position for the spring into ctrl, damping across the spring and the drive's
+// losses added to qfrc_applied. dv: the drive's parameters, ds: its state (setpoint,
+// integral, motor, last command; updated), bias: the bias force for this substep.
+void DriveSubstep(const float* dv, double* ds, const float* command, const float* kp,
+                  const double* bias, int k, double dt, int n, mjData* d) {
+  const float *rate = dv, *tau = dv + n, *ki = dv + 2 * n, *damping = dv + 3 * n;
+  const float* losses = dv + 4 * n;
+  const double latency = dv[9 * n], gravity_ff = dv[9 * n + 1];
+  double *setpoint = ds, *integral = ds + n, *motor = ds + 2 * n;
+  const double* last = ds + 3 * n;
+  double loss[64];
+  Friction(losses, d->qvel, loss, n);
+  for (int j = 0; j < n; ++j) {
+    const double u = k < latency ? last[j] : static_cast<double>(command[j]);
+    double p = u;
+    if (std::isfinite(rate[j])) {
+      const double step = rate[j] * dt;
+      p = setpoint[j] + std::min(std::max(u - setpoint[j], -step), step);
+    }
+    integral[j] += ki[j] * dt * (p - d->qpos[j]);
+    const double target = p + integral[j] + gravity_ff * bias[j] / kp[j];
+    double m = target;
+    if (tau[j] > 0) m = motor[j] - std::expm1(-dt / std::max<double>(tau[j], 1e-12)) * (target - motor[j]);
+    d->qfrc_applied[j] += damping[j] * ((m - motor[j]) / dt - d->qvel[j]) + loss[j];
+    d->ctrl[j] = m;
+    setpoint[j] = p;
+    motor[j] = m;
+  }
+}
+
+void OneTick(Pool* p, int i, mjData* d, int body, int n_sub, bool drive, const uint32_t* in,
              uint32_t* out) {
   const int n = p->n, w = p->words, nf = 7 * n + 4;
   const float* x = reinterpret_cast<const float*>(in + w);
@@ -93,7 +133,24 @@ void OneTick(Pool* p, int i, mjData* d, int body, int n_sub, const uint32_t* in,
   const float* fr = f + 2 * n + 4;  // viscous, Coulomb, static, Stribeck, smoothing
   bool rubbing = false;
   for (int j = 0; j < 3 * n; ++j) rubbing |= fr[j] != 0.0f;
-  if (rubbing) {
+  const float* bias_in = f + nf;
+  if (drive) {
+    const float* dv = bias_in + n;
+    double ds[4 * 64], bias[64];
+    for (int j = 0; j < 4 * n; ++j) ds[j] = dv[9 * n + 2 + j];
+    for (int j = 0; j < n; ++j) bias[j] = bias_in[j];
+    for (int k = 0; k < n_sub; ++k) {
+      if (rubbing) {
+        Friction(fr, d->qvel, d->qfrc_applied, n);
+      } else {
+        mju_zero(d->qfrc_applied, m->nv);
+      }
+      DriveSubstep(dv, ds, x, f, k == 0 ? bias : d->qfrc_bias, k, m->opt.timestep, n, d);
+      mj_step(m, d);
+    }
+    float* dout = reinterpret_cast<float*>(out + w) + 3 * n;
+    for (int j = 0; j < 3 * n; ++j) dout[j] = static_cast<float>(ds[j]);
+  } else if (rubbing) {
     for (int k = 0; k < n_sub; ++k) {
       Friction(fr, d->qvel, d->qfrc_applied, n);
       mj_step(m, d);
@@ -108,6 +165,7 @@ void OneTick(Pool* p, int i, mjData* d, int body, int n_sub, const uint32_t* in,
   for (int j = 0; j < n; ++j) {
     q[j] = static_cast<float>(d->qpos[j]);
     q[n + j] = static_cast<float>(d->qvel[j]);
+    q[2 * n + j] = static_cast<float>(d->qfrc_bias[j]);
   }
 }
 
@@ -116,7 +174,7 @@ std::vector<Pool*> pools;
 
 ffi::Error Tick(ffi::ThreadPool thread_pool, ffi::Buffer<ffi::U32> words,
                 ffi::ResultBuffer<ffi::U32> result, int64_t pool, int64_t body,
-                int64_t n_sub) {
+                int64_t n_sub, int64_t drive) {
   Pool* p = nullptr;
   {
     std::lock_guard<std::mutex> g(pools_lock);
@@ -124,7 +182,9 @@ ffi::Error Tick(ffi::ThreadPool thread_pool, ffi::Buffer<ffi::U32> words,
   }
   if (p == nullptr) return ffi::Error::InvalidArgument("nacjax_mj_tick: no such pool");
   const int n = p->n, w = p->words;
-  const int64_t width_in = w + 8 * n + 4, width_out = w + 2 * n;
+  if (n > 64) return ffi::Error::InvalidArgument("nacjax_mj_tick: more than 64 joints");
+  const int64_t width_in = w + 9 * n + 4 + (drive ? 13 * n + 2 : 0);
+  const int64_t width_out = w + 3 * n + (drive ? 3 * n : 0);
   auto dims = words.dimensions();
   if (dims.size() == 0 || dims.back() != width_in) {
     return ffi::Error::InvalidArgument("nacjax_mj_tick: words of the wrong width");
@@ -155,11 +215,11 @@ ffi::Error Tick(ffi::ThreadPool thread_pool, ffi::Buffer<ffi::U32> words,
   auto work = std::make_shared<Work>();
   // Claims and steps rollouts until none is left; the worker's mjData is looked up
   // only once it holds a claim (the call is then still running, and p->datas fixed).
-  auto drain = [p, in, out, batch, width_in, width_out, body, n_sub](Work& wk, int w) {
+  auto drain = [p, in, out, batch, width_in, width_out, body, n_sub, drive](Work& wk, int w) {
     int64_t mine = 0;
     for (int64_t i = wk.next++; i < batch; i = wk.next++, ++mine) {
       OneTick(p, static_cast<int>(i), p->datas[w], static_cast<int>(body),
-              static_cast<int>(n_sub), in + i * width_in, out + i * width_out);
+              static_cast<int>(n_sub), drive != 0, in + i * width_in, out + i * width_out);
     }
     return mine;
   };
@@ -188,7 +248,8 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(NacjaxMjTick, Tick,
                                   .Ret<ffi::Buffer<ffi::U32>>()
                                   .Attr<int64_t>("pool")
                                   .Attr<int64_t>("body")
-                                  .Attr<int64_t>("n_sub"));
+                                  .Attr<int64_t>("n_sub")
+                                  .Attr<int64_t>("drive"));
 
 extern "C" {
 

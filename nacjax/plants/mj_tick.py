@@ -129,11 +129,11 @@ def pool_number(models) -> int:
     return models.ffi_pool
 
 
-def tick(models, words, body: int, n_sub: int, no_derivative: str):
-    """The tick's output words ``(2 S + 2 n,)`` from its input words (any leading
-    batch axes under ``vmap``)."""
+def tick(models, words, body: int, n_sub: int, drive: bool, no_derivative: str):
+    """The tick's output words ``(2 S + 3 n,)``, ``(2 S + 6 n,)`` with the drive, from
+    its input words (any leading batch axes under ``vmap``)."""
     number = pool_number(models)
-    width = models.words + 2 * models.n
+    width = models.words + (6 if drive else 3) * models.n
 
     @jax.custom_jvp
     def call(x):
@@ -141,7 +141,13 @@ def tick(models, words, body: int, n_sub: int, no_derivative: str):
             TARGET,
             jax.ShapeDtypeStruct(x.shape[:-1] + (width,), jnp.uint32),
             vmap_method="broadcast_all",
-        )(x, pool=np.int64(number), body=np.int64(body), n_sub=np.int64(n_sub))
+        )(
+            x,
+            pool=np.int64(number),
+            body=np.int64(body),
+            n_sub=np.int64(n_sub),
+            drive=np.int64(drive),
+        )
 
     @call.defjvp
     def _no_jvp(primals, tangents):

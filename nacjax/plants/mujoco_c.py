@@ -25,9 +25,10 @@ identified values go); friction torque enters as
 the MJX step.
 
 What this path does not do: gradients (no derivative of a callback: tuning and
-identification differentiate the MJX step), and the series-elastic drive
-(:mod:`nacjax.plants.drive`, which needs MuJoCo's bias force inside every
-substep); a plant or variation with a drive is refused with a message.
+identification differentiate the MJX step). The series-elastic drive
+(:mod:`nacjax.plants.drive`, which needs MuJoCo's bias force inside every substep)
+runs in the compiled tick only; where the tick is the host call, a plant or variation
+with a drive is refused with a message.
 """
 
 from __future__ import annotations
@@ -59,12 +60,16 @@ class CData:
     Attributes:
       qpos: ``(n,)`` joint positions, float32 (what the controller and the log read).
       qvel: ``(n,)`` joint velocities, float32.
+      bias: ``(n,)`` MuJoCo's bias force (``qfrc_bias``) of the last substep, float32,
+        as MJX's ``Data.qfrc_bias`` after a step (the drive's gravity feedforward; the
+        host call, which steps no drive, leaves it zero after the first tick).
       bits: ``(2 S,)`` uint32, the float64 full physics state (``S`` =
         ``mj_stateSize(model, mjSTATE_FULLPHYSICS)``) as 32-bit words.
     """
 
     qpos: jnp.ndarray
     qvel: jnp.ndarray
+    bias: jnp.ndarray
     bits: jnp.ndarray
 
 
@@ -129,15 +134,22 @@ def with_physics(plant, physics: str):
     if physics not in PHYSICS:
         raise ValueError(f"physics must be one of {PHYSICS}, got {physics!r}")
     if physics == "c":
-        _check_no_drive(plant.drive, "the plant")
+        check_drive(plant.drive, "the plant")
     return plant.replace(physics=physics)
 
 
-def _check_no_drive(drive, what: str):
-    if drive is not None:
+def runs_drive() -> bool:
+    """Whether the C path steps a command-path drive here (in the compiled tick)."""
+    return mj_tick.available()
+
+
+def check_drive(drive, what: str):
+    """Refuse a drive where the C path's tick is the host call (which has none)."""
+    if drive is not None and not runs_drive():
         raise ValueError(
-            f"physics 'c' runs plants without a command-path drive (eq. 1); {what} has "
-            "one (the drive needs the bias force inside every substep): use physics 'mjx'"
+            f"physics 'c' runs a command-path drive only in the compiled MuJoCo C tick "
+            f"(nacjax.plants.mj_tick: a CPU backend and a C++ compiler); {what} has one "
+            "and the tick here is the host call: use physics 'mjx'"
         )
 
 
@@ -148,12 +160,16 @@ def _friction_np(fr, v):
     return -(b * v + level * np.tanh(v / ve))
 
 
-def _out(pool: _Models, state: np.ndarray) -> np.ndarray:
-    """``(B, 2 S + 2 n)`` words: the state, then ``qpos`` and ``qvel`` in float32."""
+def _out(pool: _Models, state: np.ndarray, bias=None) -> np.ndarray:
+    """``(B, 2 S + 3 n)`` words: the state, then ``qpos``, ``qvel`` and the bias force
+    (zero where not given) in float32."""
     n, w = pool.n, pool.words
-    out = np.empty((len(state), w + 2 * n), np.uint32)
+    out = np.zeros((len(state), w + 3 * n), np.uint32)
     out[:, :w] = state.view(np.uint32)
-    out[:, w:].view(np.float32)[:] = state[:, 1 : 1 + 2 * n]  # qpos, qvel (nq = nv = n)
+    f = out[:, w:].view(np.float32)
+    f[:, : 2 * n] = state[:, 1 : 1 + 2 * n]  # qpos, qvel (nq = nv = n)
+    if bias is not None:
+        f[:, 2 * n :] = bias
     return out
 
 
@@ -163,15 +179,19 @@ def _reset_host(path, keep, qv):
     qv = qv.reshape(-1, 2 * n)
     d = mujoco.MjData(pool.base)
     state = np.empty((len(qv), pool.words // 2))
+    bias = np.empty((len(qv), n))
     for i in range(len(qv)):
         d.time, d.qpos[:], d.qvel[:] = 0.0, qv[i, :n], qv[i, n:]
         mujoco.mj_getState(pool.base, d, state[i], SPEC)
-    return (_out(pool, state).reshape(lead + (-1,)),)
+        mujoco.mj_forward(pool.base, d)  # the bias force at the start, as MJX's reset
+        bias[i] = d.qfrc_bias
+    return (_out(pool, state, bias).reshape(lead + (-1,)),)
 
 
 def _tick_host(path, keep, body, n_sub, words):
-    """One tick of a batch; ``words`` ``(..., 2 S + 8 n + 4)``: per rollout the state,
-    then in float32 the command and the fields of :meth:`_Models.with_fields`."""
+    """One tick of a batch; ``words`` ``(..., 2 S + 9 n + 4)``: per rollout the state,
+    then in float32 the command, the fields of :meth:`_Models.with_fields` and the
+    bias force (not used: no drive here)."""
     pool = _models(path, keep)
     lead, n, w = words.shape[:-1], pool.n, pool.words
     words = words.reshape(-1, words.shape[-1])
@@ -179,7 +199,7 @@ def _tick_host(path, keep, body, n_sub, words):
     x = words[:, w:].view(np.float32)
     batch = len(x)
     with pool.lock:
-        models = pool.with_fields(x[:, n:], body)
+        models = pool.with_fields(x[:, n : 8 * n + 4], body)
         if batch == 1:  # one rollout: mj_step here, no hand-off to the pool
             return (_one_tick(pool, models[0], n_sub, state[0], x[0, :n]).reshape(lead + (-1,)),)
         u = x[:, :n].astype(np.float64)
@@ -207,10 +227,10 @@ def _one_tick(pool: _Models, m, n_sub: int, state, u) -> np.ndarray:
     else:
         d.qfrc_applied[:] = 0.0
         mujoco.mj_step(m, d, n_sub)
-    out = np.empty(w + 2 * n, np.uint32)
+    out = np.zeros(w + 3 * n, np.uint32)
     mujoco.mj_getState(m, d, out[:w].view(np.float64), SPEC)
     f = out[w:].view(np.float32)
-    f[:n], f[n:] = d.qpos, d.qvel
+    f[:n], f[n : 2 * n] = d.qpos, d.qvel
     return out
 
 
@@ -254,8 +274,8 @@ def _words(x) -> jnp.ndarray:
 
 def _data(pool: _Models, out) -> CData:
     w, n = pool.words, pool.n
-    f = jax.lax.bitcast_convert_type(out[w:], jnp.float32)
-    return CData(qpos=f[:n], qvel=f[n:], bits=out[:w])
+    f = jax.lax.bitcast_convert_type(out[w : w + 3 * n], jnp.float32)
+    return CData(qpos=f[:n], qvel=f[n : 2 * n], bias=f[2 * n :], bits=out[:w])
 
 
 NO_DERIVATIVE = (
@@ -266,7 +286,7 @@ NO_DERIVATIVE = (
 
 
 def _call(fn, pool: _Models, words) -> CData:
-    shape = jax.ShapeDtypeStruct((pool.words + 2 * pool.n,), jnp.uint32)
+    shape = jax.ShapeDtypeStruct((pool.words + 3 * pool.n,), jnp.uint32)
     (out,) = host_call(fn, (shape,), words, no_derivative=NO_DERIVATIVE)
     return _data(pool, out)
 
@@ -288,12 +308,16 @@ def _payload(plant, variation, t):
     return jnp.stack([mass, inertia, inertia, inertia])
 
 
-def step(plant, variation, data: CData, t, theta_m) -> CData:
+def step(plant, variation, data: CData, drive_state, t, theta_m):
     """One control tick from ``data`` at time ``t``: ``theta_m`` held over the
-    plant's substeps, the variation's fields as they are at ``t``."""
+    plant's substeps (through the variation's drive, if it has one, from
+    ``drive_state``), the variation's fields as they are at ``t``. Returns the new
+    ``(data, drive_state)``."""
+    from nacjax.plants.drive import DriveState
     from nacjax.plants.friction import select
 
-    _check_no_drive(variation.drive, "the variation")
+    drive = variation.drive
+    check_drive(drive, "the variation")
     f = select(
         t >= variation.friction_switch_time, variation.friction_before, variation.friction_after
     )
@@ -307,16 +331,48 @@ def step(plant, variation, data: CData, t, theta_m) -> CData:
         f.static,
         f.stribeck_velocity,
         f.smoothing_velocity,
+        data.bias,
     ]
+    if drive is not None:
+        loss = drive.losses
+        inputs += [
+            drive.rate_limit,
+            drive.servo_tau,
+            drive.servo_ki,
+            drive.spring_damping,
+            loss.viscous,
+            loss.coulomb,
+            loss.static,
+            loss.stribeck_velocity,
+            loss.smoothing_velocity,
+            jnp.stack([drive.latency_steps.astype(jnp.float32), drive.gravity_ff]),
+            drive_state.setpoint,
+            drive_state.integral,
+            drive_state.motor,
+            drive_state.command,
+        ]
     pool = _models(plant.path, plant.payload_name)
-    words = jnp.concatenate([data.bits, _words(jnp.concatenate(inputs))])
+    words = jnp.concatenate(
+        [
+            data.bits,
+            _words(jnp.concatenate([jnp.ravel(jnp.asarray(x, jnp.float32)) for x in inputs])),
+        ]
+    )
     if mj_tick.available():  # the compiled handler: no call back into Python
-        out = mj_tick.tick(pool, words, plant.payload_body, plant.n_substeps, NO_DERIVATIVE)
-        return _data(pool, out)
+        out = mj_tick.tick(
+            pool, words, plant.payload_body, plant.n_substeps, drive is not None, NO_DERIVATIVE
+        )
+        if drive is not None:
+            n, w = pool.n, pool.words
+            ds = jax.lax.bitcast_convert_type(out[w + 3 * n :], jnp.float32)
+            drive_state = DriveState(
+                setpoint=ds[:n], integral=ds[n : 2 * n], motor=ds[2 * n :], command=theta_m
+            )
+        return _data(pool, out), drive_state
     fn = functools.partial(
         _tick_host, plant.path, plant.payload_name, plant.payload_body, plant.n_substeps
     )
-    return _call(fn, pool, words)
+    return _call(fn, pool, words), drive_state
 
 
 def mass_matrix(plant, variation, data: CData, t) -> jnp.ndarray:

@@ -101,8 +101,10 @@ def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> Plan
     theta_m = _check_vector("theta_m", theta_m, plant.n_joints)
     t = state.time(plant)
     if plant.physics == "c":
-        data = mujoco_c.step(plant, variation, state.data, t, theta_m)
-        return state.replace(data=data, tick=state.tick + plant.n_substeps)
+        data, ds = mujoco_c.step(plant, variation, state.data, state.drive, t, theta_m)
+        return PlantState(
+            data=data, tick=state.tick + plant.n_substeps, drive=end_of_tick(ds, theta_m)
+        )
     m = model_at(plant, variation, t)
     friction = select(
         t >= variation.friction_switch_time, variation.friction_before, variation.friction_after
