@@ -8,6 +8,10 @@ physics path (``run.physics``). Compile apart; the runs of the two paths alterna
 
     python benchmarks/physics_paths.py --quick --kinds pd adaptive --batches 1 16 \
         --out benchmarks/results/DATE-cpu-2core-physics_paths.json
+
+With ``--scenario NAME`` the workload is that scenario as configured (``--duration``
+seconds; e.g. ``baxter-exp1``, the calibrated arm with its drive) instead of the
+bench's kinds.
 """
 
 from __future__ import annotations
@@ -26,14 +30,17 @@ import numpy as np  # noqa: E402
 
 from nacjax.bench.timing import result_header  # noqa: E402
 from nacjax.bench.workloads import QUICK_EXP2, SHORT_EXP2, workload_config  # noqa: E402
-from nacjax.experiments import program  # noqa: E402
+from nacjax.experiments import get_config, program  # noqa: E402
 from nacjax.experiments.program import batch_inputs  # noqa: E402
 
 PATHS = ("mjx", "c")
 
 
-def _prepare(kind, batch, physics, work):
-    cfg = workload_config(kind, {**work, "run.physics": physics})
+def _prepare(kind, batch, physics, work, scenario=None):
+    if scenario:
+        cfg = get_config(scenario, {**work, "run.physics": physics})
+    else:
+        cfg = workload_config(kind, {**work, "run.physics": physics})
     plant, _, fn = program(cfg, log="blocks" if cfg.learning else "full")
     inputs, schedule = batch_inputs([cfg] * batch)
     t0 = time.perf_counter()
@@ -48,13 +55,18 @@ def main(argv=None):
     ap.add_argument("--batches", type=int, nargs="+", default=[1, 16])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="5 s rollouts (else 25 s)")
+    ap.add_argument("--scenario", help="this scenario as configured instead of the kinds")
+    ap.add_argument("--duration", type=float, default=20.0, help="with --scenario, seconds")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args(argv)
     work = QUICK_EXP2 if args.quick else SHORT_EXP2
+    kinds = args.kinds
+    if args.scenario:
+        work, kinds = {"duration_s": args.duration}, [args.scenario]
     rows = []
-    for kind in args.kinds:
+    for kind in kinds:
         for batch in args.batches:
-            prepared = {p: _prepare(kind, batch, p, work) for p in PATHS}
+            prepared = {p: _prepare(kind, batch, p, work, args.scenario) for p in PATHS}
             runs = {p: [] for p in PATHS}
             for _ in range(args.repeats):
                 for p in PATHS:
@@ -81,7 +93,7 @@ def main(argv=None):
     out = {
         **result_header("benchmarks/physics_paths.py", argv),
         "cpu_count": os.cpu_count(),
-        "workload": {"scenario": "baxter-exp2-ideal", "overrides": work},
+        "workload": {"scenario": args.scenario or "baxter-exp2-ideal", "overrides": work},
         "note": "first_call_s: trace, compile and one run; run_s: median of the alternating runs",
         "rows": rows,
     }
