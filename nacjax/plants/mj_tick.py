@@ -9,7 +9,8 @@ thread pool.
 
 It is built on first use with the system's C++ compiler (``$CXX``, else ``c++``)
 against the headers of the installed ``jaxlib`` and ``mujoco``, into
-``$NACJAX_CACHE`` (default ``~/.cache/nacjax``), keyed by the source and both
+``$NACJAX_CACHE`` (default ``~/.cache/nacjax``; the temporary directory where that
+cannot be written), keyed by the source and both
 versions; later processes load the built library. Where no compiler is found or the
 build fails, the C path keeps the Python host call, with one warning saying why.
 ``NACJAX_C_TICK=python`` chooses the host call (for comparing the two).
@@ -42,7 +43,16 @@ def wanted() -> bool:
 
 
 def _cache_dir() -> Path:
-    return Path(os.environ.get("NACJAX_CACHE") or Path.home() / ".cache" / "nacjax")
+    """``$NACJAX_CACHE``, else ``~/.cache/nacjax``; a folder in the temporary
+    directory where that one cannot be written."""
+    first = Path(os.environ.get("NACJAX_CACHE") or Path.home() / ".cache" / "nacjax")
+    try:
+        first.mkdir(parents=True, exist_ok=True)
+        if os.access(first, os.W_OK):
+            return first
+    except OSError:
+        pass
+    return Path(tempfile.gettempdir()) / f"nacjax-{os.getuid()}"
 
 
 def _mujoco_dir() -> Path:
