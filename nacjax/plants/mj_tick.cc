@@ -21,8 +21,9 @@
 // A pool (nacjax_pool_new) holds the models and data of one plant file; the
 // handler gets its number as an attribute (a number, not an address, so that the
 // same program traced again in another process is the same program to XLA's
-// compilation cache; the number means that process's pool of the plant it traced). A batch is split over XLA's intra-op
-// thread pool, one mjData per chunk.
+// compilation cache; the number means that process's pool of the plant it traced).
+// A batch is split over XLA's intra-op thread pool: rollouts claimed one at a time,
+// one mjData per worker.
 
 #include <mujoco/mujoco.h>
 
@@ -49,7 +50,7 @@ struct Pool {
   int words = 0;  // uint32 words of the state
   std::vector<mjModel*> models;            // one per rollout
   std::vector<std::vector<float>> fields;  // the fields each model holds
-  std::vector<mjData*> datas;              // one per chunk of a batch
+  std::vector<mjData*> datas;              // one per worker of a batch
   std::mutex lock;
 };
 

@@ -10,7 +10,9 @@ call back into Python; a batch split over XLA's thread pool). Elsewhere, or wher
 it cannot be built, or with ``NACJAX_C_TICK=python``, it is a host call
 (:func:`nacjax._host.host_call`) into the NumPy functions below: a batch stepped by
 ``mujoco.rollout`` on a persistent thread pool, a single rollout by ``mj_step``
-directly. Both do the same steps, bit for bit (``tests/test_mujoco_c.py``).
+directly. Both do the same steps: bit for bit without friction, to the last bits of
+float64 with it (the C library's ``exp`` and ``tanh`` against NumPy's;
+``tests/test_mujoco_c.py``).
 
 The state between ticks is MuJoCo's full physics state (``mjSTATE_FULLPHYSICS``)
 in float64, carried through the program bit for bit as ``uint32`` words (the
@@ -313,7 +315,6 @@ def step(plant, variation, data: CData, drive_state, t, theta_m):
     plant's substeps (through the variation's drive, if it has one, from
     ``drive_state``), the variation's fields as they are at ``t``. Returns the new
     ``(data, drive_state)``."""
-    from nacjax.plants.drive import DriveState
     from nacjax.plants.friction import select
 
     drive = variation.drive
@@ -365,8 +366,8 @@ def step(plant, variation, data: CData, drive_state, t, theta_m):
         if drive is not None:
             n, w = pool.n, pool.words
             ds = jax.lax.bitcast_convert_type(out[w + 3 * n :], jnp.float32)
-            drive_state = DriveState(
-                setpoint=ds[:n], integral=ds[n : 2 * n], motor=ds[2 * n :], command=theta_m
+            drive_state = drive_state.replace(  # the command: plants.step's end_of_tick
+                setpoint=ds[:n], integral=ds[n : 2 * n], motor=ds[2 * n :]
             )
         return _data(pool, out), drive_state
     fn = functools.partial(
