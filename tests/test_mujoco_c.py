@@ -285,3 +285,20 @@ def test_a_tick_that_cannot_be_built_warns_once_and_keeps_the_host_call(monkeypa
             assert not mj_tick.available()  # decided once: no second warning
     finally:
         mj_tick.library.cache_clear()
+
+
+def test_a_new_build_replaces_the_older_ones_in_the_cache(monkeypatch, tmp_path):
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    stale = cache / "mj_tick-0000000000000000.so"
+    stale.write_bytes(b"an older build")
+    other = cache / "unrelated.txt"
+    other.write_text("kept")
+    monkeypatch.setenv("NACJAX_CACHE", str(cache))
+    mj_tick.library.cache_clear()
+    try:
+        assert mj_tick.library() is not None
+    finally:
+        mj_tick.library.cache_clear()
+    assert not stale.exists() and other.exists()
+    assert len(list(cache.glob("mj_tick-*.so"))) == 1

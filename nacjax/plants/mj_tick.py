@@ -11,7 +11,8 @@ It is built on first use with the system's C++ compiler (``$CXX``, else ``c++``)
 against the headers of the installed ``jaxlib`` and ``mujoco``, into
 ``$NACJAX_CACHE`` (default ``~/.cache/nacjax``; the temporary directory where that
 cannot be written), keyed by the source and both
-versions; later processes load the built library. Where no compiler is found or the
+versions; later processes load the built library, and a new build removes the
+older ones. Where no compiler is found or the
 build fails, the C path keeps the Python host call, with one warning saying why.
 ``NACJAX_C_TICK=python`` chooses the host call (for comparing the two).
 """
@@ -95,6 +96,18 @@ def _build(out: Path) -> None:
     os.replace(tmp, out)
 
 
+def _prune(kept: Path) -> None:
+    """Remove the other builds in ``kept``'s folder (other sources or versions; a
+    process that has one loaded keeps its mapping, and one that needs it builds it
+    again)."""
+    for old in kept.parent.glob("mj_tick-*.so"):
+        if old != kept:
+            try:
+                old.unlink()
+            except OSError:
+                pass
+
+
 @functools.lru_cache(maxsize=1)
 def library() -> ctypes.CDLL | None:
     """The built handler library, registered with XLA; ``None`` (after one warning)
@@ -105,6 +118,7 @@ def library() -> ctypes.CDLL | None:
     try:
         if not path.exists():
             _build(path)
+            _prune(path)
         lib = ctypes.CDLL(str(path))
     except (OSError, RuntimeError) as e:
         warnings.warn(
