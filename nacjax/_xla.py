@@ -15,8 +15,17 @@ nacjax turns the emitters off for every program on the CPU:
 * through :func:`jit`, which passes the same option per program, so nacjax's own
   compiled functions get it even when JAX was started before nacjax was imported.
 
-Set ``NACJAX_CPU_FUSION_EMITTERS=1`` to keep the emitters (for benchmarking the
-difference). ``tests/test_xla_canary.py`` fails loudly if the fix stops working.
+A program that holds no MJX is better off with the emitters: they vectorise
+``tanh`` and the other elementwise work. Measured on 2 cores, bit for bit the same
+results (``benchmarks/results/2026-12-18-cpu-2core-fusion-emitters/``): ``tanh`` after
+a ``(1792, 100) @ (100, 200)`` matmul costs 0.86 ms without them and almost nothing
+with them; the MuJoCo C path's fast loop (its physics a custom call) runs 1.29x
+faster, a slow update 1.12x. ``jit(fun, mjx=False)``
+keeps them for such a program (the C path's closed loop, training, the real-time
+controller step, a slow update alone).
+
+Set ``NACJAX_CPU_FUSION_EMITTERS=1`` to keep the emitters everywhere (for benchmarking
+the difference). ``tests/test_xla_canary.py`` fails loudly if the fix stops working.
 jaxlib 0.11 no longer knows the flag (XLA aborts on an unknown flag in
 ``XLA_FLAGS``), so from that version on nothing is set.
 """
@@ -49,13 +58,15 @@ def _set_env_flag() -> None:
         os.environ["XLA_FLAGS"] = f"{flags} --{FLAG}=false".strip()
 
 
-def jit(fun=None, **kwargs):
-    """``jax.jit`` with the CPU fusion emitters off (a CPU-only option; not yet run on a GPU backend)."""
+def jit(fun=None, *, mjx: bool = True, **kwargs):
+    """``jax.jit`` with the CPU fusion emitters off where the program may hold MJX
+    (``mjx``, the default); ``mjx=False`` keeps them on, overriding the process-wide
+    flag (CPU-only options; not yet run on a GPU backend)."""
     import jax
 
     if fun is None:
-        return functools.partial(jit, **kwargs)
-    options = dict(COMPILER_OPTIONS)
+        return functools.partial(jit, mjx=mjx, **kwargs)
+    options = dict(COMPILER_OPTIONS) if mjx else {FLAG: True} if ENABLED else {}
     options.update(kwargs.pop("compiler_options", None) or {})
     return jax.jit(fun, compiler_options=options or None, **kwargs)
 

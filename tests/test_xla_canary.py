@@ -26,3 +26,17 @@ def test_kinematics_of_the_arm_is_fast_on_cpu(baxter):
     # not the flattening of a whole mjx.Data (~0.5 ms per call on its own)
     median = kinematics_seconds(baxter, repeats=20)
     assert median < 1e-3, f"kinematics took {median * 1e6:.0f} us per call"
+
+
+def test_programs_without_mjx_keep_the_fusion_emitters(monkeypatch):
+    """The workaround is per program: one that may hold MJX compiles with the emitters
+    off, one that holds none (the MuJoCo C path, training) with them on."""
+    from nacjax import _xla
+
+    seen = []
+    monkeypatch.setattr(jax, "jit", lambda fun, **kw: seen.append(kw.get("compiler_options")))
+    _xla.jit(abs)
+    _xla.jit(abs, mjx=False)
+    _xla.jit(mjx=False)(abs)
+    expected = ({_xla.FLAG: False}, {_xla.FLAG: True}) if _xla.ENABLED else (None, None)
+    assert seen == [expected[0], expected[1], expected[1]]

@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from nacjax import plants
+from nacjax import _xla, plants
 from nacjax.controllers import Reference
 from nacjax.loops.buffer import Buffer
 from nacjax.loops.slow_update import slow_update
@@ -186,11 +186,13 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
 
 @functools.lru_cache(maxsize=4)
 def _update_fn(network, update_cfg, dt):
-    return jax.jit(
+    # compiled as the update inside nacjax's MuJoCo C program is (no MJX in it)
+    return _xla.jit(
         jax.vmap(
             lambda reg, a, b, k: slow_update(network, update_cfg, reg, a, b, dt, k)[0],
             in_axes=(None, 0, 0, 0),
-        )
+        ),
+        mjx=False,
     )
 
 

@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from nacjax import _xla
 from nacjax.bench.timing import timed
 from nacjax.experiments import get_config, program, with_overrides
 from nacjax.experiments.program import batch_inputs
@@ -136,7 +137,9 @@ def slow_update_row(repeats: int) -> dict:
     net, params = cfg.network_and_params()
     online = cfg.online()
     buf = random_full_buffer(online.buffer_capacity, net.config.n_joints)
-    fn = jax.jit(lambda reg, a, b, k: slow_update(net, online.update, reg, a, b, 0.01, k))
+    fn = _xla.jit(
+        lambda reg, a, b, k: slow_update(net, online.update, reg, a, b, 0.01, k), mjx=False
+    )
     c, r, spread, _ = timed(
         fn, params.regressor, params.a, buf, jax.random.PRNGKey(0), repeats=repeats
     )

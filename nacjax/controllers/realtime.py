@@ -75,7 +75,7 @@ class RealtimeStep:
 
         # jit's own call path (its C++ dispatch), not a lowered executable's; compiled
         # here, on a copy of the state, so the next tick does not wait for it
-        self._tick = jit(tick)
+        self._tick = jit(tick, mjx=False)
         jax.block_until_ready(self._tick(jnp.copy(self._carry), np.zeros(5 * n, np.float32)))
 
     def __call__(self, q, qd, ref_q, ref_qd, ref_qdd) -> jnp.ndarray:

@@ -56,7 +56,7 @@ def _program(key: tuple, cls, log: str, progress: bool):
             config.online(), log=log, metric_stride=config.metric_stride(), progress=progress
         )
         run = make_learning_rollout(plant, controller, config.loop(), online, batched=True)
-        return plant, controller, _xla.jit(run)
+        return plant, controller, _xla.jit(run, mjx=plant.physics != "c")
     if log != "full":
         raise ConfigError(f"{config.name}: only learning scenarios have a block log")
     batch = make_rollout(plant, controller, config.loop(), batched=True)
@@ -66,7 +66,7 @@ def _program(key: tuple, cls, log: str, progress: bool):
         carry, logs = batch(inputs)
         return carry, logs, None
 
-    return plant, controller, _xla.jit(run)
+    return plant, controller, _xla.jit(run, mjx=plant.physics != "c")
 
 
 def program(config, log: str = "full", progress: bool = False):

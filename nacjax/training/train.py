@@ -122,7 +122,9 @@ def make_loss(network: RegressorNetwork, base: NetworkParams, l2: float):
 def evaluate(network: RegressorNetwork, params: NetworkParams, x, y) -> dict:
     """Test MSE and per-joint normalised RMS error (RMS error / RMS of the target's variation)."""
     pred = np.asarray(
-        _xla.jit(jax.vmap(lambda xi: network.apply(params, xi[0], xi[1], xi[2], xi[3])))(x)
+        _xla.jit(jax.vmap(lambda xi: network.apply(params, xi[0], xi[1], xi[2], xi[3])), mjx=False)(
+            x
+        )
     )
     err = pred - y
     spread = y.std(axis=0)
@@ -209,7 +211,7 @@ def train(
     # call has one shape and every sample is seen once per epoch
     chunk = max(d for d in range(1, min(50, steps_per_epoch) + 1) if steps_per_epoch % d == 0)
 
-    @_xla.jit
+    @_xla.jit(mjx=False)
     def run_steps(trainable, opt_state, idx):
         def body(carry, b):
             tr, st = carry
