@@ -69,29 +69,33 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     t_start = time.perf_counter()
     config = differentiable(ex.get_config(args.scenario, ex.parse_set(args.set)))
-    tr_in, tr_sched = batch_inputs(trajectories(config, range(1, 1 + args.train)))
-    ho_in, ho_sched = batch_inputs(
-        trajectories(config, range(HELDOUT_SEED, HELDOUT_SEED + args.heldout))
-    )
+    train_seeds = range(1, 1 + args.train)
+    held_seeds = range(HELDOUT_SEED, HELDOUT_SEED + args.heldout)
+    # the same points with the slow updates off (the schedule's first update never
+    # comes): what the updates themselves add to the error
+    off = ex.with_overrides(config, {"first_update_s": float("inf")})
+    tr_in, tr_sched = batch_inputs(trajectories(config, train_seeds))
+    ho_in, ho_sched = batch_inputs(trajectories(config, held_seeds))
+    train_off = batch_inputs(trajectories(off, train_seeds))
+    held_off = batch_inputs(trajectories(off, held_seeds))
     one = jax.tree_util.tree_map(lambda x: x[0], (tr_in, tr_sched))
     space = param_space(PATHS, *one, bounds={p: (1e-12, 1e12) for p in PATHS})
     sizes = [int(np.prod(s)) for s in space.shapes]
-    offsets = dict(zip(PATHS, np.cumsum([0, *sizes[:-1]]), strict=True))
+    starts = np.cumsum([0, *sizes[:-1]])
+    segment = {p: slice(int(o), int(o) + n) for p, o, n in zip(PATHS, starts, sizes, strict=True)}
     z0 = np.asarray(space.read(*one), np.float64)
     _, loss = closed_loop_loss(config, space, "forward")
     over_points = _xla.jit(jax.vmap(lambda z, i, s: loss(z, i, s)[0], in_axes=(0, None, None)))
 
     def scaled(z, path, factor):
         z = z.copy()
-        o = offsets[path]
-        z[o : o + sizes[PATHS.index(path)]] += np.log(factor)
+        z[segment[path]] += np.log(factor)
         return z
 
     def with_values(z, values: dict):
         z = z.copy()
         for path, v in values.items():
-            o = offsets[path]
-            z[o : o + sizes[PATHS.index(path)]] = np.log(np.asarray(v, np.float64))
+            z[segment[path]] = np.log(np.asarray(v, np.float64))
         return z
 
     def run(zs, inputs, schedule):
@@ -137,14 +141,8 @@ def main(argv=None) -> int:
         }
         for k, i in picks.items()
     }
-    # the same points with the slow updates off (the schedule's first update never
-    # comes): what the updates themselves add to the error
-    off = ex.with_overrides(config, {"first_update_s": float("inf")})
-    off_train = run(picked, *batch_inputs(trajectories(off, range(1, 1 + args.train))))
-    off_held = run(
-        picked,
-        *batch_inputs(trajectories(off, range(HELDOUT_SEED, HELDOUT_SEED + args.heldout))),
-    )
+    off_train = run(picked, *train_off)
+    off_held = run(picked, *held_off)
     for j, (k, i) in enumerate(picks.items()):
         rows[f"{k}_updates_off"] = {
             "what": f"{labels[i]}, slow updates off",
@@ -155,12 +153,9 @@ def main(argv=None) -> int:
     # P alone with the updates off: the limit of a vanishing learning rate
     if args.factors_P_off:
         sweep = [scaled(z0, "law.P", f) for f in args.factors_P_off]
-        sweep_train = run(sweep, *batch_inputs(trajectories(off, range(1, 1 + args.train))))
+        sweep_train = run(sweep, *train_off)
         j = int(np.argmin(finite(sweep_train)))
-        sweep_held = run(
-            [sweep[j]],
-            *batch_inputs(trajectories(off, range(HELDOUT_SEED, HELDOUT_SEED + args.heldout))),
-        )[0]
+        sweep_held = run([sweep[j]], *held_off)[0]
         rows["updates_off_best_P"] = {
             "what": f"start, P x{args.factors_P_off[j]:g}, slow updates off",
             "train": sweep_train[j],
@@ -172,8 +167,8 @@ def main(argv=None) -> int:
         "command": "python benchmarks/tune_exp2_bounds.py " + " ".join(argv or sys.argv[1:]),
         "scenario": config.name,
         "overrides": args.set,
-        "train_seeds": list(range(1, 1 + args.train)),
-        "heldout_seeds": list(range(HELDOUT_SEED, HELDOUT_SEED + args.heldout)),
+        "train_seeds": list(train_seeds),
+        "heldout_seeds": list(held_seeds),
         "rows": rows,
         "grid": {
             "factors": {
