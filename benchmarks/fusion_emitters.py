@@ -25,6 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from nacjax import _xla
 from nacjax.bench.timing import result_header, write_result
 from nacjax.bench.workloads import random_full_buffer, workload_config
 from nacjax.experiments import get_config, with_overrides
@@ -32,7 +33,7 @@ from nacjax.experiments.program import batch_inputs
 from nacjax.loops.slow import make_learning_rollout
 from nacjax.loops.slow_update import slow_update
 
-FLAG = "xla_cpu_use_fusion_emitters"
+FLAG = _xla.FLAG  # the option nacjax sets off for MJX programs
 
 
 def both_ways(fun, args, repeats):
