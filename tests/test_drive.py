@@ -103,11 +103,35 @@ def test_drive_parameters_are_checked(pendulum):
         plants.nominal(pendulum, drive=plants.drive(1, latency_steps=21))
 
 
-def test_calibrated_baxter_drive_loads(baxter):
-    rethink = plants.baxter(drive="rethink")
-    d = plants.drive_as_dict(rethink.drive)
+@pytest.mark.parametrize("name", sorted(plants.BAXTER_DRIVES))
+def test_calibrated_baxter_drives_load(baxter, name):
+    d = plants.drive_as_dict(plants.baxter(drive=name).drive)
     assert len(d["servo_tau"]) == 7 and min(d["servo_tau"]) > 0
     assert d["gravity_ff"] == 1.0
     assert baxter.drive is None  # the ideal plant: eq. 1
     with pytest.raises(plants.ModelError, match="drive must be"):
         plants.baxter(drive="fast")
+
+
+@pytest.mark.parametrize("name", sorted(plants.BAXTER_DRIVES))
+def test_calibrated_damping_is_stable_on_the_physics_step(baxter, name):
+    """Damping across the spring and the drive's viscous friction are explicit torques
+    on each physics step; explicit Euler on ``M v̇ = −(C + D) v`` is stable only while
+    ``dt λ_max(M⁻¹ (C + D)) < 2``. Checked with MuJoCo C's mass matrix at random poses
+    (the calibration keeps a margin; this is the bound itself)."""
+    d = plants.drive_as_dict(plants.baxter(drive=name).drive)
+    c = np.asarray(d["spring_damping"]) + np.asarray(d["viscous"])
+    m = mujoco.MjModel.from_xml_path(baxter.path)
+    data = mujoco.MjData(m)
+    rng = np.random.default_rng(1)
+    jr = m.jnt_range[:7]
+    worst = 0.0
+    for _ in range(300):
+        data.qpos[:7] = rng.uniform(jr[:, 0], jr[:, 1])
+        mujoco.mj_forward(m, data)
+        full = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, data, full)
+        h = np.sqrt(c)
+        lam = np.linalg.eigvalsh(h[:, None] * np.linalg.inv(full[:7, :7]) * h[None, :]).max()
+        worst = max(worst, m.opt.timestep * lam)
+    assert worst < 2.0

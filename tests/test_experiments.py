@@ -213,8 +213,19 @@ def test_pendulum_friction_short_run(tmp_path, capsys):
 
 
 def test_baxter_exp2_short_run_has_the_issue_shape(tmp_path):
-    m = ex.run_experiment("baxter-exp2", tmp_path, SHORT_EXP2, progress=False)
+    m = ex.run_experiment(
+        "baxter-exp2", tmp_path, {**SHORT_EXP2, "more_seeds": "[102]"}, progress=False
+    )
     saved = json.loads((tmp_path / "metrics.json").read_text())
+    more = saved["more_seeds"]  # the same pair on another reference, in the same batch
+    assert more["seeds"] == [102]
+    for s in ("I", "II"):
+        (f,) = more[s]["frobenius"]
+        assert len(f) == 5 and all(math.isfinite(x) and x > 0 for x in f)
+        assert more[s]["frobenius_spread"]["median"] == f
+    # another reference is another rollout: its error differs from seed 101's
+    assert more["II"]["frobenius"][0] != saved["systems"]["II"]["frobenius"]
+    assert "reference seeds 102" in (tmp_path / "table.md").read_text()
     assert saved["windows"] == [[0.0, 0.5], [0.5, 1.0], [1.0, 1.5], [1.5, 2.0], [2.0, 2.5]]
     for s in ("I", "II"):
         f = saved["systems"][s]["frobenius"]
@@ -235,6 +246,13 @@ def test_baxter_exp1_short_run_through_the_cli(tmp_path, capsys):
         assert len(m["controllers"][c]["l2"]) == 7 and len(m["controllers"][c]["linf"]) == 7
         assert np.all(np.isfinite(m["controllers"][c]["l2"]))
     assert m["samples"] == 50  # 0.5 s at the 100 Hz metric rate
+    more = m["more_seeds"]  # the default: five more reference seeds, one batch
+    assert more["seeds"] == [102, 103, 104, 105, 106]
+    imp = np.array(more["l2_improvement_percent"])
+    assert imp.shape == (5, 7) and np.all(np.isfinite(imp))
+    spread = more["l2_improvement_spread"]
+    np.testing.assert_allclose(spread["median"][:7], np.median(imp, 0))
+    np.testing.assert_allclose(spread["median"][7], np.median(imp.mean(1)))
     assert "ℓ2 improvement" in capsys.readouterr().out
 
 

@@ -64,10 +64,12 @@ IDEAL_BAXTER_DEVIATIONS = {
 # baseline, at the paper's 100 Hz with the paper's gains
 BAXTER_DEVIATIONS = {
     "plant.drive": (
-        "rethink: a motor servo (time constant) with gravity compensation and joint "
-        "viscous friction between the command and the spring (nacjax/plants/drive.py), "
-        "the parameters fitted to the paper's PD column only (assets/baxter_drive.json, "
-        "benchmarks/calibrate_baxter.py); the adaptive controller played no part in it."
+        "rethink: a per-joint motor servo (time constant 0.06-0.6 s) with gravity "
+        "compensation and damping across the spring between the command and the spring "
+        "(nacjax/plants/drive.py), fitted to the paper's PD column only - its l2, l-inf "
+        "and peak/RMS per joint (assets/baxter_drive.json, scripts/calibrate_baxter.py); "
+        "the adaptive controller played no part in it. rethink-viscous and "
+        "rethink-latency fit the same column with joint friction or a tick of latency."
     ),
     "controller.network": (
         "baxter-rethink: the paper's network and recipe (30 sinusoids x 2500 set-points "
@@ -199,8 +201,8 @@ class PendulumFriction(Scenario):
 
 @dataclasses.dataclass(frozen=True)
 class BaxterPlantSection(PlantSection):
-    """``drive``: ``'rethink'`` (the calibrated servo between command and spring) or
-    ``'ideal'`` (eq. 1; the only one for a ``model`` of your own); a payload of
+    """``drive``: ``'rethink'`` (the calibrated servo between command and spring; its
+    alternative fits ``'rethink-viscous'``, ``'rethink-latency'``) or ``'ideal'`` (eq. 1; the only one for a ``model`` of your own); a payload of
     ``payload_kg`` at the gripper from ``payload_s``."""
 
     drive: str = "rethink"
@@ -209,8 +211,11 @@ class BaxterPlantSection(PlantSection):
 
     def __post_init__(self):
         super().__post_init__()
-        if self.drive not in ("rethink", "ideal"):
-            raise ConfigError(f"plant.drive must be 'rethink' or 'ideal', got {self.drive!r}")
+        if self.drive not in ("ideal", *plants.BAXTER_DRIVES):
+            raise ConfigError(
+                f"plant.drive must be 'ideal' or one of {sorted(plants.BAXTER_DRIVES)}, "
+                f"got {self.drive!r}"
+            )
         if self.model and self.drive != "ideal":
             raise ConfigError(
                 "plant.drive 'rethink' is Baxter's calibrated drive; a model of your own "
@@ -229,9 +234,16 @@ class RandomSinusoidSection(ReferenceSection):
     fill: float = 0.4
     freq_min_hz: float = 0.1
     freq_max_hz: float = 0.25
+    # reference seeds the tables also report over, beside ``seed`` (their median and
+    # range), so that a reader sees what does not rest on one trajectory; () for none
+    more_seeds: tuple[int, ...] = (102, 103, 104, 105, 106)
 
     def __post_init__(self):
         check_positive(self, "fill", "freq_min_hz", "freq_max_hz")
+        if any(float(s) != int(s) or s < 0 for s in self.more_seeds):
+            raise ConfigError(
+                f"reference.more_seeds must be integers >= 0, got {list(self.more_seeds)}"
+            )
 
 
 @dataclasses.dataclass(frozen=True)

@@ -81,6 +81,29 @@ def _saturation_warnings(frac, labels) -> list[str]:
     ]
 
 
+def _seed_configs(config) -> list:
+    """``config`` and the same protocol on each of its ``reference.more_seeds``."""
+    more = getattr(config.reference, "more_seeds", ())
+    return [config] + [with_overrides(config, {"reference.seed": int(s)}) for s in more]
+
+
+def _spread(rows) -> dict:
+    """Median, min and max over rollouts (axis 0) of ``rows``, as lists."""
+    rows = np.asarray(rows, np.float64)
+    return {
+        "median": np.median(rows, 0).tolist(),
+        "min": rows.min(0).tolist(),
+        "max": rows.max(0).tolist(),
+    }
+
+
+def _spread_cells(spread: dict, digits: int) -> str:
+    return " | ".join(
+        f"{m:.{digits}f} ({lo:.{digits}f}…{hi:.{digits}f})"
+        for m, lo, hi in zip(spread["median"], spread["min"], spread["max"], strict=True)
+    )
+
+
 def _improvement(a, b):
     return [
         float(100.0 * (x - y) / x) if x > 0 else float("nan") for x, y in zip(a, b, strict=True)
@@ -103,16 +126,18 @@ def _window_table(title: str, windows, systems, key: str, digits: int) -> list[s
 
 
 def run_two_systems(config, progress=True):
-    """Systems I (``online_learning``) and II (not) of ``config``, in one batch."""
+    """Systems I (``online_learning``) and II (not) of ``config``, in one batch, with
+    the same pair on each of the reference's ``more_seeds`` (their windows' Frobenius
+    norms in ``more_seeds``: per system, a list over seeds)."""
+    seeds = _seed_configs(config)
     configs = [
-        with_overrides(config, {"schedule.online_learning": True}),
-        with_overrides(config, {"schedule.online_learning": False}),
+        with_overrides(c, {"schedule.online_learning": on}) for c in seeds for on in (True, False)
     ]
     plant, logs, updates, wall = _timed_run(configs, progress, config.name)
     t = np.asarray(logs.t[0])
     e = np.asarray(logs.e)
     ts, _ = config.samples(t, e[0])
-    es = [config.samples(t, e[i])[1] for i in range(2)]
+    es = [config.samples(t, e[i])[1] for i in range(len(configs))]
     windows = config.windows()
     systems = {}
     saturated = _saturated_fraction(logs)
@@ -127,7 +152,33 @@ def run_two_systems(config, progress=True):
             "updates": _update_rows(updates, i, config.run.control_hz),
             "saturated_fraction": float(saturated[i]),
         }
-    return plant, t, e, windows, systems, wall
+    more = None
+    if len(seeds) > 1:
+        more = {"seeds": [int(c.reference.seed) for c in seeds[1:]]}
+        for k, label in enumerate(("I", "II")):
+            frob = [window_frobenius(ts, es[i], windows) for i in range(2 + k, len(es), 2)]
+            more[label] = {"frobenius": frob, "frobenius_spread": _spread(frob)}
+            more[label]["diverged"] = [
+                diverged(es[i], config.run.divergence_bound) for i in range(2 + k, len(es), 2)
+            ]
+    return plant, t, e[:2], windows, systems, wall, more
+
+
+def _more_seeds_table(windows, more) -> list[str]:
+    """Systems I and II over the other reference seeds: median (min…max) per window."""
+    if not more:
+        return []
+    seeds = ", ".join(str(s) for s in more["seeds"])
+    lines = [
+        "",
+        f"The same over reference seeds {seeds}: median (min…max) per window (rad):",
+        "",
+        "| system | " + " | ".join(f"[{a:g},{b:g}] s" for a, b in windows) + " |",
+        "|---|" + "---|" * len(windows),
+    ]
+    return lines + [
+        f"| {s} | {_spread_cells(more[s]['frobenius_spread'], 2)} |" for s in ("I", "II")
+    ]
 
 
 def _system_warnings(systems) -> list[str]:
@@ -138,8 +189,8 @@ def _system_warnings(systems) -> list[str]:
 def pendulum_friction(config, out: Path, progress):
     from nacjax.plotting import error_figure
 
-    plant, t, e, windows, systems, wall = run_two_systems(config, progress)
-    metrics = {"windows": windows, "systems": systems, "wall_s": wall}
+    plant, t, e, windows, systems, wall, more = run_two_systems(config, progress)
+    metrics = {"windows": windows, "systems": systems, "more_seeds": more, "wall_s": wall}
     metrics["warnings"] = _system_warnings(systems)
     lines = [f"# {config.name}", ""]
     lines += _window_table(
@@ -175,8 +226,9 @@ def pendulum_friction(config, out: Path, progress):
 def baxter_exp2(config, out: Path, progress):
     from nacjax.plotting import error_figure
 
-    plant, t, e, windows, systems, wall = run_two_systems(config, progress)
+    plant, t, e, windows, systems, wall, more = run_two_systems(config, progress)
     metrics = {"joints": list(plant.joint_names), "windows": windows, "systems": systems}
+    metrics["more_seeds"] = more
     metrics["wall_s"] = wall
     metrics["warnings"] = _system_warnings(systems)
     lines = [f"# {config.name}", ""]
@@ -187,6 +239,7 @@ def baxter_exp2(config, out: Path, progress):
         "frobenius",
         3,
     )
+    lines += _more_seeds_table(windows, more)
     error_figure(
         out / "tracking_error.png",
         t,
@@ -202,17 +255,21 @@ def baxter_exp2(config, out: Path, progress):
 def baxter_exp1(config, out: Path, progress):
     from nacjax.plotting import tracking_figure
 
+    seeds = _seed_configs(config)
     runs = {}
     for kind in ("pd", "adaptive"):
-        c = with_overrides(config, {"controller.kind": kind})
-        plant, logs, _, wall = _timed_run([c], progress, f"{config.name} {kind}")
+        cs = [with_overrides(c, {"controller.kind": kind}) for c in seeds]
+        plant, logs, _, wall = _timed_run(cs, progress, f"{config.name} {kind}")
         runs[kind] = (logs, wall)
     t = np.asarray(runs["pd"][0].t[0])
-    controllers = {}
+    controllers, norms = {}, {}
     for kind, (logs, wall) in runs.items():
-        ts, es = config.samples(t, np.asarray(logs.e[0]))
+        e = np.asarray(logs.e)
+        samples = [config.samples(t, e[i]) for i in range(len(seeds))]
+        ts, es = samples[0]
+        norms[kind] = [per_joint_norms(x[1]) for x in samples]
         controllers[kind] = {
-            **per_joint_norms(es),
+            **norms[kind][0],
             "diverged": diverged(es, config.run.divergence_bound),
             "saturated_fraction": float(_saturated_fraction(logs)[0]),
             "wall_s": wall,
@@ -225,7 +282,21 @@ def baxter_exp1(config, out: Path, progress):
         "controllers": controllers,
         "improvement_percent": imp,
         "samples": int(len(ts)),
+        "more_seeds": None,
     }
+    if len(seeds) > 1:
+        per_seed = [
+            _improvement(norms["pd"][i]["l2"], norms["adaptive"][i]["l2"])
+            for i in range(1, len(seeds))
+        ]
+        rows = [[*x, float(np.nanmean(x))] for x in per_seed]  # joints, then the mean
+        metrics["more_seeds"] = {
+            "seeds": [int(c.reference.seed) for c in seeds[1:]],
+            "pd_l2": [n["l2"] for n in norms["pd"][1:]],
+            "adaptive_l2": [n["l2"] for n in norms["adaptive"][1:]],
+            "l2_improvement_percent": per_seed,
+            "l2_improvement_spread": _spread(rows),
+        }
     warnings = _saturation_warnings(
         [controllers[k]["saturated_fraction"] for k in runs], ("PD", "adaptive")
     )
@@ -257,6 +328,19 @@ def baxter_exp1(config, out: Path, progress):
             f"{a['linf'][j]:.4f} | {imp['l2'][j]:.1f} | {imp['linf'][j]:.1f} |"
         )
     lines.append(f"| mean | | | | | {np.nanmean(imp['l2']):.1f} | {np.nanmean(imp['linf']):.1f} |")
+    more = metrics["more_seeds"]
+    if more:
+        names = [*plant.joint_names, "mean"]
+        lines += [
+            "",
+            "ℓ2 improvement % over reference seeds "
+            + ", ".join(str(s) for s in more["seeds"])
+            + ": median (min…max):",
+            "",
+            "| " + " | ".join(names) + " |",
+            "|" + "---|" * len(names),
+            "| " + _spread_cells(more["l2_improvement_spread"], 0) + " |",
+        ]
     logs_pd, logs_ad = runs["pd"][0], runs["adaptive"][0]
     tracking_figure(
         out / "tracking.png",

@@ -10,6 +10,7 @@ from nacjax.plants.friction import (
     viscous_coulomb,
 )
 from nacjax.plants.model import (
+    BAXTER_DRIVES,
     ModelError,
     Plant,
     asset_path,
@@ -41,6 +42,7 @@ from nacjax.plants.variation import (
 )
 
 __all__ = [
+    "BAXTER_DRIVES",
     "Drive",
     "DriveState",
     "drive",

@@ -27,7 +27,8 @@ existed; :func:`ideal_drive` (a :class:`Drive` with every stage off) is the same
 equations through the drive's code, equal to it up to float32 rounding, for
 sweeps that start from the ideal plant. What Rethink does not publish (servo bandwidth, integral gain, damping,
 friction) are parameters to identify; ``assets/baxter_drive.json`` holds the values
-fitted to the paper's PD baseline (``benchmarks/calibrate_baxter.py``).
+fitted to the paper's PD baseline (``scripts/calibrate_baxter.py``; the alternative fits in
+``assets/baxter_drive_*.json``).
 """
 
 from __future__ import annotations

@@ -244,19 +244,34 @@ def load_plant(
     )
 
 
+# Baxter's command paths: ``'ideal'`` (eq. 1) and the drives calibrated on the paper's
+# PD baseline (scripts/calibrate_baxter.py): ``'rethink'`` the chosen fit, the others the
+# alternatives that fit the same column, for the spread of what the plant predicts
+BAXTER_DRIVES = {
+    "rethink": "baxter_drive.json",
+    "rethink-viscous": "baxter_drive_servo-viscous.json",
+    "rethink-latency": "baxter_drive_servo-latency.json",
+}
+
+
 def baxter(control_dt: float = 0.01, drive: str = "ideal") -> Plant:
     """Baxter's left arm (7 series-elastic joints), ``assets/baxter_left_arm.xml``.
 
     ``drive``: ``'ideal'`` (the paper's eq. 1, the command on the spring at once) or
-    ``'rethink'`` (the command path of the real arm, calibrated on the paper's PD
-    baseline: ``assets/baxter_drive.json``).
+    one of :data:`BAXTER_DRIVES`: the command path of the real arm, calibrated on the
+    paper's PD baseline (``'rethink'``: a per-joint motor servo with damping across the
+    spring, ``assets/baxter_drive.json``; ``'rethink-viscous'`` and ``'rethink-latency'``:
+    the same with the RPI model's joint viscous friction or one tick of command
+    latency, fitted alike).
     """
     plant = load_plant(asset_path("baxter_left_arm.xml"), control_dt)
     if drive == "ideal":
         return plant
-    if drive == "rethink":
-        return plant.replace(drive=drive_from_json(asset_path("baxter_drive.json"), 7))
-    raise ModelError(f"Baxter drive must be 'ideal' or 'rethink', got {drive!r}")
+    if drive in BAXTER_DRIVES:
+        return plant.replace(drive=drive_from_json(asset_path(BAXTER_DRIVES[drive]), 7))
+    raise ModelError(
+        f"Baxter drive must be 'ideal' or one of {sorted(BAXTER_DRIVES)}, got {drive!r}"
+    )
 
 
 def pendulum(control_dt: float = 0.01) -> Plant:
