@@ -78,10 +78,11 @@ BAXTER_DEVIATIONS = {
     ),
     "controller.k": IDEAL_BAXTER_DEVIATIONS["controller.k"],
     "law.P": (
-        "1e-4, not the paper's 0.05: on this plant the paper's P makes baxter-exp1 diverge "
-        "(mean l2 926-949 % above PD, l-inf up to 2.4 rad), and every P >= 1e-3 is 5-9x "
-        "worse than PD; 1e-4 is the largest tried with bounded errors (results/baxter-exp1-oracle/, "
-        "python benchmarks/oracle_exp1.py --P 1e-6 1e-4 1e-3 5e-3 5e-2)"
+        "1e-4, not the paper's 0.05: P acts through P |Y_i|^2, which depends on the "
+        "network's scale. Chosen on the first calibration of this plant (the largest P "
+        "with bounded errors there) and kept, so that the adaptive numbers stay a "
+        "prediction. On the v2 plant (--set law.P=...): 0.05 is 246 % worse than PD on "
+        "baxter-exp1; 1e-3 gives 85 % better, 1e-4 80 %."
     ),
     "controller.switching": IDEAL_BAXTER_DEVIATIONS["controller.switching"],
     "update.learning_rate, update.steps": IDEAL_BAXTER_DEVIATIONS[
