@@ -94,7 +94,7 @@ def test_a_sweep_point_equals_the_same_config_run_on_its_own(single):
     from nacjax.sweep import point_config
 
     cfg = point_config(cfg, point)
-    _, _, _, windows, systems, _ = ex.run_two_systems(cfg, progress=False)
+    _, _, _, windows, systems, _, _ = ex.run_two_systems(cfg, progress=False)
     assert windows == results["windows"]
     np.testing.assert_allclose(row["frobenius"], systems["I"]["frobenius"], rtol=1e-5)
 

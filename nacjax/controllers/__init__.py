@@ -2,6 +2,7 @@
 that guard them (saturation, the fault guard), each an ``(init, step)`` pair."""
 
 from nacjax.controllers.adaptive import (
+    FORMS,
     SWITCHING,
     AdaptiveGains,
     adaptive_command,
@@ -33,6 +34,7 @@ from nacjax.controllers.realtime import RealtimeStep
 __all__ = [
     "FAULT_BITS",
     "KINDS",
+    "FORMS",
     "SWITCHING",
     "AdaptiveGains",
     "CommandLimits",

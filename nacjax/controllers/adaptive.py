@@ -23,6 +23,11 @@ from nacjax.controllers.base import (
 )
 
 SWITCHING = ("sign", "saturation")
+# where the regressor is evaluated: eq. 6's ``(θ̇_r, θ, θ̇, θ̈_r)`` at the measured state,
+# or along the reference ``(θ̇_d, θ_d, θ̇_d, θ̈_d)`` (desired compensation, Sadegh &
+# Horowitz 1990: no measurement in the feedforward, so no noise or sampled-loop
+# coupling through it; the feedback is K_s s and the switching term alone)
+FORMS = ("paper", "desired")
 
 
 @struct.dataclass
@@ -81,13 +86,17 @@ def adaptive_command(
     qd,
     ref: Reference,
     switching: str = "sign",
+    form: str = "paper",
 ):
-    """``(θ_m, Signals)`` of the neural adaptive controller."""
+    """``(θ_m, Signals)`` of the neural adaptive controller (``form``: :data:`FORMS`)."""
     e, edot = q - ref.q, qd - ref.qd
     s = edot + gains.lam * e
     qd_r = ref.qd - gains.lam * e
     qdd_r = ref.qdd - gains.lam * edot
-    Y = network.regressor(regressor_params, qd_r, q, qd, qdd_r)
+    if form == "desired":
+        Y = network.regressor(regressor_params, ref.qd, ref.q, ref.qd, ref.qdd)
+    else:
+        Y = network.regressor(regressor_params, qd_r, q, qd, qdd_r)
     cmd = Y @ a_hat - gains.ks * s - switching_term(gains, s, switching)
     return cmd, Signals(e=e, edot=edot, s=s, qd_r=qd_r, qdd_r=qdd_r, Y=Y, command=cmd)
 
@@ -97,9 +106,14 @@ def neural_adaptive(
     law: AdaptationConfig | None = None,
     switching: str = "sign",
     dt: float = 0.01,
+    form: str = "paper",
 ) -> Controller:
     """The neural adaptive controller (eq. 6) with its adaptation law (eq. 7 and the
     modifications of ``law``, default none) as a :class:`Controller`.
+
+    ``form='paper'`` evaluates the regressor at ``(θ̇_r, θ, θ̇, θ̈_r)`` (eq. 6);
+    ``'desired'`` along the reference ``(θ̇_d, θ_d, θ̇_d, θ̈_d)`` (desired compensation),
+    the law ``â̇ = −P Yᵀ s`` then taking that ``Y``.
 
     A step computes the command from this tick's ``â``, then takes one Euler step of
     the law (``â`` used by the next tick) where ``adapt_active``. The law's gains are
@@ -107,6 +121,8 @@ def neural_adaptive(
     """
     check_switching(switching)
     check_dt(dt)
+    if form not in FORMS:
+        raise ValueError(f"form must be one of {FORMS}, got {form!r}")
     law = AdaptationConfig() if law is None else law
 
     def init(a0, q0):
@@ -119,7 +135,7 @@ def neural_adaptive(
 
     def step(gains, regressor_params, state, q, qd, ref, adapt_active=True):
         cmd, signals = adaptive_command(
-            network, gains.adaptive, regressor_params, state.a_hat, q, qd, ref, switching
+            network, gains.adaptive, regressor_params, state.a_hat, q, qd, ref, switching, form
         )
         a_hat, law_state, a_dot = adapt(
             build_law(law, gains.adaptation),

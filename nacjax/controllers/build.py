@@ -48,8 +48,10 @@ def make_controller(
     limits: CommandLimits | None = None,
     dt: float | None = None,
     plant=None,
+    form: str = "paper",
 ) -> Controller:
-    """``fault_guard(saturated(pd(…) or neural_adaptive(…), limits))``.
+    """``fault_guard(saturated(pd(…) or neural_adaptive(…), limits))`` (``form``: where
+    the adaptive controller's regressor is evaluated, ``adaptive.FORMS``).
 
     With ``plant``, the control period defaults to the plant's and the command is
     saturated to its joint limits and velocity limits unless ``limits`` is given.
@@ -64,5 +66,5 @@ def make_controller(
     if kind == "pd":
         base = pd(dt)
     else:
-        base = neural_adaptive(network, adaptation, switching, dt)
+        base = neural_adaptive(network, adaptation, switching, dt, form)
     return fault_guard(base if limits is None else saturated(base, limits))

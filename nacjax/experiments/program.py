@@ -46,17 +46,25 @@ def _plant(plant_key: tuple, cls):
     return plant, _xla.jit(jax.vmap(lambda q0: reset(plant, q0)))
 
 
+def _holds_mjx(plant, controller) -> bool:
+    """Whether the program holds MJX stages (the plant's physics or the controller's
+    model), which need the MJX settings of :func:`nacjax._xla.jit`."""
+    return plant.physics != "c" or getattr(controller.network, "uses_mjx", False)
+
+
 @functools.lru_cache(maxsize=16)
 def _program(key: tuple, cls, log: str, progress: bool):
     config = from_static_key(cls, key)  # traced fields at defaults: only statics matter
     plant, _ = _plant(_plant_key(key), cls)
     controller = config.make_controller(plant)
-    if config.learning:
+    # a model with nothing to learn (the exact model) runs the fast loop alone: its
+    # systems I and II are one rollout
+    if config.learning and getattr(controller.network, "learnable", True):
         online = dataclasses.replace(
             config.online(), log=log, metric_stride=config.metric_stride(), progress=progress
         )
         run = make_learning_rollout(plant, controller, config.loop(), online, batched=True)
-        return plant, controller, _xla.jit(run, mjx=plant.physics != "c")
+        return plant, controller, _xla.jit(run, mjx=_holds_mjx(plant, controller))
     if log != "full":
         raise ConfigError(f"{config.name}: only learning scenarios have a block log")
     batch = make_rollout(plant, controller, config.loop(), batched=True)
@@ -66,7 +74,7 @@ def _program(key: tuple, cls, log: str, progress: bool):
         carry, logs = batch(inputs)
         return carry, logs, None
 
-    return plant, controller, _xla.jit(run, mjx=plant.physics != "c")
+    return plant, controller, _xla.jit(run, mjx=_holds_mjx(plant, controller))
 
 
 def program(config, log: str = "full", progress: bool = False):

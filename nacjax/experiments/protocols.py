@@ -252,6 +252,40 @@ def baxter_exp2(config, out: Path, progress):
     return metrics, lines
 
 
+def _feedforward(config, seeds, plant) -> dict | None:
+    """The network's feedforward error against the exact model along each reference
+    (:mod:`nacjax.feedforward`); ``None`` where the network is the exact model."""
+    from nacjax import networks
+    from nacjax.feedforward import feedforward_error
+
+    if config.controller.network == networks.EXACT:
+        return None
+    c = with_overrides(config, {"controller.kind": "adaptive"})
+    net, params = c.network_and_params(plant)
+    refs = [s.make_reference(plant) for s in seeds]
+    ff = feedforward_error(plant, net, params, refs, config.run.duration_s, config.run.metric_hz)
+    return {"seeds": [int(s.reference.seed) for s in seeds], **ff}
+
+
+def _feedforward_table(ff, joint_names) -> list[str]:
+    if ff is None:
+        return []
+    ratio = np.asarray(ff["ratio"])
+    return [
+        "",
+        "Feedforward error along the reference: the network's command against the exact "
+        f"model's (RMS, mrad), as a ratio to the correction it must supply (seed {ff['seeds'][0]}; "
+        "last row: the largest ratio over all the seeds):",
+        "",
+        "| | " + " | ".join(joint_names) + " |",
+        "|---|" + "---|" * len(joint_names),
+        "| network − exact | " + _fmt(1e3 * np.asarray(ff["error"][0]), 1) + " |",
+        "| exact − θ_d (needed) | " + _fmt(1e3 * np.asarray(ff["needed"][0]), 1) + " |",
+        "| ratio | " + _fmt(ratio[0], 2) + " |",
+        "| ratio, max over seeds | " + _fmt(ratio.max(0), 2) + " |",
+    ]
+
+
 def baxter_exp1(config, out: Path, progress):
     from nacjax.plotting import tracking_figure
 
@@ -297,6 +331,7 @@ def baxter_exp1(config, out: Path, progress):
             "l2_improvement_percent": per_seed,
             "l2_improvement_spread": _spread(rows),
         }
+    metrics["feedforward"] = _feedforward(config, seeds, plant)
     warnings = _saturation_warnings(
         [controllers[k]["saturated_fraction"] for k in runs], ("PD", "adaptive")
     )
@@ -328,6 +363,7 @@ def baxter_exp1(config, out: Path, progress):
             f"{a['linf'][j]:.4f} | {imp['l2'][j]:.1f} | {imp['linf'][j]:.1f} |"
         )
     lines.append(f"| mean | | | | | {np.nanmean(imp['l2']):.1f} | {np.nanmean(imp['linf']):.1f} |")
+    lines += _feedforward_table(metrics["feedforward"], plant.joint_names)
     more = metrics["more_seeds"]
     if more:
         names = [*plant.joint_names, "mean"]

@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from nacjax import controllers, plants
+from nacjax import controllers, networks, plants
 from nacjax.adaptation import AdaptationConfig, adaptation_gains
 from nacjax.experiments.common import ConfigError, check_multiple, load_network, per_joint
 from nacjax.experiments.fields import with_overrides
@@ -223,10 +223,15 @@ class Scenario:
             update=SlowUpdateConfig(steps=self.update.steps, batch_size=self.update.batch_size),
         )
 
-    def network_and_params(self):
+    def network_and_params(self, plant=None):
+        """``(network, params)`` of the adaptive controller (``None, None`` for PD):
+        ``controller.network`` loaded, or for ``'exact'`` the exact model of ``plant``
+        (default: :meth:`make_plant`)."""
         c = self.controller
         if c.kind != "adaptive":
             return None, None
+        if c.network == networks.EXACT:
+            return networks.exact_model(self.make_plant() if plant is None else plant)
         if not c.network:
             raise ConfigError(
                 f"{self.name}: the adaptive controller needs controller.network (--network: "
@@ -235,7 +240,7 @@ class Scenario:
         return load_network(c.network)
 
     def make_controller(self, plant):
-        net, _ = self.network_and_params()
+        net, _ = self.network_and_params(plant)
         n_net = getattr(getattr(net, "config", None), "n_joints", None)  # None: a custom one
         if n_net is not None and n_net != plant.n_joints:
             raise ConfigError(
@@ -250,6 +255,7 @@ class Scenario:
             switching=self.controller.switching,
             adaptation=AdaptationConfig(self.law.modification_tuple()),
             plant=plant,
+            form=self.controller.form,
         )
 
     def gains(self, n: int) -> controllers.Gains:
@@ -266,7 +272,7 @@ class Scenario:
 
     def traced_inputs(self, plant):
         """``(RolloutInputs, OnlineSchedule)`` of this config (one rollout)."""
-        _, params = self.network_and_params()
+        _, params = self.network_and_params(plant)
         ref = self.make_reference(plant)
         inputs = make_inputs(
             plant,

@@ -85,14 +85,17 @@ class ReferenceSection:
 @dataclasses.dataclass(frozen=True)
 class ControllerSection:
     """``kind`` (``'adaptive'``: eq. 6, ``'pd'``: eq. 4) and its gains: ``network`` (a
-    shipped name or checkpoint path), ``switching``, ``lam`` (Λ), ``ks`` (K_s), ``k``
-    and ``phi`` (switching gain and boundary layer); ``k1``, ``k2`` for PD. Per-joint
-    gains take 1 value (every joint) or one per joint."""
+    shipped name, a checkpoint path, or ``'exact'``: the plant's own model in the
+    network's place, :mod:`nacjax.networks.exact`), ``form`` (``'paper'``: the regressor
+    at the measured state, eq. 6; ``'desired'``: along the reference), ``switching``,
+    ``lam`` (Λ), ``ks`` (K_s), ``k`` and ``phi`` (switching gain and boundary layer);
+    ``k1``, ``k2`` for PD. Per-joint gains take 1 value (every joint) or one per joint."""
 
     section: ClassVar[str] = "controller"
 
     kind: str = "adaptive"
     network: str = ""
+    form: str = "paper"
     switching: str = "saturation"
     lam: tuple[float, ...] = traced((1.0,))
     ks: tuple[float, ...] = traced((0.1,))
@@ -108,6 +111,8 @@ class ControllerSection:
             raise ConfigError(f"controller.kind must be one of {controllers.KINDS}")
         if self.switching not in controllers.SWITCHING:
             raise ConfigError(f"controller.switching must be one of {controllers.SWITCHING}")
+        if self.form not in controllers.FORMS:
+            raise ConfigError(f"controller.form must be one of {controllers.FORMS}")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -9,12 +9,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import shutil
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from nacjax import checkpoint, plants
+from nacjax import checkpoint, plants, references
 from nacjax.networks import NetworkConfig, RegressorNetwork
 from nacjax.storage import claim_output, write_text_atomic
 from nacjax.training.dataset import Dataset, DatasetError, collect
@@ -168,6 +169,31 @@ def _collect_into(out: Path, p, seed, n_traj, n_samples, resume, progress, chunk
     return ds
 
 
+HELD_OUT_SEEDS = (102, 103, 104, 105, 106)  # references of the exp1 protocol
+
+
+def held_out_feedforward(plant, network, params, seeds=HELD_OUT_SEEDS) -> dict:
+    """The network's feedforward error against the exact model
+    (:func:`nacjax.feedforward.feedforward_error`) along references of the exp1
+    protocol (random sinusoids, 0.1-0.25 Hz, 0.4 of each joint's range, 25 s at the
+    control rate) that the training data never saw."""
+    from nacjax.feedforward import feedforward_error
+
+    refs = [
+        references.random_sinusoids(
+            s, np.asarray(plant.joint_range), freq_range=(0.1, 0.25), fill=0.4
+        )
+        for s in seeds
+    ]
+    ff = feedforward_error(plant, network, params, refs, 25.0, 1.0 / plant.control_dt)
+    return {
+        "protocol": "baxter-exp1's references, 25 s",
+        "seeds": list(seeds),
+        **ff,
+        "ratio_max": np.max(ff["ratio"], axis=0).tolist(),
+    }
+
+
 def train_plant(
     out: str | Path,
     plant: str | None = None,
@@ -223,14 +249,23 @@ def train_plant(
     if ds.n_joints != p.n_joints:
         raise ValueError(f"data set has {ds.n_joints} joints, {p.path} has {p.n_joints}")
     collect_s = time.perf_counter() - t0
-    result = train(RegressorNetwork(ncfg), ds, tcfg, progress=progress, state_path=out / STATE)
+    net = RegressorNetwork(ncfg)
+    result = train(net, ds, tcfg, progress=progress, state_path=out / STATE)
     report = {
         "plant": p.path,
         "collect_seconds": collect_s,
         "train_config": dataclasses.asdict(tcfg),
         "network_config": dataclasses.asdict(ncfg),
         **result.report,
+        "feedforward": held_out_feedforward(p, net, result.params),
     }
+    if progress:
+        ratio = report["feedforward"]["ratio_max"]
+        print(
+            "feedforward error / needed correction on held-out exp1 references, worst per "
+            "joint: " + ", ".join(f"{x:.2f}" for x in ratio),
+            file=sys.stderr,
+        )
     checkpoint.save(
         out / "network",
         ncfg,

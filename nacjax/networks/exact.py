@@ -1,0 +1,102 @@
+"""The plant's own model as a one-column regressor: the upper bound of any network.
+
+For a flexible-joint plant ``M(θ) θ̈ + C(θ, θ̇) θ̇ + G(θ) + D θ̇ = K (m − θ)`` (``D`` the
+model's joint damping plus the drive's friction) whose motor position ``m`` follows the
+command through the drive (:mod:`nacjax.plants.drive`: bias feedforward ``g b(θ, θ̇)/K``,
+a first-order servo of time constant ``τ``, ``L`` physics steps of latency), the command
+that makes the link follow ``(θ̇₁, θ̈)`` at ``(θ, θ̇₂)`` is, to first order in the lag,
+
+    θ_m = θ + K⁻¹ (M(θ) θ̈ + C(θ, θ̇₁) θ̇₁ + G(θ) + D θ̇₁ − g b(θ, θ̇₂)) + (τ + L dt) θ̇₁
+
+(``b = C(θ, θ̇₂) θ̇₂ + G``: the drive's feedforward cancels gravity and the measured
+Coriolis force; ``τ θ̇₁`` is the servo's lead, ``m + τ ṁ`` with ``ṁ ≈ θ̇₁``). Evaluated at
+the controller's ``(θ̇_r, θ, θ̇, θ̈_r)`` it is eq. 6's ``Y â`` with the true model, ``Y`` one
+column and ``â = 1``. The damping across the spring and the servo's second-order terms
+are left out (they act through ``d/dt (τ_needed / K)``, small beside the lead).
+
+The inertia, Coriolis and gravity terms are MJX's (``kinematics``, ``crb``, ``rne``,
+``mul_m``), so the same call signature as :class:`~nacjax.networks.RegressorNetwork`
+runs any MuJoCo plant, under ``jit``, ``vmap`` and ``grad``. The model is the plant's
+nominal one: a payload the plant is given at run time is not in it.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+from mujoco import mjx
+
+from nacjax.networks.regressor import NetworkParams
+from nacjax.plants.friction import friction_torque
+
+EXACT = "exact"  # what ``controller.network`` names it
+
+
+class ExactModel:
+    """``Y = [θ_m(θ̇₁, θ, θ̇₂, θ̈)]``, ``(n, 1)``: the exact command of ``plant``."""
+
+    n_features = 1
+    uses_mjx = True  # its program compiles with the MJX settings of nacjax.jit
+    learnable = False  # no weights: the slow loop has nothing to update
+
+    def __init__(self, plant):
+        m = plant.model
+        trn = np.asarray(m.actuator_trnid)[:, 0]
+        self._dofs = np.asarray(m.jnt_dofadr)[trn]
+        self._model = m
+        self._stiffness = plant.stiffness
+        self._damping = jnp.asarray(np.asarray(m.dof_damping)[self._dofs], jnp.float32)
+        self.drive = plant.drive
+        self.n_joints = plant.n_joints
+        self._timestep = plant.timestep
+
+    def _data(self, q, qd):
+        m = self._model
+        d = mjx.make_data(m)
+        qpos = d.qpos.at[self._dofs].set(q)
+        qvel = d.qvel.at[self._dofs].set(qd)
+        return d.replace(qpos=qpos, qvel=qvel)
+
+    def bias(self, q, qd):
+        """``C(θ, θ̇) θ̇ + G(θ)`` at the actuated joints (MuJoCo's ``qfrc_bias``)."""
+        m = self._model
+        d = mjx.kinematics(m, self._data(q, qd))
+        d = mjx.com_pos(m, d)
+        d = mjx.com_vel(m, d)
+        return mjx.rne(m, d).qfrc_bias[self._dofs]
+
+    def torque(self, qd1, q, qdd):
+        """``M(θ) θ̈ + C(θ, θ̇₁) θ̇₁ + G(θ) + D θ̇₁`` (the drive's friction included)."""
+        m = self._model
+        d = mjx.kinematics(m, self._data(q, qd1))
+        d = mjx.com_pos(m, d)
+        d = mjx.crb(m, d)
+        d = mjx.com_vel(m, d)
+        d = mjx.rne(m, d)
+        acc = jnp.zeros_like(d.qvel).at[self._dofs].set(qdd)
+        tau = mjx.mul_m(m, d, acc)[self._dofs] + d.qfrc_bias[self._dofs] + self._damping * qd1
+        if self.drive is not None:
+            tau = tau - friction_torque(self.drive.losses, qd1)
+        return tau
+
+    def command(self, qd1, q, qd2, qdd):
+        """The exact command ``θ_m``, ``(n,)``."""
+        tau = self.torque(qd1, q, qdd)
+        cmd = q + tau / self._stiffness
+        if self.drive is None:
+            return cmd
+        d = self.drive
+        lead = d.servo_tau + d.latency_steps * self._timestep
+        return cmd - d.gravity_ff * self.bias(q, qd2) / self._stiffness + lead * qd1
+
+    def regressor(self, regressor_params, qd1, q, qd2, qdd):
+        del regressor_params
+        return self.command(qd1, q, qd2, qdd)[:, None]
+
+    def apply(self, params: NetworkParams, qd1, q, qd2, qdd):
+        return self.regressor(params.regressor, qd1, q, qd2, qdd) @ params.a
+
+
+def exact_model(plant) -> tuple[ExactModel, NetworkParams]:
+    """``(network, params)`` of ``plant``'s exact command, ``â = 1``."""
+    return ExactModel(plant), NetworkParams(regressor={}, a=jnp.ones((1,), jnp.float32))

@@ -1,0 +1,120 @@
+"""The exact model as a regressor, the desired-compensation form and the feedforward
+error, against MuJoCo C's inverse dynamics and the definitions they implement."""
+
+from __future__ import annotations
+
+import json
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+import nacjax
+from nacjax import controllers, networks, plants, references
+from nacjax.cli import main as cli_main
+from nacjax.controllers.base import Reference
+from nacjax.feedforward import feedforward_error
+from nacjax.networks.regressor import NetworkParams
+
+
+@pytest.fixture(scope="module")
+def rethink():
+    return plants.baxter(drive="rethink-latency")  # every term: servo, latency, damping
+
+
+def _c_command(plant, qd1, q, qd2, qdd):
+    """The same command from MuJoCo C: ``mj_inverse`` at ``(q, qd1, qdd)`` (inertia,
+    Coriolis at ``qd1``, gravity, the MJCF's damping) and ``mj_forward``'s bias at
+    ``(q, qd2)``, in float64, with the drive's terms written out."""
+    m = mujoco.MjModel.from_xml_path(plant.path)
+    d = mujoco.MjData(m)
+    drive = plants.drive_as_dict(plant.drive)
+    d.qpos[:7], d.qvel[:7], d.qacc[:7] = q, qd1, qdd
+    mujoco.mj_inverse(m, d)
+    torque = d.qfrc_inverse[:7] + np.asarray(drive["viscous"]) * qd1
+    d.qvel[:7] = qd2
+    mujoco.mj_forward(m, d)
+    bias = d.qfrc_bias[:7].copy()
+    K = m.actuator_gainprm[:7, 0]
+    lead = np.asarray(drive["servo_tau"]) + drive["latency_steps"] * m.opt.timestep
+    return q + (torque - drive["gravity_ff"] * bias) / K + lead * qd1
+
+
+def test_exact_command_is_mujoco_c_inverse_dynamics_with_the_drive(rethink):
+    net, params = networks.exact_model(rethink)
+    f = nacjax.jit(lambda *x: net.apply(params, *x))
+    rng = np.random.default_rng(0)
+    jr = np.asarray(rethink.joint_range)
+    for _ in range(3):
+        q = rng.uniform(jr[:, 0], jr[:, 1]) * 0.8
+        qd1, qd2, qdd = (rng.normal(0, s, 7) for s in (0.5, 0.5, 2.0))
+        ours = np.asarray(f(*(jnp.asarray(x, jnp.float32) for x in (qd1, q, qd2, qdd))))
+        ref = _c_command(rethink, qd1, q, qd2, qdd)
+        # float32 MJX against float64 C; the corrections are 1e-2-1e-1 rad
+        np.testing.assert_allclose(ours - q, ref - q, atol=2e-5, rtol=1e-4)
+
+
+def test_feedforward_error_is_zero_for_the_exact_model_and_one_for_no_model(rethink):
+    ref = references.random_sinusoids(
+        102, np.asarray(rethink.joint_range), freq_range=(0.1, 0.25), fill=0.4
+    )
+    exact, params = networks.exact_model(rethink)
+    own = feedforward_error(rethink, exact, params, [ref], 2.0, 100.0)
+    np.testing.assert_allclose(own["error"], 0.0, atol=1e-6)
+
+    class ReferenceOnly:  # θ_m = θ_d: no feedforward at all
+        def apply(self, params, qd1, q, qd2, qdd):
+            return q
+
+    none = feedforward_error(rethink, ReferenceOnly(), params, [ref], 2.0, 100.0)
+    np.testing.assert_allclose(none["ratio"], 1.0, rtol=1e-6)
+    assert np.all(np.asarray(none["needed"]) > 1e-3)
+
+
+class _Probe:
+    """``Y = [q, q̇₁]`` (n, 2): a regressor whose output shows where it was evaluated."""
+
+    def regressor(self, params, qd1, q, qd2, qdd):
+        return jnp.stack([q, qd1], axis=-1)
+
+
+@pytest.mark.parametrize("form", controllers.FORMS)
+def test_the_forms_evaluate_the_regressor_where_they_say(form):
+    gains = controllers.adaptive_gains(2, lam=2.0, ks=0.0)
+    ref = Reference(q=jnp.array([0.1, 0.2]), qd=jnp.array([0.3, -0.1]), qdd=jnp.zeros(2))
+    q, qd = jnp.array([0.15, 0.1]), jnp.array([0.2, 0.0])
+    a = jnp.array([1.0, 1.0])
+    cmd, sig = controllers.adaptive_command(_Probe(), gains, {}, a, q, qd, ref, form=form)
+    if form == "desired":  # (θ̇_d, θ_d, θ̇_d, θ̈_d)
+        position, velocity = ref.q, ref.qd
+    else:  # (θ̇_r, θ, θ̇, θ̈_r)
+        position, velocity = q, ref.qd - 2.0 * (q - ref.q)
+    np.testing.assert_allclose(sig.Y, np.stack([position, velocity], -1), rtol=1e-6)
+    np.testing.assert_allclose(cmd, position + velocity, rtol=1e-6)  # K_s = 0, k = 0
+    with pytest.raises(ValueError, match="form must be one of"):
+        controllers.neural_adaptive(_Probe(), form="elsewhere")
+
+
+def test_baxter_exp1_with_the_exact_model_through_the_cli(tmp_path):
+    rc = cli_main(
+        ["experiment", "baxter-exp1", "--out", str(tmp_path), "--quiet"]
+        + ["--set", "duration_s=0.5", "--set", "controller.network=exact"]
+        + ["--set", "more_seeds=[]", "--set", "controller.form=desired"]
+    )
+    assert rc == 0
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["feedforward"] is None and m["more_seeds"] is None  # its own model: no error
+    assert np.all(np.isfinite(m["controllers"]["adaptive"]["l2"]))
+    cfg = json.loads((tmp_path / "config.json").read_text())["config"]["controller"]
+    assert cfg["network"] == "exact" and cfg["form"] == "desired"
+
+
+def test_the_exact_model_has_one_column_and_nothing_to_learn(rethink):
+    net, params = networks.exact_model(rethink)
+    assert isinstance(params, NetworkParams) and params.a.shape == (1,)
+    assert jax.tree_util.tree_leaves(params.regressor) == []
+    assert net.learnable is False and net.uses_mjx is True
+    y = net.regressor({}, *(jnp.zeros(7) for _ in range(4)))
+    assert y.shape == (7, 1)
