@@ -9,7 +9,6 @@ trained on ``rethink``), each into its own folder, and tabulates them side by si
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
