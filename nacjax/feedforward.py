@@ -23,21 +23,34 @@ from nacjax import _xla
 from nacjax.networks.exact import exact_model
 
 
-def feedforward_error(plant, network, params, references, duration_s: float, rate_hz: float):
+def feedforward_error(
+    plant,
+    network,
+    params,
+    references,
+    duration_s: float,
+    rate_hz: float,
+    start_s: float = 0.0,
+    payload_kg: float = 0.0,
+    per_reference: bool = False,
+):
     """Per reference of ``references`` (a list of :class:`~nacjax.references.Sinusoids`),
     per joint: ``error``, ``needed`` (RMS, rad) and ``ratio``, as lists ``(refs, n)``,
-    over ``duration_s`` at ``rate_hz``."""
-    exact, _ = exact_model(plant)
-    t = jnp.arange(round(duration_s * rate_hz), dtype=jnp.float32) / rate_hz
+    over ``duration_s`` from ``start_s`` at ``rate_hz``, against the exact model with
+    ``payload_kg``. ``per_reference``: ``params`` has a leading axis, one per reference
+    (a network that learned along each)."""
+    exact, _ = exact_model(plant, payload_kg)
+    t = start_s + jnp.arange(round(duration_s * rate_hz), dtype=jnp.float32) / rate_hz
     refs = jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *references)
 
-    def along(ref, ti):
+    def along(ref, p, ti):
         r = ref(ti)
-        net = network.apply(params, r.qd, r.q, r.qd, r.qdd)
+        net = network.apply(p, r.qd, r.q, r.qd, r.qdd)
         return net - (star := exact.command(r.qd, r.q, r.qd, r.qdd)), star - r.q
 
-    run = _xla.jit(jax.vmap(jax.vmap(along, in_axes=(None, 0)), in_axes=(0, None)))
-    diff, needed = (np.asarray(x, np.float64) for x in run(refs, t))
+    over_time = jax.vmap(along, in_axes=(None, None, 0))
+    run = _xla.jit(jax.vmap(over_time, in_axes=(0, 0 if per_reference else None, None)))
+    diff, needed = (np.asarray(x, np.float64) for x in run(refs, params, t))
     error = np.sqrt(np.mean(diff**2, axis=1))
     needed = np.sqrt(np.mean(needed**2, axis=1))
     return {"error": error.tolist(), "needed": needed.tolist(), "ratio": (error / needed).tolist()}

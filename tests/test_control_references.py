@@ -237,6 +237,27 @@ def test_sigma_modification_leaks_toward_a0():
     np.testing.assert_allclose(a, expected, rtol=1e-5, atol=1e-6)
 
 
+def test_normalised_law_divides_by_the_regressor_size_and_bounds_the_rate():
+    """``â̇ = −P Yᵀ s / (1 + γ ‖Y‖²_F)``; the command's rate ``‖Y â̇‖ / ‖s‖`` then stays
+    below ``P / γ`` however large the regressor (``‖Y Yᵀ s‖ ≤ ‖Y‖²_F ‖s‖``), where the
+    paper's law grows with ``‖Y‖²``."""
+    _, a_dot = _one_step(("normalised",), A0_LAW, P=0.05, gamma=2.0)
+    size = float(np.sum(Y_LAW.astype(np.float64) ** 2))
+    np.testing.assert_allclose(a_dot, _gradient_np(0.05) / (1 + 2.0 * size), rtol=1e-5)
+    for scale in (1.0, 1e2, 1e4):
+        Y = scale * Y_LAW
+        law = build_law(AdaptationConfig(("normalised",)), adaptation_gains(P=0.05, gamma=2.0))
+        a_dot, _ = law.update(
+            jnp.zeros(6), law.init(jnp.asarray(A0_LAW)), None, _signals(S_LAW, Y), DT
+        )
+        rate = np.linalg.norm(Y @ np.asarray(a_dot)) / np.linalg.norm(S_LAW)
+        assert rate <= 0.05 / 2.0
+        paper = np.linalg.norm(Y @ _gradient_np(0.05)) / np.linalg.norm(S_LAW)
+        assert paper > rate
+    with pytest.raises(ValueError, match="gamma must be finite and >= 0"):
+        adaptation_gains(gamma=-1.0)
+
+
 @pytest.mark.parametrize("width, adapts", [(0.2, True), (2.0, False)])
 def test_dead_zone_acts_only_inside_its_width(width, adapts):
     """‖s‖ = 0.62: a width of 0.2 lets the law act, a width of 2 stops it."""

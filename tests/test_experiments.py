@@ -157,17 +157,20 @@ def test_paper_defaults_are_the_papers_where_not_listed_as_deviations():
         125.0,
     )
     # the calibrated arm at the paper's 100 Hz and P; the ideal plant needs 500 Hz
+    # with the normalised law: the paper's P means the same rate for any network
     assert (c.plant.drive, c.run.control_hz, c.law.P, c.controller.network) == (
         "rethink",
         100.0,
-        1e-4,
+        0.05,
         "baxter-rethink",
     )
-    assert {"plant.drive", "controller.k", "law.P", "controller.network"} <= set(
+    assert c.law.modification_tuple() == ("normalised",) and c.law.gamma == 1.0
+    assert {"plant.drive", "controller.k", "law.modifications", "controller.network"} <= set(
         ex.DEVIATIONS["baxter-exp2"]
     )
     assert "run.control_hz" not in ex.DEVIATIONS["baxter-exp2"]
     ideal = ex.BaxterExp2Ideal()
+    assert ideal.law.modification_tuple() == ()  # the ideal plant keeps the paper's law
     assert (ideal.plant.drive, ideal.run.control_hz, ideal.law.P, ideal.controller.network) == (
         "ideal",
         500.0,

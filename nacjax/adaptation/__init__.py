@@ -10,6 +10,7 @@ from nacjax.adaptation.laws import (
     dead_zone,
     gradient_law,
     inverse_gain_quadratic,
+    normalised,
     projection,
     sigma_modification,
 )
@@ -25,6 +26,7 @@ __all__ = [
     "chain",
     "check_gain_matrix",
     "dead_zone",
+    "normalised",
     "gradient_law",
     "inverse_gain_quadratic",
     "projection",

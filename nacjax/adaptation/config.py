@@ -18,12 +18,13 @@ from nacjax.adaptation.laws import (
     chain,
     check_gain_matrix,
     gradient_law,
+    normalised,
     projection,
     sigma_modification,
 )
 from nacjax.adaptation.laws import dead_zone as dead_zone_law
 
-MODIFICATIONS = ("sigma", "dead_zone", "projection")
+MODIFICATIONS = ("normalised", "sigma", "dead_zone", "projection")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,24 +49,31 @@ class AdaptationConfig:
 
 @struct.dataclass
 class AdaptationGains:
-    """``P`` (scalar, ``(N,)`` or ``(N, N)``), ``sigma`` (1/s), ``dead_zone`` (rad/s), ``radius``."""
+    """``P`` (scalar, ``(N,)`` or ``(N, N)``), ``sigma`` (1/s), ``dead_zone`` (rad/s),
+    ``radius``, ``gamma`` (the normalisation's weight)."""
 
     P: jnp.ndarray
     sigma: jnp.ndarray
     dead_zone: jnp.ndarray
     radius: jnp.ndarray
+    gamma: jnp.ndarray
 
 
-def adaptation_gains(P=0.05, sigma=0.0, dead_zone=0.0, radius=1e3) -> AdaptationGains:
+def adaptation_gains(P=0.05, sigma=0.0, dead_zone=0.0, radius=1e3, gamma=1.0) -> AdaptationGains:
     """Validated adaptation gains (defaults: the paper's ``P = 0.05``)."""
     check_gain_matrix(P)
     # validate the others by building their laws once
+    normalised(gamma)
     sigma_modification(sigma)
     dead_zone_law(dead_zone)
     projection(radius)
     f = jnp.float32
     return AdaptationGains(
-        P=jnp.asarray(P, f), sigma=f(sigma), dead_zone=f(dead_zone), radius=f(radius)
+        P=jnp.asarray(P, f),
+        sigma=f(sigma),
+        dead_zone=f(dead_zone),
+        radius=f(radius),
+        gamma=f(gamma),
     )
 
 
@@ -75,7 +83,9 @@ def build_law(config: AdaptationConfig, gains: AdaptationGains) -> AdaptationLaw
     mods = [m for m in config.modifications if m != "projection"]
     mods += [m for m in config.modifications if m == "projection"]
     for m in mods:
-        if m == "sigma":
+        if m == "normalised":
+            laws.append(normalised(gains.gamma))
+        elif m == "sigma":
             laws.append(sigma_modification(gains.sigma))
         elif m == "dead_zone":
             laws.append(dead_zone_law(gains.dead_zone))

@@ -187,6 +187,33 @@ def projection(radius) -> AdaptationLaw:
     return AdaptationLaw(init, update)
 
 
+def normalised(gamma) -> AdaptationLaw:
+    """Normalisation by the regressor's size: ``â̇ ← â̇ / (1 + γ ‖Y‖²_F)``, the
+    normalised gradient law of Ioannou & Sun (*Robust Adaptive Control*, 1996, §4.3).
+
+    The paper's law moves the command through ``Y Δâ = −Δt P Y Yᵀ s``: its rate on
+    joint ``i`` is ``P ‖Y_i‖²``, so a given ``P`` means another rate for every network
+    (and one Euler step at the control rate is stable only while that rate stays well
+    below the inverse of the loop's fastest time constant). Normalised, the rate is
+    ``P ‖Y_i‖² / (1 + γ ‖Y‖²_F) < P / γ`` whatever the network's scale: ``P / γ`` bounds
+    it, and ``γ = 1`` keeps ``P`` the largest rate in 1/s.
+
+    Args:
+      gamma: >= 0 (0: the law unchanged).
+    """
+    g = _concrete(gamma)
+    if g is not None and (not np.isfinite(g) or g < 0):
+        raise ValueError(f"normalisation gamma must be finite and >= 0, got {g}")
+
+    def init(a0):
+        return EmptyState()
+
+    def update(a_dot, state, a_hat, signals, dt):
+        return a_dot / (1.0 + gamma * jnp.sum(jnp.square(signals.Y))), state
+
+    return AdaptationLaw(init, update)
+
+
 def chain(*laws: AdaptationLaw) -> AdaptationLaw:
     """Compose laws left to right, as ``optax.chain``."""
 

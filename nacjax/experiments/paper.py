@@ -77,12 +77,12 @@ BAXTER_DEVIATIONS = {
         "100 epochs, not 5 (README, Offline training)"
     ),
     "controller.k": IDEAL_BAXTER_DEVIATIONS["controller.k"],
-    "law.P": (
-        "1e-4, not the paper's 0.05: P acts through P |Y_i|^2, which depends on the "
-        "network's scale. Chosen on the first calibration of this plant (the largest P "
-        "with bounded errors there) and kept, so that the adaptive numbers stay a "
-        "prediction. On the v2 plant (--set law.P=...): 0.05 is 246 % worse than PD on "
-        "baxter-exp1; 1e-3 gives 85 % better, 1e-4 80 %."
+    "law.modifications": (
+        "normalised (gamma = 1), with the paper's P = 0.05: the paper's law moves joint i "
+        "at the rate P |Y_i|^2, which depends on the network's scale; normalised, the rate "
+        "is P |Y_i|^2 / (1 + |Y|^2) < P, whatever the network. With the plain law the "
+        "paper's P is 246 % worse than PD on baxter-exp1 on this plant; the first "
+        "calibration's runs used P = 1e-4 with the plain law (80 % better on this plant)."
     ),
     "controller.switching": IDEAL_BAXTER_DEVIATIONS["controller.switching"],
     "update.learning_rate, update.steps": IDEAL_BAXTER_DEVIATIONS[
@@ -266,7 +266,7 @@ class _Baxter(Scenario):
     controller: ControllerSection = ControllerSection(
         network="baxter-rethink", lam=PAPER_LAMBDA, ks=PAPER_KS
     )
-    law: LawSection = LawSection(P=1e-4)
+    law: LawSection = LawSection(P=0.05, modifications="normalised")
     update: UpdateSection = UpdateSection(steps=100, learning_rate=3e-4)
 
     def shipped_plant(self):
@@ -337,7 +337,7 @@ def on_the_ideal_plant(cls):
         "run": dataclasses.replace(cls.run, control_hz=500.0),
         "plant": dataclasses.replace(cls.plant, drive="ideal"),
         "controller": dataclasses.replace(cls.controller, network="baxter"),
-        "law": dataclasses.replace(cls.law, P=0.005),
+        "law": dataclasses.replace(cls.law, P=0.005, modifications=""),
     }
 
 

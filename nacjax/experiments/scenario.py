@@ -266,7 +266,11 @@ class Scenario:
                 n, lam=per_joint(c, "lam", n), ks=per_joint(c, "ks", n), k=c.k, phi=c.phi
             ),
             adaptation=adaptation_gains(
-                P=law.P, sigma=law.sigma, dead_zone=law.dead_zone, radius=law.radius
+                P=law.P,
+                sigma=law.sigma,
+                dead_zone=law.dead_zone,
+                radius=law.radius,
+                gamma=law.gamma,
             ),
         )
 

@@ -120,7 +120,8 @@ class LawSection:
     """The adaptation law of â and its gains: ``modifications`` (comma-separated
     names of ``nacjax.adaptation.MODIFICATIONS``; empty is the paper's gradient law),
     ``P``, ``sigma``, ``dead_zone`` (its width in ‖s‖, rad/s), ``radius``
-    (projection), ``adapt_on_s`` (â adapts from then)."""
+    (projection), ``gamma`` (normalisation: the rate at most ``P / gamma``),
+    ``adapt_on_s`` (â adapts from then)."""
 
     section: ClassVar[str] = "law"
 
@@ -129,11 +130,12 @@ class LawSection:
     sigma: float = traced(0.0)
     dead_zone: float = traced(0.0)
     radius: float = traced(1e3)
+    gamma: float = traced(1.0)
     adapt_on_s: float = traced(0.0)
 
     def __post_init__(self):
         check_positive(self, "P", "radius")
-        check_positive(self, "sigma", "dead_zone", allow_zero=True)
+        check_positive(self, "sigma", "dead_zone", "gamma", allow_zero=True)
         check_positive(self, "adapt_on_s", allow_zero=True, allow_inf=True)
         try:
             AdaptationConfig(self.modification_tuple())

@@ -17,7 +17,8 @@ are left out (they act through ``d/dt (τ_needed / K)``, small beside the lead).
 The inertia, Coriolis and gravity terms are MJX's (``kinematics``, ``crb``, ``rne``,
 ``mul_m``), so the same call signature as :class:`~nacjax.networks.RegressorNetwork`
 runs any MuJoCo plant, under ``jit``, ``vmap`` and ``grad``. The model is the plant's
-nominal one: a payload the plant is given at run time is not in it.
+nominal one unless it is told a payload (``payload_kg``); a payload the plant gets at
+run time is not in it otherwise.
 """
 
 from __future__ import annotations
@@ -39,8 +40,18 @@ class ExactModel:
     uses_mjx = True  # its program compiles with the MJX settings of nacjax.jit
     learnable = False  # no weights: the slow loop has nothing to update
 
-    def __init__(self, plant):
+    def __init__(self, plant, payload_kg: float = 0.0):
         m = plant.model
+        if payload_kg and plant.payload_body < 0:
+            raise ValueError(f"payload_kg > 0 but {plant.path} has no payload body")
+        if plant.payload_body >= 0:  # the payload as the plant attaches it: a solid sphere
+            inertia = 0.4 * payload_kg * jnp.square(plant.payload_radius)
+            m = m.tree_replace(
+                {
+                    "body_mass": m.body_mass.at[plant.payload_body].set(payload_kg),
+                    "body_inertia": m.body_inertia.at[plant.payload_body].set(jnp.full(3, inertia)),
+                }
+            )
         trn = np.asarray(m.actuator_trnid)[:, 0]
         self._dofs = np.asarray(m.jnt_dofadr)[trn]
         self._model = m
@@ -97,6 +108,9 @@ class ExactModel:
         return self.regressor(params.regressor, qd1, q, qd2, qdd) @ params.a
 
 
-def exact_model(plant) -> tuple[ExactModel, NetworkParams]:
-    """``(network, params)`` of ``plant``'s exact command, ``â = 1``."""
-    return ExactModel(plant), NetworkParams(regressor={}, a=jnp.ones((1,), jnp.float32))
+def exact_model(plant, payload_kg: float = 0.0) -> tuple[ExactModel, NetworkParams]:
+    """``(network, params)`` of ``plant``'s exact command with ``payload_kg`` at its
+    payload body (the controller's model is told the payload; 0: the nominal arm),
+    ``â = 1``."""
+    model = ExactModel(plant, payload_kg)
+    return model, NetworkParams(regressor={}, a=jnp.ones((1,), jnp.float32))
