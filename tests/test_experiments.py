@@ -229,6 +229,12 @@ def test_baxter_exp2_short_run_has_the_issue_shape(tmp_path):
     # another reference is another rollout: its error differs from seed 101's
     assert more["II"]["frobenius"][0] != saved["systems"]["II"]["frobenius"]
     assert "reference seeds 102" in (tmp_path / "table.md").read_text()
+    # each system's final network against the exact model over the last window
+    for s in ("I", "II"):
+        ff = saved["systems"][s]["feedforward"]
+        assert ff["window"] == [2.0, 2.5] and len(ff["error"]) == 7
+        assert np.all(np.isfinite(ff["ratio"])) and len(more[s]["feedforward_error"]) == 1
+    assert "Feedforward error in [2,2.5] s" in (tmp_path / "table.md").read_text()
     assert saved["windows"] == [[0.0, 0.5], [0.5, 1.0], [1.0, 1.5], [1.5, 2.0], [2.0, 2.5]]
     for s in ("I", "II"):
         f = saved["systems"][s]["frobenius"]

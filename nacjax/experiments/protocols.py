@@ -41,7 +41,7 @@ def _timed_run(configs, progress, label):
     plant, carry, logs, updates = run_configs(configs, progress)
     jax.block_until_ready(logs)
     _say(progress, f"{label}: done in {time.perf_counter() - t0:.1f} s")
-    return plant, logs, updates, time.perf_counter() - t0
+    return plant, carry, logs, updates, time.perf_counter() - t0
 
 
 def _update_rows(updates, i, control_hz):
@@ -133,7 +133,7 @@ def run_two_systems(config, progress=True):
     configs = [
         with_overrides(c, {"schedule.online_learning": on}) for c in seeds for on in (True, False)
     ]
-    plant, logs, updates, wall = _timed_run(configs, progress, config.name)
+    plant, carry, logs, updates, wall = _timed_run(configs, progress, config.name)
     t = np.asarray(logs.t[0])
     e = np.asarray(logs.e)
     ts, _ = config.samples(t, e[0])
@@ -152,6 +152,17 @@ def run_two_systems(config, progress=True):
             "updates": _update_rows(updates, i, config.run.control_hz),
             "saturated_fraction": float(saturated[i]),
         }
+    ff = _learned_feedforward(config, configs, plant, carry)
+    for i, label in enumerate(("I", "II")):
+        systems[label]["feedforward"] = (
+            None
+            if ff is None
+            else {
+                "window": ff["window"],
+                "error": ff["error"][i],
+                "ratio": ff["ratio"][i],
+            }
+        )
     more = None
     if len(seeds) > 1:
         more = {"seeds": [int(c.reference.seed) for c in seeds[1:]]}
@@ -161,7 +172,57 @@ def run_two_systems(config, progress=True):
             more[label]["diverged"] = [
                 diverged(es[i], config.run.divergence_bound) for i in range(2 + k, len(es), 2)
             ]
+            if ff is not None:
+                more[label]["feedforward_error"] = ff["error"][2 + k :: 2]
     return plant, t, e[:2], windows, systems, wall, more
+
+
+def _learned_feedforward(config, configs, plant, carry) -> dict | None:
+    """Each rollout's network at the end of the run (the regressor its slow updates
+    left, its final ``â``) against the exact model, over the last window, told the
+    payload in effect then (:mod:`nacjax.feedforward`); ``None`` for the exact model
+    itself or a run without a slow loop."""
+    from nacjax import networks
+    from nacjax.feedforward import feedforward_error
+
+    learner = getattr(carry, "learner", None)
+    if learner is None or config.controller.network == networks.EXACT:
+        return None
+    start, end = config.windows()[-1]
+    payload = getattr(config.plant, "payload_kg", 0.0)
+    if getattr(config.plant, "payload_s", np.inf) > start:
+        payload = 0.0
+    net, _ = config.network_and_params(plant)
+    final = networks.NetworkParams(regressor=learner.active, a=carry.fast.ctrl.a_hat)
+    refs = [c.make_reference(plant) for c in configs]
+    rate = config.run.metric_hz
+    ff = feedforward_error(
+        plant, net, final, refs, end - start, rate, start, payload, per_reference=True
+    )
+    return {"window": [start, end], **ff}
+
+
+def _feedforward_rows(systems, more) -> list[str]:
+    ff = {k: systems[k]["feedforward"] for k in ("I", "II")}
+    if ff["I"] is None:
+        return []
+    a, b = ff["I"]["window"]
+    lines = [
+        "",
+        f"Feedforward error in [{a:g},{b:g}] s of the network each system ends with (the "
+        "regressor its slow updates left, its final â) against the exact model with the "
+        "payload, RMS mean over joints (mrad), and the largest ratio to the needed correction:",
+        "",
+        "| system | error | ratio, max over joints |"
+        + (" other seeds: error, median |" if more else ""),
+        "|---|---|---|" + ("---|" if more else ""),
+    ]
+    for k in ("I", "II"):
+        row = f"| {k} | {1e3 * np.mean(ff[k]['error']):.1f} | {max(ff[k]['ratio']):.2f} |"
+        if more:
+            row += f" {1e3 * np.median(np.mean(more[k]['feedforward_error'], axis=1)):.1f} |"
+        lines.append(row)
+    return lines
 
 
 def _more_seeds_table(windows, more) -> list[str]:
@@ -240,6 +301,7 @@ def baxter_exp2(config, out: Path, progress):
         3,
     )
     lines += _more_seeds_table(windows, more)
+    lines += _feedforward_rows(systems, more)
     error_figure(
         out / "tracking_error.png",
         t,
@@ -293,7 +355,7 @@ def baxter_exp1(config, out: Path, progress):
     runs = {}
     for kind in ("pd", "adaptive"):
         cs = [with_overrides(c, {"controller.kind": kind}) for c in seeds]
-        plant, logs, _, wall = _timed_run(cs, progress, f"{config.name} {kind}")
+        plant, _, logs, _, wall = _timed_run(cs, progress, f"{config.name} {kind}")
         runs[kind] = (logs, wall)
     t = np.asarray(runs["pd"][0].t[0])
     controllers, norms = {}, {}
