@@ -68,7 +68,7 @@ def main(argv=None):
         "|---|" + "---|" * 9,
         *rows1,
         "",
-        "baxter-exp2, Frobenius norm, I / II (rad), seed 101 and the median over 102-106:",
+        "baxter-exp2, Frobenius norm, I / II (rad), seed 202 and the median over 102-106:",
         "",
         "| drive | [75,100] s | [100,125] s |",
         "|---|---|---|",
