@@ -14,9 +14,11 @@ from pathlib import Path
 import jax
 import numpy as np
 
+from nacjax import networks
 from nacjax.experiments.common import diverged, index_tree
 from nacjax.experiments.fields import with_overrides
 from nacjax.experiments.program import batch_inputs, program, run_configs
+from nacjax.feedforward import feedforward_error
 from nacjax.metrics import (
     at_window_ends,
     block_window_frobenius,
@@ -182,9 +184,6 @@ def _learned_feedforward(config, configs, plant, carry) -> dict | None:
     left, its final ``â``) against the exact model, over the last window, told the
     payload in effect then (:mod:`nacjax.feedforward`); ``None`` for the exact model
     itself or a run without a slow loop."""
-    from nacjax import networks
-    from nacjax.feedforward import feedforward_error
-
     learner = getattr(carry, "learner", None)
     if learner is None or config.controller.network == networks.EXACT:
         return None
@@ -317,9 +316,6 @@ def baxter_exp2(config, out: Path, progress):
 def _feedforward(config, seeds, plant) -> dict | None:
     """The network's feedforward error against the exact model along each reference
     (:mod:`nacjax.feedforward`); ``None`` where the network is the exact model."""
-    from nacjax import networks
-    from nacjax.feedforward import feedforward_error
-
     if config.controller.network == networks.EXACT:
         return None
     c = with_overrides(config, {"controller.kind": "adaptive"})
