@@ -61,44 +61,45 @@ class ExactModel:
         self.n_joints = plant.n_joints
         self._timestep = plant.timestep
 
-    def _data(self, q, qd):
+    def _at(self, q):
+        """MJX data with the position stages done at ``q`` (kinematics, com, inertia):
+        shared by every velocity term at that pose."""
         m = self._model
         d = mjx.make_data(m)
-        qpos = d.qpos.at[self._dofs].set(q)
-        qvel = d.qvel.at[self._dofs].set(qd)
-        return d.replace(qpos=qpos, qvel=qvel)
+        d = d.replace(qpos=d.qpos.at[self._dofs].set(q))
+        return mjx.crb(m, mjx.com_pos(m, mjx.kinematics(m, d)))
 
-    def bias(self, q, qd):
+    def _bias(self, d, qd):
         """``C(θ, θ̇) θ̇ + G(θ)`` at the actuated joints (MuJoCo's ``qfrc_bias``)."""
         m = self._model
-        d = mjx.kinematics(m, self._data(q, qd))
-        d = mjx.com_pos(m, d)
-        d = mjx.com_vel(m, d)
+        d = mjx.com_vel(m, d.replace(qvel=d.qvel.at[self._dofs].set(qd)))
         return mjx.rne(m, d).qfrc_bias[self._dofs]
 
-    def torque(self, qd1, q, qdd):
-        """``M(θ) θ̈ + C(θ, θ̇₁) θ̇₁ + G(θ) + D θ̇₁`` (the drive's friction included)."""
+    def bias(self, q, qd):
+        """``C(θ, θ̇) θ̇ + G(θ)`` at ``(q, qd)``."""
+        return self._bias(self._at(q), qd)
+
+    def _torque(self, d, qd1, qdd):
         m = self._model
-        d = mjx.kinematics(m, self._data(q, qd1))
-        d = mjx.com_pos(m, d)
-        d = mjx.crb(m, d)
-        d = mjx.com_vel(m, d)
-        d = mjx.rne(m, d)
         acc = jnp.zeros_like(d.qvel).at[self._dofs].set(qdd)
-        tau = mjx.mul_m(m, d, acc)[self._dofs] + d.qfrc_bias[self._dofs] + self._damping * qd1
+        tau = mjx.mul_m(m, d, acc)[self._dofs] + self._bias(d, qd1) + self._damping * qd1
         if self.drive is not None:
             tau = tau - friction_torque(self.drive.losses, qd1)
         return tau
 
+    def torque(self, qd1, q, qdd):
+        """``M(θ) θ̈ + C(θ, θ̇₁) θ̇₁ + G(θ) + D θ̇₁`` (the drive's friction included)."""
+        return self._torque(self._at(q), qd1, qdd)
+
     def command(self, qd1, q, qd2, qdd):
-        """The exact command ``θ_m``, ``(n,)``."""
-        tau = self.torque(qd1, q, qdd)
-        cmd = q + tau / self._stiffness
+        """The exact command ``θ_m``, ``(n,)`` (one pass of the position stages)."""
+        d_q = self._at(q)
+        cmd = q + self._torque(d_q, qd1, qdd) / self._stiffness
         if self.drive is None:
             return cmd
         d = self.drive
         lead = d.servo_tau + d.latency_steps * self._timestep
-        return cmd - d.gravity_ff * self.bias(q, qd2) / self._stiffness + lead * qd1
+        return cmd - d.gravity_ff * self._bias(d_q, qd2) / self._stiffness + lead * qd1
 
     def regressor(self, regressor_params, qd1, q, qd2, qdd):
         del regressor_params
