@@ -25,42 +25,41 @@ import numpy as np
 
 from nacjax import experiments as ex
 from nacjax.feedforward import feedforward_error
-from nacjax.metrics import window_frobenius
-from nacjax.networks import NetworkParams
 
 SEEDS = (202, 102, 103, 104, 105, 106)
 VARIANTS = {"scenario": {}}
 
 
 def measure(overrides: dict) -> dict:
-    base = ex.get_config("baxter-exp2", {**overrides, "more_seeds": "[]"})
-    rows = {}
-    for online in (True, False):
-        configs = [
-            ex.with_overrides(base, {"reference.seed": s, "schedule.online_learning": online})
-            for s in SEEDS
-        ]
-        plant, carry, logs, _ = ex.run_configs(configs)
-        t = np.asarray(logs.t[0])
-        e = np.asarray(logs.e)
-        rows[online] = [
-            window_frobenius(*base.samples(t, e[i]), [[100.0, 125.0]])[0] for i in range(len(SEEDS))
-        ]
-        if online:
-            net, params0 = base.network_and_params(plant)
-            final = NetworkParams(regressor=carry.learner.active, a=carry.fast.ctrl.a_hat)
-            refs = [c.make_reference(plant) for c in configs]
-            kw = dict(
-                duration_s=25.0, rate_hz=100.0, start_s=100.0, payload_kg=base.plant.payload_kg
-            )
-            before = feedforward_error(plant, net, params0, refs, **kw)
-            after = feedforward_error(plant, net, final, refs, per_reference=True, **kw)
+    """Systems I and II on :data:`SEEDS` (``run_two_systems``, which also gives each
+    system's final network against the payload-aware exact model over the last window),
+    and the network before the run against the same model."""
+    more = "[" + ",".join(str(s) for s in SEEDS[1:]) + "]"
+    base = ex.get_config(
+        "baxter-exp2", {**overrides, "reference.seed": SEEDS[0], "more_seeds": more}
+    )
+    plant, _, _, windows, systems, _, others = ex.run_two_systems(base, progress=False)
+    last = len(windows) - 1
+    start, end = windows[last]
+    net, params0 = base.network_and_params(plant)
+    refs = [ex.with_overrides(base, {"reference.seed": s}).make_reference(plant) for s in SEEDS]
+    before = feedforward_error(
+        plant, net, params0, refs, end - start, 100.0, start, base.plant.payload_kg
+    )
+
+    def over_seeds(k, key):
+        first = systems[k][key] if key == "frobenius" else systems[k]["feedforward"]["error"]
+        rest = others[k][key] if key == "frobenius" else others[k]["feedforward_error"]
+        return [first, *rest]
+
     return {
         "overrides": overrides,
-        "tracking_I": rows[True],
-        "tracking_II": rows[False],
+        "window": [start, end],
+        "tracking_I": [f[last] for f in over_seeds("I", "frobenius")],
+        "tracking_II": [f[last] for f in over_seeds("II", "frobenius")],
         "ff_before": before,
-        "ff_after": after,
+        "ff_after": {"error": over_seeds("I", "feedforward")},
+        "ff_after_II": {"error": over_seeds("II", "feedforward")},
     }
 
 
@@ -89,23 +88,24 @@ def main(argv=None):
         "Last window [100,125] s of baxter-exp2, seed 202 and the median over 102-106:",
         "tracking Frobenius norm (rad) of I and II, and the network's feedforward error",
         "against the payload-aware exact model (mean over joints of the per-joint RMS, mrad)",
-        "before the run and after its last update.",
+        "before the run and at its end (I: after its last update; II: its final â).",
         "",
-        "| variant | I | II | ff error before | ff error after |",
-        "|---|---|---|---|---|",
+        "| variant | I | II | ff error before | ff error after, I | after, II |",
+        "|---|---|---|---|---|---|",
     ]
     for name, overrides in variants.items():
         r = measure(overrides)
         result["variants"][name] = r
         fb = 1e3 * np.mean(r["ff_before"]["error"], axis=1)
         fa = 1e3 * np.mean(r["ff_after"]["error"], axis=1)
+        fa2 = 1e3 * np.mean(r["ff_after_II"]["error"], axis=1)
 
         def cell(x, d=2):
             return f"{x[0]:.{d}f} / {np.median(x[1:]):.{d}f}"
 
         md.append(
             f"| {name} | {cell(r['tracking_I'])} | {cell(r['tracking_II'])} | "
-            f"{cell(fb, 1)} | {cell(fa, 1)} |"
+            f"{cell(fb, 1)} | {cell(fa, 1)} | {cell(fa2, 1)} |"
         )
         print(md[-1], flush=True)
     result["wall_s"] = round(time.perf_counter() - t0, 1)
