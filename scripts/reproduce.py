@@ -1,0 +1,280 @@
+"""Do the committed experiment results reproduce on the code as it is now?
+
+For every ``results/*/config.json`` written by ``nacjax experiment`` (or the folders
+named), run the scenario again with the recorded config (every field that differs
+from today's default passed as an override, so a default changed since keeps the
+recorded value) into a temporary folder, and compare each number of the new
+``metrics.json`` with the committed one (``wall_s`` left out). Writes
+``OUT/reproduce.json`` and ``OUT/reproduce.md``: per folder the largest relative
+difference, where it is, and the run's wall time.
+
+    python scripts/reproduce.py --out benchmarks/results/DATE-DEVICE-reproduce
+    python scripts/reproduce.py --out OUT --only pendulum-friction baxter-exp1 --jobs 2
+
+``--jobs N`` runs N folders at once, each in its own process. ``--set FIELD=VALUE``
+overrides the recorded config in every rerun (``--set run.physics=c`` asks how far
+the MuJoCo C physics is from a result recorded under MJX).
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import datetime
+import json
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from nacjax.storage import machine
+
+ROOT = Path(__file__).resolve().parents[1]
+IGNORED = {"wall_s"}
+# fields added after some results were recorded: what was in effect before they existed
+# (no dead-zone width: a dead zone was not selectable; no drive: every Baxter scenario
+# was the ideal plant of eq. 1; no physics: every plant was stepped by MJX)
+ABSENT = {"dead_zone": 0.0, "drive": "ideal", "physics": "mjx"}
+
+
+def recorded(folder: Path) -> tuple[str, dict] | None:
+    """``(scenario, overrides)`` of an experiment folder, ``None`` for other results.
+
+    ``config.json`` holds the config by section (or, written by earlier versions, as
+    flat names); the overrides are the fields that differ from today's defaults, by path.
+    """
+    path = folder / "config.json"
+    if not path.exists():
+        return None
+    saved = json.loads(path.read_text())
+    if "scenario" not in saved or not (folder / "metrics.json").exists():
+        return None
+    from nacjax.experiments import REGISTRY
+    from nacjax.experiments.fields import flatten, get, paths, resolve
+
+    default = REGISTRY[saved["scenario"]].config()
+    known = set(paths(default))
+    absent = {resolve(default, k): v for k, v in ABSENT.items() if _resolves(default, k)}
+    config = {**absent, **{resolve(default, k): v for k, v in flatten(saved["config"]).items()}}
+    overrides = {}
+    for field, value in config.items():
+        assert field in known, field  # a field removed since fails here, by name
+        now = get(default, field)
+        if value != (list(now) if isinstance(now, tuple) else now):
+            overrides[field] = value
+    return saved["scenario"], overrides
+
+
+def _resolves(config, name: str) -> bool:
+    from nacjax.experiments import ConfigError
+    from nacjax.experiments.fields import resolve
+
+    try:
+        resolve(config, name)
+    except ConfigError:
+        return False
+    return True
+
+
+def _numbers(tree, path=""):
+    """``{path: float}`` of every number in a JSON tree."""
+    out = {}
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            if k not in IGNORED:
+                out.update(_numbers(v, f"{path}.{k}" if path else k))
+    elif isinstance(tree, list):
+        for i, v in enumerate(tree):
+            out.update(_numbers(v, f"{path}[{i}]"))
+    elif isinstance(tree, bool):
+        out[path] = float(tree)
+    elif isinstance(tree, int | float):
+        out[path] = float(tree)
+    return out
+
+
+def _is_error_norm(key: str) -> bool:
+    """The tracking errors themselves (ℓ2, ℓ∞, window Frobenius norms), not numbers
+    derived from them (an improvement in percent is unbounded near zero)."""
+    return any(f".{k}[" in key for k in ("l2", "linf", "frobenius")) and "improvement" not in key
+
+
+def headline(m: dict) -> str:
+    """The number a reader takes from a folder: the last window's Frobenius error of
+    systems I / II, or the mean ℓ2 improvement over PD."""
+    if "systems" in m:
+        return "I/II {:.2f}/{:.2f} rad".format(
+            *(m["systems"][s]["frobenius"][-1] for s in ("I", "II"))
+        )
+    if "improvement_percent" in m:
+        l2 = m["improvement_percent"]["l2"]
+        return f"{sum(l2) / len(l2):.1f} %"
+    return "—"
+
+
+def compare(old: dict, new: dict) -> dict:
+    """Largest relative difference over the numbers both hold (all of them, and the
+    error norms alone), and what is missing."""
+    a, b = _numbers(old), _numbers(new)
+    norms = [
+        abs(a[k] - b[k]) / max(abs(a[k]), abs(b[k]), 1e-30)
+        for k in set(a) & set(b)
+        if _is_error_norm(k) and math.isfinite(a[k]) and math.isfinite(b[k])
+    ]
+    worst, where, n = 0.0, None, 0
+    for key in sorted(set(a) & set(b)):
+        x, y = a[key], b[key]
+        if math.isnan(x) and math.isnan(y) or x == y:
+            n += 1
+            continue
+        rel = abs(x - y) / max(abs(x), abs(y), 1e-30)
+        n += 1
+        if rel > worst:
+            worst, where = rel, f"{key}: {x:.6g} -> {y:.6g}"
+    return {
+        "headline": {"committed": headline(old), "now": headline(new)},
+        "max_rel_diff_error_norms": max(norms, default=0.0),
+        "median_rel_diff_error_norms": float(sorted(norms)[len(norms) // 2]) if norms else 0.0,
+        "max_rel_diff": worst,
+        "where": where,
+        "n_compared": n,
+        "only_committed": sorted(set(a) - set(b))[:10],
+        "only_new": sorted(set(b) - set(a))[:10],
+    }
+
+
+KEEP: Path | None = None
+
+
+def _compared(folder: Path, kept: Path) -> dict:
+    """A finished run's kept metrics against the committed ones (no run)."""
+    scenario, overrides = recorded(folder)
+    new = json.loads((kept / f"{folder.name}.json").read_text())
+    old = json.loads((folder / "metrics.json").read_text())
+    row = {"folder": str(folder.relative_to(ROOT)), "scenario": scenario}
+    wall = new.get("wall_s")
+    wall = round(wall, 1) if isinstance(wall, float) else "—"
+    return {**row, "overrides": overrides, "wall_s": wall, **compare(old, new)}
+
+
+EXTRA: dict = {}
+
+
+def _one(folder: Path) -> dict:
+    scenario, overrides = recorded(folder)
+    overrides = {**overrides, **EXTRA}
+    with tempfile.TemporaryDirectory() as tmp:
+        code = (
+            "import json, sys; from nacjax import experiments; "
+            "experiments.run_experiment(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]), "
+            "progress=False)"
+        )
+        t0 = time.perf_counter()
+        proc = subprocess.run(
+            [sys.executable, "-c", code, scenario, tmp, json.dumps(overrides)],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        )
+        wall = time.perf_counter() - t0
+        row = {"folder": str(folder.relative_to(ROOT)), "scenario": scenario}
+        row.update({"overrides": overrides, "wall_s": round(wall, 1)})
+        if proc.returncode:
+            return {**row, "error": proc.stderr[-2000:]}
+        new = json.loads((Path(tmp) / "metrics.json").read_text())
+    old = json.loads((folder / "metrics.json").read_text())
+    if KEEP is not None:  # the new metrics, for a comparison across code versions
+        (KEEP / f"{folder.name}.json").write_text(json.dumps(new, indent=1) + "\n")
+    return {**row, **compare(old, new)}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--only", nargs="*", help="folder names under results/ (default: all)")
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--keep", type=Path, help="also save each new metrics.json here")
+    ap.add_argument(
+        "--compared", type=Path, help="no runs: compare the metrics a --keep folder holds"
+    )
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override the recorded config in every rerun (repeatable)",
+    )
+    args = ap.parse_args(argv)
+    global KEEP
+    KEEP = args.keep
+    for item in args.set:
+        field, _, value = item.partition("=")
+        try:
+            EXTRA[field] = json.loads(value)
+        except json.JSONDecodeError:
+            EXTRA[field] = value
+    if KEEP is not None:
+        KEEP.mkdir(parents=True, exist_ok=True)
+    folders = sorted(p for p in (ROOT / "results").iterdir() if p.is_dir())
+    if args.only:
+        folders = [ROOT / "results" / n for n in args.only]
+    todo = [f for f in folders if recorded(f) is not None]
+    skipped = [f.name for f in folders if f not in todo]
+    print(f"{len(todo)} experiment folders; not experiments: {', '.join(skipped) or 'none'}")
+    rows = []
+    if args.compared is not None:
+        todo = [f for f in todo if (args.compared / f"{f.name}.json").exists()]
+    work = _one if args.compared is None else (lambda f: _compared(f, args.compared))
+    with cf.ThreadPoolExecutor(args.jobs) as pool:
+        for row in pool.map(work, todo):
+            rows.append(row)
+            what = row.get("error", "").splitlines()[-1:] or [
+                f"max rel diff {row['max_rel_diff']:.3g} ({row['where']})"
+            ]
+            print(f"{row['folder']}: {what[0]} [{row['wall_s']} s]", flush=True)
+    import jax
+
+    report = {
+        "date": datetime.date.today().isoformat(),
+        "command": "python scripts/reproduce.py " + " ".join(argv or sys.argv[1:]),
+        "machine": machine(),
+        "jax": jax.__version__,
+        "device": str(jax.devices()[0].device_kind),
+        "rows": rows,
+        "not_experiments": skipped,
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "reproduce.json").write_text(json.dumps(report, indent=1) + "\n")
+    lines = [
+        f"# Committed experiment results rerun ({report['date']})",
+        "",
+        f"`{report['command']}` — {report['machine']}, jax {report['jax']}, "
+        f"{report['device']}. Each folder's scenario rerun with its recorded config; every "
+        "number of `metrics.json` (but `wall_s`) compared with the committed one.",
+        "",
+        "| folder | headline (last window's Frobenius error of systems I/II, or mean ℓ2 "
+        "improvement over PD), committed → now | error norms: max / median relative difference "
+        "| all numbers: max | where | numbers | wall s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if "error" in r:
+            lines.append(
+                f"| {r['folder']} | | failed | | {r['error'].splitlines()[-1]} | | {r['wall_s']} |"
+            )
+        else:
+            h = r["headline"]
+            lines.append(
+                f"| {r['folder']} | {h['committed']} → {h['now']} | "
+                f"{r['max_rel_diff_error_norms']:.3g} / "
+                f"{r['median_rel_diff_error_norms']:.3g} | {r['max_rel_diff']:.3g} | "
+                f"{r['where'] or '—'} | {r['n_compared']} | {r['wall_s']} |"
+            )
+    lines += ["", f"Not experiment folders (not rerun here): {', '.join(skipped) or 'none'}."]
+    (args.out / "reproduce.md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
