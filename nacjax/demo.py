@@ -10,19 +10,16 @@ Writes ``metrics.json``, ``pendulum.png`` and ``baxter_pd.png`` under ``--out``.
 
 from __future__ import annotations
 
-import json
-import sys
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from nacjax import _xla, controllers, loops, networks, plants, references
+from nacjax import _xla, controllers, loops, networks, plants, references, runs
 from nacjax.adaptation import adaptation_gains
 from nacjax.metrics import per_joint_norms
 from nacjax.plotting import error_figure
-from nacjax.storage import claim_output, write_text_atomic
 
 
 def pendulum_demo(seconds: float = 20.0):
@@ -74,13 +71,10 @@ def baxter_pd_demo(seconds: float = 10.0):
 def run_demo(out: Path, force: bool = False, progress: bool = True) -> dict:
     """Both demos; figures and ``metrics.json`` in ``out`` (a finished demo there only
     with ``force``)."""
-    out = Path(out)
-    claim_output(out, {"demo": 1}, finished="metrics.json", what="demo", force=force)
-
-    def say(msg):
-        if progress:
-            print(msg, file=sys.stderr, flush=True)
-
+    run = runs.start(
+        out, {"demo": 1}, what="demo", finished="metrics.json", force=force, progress=progress
+    )
+    out, say = run.out, run.say
     say("pendulum: the adaptive controller with the true regressor (compiling) …")
     p_plant, p_log = pendulum_demo()
     V = np.asarray(p_log.V)
@@ -115,5 +109,4 @@ def run_demo(out: Path, force: bool = False, progress: bool = True) -> dict:
         },
         "baxter_pd": {"joints": list(b_plant.joint_names), **per_joint_norms(be)},
     }
-    write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=1))
-    return metrics
+    return run.finish("metrics.json", metrics)

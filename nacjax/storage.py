@@ -50,6 +50,11 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
     return write_bytes_atomic(path, text.encode())
 
 
+def write_json(path: str | Path, obj) -> Path:
+    """``obj`` as indented JSON (NaN allowed), atomically."""
+    return write_text_atomic(path, json.dumps(obj, indent=1, allow_nan=True) + "\n")
+
+
 def save_npz(path: str | Path, meta: dict | None = None, **arrays) -> Path:
     """``arrays`` (and a JSON ``meta`` dict) as one ``.npz``, atomically."""
     buf = io.BytesIO()
@@ -69,55 +74,6 @@ def load_npz(path: str | Path) -> tuple[dict, dict] | None:
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
         return None
     return arrays, meta
-
-
-class OutputExistsError(ValueError):
-    """An output folder holds a finished run, or another run's unfinished one."""
-
-
-def claim_output(
-    out: str | Path,
-    settings: dict,
-    finished: str,
-    what: str,
-    resume: bool = False,
-    force: bool = False,
-) -> Path:
-    """Make ``out`` this run's folder, recording ``settings`` in ``out/run.json``.
-
-    A folder holding a finished run (its file ``finished``) is refused unless ``force``;
-    ``resume`` with settings other than those recorded is refused, naming each field
-    that differs (so a resumed run never mixes two configurations).
-    """
-    out = Path(out)
-    record = out / "run.json"
-    if resume and force:
-        raise OutputExistsError("give --resume or --force, not both")
-    if (out / finished).exists() and not force:
-        raise OutputExistsError(
-            f"{out} holds a finished {what} ({finished}); add --force to replace it, "
-            "or choose another --out"
-        )
-    settings = json.loads(json.dumps(settings, default=str))
-    if resume and record.exists():
-        try:
-            old = json.loads(record.read_text())
-        except ValueError:
-            old = None
-        if isinstance(old, dict) and old != settings:
-            a, b = flatten(old), flatten(settings)
-            diff = [
-                f"{k}: {a.get(k)!r} -> {b.get(k)!r}"
-                for k in sorted(set(a) | set(b))
-                if a.get(k) != b.get(k)
-            ]
-            raise OutputExistsError(
-                f"--resume with settings other than those of the run in {out}: "
-                + "; ".join(diff)
-                + " (run it with the same settings, or choose another --out)"
-            )
-    write_text_atomic(record, json.dumps(settings, indent=1, sort_keys=True) + "\n")
-    return out
 
 
 def flatten(tree: dict, prefix: str = "") -> dict:

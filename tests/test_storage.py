@@ -12,7 +12,8 @@ import sys
 
 import pytest
 
-from nacjax.storage import OutputExistsError, claim_output, write_text_atomic
+from nacjax import runs
+from nacjax.storage import write_text_atomic
 
 
 def test_written_files_get_the_mode_of_a_plain_open(tmp_path):
@@ -27,26 +28,45 @@ def test_written_files_get_the_mode_of_a_plain_open(tmp_path):
     assert stat.S_IMODE(p.stat().st_mode) == 0o644
 
 
+def _start(out, settings, **kw):
+    return runs.start(
+        out, settings, what="training", finished="report.json", partial=("parts",), **kw
+    )
+
+
 def test_an_output_folder_is_claimed_once_per_configuration(tmp_path):
     out = tmp_path / "run"
     settings = {"seed": 0, "train_config": {"learning_rate": 1e-3, "epochs": 5}}
-    claim_output(out, settings, finished="report.json", what="training")
+    _start(out, settings)
     assert json.loads((out / "run.json").read_text()) == settings
     # the same settings resume; others are refused with the fields that differ
-    claim_output(out, settings, finished="report.json", what="training", resume=True)
+    _start(out, settings, resume=True)
     other = {"seed": 1, "train_config": {"learning_rate": 3e-3, "epochs": 5}}
-    with pytest.raises(OutputExistsError) as err:
-        claim_output(out, other, finished="report.json", what="training", resume=True)
+    with pytest.raises(runs.OutputExistsError) as err:
+        _start(out, other, resume=True)
     assert "seed: 0 -> 1" in str(err.value)
     assert "train_config.learning_rate: 0.001 -> 0.003" in str(err.value)
     assert "epochs" not in str(err.value)
-    # a finished run needs force, and force is not resume
+    # an interrupted run's partial files: the same run needs --resume, another is refused
+    (out / "parts").mkdir()
+    (out / "parts" / "chunk-0").write_text("{}")
+    with pytest.raises(runs.OutputExistsError, match="unfinished training.*--resume"):
+        _start(out, settings)
+    with pytest.raises(runs.OutputExistsError, match="another training.*seed: 0 -> 1"):
+        _start(out, other)
+    # a finished run needs force (resume finishes what is missing), and force is not resume
     (out / "report.json").write_text("{}")
-    with pytest.raises(OutputExistsError, match="holds a finished training"):
-        claim_output(out, settings, finished="report.json", what="training")
-    claim_output(out, other, finished="report.json", what="training", force=True)
-    with pytest.raises(OutputExistsError, match="not both"):
-        claim_output(out, other, finished="report.json", what="training", force=True, resume=True)
+    with pytest.raises(runs.OutputExistsError, match="holds a finished training"):
+        _start(out, settings)
+    _start(out, settings, resume=True)
+    run = _start(out, other, force=True)
+    assert not (out / "report.json").exists() and not (out / "parts").exists()
+    with pytest.raises(runs.OutputExistsError, match="not both"):
+        _start(out, other, force=True, resume=True)
+    # the finished file is stamped with where, when and how long
+    report = run.finish("report.json", {"loss": 1.0})
+    assert json.loads((out / "report.json").read_text()) == report
+    assert {"wall_s", "date", "device", "machine", "jax"} <= set(report) and report["loss"] == 1.0
 
 
 def test_importing_nacjax_and_its_command_line_does_not_start_jax():

@@ -149,7 +149,7 @@ def test_resume_reruns_only_missing_chunks_and_refuses_clashes(single, tmp_path)
     assert len(chunks) == 2
     chunks[1].unlink()  # as if the run had been killed before its second chunk
     (out / "summary.json").unlink()
-    with pytest.raises(SweepError, match="--resume"):
+    with pytest.raises(ValueError, match="unfinished sweep.*--resume"):
         run_sweep("pendulum-friction", GRID, out, chunk=4, base_overrides=BASE, progress=False)
     s = run_sweep(
         "pendulum-friction", GRID, out, chunk=4, base_overrides=BASE, resume=True, progress=False
@@ -163,7 +163,7 @@ def test_resume_reruns_only_missing_chunks_and_refuses_clashes(single, tmp_path)
     )
     assert s["chunks_run"] == 1 and _rows(out) == single[2]["rows"]
     # another sweep into the same folder is refused; so is a folder in use
-    with pytest.raises(SweepError, match="different sweep"):
+    with pytest.raises(ValueError, match="another sweep"):
         run_sweep("pendulum-friction", {"seed": [0]}, out, base_overrides=BASE, progress=False)
     (out / ".lock").write_text(str(os.getpid()))  # a sweep that is still running
     with pytest.raises(SweepError, match="in use"):

@@ -41,7 +41,7 @@ class FastOnly(ex.PendulumFriction):
     """The pendulum scenario as a fast loop alone (no buffer, no slow loop)."""
 
     name: ClassVar[str] = "pendulum-fast-only"
-    learning: ClassVar[bool] = False
+    slow_loop: ClassVar[bool] = False
 
 
 def _check(config, params, mode="forward", n=3, step=1e-2, directions=None):

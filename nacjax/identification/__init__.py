@@ -5,21 +5,21 @@
 * :mod:`~nacjax.identification.params`: the identifiable parameters and where each
   lives in a plant and its variation.
 * :mod:`~nacjax.identification.fit`: the segment residuals, their Jacobian and the
-  Levenberg–Marquardt fit, as pure functions and as the whole command.
+  Levenberg–Marquardt step, as pure functions.
+* :mod:`~nacjax.identification.command`: the whole fit on a log, with its output folder.
 """
 
+from nacjax.identification.command import identify, plant_for_log
 from nacjax.identification.fit import (
     IdentifyConfig,
     LMState,
     Problem,
     Segments,
     evaluate,
-    identify,
     jacobian,
     lm_init,
     lm_step,
     loss,
-    plant_for_log,
     problem,
     residuals,
     segments,

@@ -16,17 +16,13 @@ Pure functions for a script of one's own: :func:`problem` (what is fitted),
 :func:`residuals` and :func:`loss` (one segment, all segments), :func:`jacobian`
 (the residuals' derivatives, hence the loss's gradient) and :func:`lm_step` (one
 iteration);
-:func:`identify` runs the whole fit and writes its files.
+:func:`nacjax.identification.command.identify` runs the whole fit and writes its files.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import sys
-import time
-from pathlib import Path
 from typing import NamedTuple
 
 import jax
@@ -34,21 +30,26 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from nacjax import _xla, plants
+from nacjax import plants
 from nacjax._mjx import mjx
 from nacjax.identification import params as P
-from nacjax.identification.log import LogError, PlantLog, check_against
+from nacjax.identification.log import LogError, PlantLog
 from nacjax.plants.drive import drive_init
-from nacjax.storage import claim_output, machine, write_text_atomic
 
 
 @dataclasses.dataclass(frozen=True)
 class IdentifyConfig:
-    """``iterations`` of Levenberg–Marquardt; ``segment_s``: the length of each
-    simulated segment, s; ``velocity_weight``: rad of position residual per rad/s of
-    velocity residual (where the log has ``qd``); ``free_initial_state``: fit each
-    segment's initial state too (else it is the measured one, with velocities from
-    central differences of ``q`` where the log has none)."""
+    """How to fit.
+
+    Attributes:
+      iterations: Levenberg–Marquardt steps.
+      segment_s: simulated segment length, s.
+      velocity_weight: rad of position residual per rad/s of velocity residual (where
+        the log has ``qd``).
+      free_initial_state: fit each segment's initial state too (else it is the
+        measured one, with velocities from central differences of ``q`` where the log
+        has none).
+    """
 
     iterations: int = 30
     segment_s: float = 0.2
@@ -287,155 +288,4 @@ def lm_step(pr: Problem, segs: Segments, st: LMState) -> LMState:
         mu=jnp.clip(jnp.where(ok, st.mu / 3.0, st.mu * 4.0), 1e-7, 1e7),
         cost=jnp.where(ok, cost, st.cost),
         accepted=ok,
-    )
-
-
-# ---- the command ------------------------------------------------------------------------
-# the fit ends when this many steps in a row do not lower the loss (each raises the damping 4x)
-STOP_AFTER_REFUSED = 4
-
-
-def plant_for_log(log: PlantLog, plant: str | None = None, model=None) -> plants.Plant:
-    """The shipped ``plant`` (by name, :data:`nacjax.training.recipe.PLANTS`) or the
-    MJCF ``model``, at the log's period."""
-    from nacjax.training.recipe import PLANTS
-
-    if (plant is None) == (model is None):
-        raise ValueError("give exactly one of --plant or --model")
-    try:
-        if model is not None:
-            p = plants.load_plant(model, control_dt=log.dt)
-        elif plant in PLANTS:
-            p = PLANTS[plant](log.dt)
-        else:
-            raise ValueError(f"plant must be one of {tuple(PLANTS)}, got {plant!r}")
-    except plants.ModelError as err:
-        if "whole multiple" in str(err):
-            raise LogError(
-                f"the log's period {log.dt:g} s (from t) is not a whole multiple of the "
-                f"model's timestep: {err}"
-            ) from None
-        raise
-    check_against(log, p)
-    return p
-
-
-def identify(
-    log: PlantLog,
-    plant: plants.Plant,
-    names,
-    out: str | Path,
-    config: IdentifyConfig = IdentifyConfig(),
-    progress: bool = True,
-    force: bool = False,
-    source: str = "",
-) -> dict:
-    """Fit ``names`` of ``plant`` to ``log``; writes ``out/identified.json``,
-    ``out/report.json`` and ``out/fit.png``. Returns the report."""
-    t_start = time.perf_counter()
-    check_against(log, plant)
-    pr = problem(
-        plant,
-        names,
-        velocity_weight=config.velocity_weight,
-        has_qd=log.qd is not None,
-        free_initial_state=config.free_initial_state,
-    )
-    length = max(1, round(config.segment_s / log.dt))
-    segs = segments(log, length)
-    out = Path(out)
-    claim_output(
-        out,
-        {
-            "log": source,
-            "model": plant.path,
-            "drive": plants.drive_as_dict(plant.drive),
-            "params": list(pr.names),
-            "identify": dataclasses.asdict(config),
-        },
-        finished="report.json",
-        what="identification",
-        force=force,
-    )
-
-    def say(msg):
-        if progress:
-            print(msg, file=sys.stderr, flush=True)
-
-    say(
-        f"identify {', '.join(pr.names)} on {Path(plant.path).name}: {segs.q0.shape[0]} "
-        f"segments of {length} ticks; compiling …"
-    )
-    step = _xla.jit(lambda st, s: lm_step(pr, s, st))
-    run = _xla.jit(lambda u, dx, s: evaluate(pr, u, dx, s))
-    u0, dx0 = jnp.asarray(pr.u0), jnp.zeros((segs.q0.shape[0], 2 * plant.n_joints))
-    cost0, sim0 = run(u0, dx0, segs)
-    if not np.isfinite(float(cost0)):
-        raise LogError("the plant diverges on this log at the starting values")
-    st = lm_init(pr, segs, cost0)
-    losses, seconds, refused = [float(cost0)], [], 0
-    initial = pr.values(u0)
-    for it in range(config.iterations):
-        t0 = time.perf_counter()
-        st = jax.block_until_ready(step(st, segs))
-        seconds.append(time.perf_counter() - t0)
-        losses.append(float(st.cost))
-        say(
-            f"  iteration {it + 1}/{config.iterations}: loss {losses[-1]:.4g}"
-            f"{'' if bool(st.accepted) else ' (step refused, damping raised)'}, "
-            f"{seconds[-1]:.1f} s"
-        )
-        refused = 0 if bool(st.accepted) else refused + 1
-        if refused >= STOP_AFTER_REFUSED:
-            say(f"  converged: {refused} steps in a row do not lower the loss")
-            break
-    final = pr.values(st.u)
-    _, sim1 = run(st.u, st.dx, segs)
-    rms_before, rms_after = (
-        float(np.sqrt(np.mean(np.square(np.asarray(m.q) - np.asarray(segs.q)))))
-        for m in (sim0, sim1)
-    )
-    n = plant.n_joints
-    report = {
-        "params": list(pr.names),
-        "units": {k: P.PARAMS[k].unit for k in pr.names},
-        "initial": P.as_json(initial, n),
-        "final": P.as_json(final, n),
-        "loss": losses,
-        "fit": {
-            "rms_before": rms_before,
-            "rms_after": rms_after,
-            "unit": "rad (joint positions over every simulated tick)",
-        },
-        "segments": {"n": int(segs.q0.shape[0]), "ticks": length, "seconds": length * log.dt},
-        "log": {"path": source, "samples": int(log.t.size), "dt": log.dt, "qd": log.qd is not None},
-        "model": plant.path,
-        "identify": dataclasses.asdict(config),
-        "s_per_iteration": float(np.median(seconds[1:] or seconds)),
-        "first_iteration_s": seconds[0],
-        "wall_s": time.perf_counter() - t_start,
-        "device": str(jax.devices()[0].device_kind),
-        "machine": machine(),
-        "date": time.strftime("%Y-%m-%d"),
-    }
-    _figure(out / "fit.png", log, segs, sim0.q, sim1.q, plant.joint_names, report)
-    write_text_atomic(out / "identified.json", json.dumps(P.as_json(final, n), indent=1) + "\n")
-    write_text_atomic(out / "report.json", json.dumps(report, indent=1) + "\n")
-    return report
-
-
-def _figure(path, log, segs, before, after, joints, report) -> Path:
-    from nacjax.plotting import identify_figure
-
-    start = np.asarray(segs.start)
-    L = before.shape[1]
-    t = log.t[start[:, None] + np.arange(1, L + 1)]
-    return identify_figure(
-        path,
-        t.ravel(),
-        np.asarray(segs.q).reshape(-1, len(joints)),
-        np.asarray(before).reshape(-1, len(joints)),
-        np.asarray(after).reshape(-1, len(joints)),
-        joints,
-        report,
     )

@@ -123,7 +123,7 @@ def load_log(path: str | Path) -> PlantLog:
 
 def check_against(log: PlantLog, plant: plants.Plant, source: str = "log") -> None:
     """The log's joint count is ``plant``'s (its period is checked where the plant is
-    loaded at it, :func:`~nacjax.identification.fit.plant_for_log`)."""
+    loaded at it, :func:`~nacjax.identification.command.plant_for_log`)."""
     if log.n_joints != plant.n_joints:
         raise LogError(
             f"{source} has {log.n_joints} joint(s), the model ({plant.path}) has "

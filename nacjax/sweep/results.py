@@ -8,8 +8,7 @@ import time
 
 import jax
 
-from nacjax.experiments.common import write_json
-from nacjax.storage import write_text_atomic
+from nacjax.storage import write_json, write_text_atomic
 from nacjax.sweep.ratio import PAYLOAD_PATH, RATIO_PATH, _best_per, grid_key
 
 

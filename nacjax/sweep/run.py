@@ -8,19 +8,20 @@ import hashlib
 import json
 import math
 import os
-import shutil
 import time
 from pathlib import Path
 
 import jax
 import numpy as np
 
-from nacjax.experiments.common import ConfigError, write_json
+from nacjax import runs
+from nacjax.experiments.common import ConfigError
 from nacjax.experiments.fields import config_dict
 from nacjax.experiments.program import batch_inputs, group_by_static, program
 from nacjax.experiments.run import get_config
 from nacjax.metrics import block_window_frobenius
 from nacjax.stopping import cleanup
+from nacjax.storage import write_json
 from nacjax.sweep.grid import SweepError, grid_points, load_grid, point_config
 from nacjax.sweep.results import _figures, _write_results
 
@@ -162,9 +163,9 @@ def run_sweep(
     """Run the sweep and write ``results.csv``, ``results.json``, ``summary.json`` and figures.
 
     ``model``, ``network``: the scenario on an MJCF of your own with its network (as
-    ``nacjax experiment --model --network``). A folder that holds a sweep is
-    refused unless ``resume`` (the same sweep, finished where it stopped) or ``force``
-    (its files are replaced)."""
+    ``nacjax experiment --model --network``). The output folder follows
+    :mod:`nacjax.runs`' rules: ``resume`` finishes the same sweep where it stopped (its
+    saved chunks), ``force`` replaces another."""
     t0 = time.perf_counter()
     grid = load_grid(grid, scenario)
     if not (isinstance(chunk, int) and chunk >= 1):
@@ -188,36 +189,21 @@ def run_sweep(
     fp = _fingerprint(scenario, base, grid, size)
     chunk_dir = out / "chunks"
     with _lock(out) if pid == 0 else contextlib.nullcontext():
-        manifest = out / "sweep.json"
         if pid == 0:
-            if force and resume:
-                raise SweepError("give --resume or --force, not both")
-            if force:
-                manifest.unlink(missing_ok=True)
-                shutil.rmtree(chunk_dir, ignore_errors=True)
-            if manifest.exists():
-                old = json.loads(manifest.read_text())
-                if old.get("fingerprint") != fp:
-                    raise SweepError(
-                        f"{out} holds results of a different sweep; choose another --out "
-                        "(or --force to replace them)"
-                    )
-                if not resume:
-                    raise SweepError(
-                        f"{out} already holds this sweep; add --resume to finish it "
-                        "(or --force to run it again)"
-                    )
-            elif chunk_dir.exists() and any(chunk_dir.iterdir()):
-                raise SweepError(f"{out}/chunks has files of an unknown sweep")
-            write_json(
-                manifest,
-                {
-                    "fingerprint": fp,
-                    "scenario": scenario,
-                    "grid": grid,
-                    "base": config_dict(base),
-                    "chunk": size,
-                },
+            settings = {
+                "scenario": scenario,
+                "grid": grid,
+                "base": config_dict(base),
+                "chunk": size,
+            }
+            runs.start(
+                out,
+                {"fingerprint": fp, **settings},
+                what="sweep",
+                finished="summary.json",
+                partial=("chunks",),
+                resume=resume,
+                force=force,
             )
         chunk_dir.mkdir(exist_ok=True)
         groups = group_by_static(configs)

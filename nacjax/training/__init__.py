@@ -14,8 +14,6 @@ from nacjax.training.excitation import (
 )
 from nacjax.training.recipe import (
     NETWORK_DEFAULTS,
-    PLANTS,
-    UnfinishedRunError,
     collect_plant,
     excitation_for,
     load_target_plant,
@@ -24,10 +22,8 @@ from nacjax.training.recipe import (
 from nacjax.training.train import TrainConfig, TrainResult, evaluate, split, train
 
 __all__ = [
-    "UnfinishedRunError",
     "collect_plant",
     "NETWORK_DEFAULTS",
-    "PLANTS",
     "Dataset",
     "DatasetError",
     "excitation_for",

@@ -15,9 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from nacjax import checkpoint, plants, references
+from nacjax import checkpoint, plants, references, runs
 from nacjax.networks import NetworkConfig, RegressorNetwork
-from nacjax.storage import claim_output, write_text_atomic
 from nacjax.training.dataset import Dataset, DatasetError, collect
 from nacjax.training.excitation import (
     MultisineExcitation,
@@ -26,14 +25,6 @@ from nacjax.training.excitation import (
     sinusoid_commands,
 )
 from nacjax.training.train import TrainConfig, train
-
-# shipped plants by name (each takes the control period, s): the ideal Baxter (eq. 1),
-# Baxter with the calibrated drive, the pendulum
-PLANTS = {
-    "baxter": lambda control_dt=0.01: plants.baxter(control_dt),
-    "baxter-rethink": lambda control_dt=0.01: plants.baxter(control_dt, drive="rethink"),
-    "pendulum": lambda control_dt=0.01: plants.pendulum(control_dt),
-}
 
 # Training defaults of the shipped networks, per plant. The paper's 5 epochs leave
 # the Baxter network's test error at ~10 % of the command's spread; the shipped
@@ -51,11 +42,11 @@ def load_target_plant(
     """``(name, Plant)`` for ``--plant`` or ``--model``."""
     if model is not None:
         return Path(model).stem, plants.load_plant(model)
-    if plant not in PLANTS:
+    if plant not in plants.PLANTS:
         raise ValueError(
-            f"plant must be one of {tuple(PLANTS)} (or give a model file), got {plant!r}"
+            f"plant must be one of {tuple(plants.PLANTS)} (or give a model file), got {plant!r}"
         )
-    return plant, PLANTS[plant]()
+    return plant, plants.PLANTS[plant]()
 
 
 def plant_of_dataset(data: str | Path) -> tuple[str | None, str | None]:
@@ -67,7 +58,7 @@ def plant_of_dataset(data: str | Path) -> tuple[str | None, str | None]:
         raise DatasetError(
             f"{data} does not say which plant it was collected on; give --plant or --model"
         )
-    for name, make in PLANTS.items():
+    for name, make in plants.PLANTS.items():
         p = make()
         if p.path == path and plants.drive_as_dict(p.drive) == config.get("drive"):
             return name, None
@@ -92,19 +83,6 @@ def excitation_for(
     }
 
 
-class UnfinishedRunError(ValueError):
-    """An output folder holds an interrupted run and ``resume`` was not asked for."""
-
-
-def _check_unfinished(out: Path, resume: bool) -> None:
-    partial = [p.name for p in (out / PARTS, out / STATE) if p.exists()]
-    if partial and not resume:
-        raise UnfinishedRunError(
-            f"{out} holds an unfinished run ({', '.join(partial)}); rerun the same "
-            "command with --resume to continue it, or choose another --out"
-        )
-
-
 PARTS = "collect-parts"
 STATE = "train-state.npz"
 
@@ -125,8 +103,7 @@ def collect_plant(
 
     Trajectories run ``chunk`` at a time, each chunk saved under ``out/collect-parts/``
     as it finishes; with ``resume`` an interrupted collection continues from the
-    saved chunks. A folder with a finished ``dataset.npz`` is refused unless
-    ``force``; ``resume`` with other settings than the interrupted run's is refused.
+    saved chunks. The output folder follows :mod:`nacjax.runs`' rules.
     """
     out = Path(out)
     _, p = load_target_plant(plant, model)
@@ -136,13 +113,17 @@ def collect_plant(
 
 
 def _claim(out: Path, settings: dict, finished: str, what: str, resume: bool, force: bool):
-    """``out`` for this run (:func:`nacjax.storage.claim_output`); with ``force`` the
-    partial files of the run it replaces are removed first."""
-    claim_output(out, settings, finished=finished, what=what, resume=resume, force=force)
-    if force:
-        shutil.rmtree(out / PARTS, ignore_errors=True)
-        (out / STATE).unlink(missing_ok=True)
-    _check_unfinished(out, resume)
+    """``out`` for this run (:func:`nacjax.runs.start`); its partial files are the
+    collection's saved chunks and the training state of the last epoch."""
+    return runs.start(
+        out,
+        settings,
+        what=what,
+        finished=finished,
+        partial=(PARTS, STATE),
+        resume=resume,
+        force=force,
+    )
 
 
 def _collect_into(out: Path, p, seed, n_traj, n_samples, resume, progress, chunk=8) -> Dataset:
@@ -216,10 +197,8 @@ def train_plant(
 
     Collection and training save their progress as they go (chunks of trajectories,
     then the state after every epoch); ``resume`` continues an interrupted run and
-    ends with the same files as an uninterrupted one. Without ``resume`` an output
-    folder holding an interrupted run is refused, and one holding a finished run
-    (``report.json``) without ``force``; ``resume`` with other settings than the
-    interrupted run's is refused, naming the fields.
+    ends with the same files as an uninterrupted one (on a finished run it returns
+    the report). The output folder follows :mod:`nacjax.runs`' rules.
 
     ``plant`` and ``model`` may both be left out with ``data``: the plant is the one
     the data set was collected on.
@@ -239,7 +218,9 @@ def train_plant(
         "train_config": dataclasses.asdict(tcfg),
         "network_config": dataclasses.asdict(ncfg),
     }
-    _claim(out, settings, "report.json", "training", resume, force)
+    run = _claim(out, settings, "report.json", "training", resume, force)
+    if resume and (out / "report.json").exists():
+        return json.loads((out / "report.json").read_text())  # nothing left to do
     t0 = time.perf_counter()
     if data is not None:
         ds = Dataset.load(data)
@@ -273,6 +254,6 @@ def train_plant(
         result.opt_state,
         {"train": dataclasses.asdict(tcfg), "dataset": ds.config, "report": report},
     )
-    write_text_atomic(out / "report.json", json.dumps(report, indent=1))
     (out / STATE).unlink(missing_ok=True)
+    run.finish("report.json", report, stamp=False)
     return report

@@ -34,9 +34,9 @@ class TrainConfig:
     """Offline training settings (paper values as defaults).
 
     Attributes:
-      epochs: passes over the training set (5).
-      learning_rate: Adam step size (1e-3).
-      batch_size: samples per step (256).
+      epochs: passes over the training set.
+      learning_rate: Adam step size.
+      batch_size: samples per step.
       l2: weight of the L2 penalty on all weights (the paper's "L2 regularization").
       test_fraction: share of trajectories (or of time, for one trajectory) held out.
       seed: PRNG seed for initialisation, split and batches.

@@ -30,7 +30,7 @@ import jax
 import jax.numpy as jnp
 
 from nacjax.loops.fast import make_rollout
-from nacjax.loops.slow import make_learning_rollout
+from nacjax.loops.slow import make_slow_rollout
 
 MODES = ("forward", "reverse")
 
@@ -101,9 +101,9 @@ def closed_loop_errors(
         # that batch_inputs computed for the plant as configured: it resets its own
         return inputs.replace(initial=None) if resets_itself else inputs
 
-    if config.learning:
-        online = dataclasses.replace(config.online(), log="blocks", metric_stride=stride)
-        rollout = make_learning_rollout(plant, controller, loop, online, batched=True)
+    if config.slow_loop:
+        slow_cfg = dataclasses.replace(config.slow(), log="blocks", metric_stride=stride)
+        rollout = make_slow_rollout(plant, controller, loop, slow_cfg, batched=True)
 
         def errors(inputs, schedule):
             _, blocks, _ = rollout(own_reset(inputs), schedule)

@@ -2,7 +2,7 @@
 traced inputs.
 
 A tunable field is a config path (``controller.lam``) tied to one leaf of
-``(RolloutInputs, OnlineSchedule)``: its value is read from and written into that
+``(RolloutInputs, SlowSchedule)``: its value is read from and written into that
 leaf, so a gradient with respect to the leaf is the gradient with respect to the
 field. The optimiser works on ``log(value)`` (every tunable field is positive), a
 flat vector ``z`` that :class:`ParamSpace` maps to and from the fields.
@@ -16,7 +16,7 @@ from collections.abc import Callable
 import jax.numpy as jnp
 import numpy as np
 
-# path -> (read the leaf, write the leaf) on (RolloutInputs, OnlineSchedule)
+# path -> (read the leaf, write the leaf) on (RolloutInputs, SlowSchedule)
 _ACCESS: dict[str, tuple[Callable, Callable]] = {}
 
 

@@ -17,20 +17,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
 
-from nacjax import _xla
-from nacjax.experiments.common import ConfigError, write_json
+from nacjax import _xla, runs
+from nacjax.experiments.common import ConfigError
 from nacjax.experiments.fields import config_dict, paths, resolve, with_overrides
 from nacjax.experiments.program import batch_inputs
-from nacjax.storage import claim_output, machine
 from nacjax.tuning.loss import MODES, closed_loop_loss, differentiable, value_and_grad
 from nacjax.tuning.params import TUNABLE, param_space
 
@@ -49,23 +48,23 @@ class TuneConfig:
     Attributes:
       iterations: gradient steps.
       learning_rate: Adam's step size on ``log(value)`` (0.1: about 10 % per step).
-      n_train, n_heldout: trajectories trained on and held out.
-      mode: ``'forward'`` or ``'reverse'`` (see :mod:`nacjax.tuning.loss`).
+      n_train: training trajectories.
+      n_heldout: held-out trajectories (seeds never trained on).
+      mode: differentiation mode (see :mod:`nacjax.tuning.loss`).
       grad_check: directions of the finite-difference check at the start (0: none).
       fd_step: its step along a unit direction of ``z``.
       payload_spread: training payloads within ``±spread`` of the scenario's mass.
       seed: first training seed is ``seed + 1``; also the check's directions.
       truncate_s: cut the derivatives of the carried state every this many seconds
         (0: the exact gradient). Where the loop chatters on a command limit its
-        linearisation grows without bound over a run (``benchmarks/gradient_horizon.py``)
+        linearisation grows without bound over a run (``docs/tuning.md``)
         and the exact gradient is useless; the truncated one counts each window's own
         response. It is then no longer the metric's gradient, so the check against
         finite differences is not expected to agree.
       truncate_law_s: cut the derivatives of ``â`` (and the law's state) every this
         many seconds instead (``None``: with the plant's, every ``truncate_s``; 0: never).
         A window of seconds keeps how ``P`` acts through ``â``; without any cut the
-        derivative of ``â`` grows without bound on Baxter
-        (``benchmarks/gradient_horizon.py``).
+        derivative of ``â`` can grow without bound (``docs/tuning.md``).
     """
 
     iterations: int = 20
@@ -115,7 +114,7 @@ def resolve_params(config, names) -> list[str]:
         out.append(p)
     if config.controller.kind == "pd" and any(p.startswith(("law.", "update.")) for p in out):
         raise TuneError("the PD controller has no adaptation law or slow update to tune")
-    if not config.learning and any(p.startswith("update.") for p in out):
+    if not config.slow_loop and any(p.startswith("update.") for p in out):
         raise TuneError(f"{config.name} has no slow update: update.* cannot be tuned")
     return out
 
@@ -185,43 +184,30 @@ def gradient_check(value, z, grad, n: int, step: float, seed: int, directions=No
     }
 
 
-def tune(
-    config,
-    params,
-    out: str | Path,
-    tune_config: TuneConfig = TuneConfig(),
-    progress: bool = True,
-    force: bool = False,
-    bounds: dict | None = None,
-) -> dict:
-    """Tune ``params`` (field paths or names) of scenario ``config``; writes ``out``.
+class _Problem(NamedTuple):
+    """What a tuning run descends on: the tuned numbers' space and start, the batched
+    training and held-out inputs, the compiled gradient step and true metric."""
 
-    Returns the report (also ``out/report.json``)."""
-    tc = tune_config
-    t_start = time.perf_counter()
-    config = differentiable(config)
-    paths_ = resolve_params(config, params)
-    config.preflight()
-    out = Path(out)
-    claim_output(
-        out,
-        {
-            "scenario": config.name,
-            "config": config_dict(config),
-            "params": paths_,
-            "tune": dataclasses.asdict(tc),
-        },
-        finished="report.json",
-        what="tuning run",
-        force=force,
+    config: object
+    paths: list
+    space: object
+    z0: jnp.ndarray
+    train: tuple
+    held: tuple
+    step: object
+    evaluate: object
+    truncated: bool
+
+
+def _problem(config, paths_, tc: TuneConfig, bounds) -> _Problem:
+    train = batch_inputs(
+        trajectories(config, range(tc.seed + 1, tc.seed + 1 + tc.n_train), tc.payload_spread)
     )
-    train = trajectories(config, range(tc.seed + 1, tc.seed + 1 + tc.n_train), tc.payload_spread)
-    held = trajectories(config, range(HELDOUT_SEED, HELDOUT_SEED + tc.n_heldout), tc.payload_spread)
-    tr_in, tr_sched = batch_inputs(train)
-    ho_in, ho_sched = batch_inputs(held)
-    one = jax.tree_util.tree_map(lambda x: x[0], (tr_in, tr_sched))
+    held = batch_inputs(
+        trajectories(config, range(HELDOUT_SEED, HELDOUT_SEED + tc.n_heldout), tc.payload_spread)
+    )
+    one = jax.tree_util.tree_map(lambda x: x[0], train)
     space = param_space(paths_, *one, bounds)
-    z0 = space.read(*one)
 
     def ticks(name):
         seconds = getattr(tc, name)
@@ -236,121 +222,158 @@ def tune(
     _, loss = closed_loop_loss(config, space, tc.mode, truncate, law)
     _, true_loss = closed_loop_loss(config, space, "forward")  # the plant as configured
     evaluate = _xla.jit(lambda z, i, s: true_loss(z, i, s)[0])
-    step_fn = _xla.jit(value_and_grad(loss, tc.mode))
-    bound = config.run.divergence_bound
-
-    def say(msg):
-        if progress:
-            print(msg, file=sys.stderr, flush=True)
-
-    say(
-        f"tune {config.name}: {space.size} numbers ({', '.join(paths_)}), {tc.mode} mode, "
-        f"{tc.n_train} training trajectories; compiling …"
+    step = _xla.jit(value_and_grad(loss, tc.mode))
+    return _Problem(
+        config, paths_, space, space.read(*one), train, held, step, evaluate, bool(truncate)
     )
+
+
+def _check_gradient(pb: _Problem, tc: TuneConfig, z, grad) -> tuple[dict, str | None]:
+    """The finite-difference check at the start, and the warning it calls for."""
+    # the values come from the compiled gradient program: nothing more compiles
+    check = gradient_check(
+        lambda x: pb.step(x, *pb.train)[0][0], z, grad, tc.grad_check, tc.fd_step, tc.seed
+    )
+    if pb.truncated:
+        return {**check, "truncated_s": tc.truncate_s, "truncated_law_s": tc.truncate_law_s}, None
+    if check["max_rel_error"] <= GRAD_CHECK_WARNING:
+        return check, None
+    return check, (
+        f"the gradient does not match finite differences (max relative error "
+        f"{check['max_rel_error']:.2g} at step {tc.fd_step:g}): the metric is "
+        "not smooth at that scale, or the gradient explodes over this horizon (a "
+        "loop chattering on a command limit): --truncate-s 0.1 cuts it per "
+        "window; a shorter run.duration_s or fewer fields may help"
+    )
+
+
+def _descend(pb: _Problem, tc: TuneConfig, run: runs.Run) -> dict:
+    """Adam on ``z``; a step that makes a rollout diverge is taken back, its size halved."""
     opt = optax.inject_hyperparams(optax.adam)(learning_rate=tc.learning_rate)
-    z, state = z0, opt.init(z0)
-    prev = (z, state)
-    losses, rejected, seconds, warnings, grad_norms = [], [], [], [], []
-    best = (math.inf, z0)
-    grad_check = None
+    z, state = pb.z0, opt.init(pb.z0)
+    prev, best = (z, state), (math.inf, pb.z0)
+    tr = {
+        "loss": [],
+        "rejected": [],
+        "seconds": [],
+        "grad_norm": [],
+        "grad_check": None,
+        "warnings": [],
+    }
     for it in range(tc.iterations):
         t0 = time.perf_counter()
-        (value, health), grad = step_fn(z, tr_in, tr_sched)
+        (value, health), grad = pb.step(z, *pb.train)
         value = float(value)
-        seconds.append(time.perf_counter() - t0)
-        if not _healthy(value, health, grad, bound):
+        tr["seconds"].append(time.perf_counter() - t0)
+        if not _healthy(value, health, grad, pb.config.run.divergence_bound):
             if it == 0:
-                raise TuneError(f"{config.name} diverges (or is not finite) at the starting values")
-            rejected.append(it)
+                raise TuneError(
+                    f"{pb.config.name} diverges (or is not finite) at the starting values"
+                )
+            tr["rejected"].append(it)
+            tr["loss"].append(None)
             z, state = prev
             state.hyperparams["learning_rate"] = state.hyperparams["learning_rate"] * 0.5
-            losses.append(None)
-            say(
+            run.say(
                 f"  iteration {it + 1}/{tc.iterations}: a rollout diverged; step taken back, step size halved"
             )
             continue
         if it == 0 and tc.grad_check:
-            # the values come from the compiled gradient program: nothing more compiles
-            grad_check = gradient_check(
-                lambda x: step_fn(x, tr_in, tr_sched)[0][0],
-                z,
-                grad,
-                tc.grad_check,
-                tc.fd_step,
-                tc.seed,
+            tr["grad_check"], warning = _check_gradient(pb, tc, z, grad)
+            run.say(
+                f"  gradient check: max relative error {tr['grad_check']['max_rel_error']:.2e} over {tc.grad_check} directions"
             )
-            say(
-                f"  gradient check: max relative error {grad_check['max_rel_error']:.2e} "
-                f"over {tc.grad_check} directions"
-            )
-            if truncate:
-                grad_check["truncated_s"] = tc.truncate_s
-                grad_check["truncated_law_s"] = tc.truncate_law_s
-            elif not grad_check["max_rel_error"] <= GRAD_CHECK_WARNING:
-                warnings.append(
-                    f"the gradient does not match finite differences (max relative error "
-                    f"{grad_check['max_rel_error']:.2g} at step {tc.fd_step:g}): the metric is "
-                    "not smooth at that scale, or the gradient explodes over this horizon (a "
-                    "loop chattering on a command limit): --truncate-s 0.1 cuts it per "
-                    "window; a shorter run.duration_s or fewer fields may help"
-                )
-                say(f"  warning: {warnings[-1]}")
-        losses.append(value)
+            if warning:
+                tr["warnings"].append(warning)
+                run.say(f"  warning: {warning}")
+        tr["loss"].append(value)
         if value < best[0]:
             best = (value, z)
-        norm = float(np.linalg.norm(np.asarray(grad, np.float64)))
-        grad_norms.append(norm)
-        say(
+        tr["grad_norm"].append(float(np.linalg.norm(np.asarray(grad, np.float64))))
+        run.say(
             f"  iteration {it + 1}/{tc.iterations}: loss {value:.4f} rad (train mean Frobenius), "
-            f"|grad| {norm:.3g}, {seconds[-1]:.1f} s"
+            f"|grad| {tr['grad_norm'][-1]:.3g}, {tr['seconds'][-1]:.1f} s"
         )
-        write_json(
-            out / "progress.json",
-            {"iteration": it + 1, "loss": losses, "best": space.values(best[1])},
+        run.write_json(
+            "progress.json",
+            {"iteration": it + 1, "loss": tr["loss"], "best": pb.space.values(best[1])},
         )
         prev = (z, state)
         updates, state = opt.update(tame(grad), state, z)
-        z = space.clip(optax.apply_updates(z, updates))
-    z_best = best[1]
-    train_i, train_f = (
-        float(evaluate(z0, tr_in, tr_sched)),
-        float(evaluate(z_best, tr_in, tr_sched)),
-    )
-    held_i, held_f = float(evaluate(z0, ho_in, ho_sched)), float(evaluate(z_best, ho_in, ho_sched))
-    run_s = seconds[1:] or seconds
-    report = {
-        "scenario": config.name,
-        "params": paths_,
+        z = pb.space.clip(optax.apply_updates(z, updates))
+    return {**tr, "z_best": best[1]}
+
+
+def _report(pb: _Problem, tc: TuneConfig, tr: dict) -> dict:
+    z0, z1, space = pb.z0, tr["z_best"], pb.space
+    train = [float(pb.evaluate(z, *pb.train)) for z in (z0, z1)]
+    held = [float(pb.evaluate(z, *pb.held)) for z in (z0, z1)]
+    return {
+        "scenario": pb.config.name,
+        "params": pb.paths,
         "initial": space.values(z0),
-        "final": space.values(z_best),
-        "loss": losses,
-        "rejected_iterations": rejected,
-        "grad_norm": grad_norms,
-        "train": {"initial": train_i, "final": train_f, "n_trajectories": tc.n_train},
-        "heldout": {"initial": held_i, "final": held_f, "n_trajectories": tc.n_heldout},
-        "heldout_improvement": held_i / held_f if held_f > 0 else float("nan"),
-        "grad_check": grad_check,
-        "warnings": warnings,
+        "final": space.values(z1),
+        "loss": tr["loss"],
+        "rejected_iterations": tr["rejected"],
+        "grad_norm": tr["grad_norm"],
+        "train": {"initial": train[0], "final": train[1], "n_trajectories": tc.n_train},
+        "heldout": {"initial": held[0], "final": held[1], "n_trajectories": tc.n_heldout},
+        "heldout_improvement": held[0] / held[1] if held[1] > 0 else float("nan"),
+        "grad_check": tr["grad_check"],
+        "warnings": tr["warnings"],
         "mode": tc.mode,
-        "s_per_iteration": float(np.median(run_s)),
-        "first_iteration_s": seconds[0],
-        "wall_s": time.perf_counter() - t_start,
+        "s_per_iteration": float(np.median(tr["seconds"][1:] or tr["seconds"])),
+        "first_iteration_s": tr["seconds"][0],
         "loss_definition": "mean over trajectories of the Frobenius norm of the tracking "
         "error (rad) at the metric rate over the whole run",
         "tune": dataclasses.asdict(tc),
         "bounds": {
             p: [lo, hi] for p, lo, hi in zip(space.paths, space.lower, space.upper, strict=True)
         },
-        "config": config_dict(config),
-        "device": str(jax.devices()[0].device_kind),
-        "machine": machine(),
-        "date": time.strftime("%Y-%m-%d"),
+        "config": config_dict(pb.config),
     }
-    write_json(out / "tuned.json", space.values(z_best))
+
+
+def tune(
+    config,
+    params,
+    out: str | Path,
+    tune_config: TuneConfig = TuneConfig(),
+    progress: bool = True,
+    force: bool = False,
+    bounds: dict | None = None,
+) -> dict:
+    """Tune ``params`` (field paths or names) of scenario ``config``; writes ``out``.
+
+    Returns the report (also ``out/report.json``)."""
+    tc = tune_config
+    config = differentiable(config)
+    paths_ = resolve_params(config, params)
+    config.preflight()
+    settings = {"scenario": config.name, "config": config_dict(config), "params": paths_}
+    run = runs.start(
+        out,
+        {**settings, "tune": dataclasses.asdict(tc)},
+        what="tuning run",
+        finished="report.json",
+        force=force,
+        progress=progress,
+    )
+    pb = _problem(config, paths_, tc, bounds)
+    run.say(
+        f"tune {config.name}: {pb.space.size} numbers ({', '.join(paths_)}), {tc.mode} mode, "
+        f"{tc.n_train} training trajectories; compiling …"
+    )
+    tr = _descend(pb, tc, run)
+    report = _report(pb, tc, tr)
+    run.write_json("tuned.json", pb.space.values(tr["z_best"]))
     from nacjax.plotting import tune_figure
 
-    tune_figure(out / "loss.png", report)
-    write_json(out / "report.json", report)
-    (out / "progress.json").unlink(missing_ok=True)
-    say(f"held-out error {held_i:.4f} -> {held_f:.4f} rad ({held_i / held_f:.2f}x lower)")
+    tune_figure(run.out / "loss.png", report)
+    report = run.finish("report.json", report)
+    (run.out / "progress.json").unlink(missing_ok=True)
+    h = report["heldout"]
+    run.say(
+        f"held-out error {h['initial']:.4f} -> {h['final']:.4f} rad ({h['initial'] / h['final']:.2f}x lower)"
+    )
     return report

@@ -1,0 +1,222 @@
+"""``nacjax experiment``, ``sweep`` and ``tune``: the commands that run a scenario."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from nacjax.cli import flags as F
+
+
+def _overrides(args) -> dict:
+    """``--gains FILE`` (a ``nacjax tune`` output: field path -> value), then ``--set``."""
+    from nacjax.experiments import parse_set
+
+    overrides = {}
+    if getattr(args, "gains", None):
+        try:
+            overrides = json.loads(Path(args.gains).read_text())
+        except (OSError, ValueError) as err:
+            raise ValueError(f"--gains {args.gains}: cannot read it ({err})") from None
+        if not isinstance(overrides, dict):
+            raise ValueError(f"--gains {args.gains}: expected a JSON object of field -> value")
+    return {**overrides, **parse_set(args.set)}
+
+
+def _scenario_names(learning_only: bool = False) -> list[str]:
+    from nacjax.experiments.registry import REGISTRY
+
+    return sorted(n for n, r in REGISTRY.items() if r.config.slow_loop or not learning_only)
+
+
+def experiment_arguments(p) -> None:
+    p.add_argument("name", choices=_scenario_names())
+    F.add_out(p, "runs/NAME")
+    F.add_scenario_inputs(p)
+    p.add_argument(
+        "--fields",
+        action="store_true",
+        help="print every config field (path = value; traced ones batch in a sweep) and exit",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    F.add_run_control(p, progress=False)
+
+
+def experiment(args) -> int:
+    from nacjax.experiments import get_config, run_experiment
+
+    if args.fields:
+        from nacjax.experiments.fields import get, paths, traced_fields
+
+        config = get_config(args.name, _overrides(args), args.model, args.network)
+        traced = traced_fields(config)
+        for p in paths(config):
+            print(f"{p} = {get(config, p)!r}" + ("  (traced)" if p in traced else ""))
+        return 0
+    out = args.out or Path("runs") / args.name
+    metrics = run_experiment(
+        args.name,
+        out,
+        _overrides(args),
+        progress=not args.quiet,
+        model=args.model,
+        network=args.network,
+        force=args.force,
+    )
+    print((out / "table.md").read_text())
+    for w in metrics.get("warnings", []):
+        print(f"warning: {w}", file=sys.stderr)
+    parts = {**metrics.get("systems", {}), **metrics.get("controllers", {})}
+    bad = [k for k, v in parts.items() if v.get("diverged")] + (
+        [args.name] if metrics.get("diverged") else []
+    )
+    if bad:
+        print(f"warning: diverged: {', '.join(bad)}", file=sys.stderr)
+    print(f"results in {out}/")
+    return 0
+
+
+def sweep_arguments(p) -> None:
+    p.add_argument(
+        "--scenario",
+        default="baxter-exp2",
+        choices=_scenario_names(learning_only=True),
+        help="a scenario with online learning (default baxter-exp2)",
+    )
+    p.add_argument("--grid", required=True, help="JSON file: field name -> list of values")
+    F.add_out(p, "runs/sweep-SCENARIO")
+    p.add_argument("--chunk", type=int, default=64, help="grid points per batch (default 64)")
+    F.add_scenario_inputs(p, gains=False)
+    p.add_argument("--heatmap", nargs=2, metavar=("X", "Y"), help="grid axes of the heat map")
+    p.add_argument("--distributed", action="store_true", help="run under jax.distributed")
+    p.add_argument("--coordinator", help="coordinator address host:port (with --distributed)")
+    p.add_argument("--num-processes", type=int, dest="num_processes")
+    p.add_argument("--process-id", type=int, dest="process_id")
+    F.add_run_control(p, resume="finish an interrupted sweep in --out")
+
+
+def sweep(args) -> int:
+    from nacjax.experiments import parse_set
+    from nacjax.sweep import run_sweep
+
+    dist = None
+    if args.distributed:
+        names = ("coordinator_address", "num_processes", "process_id")
+        dist = dict(
+            zip(names, (args.coordinator, args.num_processes, args.process_id), strict=True)
+        )
+    out = args.out or Path("runs") / f"sweep-{args.scenario}"
+    summary = run_sweep(
+        args.scenario,
+        args.grid,
+        out,
+        chunk=args.chunk,
+        base_overrides=parse_set(args.set),
+        resume=args.resume,
+        progress=not args.no_progress,
+        distributed=dist,
+        heatmap=tuple(args.heatmap) if args.heatmap else None,
+        model=args.model,
+        network=args.network,
+        force=args.force,
+    )
+    if summary:
+        keys = ("n_points", "n_compilations", "n_diverged", "wall_s", "best")
+        print(json.dumps({k: summary[k] for k in keys}, indent=1))
+        print(f"results in {out}/")
+    return 0
+
+
+_TUNE_FLAGS = {
+    "iterations": "--iterations",
+    "learning_rate": "--lr",
+    "n_train": "--train",
+    "n_heldout": "--heldout",
+    "mode": "--mode",
+    "grad_check": "--grad-check",
+    "truncate_s": "--truncate-s",
+    "truncate_law_s": "--truncate-law-s",
+}
+
+
+def tune_arguments(p) -> None:
+    from nacjax.tuning import TuneConfig
+    from nacjax.tuning.loss import MODES
+
+    p.add_argument("--scenario", required=True, choices=_scenario_names())
+    p.add_argument("--params", nargs="+", required=True, metavar="FIELD", help="fields to tune")
+    F.config_flags(p, TuneConfig, _TUNE_FLAGS, choices={"mode": MODES})
+    F.add_out(p, "runs/tune-SCENARIO")
+    F.add_scenario_inputs(p)
+    F.add_run_control(p)
+
+
+def tune(args) -> int:
+    from nacjax.experiments import get_config
+    from nacjax.tuning import TuneConfig, tune
+
+    config = get_config(args.scenario, _overrides(args), args.model, args.network)
+    out = args.out or Path("runs") / f"tune-{args.scenario}"
+    config_ = TuneConfig(**F.config_values(args, TuneConfig))
+    r = tune(config, args.params, out, config_, progress=not args.no_progress, force=args.force)
+    keys = ("final", "train", "heldout", "heldout_improvement", "grad_check")
+    print(json.dumps({k: r[k] for k in keys}, indent=1))
+    print(
+        f"results in {out}/ (run them: nacjax experiment {args.scenario} --gains {out}/tuned.json)"
+    )
+    return 0
+
+
+def realtime_arguments(p) -> None:
+    p.add_argument(
+        "--scenario", default="baxter-exp2", choices=_scenario_names(), help="default baxter-exp2"
+    )
+    p.add_argument(
+        "--rate", type=float, help="control rate, Hz (default: the scenario's run.control_hz)"
+    )
+    p.add_argument(
+        "--systems", nargs="+", metavar="LABEL", help="run only these (I II, or PD adaptive)"
+    )
+    p.add_argument(
+        "--robot",
+        metavar="HOST:PORT",
+        help="a robot already running (python -m nacjax.realtime.sim_robot, or a driver "
+        "speaking nacjax.realtime.wire) in place of the simulated one; one system",
+    )
+    F.add_out(p, "runs/realtime-SCENARIO")
+    F.add_scenario_inputs(p)
+    F.add_run_control(p)
+
+
+def realtime(args) -> int:
+    from nacjax.realtime import run_realtime
+
+    overrides = _overrides(args)
+    if args.rate is not None:
+        overrides["run.control_hz"] = args.rate
+    robot = None
+    if args.robot:
+        host, _, port = args.robot.rpartition(":")
+        if not port.isdigit():
+            raise ValueError(f"--robot {args.robot}: give HOST:PORT")
+        robot = (host or "127.0.0.1", int(port))
+    out = args.out or Path("runs") / f"realtime-{args.scenario}"
+    progress = not args.no_progress
+    metrics = run_realtime(
+        args.scenario,
+        out,
+        overrides,
+        args.model,
+        args.network,
+        args.force,
+        progress,
+        args.systems,
+        robot,
+    )
+    print((out / "table.md").read_text())
+    missed = sum(s["deadlines"]["missed"] for s in metrics["systems"].values())
+    if missed:
+        print(f"warning: the robot missed {missed} commands", file=sys.stderr)
+    print(f"results in {out}/")
+    return 0

@@ -1,0 +1,114 @@
+"""``nacjax collect`` and ``nacjax train``: their flags and calls."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from nacjax.cli import flags as F
+
+_MODEL = "or any MJCF whose joints are driven by position actuators"
+_EXCITATION = {
+    "n_traj": "excitation trajectories (arms; default 30)",
+    "n_samples": "samples per trajectory (2500 / 6000)",
+}
+
+
+def _excitation_flags(p) -> None:
+    p.add_argument("--seed", type=int, help="excitation and training seed (default 0)")
+    for name, text in _EXCITATION.items():
+        p.add_argument(f"--{name.replace('_', '-')}", type=int, dest=name, help=text)
+
+
+def collect_arguments(p) -> None:
+    F.add_plant(p, _MODEL)
+    F.add_out(p, "runs/data-PLANT")
+    _excitation_flags(p)
+    F.add_run_control(p, resume="continue an interrupted collection in --out")
+
+
+def collect(args) -> int:
+    from nacjax.training import collect_plant
+
+    if (args.plant is None) == (args.model is None):
+        raise ValueError("give exactly one of --plant or --model")
+    out = args.out or Path("runs") / f"data-{args.plant or Path(args.model).stem}"
+    _, ds = collect_plant(
+        out,
+        plant=args.plant,
+        model=args.model,
+        seed=args.seed or 0,
+        n_traj=args.n_traj,
+        n_samples=args.n_samples,
+        resume=args.resume,
+        progress=not args.no_progress,
+        force=args.force,
+    )
+    print(f"{ds.q.shape[0]} trajectories x {ds.q.shape[1]} samples; saved to {out}/dataset.npz")
+    return 0
+
+
+def train_arguments(p) -> None:
+    from nacjax.training import TrainConfig
+
+    F.add_plant(p, _MODEL)
+    F.add_out(p, "runs/train-PLANT")
+    p.add_argument("--data", help="train on this dataset.npz instead of collecting")
+    _excitation_flags(p)
+    F.config_flags(
+        p,
+        TrainConfig,
+        {
+            "epochs": "--epochs",
+            "learning_rate": "--learning-rate",
+            "batch_size": "--batch-size",
+            "l2": "--l2",
+        },
+        defaults={"epochs": "default 100 for a shipped plant, 5 for a model of your own"},
+    )
+    p.add_argument(
+        "--position-feature",
+        action="store_true",
+        dest="position_feature",
+        help="make θ the first column of Y (the layers model only the dynamics part)",
+    )
+    F.add_run_control(p, resume="continue an interrupted run in --out")
+
+
+def train(args) -> int:
+    import dataclasses
+
+    from nacjax.training import NETWORK_DEFAULTS, TrainConfig, train_plant
+    from nacjax.training.recipe import plant_of_dataset
+
+    if args.plant is not None and args.model is not None:
+        raise ValueError("give one of --plant or --model, not both")
+    if args.plant is None and args.model is None:
+        if args.data is None:
+            raise ValueError("give --plant or --model (or --data: the plant it was collected on)")
+        args.plant, args.model = plant_of_dataset(args.data)
+    name = args.plant or Path(args.model).stem
+    cfg = dataclasses.replace(
+        NETWORK_DEFAULTS.get(name, TrainConfig()), **F.config_values(args, TrainConfig)
+    )
+    out = args.out or Path("runs") / f"train-{name}"
+    report = train_plant(
+        out,
+        plant=args.plant,
+        model=args.model,
+        train_config=cfg,
+        position_feature=args.position_feature,
+        data=args.data,
+        seed=cfg.seed,
+        n_traj=args.n_traj,
+        n_samples=args.n_samples,
+        progress=not args.no_progress,
+        resume=args.resume,
+        force=args.force,
+    )
+    test = report["test"]
+    per_joint = ", ".join(f"{x:.3f}" for x in test["normalised_error_per_joint"])
+    print(f"test MSE {test['mse']:.3e}; normalised error per joint: {per_joint}")
+    print(
+        f"collection {report['collect_seconds']:.1f} s, training {report['train_seconds']:.1f} s; saved to {out}/"
+    )
+    return 0
