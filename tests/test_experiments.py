@@ -52,6 +52,7 @@ SHORT_EXP2 = {
         ("baxter-exp2", {"slow_period_s": 0.3}, "multiple of block_s"),
         ("pendulum-friction", {"static_after": 0.1}, "static_after must be >= coulomb_after"),
         ("pendulum-friction", {"update_steps": "many"}, "cannot read"),
+        ("baxter-exp2", {"update.holdout": 1}, "update.holdout must be 0"),
     ],
 )
 def test_bad_config_is_refused_with_the_field_named(name, overrides, match):
@@ -166,9 +167,9 @@ def test_paper_defaults_are_the_papers_where_not_listed_as_deviations():
     )
     assert c.law.modification_tuple() == ("normalised",) and c.law.gamma == 1.0
     assert {"plant.drive", "controller.k", "law.modifications", "controller.network"} <= set(
-        ex.DEVIATIONS["baxter-exp2"]
+        ex.REGISTRY["baxter-exp2"].deviations
     )
-    assert "run.control_hz" not in ex.DEVIATIONS["baxter-exp2"]
+    assert "run.control_hz" not in ex.REGISTRY["baxter-exp2"].deviations
     ideal = ex.BaxterExp2Ideal()
     assert ideal.law.modification_tuple() == ()  # the ideal plant keeps the paper's law
     assert (ideal.plant.drive, ideal.run.control_hz, ideal.law.P, ideal.controller.network) == (
@@ -178,7 +179,7 @@ def test_paper_defaults_are_the_papers_where_not_listed_as_deviations():
         "baxter",
     )
     assert {"plant.drive", "run.control_hz", "controller.k", "law.P"} <= set(
-        ex.DEVIATIONS["baxter-exp2-ideal"]
+        ex.REGISTRY["baxter-exp2-ideal"].deviations
     )
     p = ex.PendulumFriction()
     assert (
@@ -273,19 +274,22 @@ def test_the_same_experiment_twice_is_bit_identical(tmp_path):
 
 
 def test_tuned_scenarios_change_only_what_they_document():
-    """Each ``*-tuned`` scenario differs from the paper's in the fields its deviations
-    name (and no others), and its network has the position feature."""
+    """Each ``*-tuned`` scenario is a variant of the ``*-ideal`` one that differs in the
+    fields it sets and its deviations name (and no others); its network has the position
+    feature."""
     from nacjax import checkpoint
     from nacjax.experiments.fields import get, paths
 
-    for name, cls in ex.SCENARIOS.items():
+    for name, reg in ex.REGISTRY.items():
         if not name.endswith("-tuned"):
             continue
-        paper = ex.SCENARIOS[name.removesuffix("-tuned") + "-ideal"]()
-        tuned = cls()
+        paper = ex.REGISTRY[name.removesuffix("-tuned") + "-ideal"].config()
+        tuned = reg.config()
         changed = {p for p in paths(paper) if get(paper, p) != get(tuned, p)}
-        documented = {k.strip() for key in ex.DEVIATIONS[name] for k in key.split(",")}
-        assert changed and changed <= documented, (name, changed)
+        documented = {k.strip() for key in reg.deviations for k in key.split(",")}
+        # a variant: its base and the values it sets, each documented
+        assert reg.config.base == paper.name
+        assert changed and changed <= set(reg.config.overrides) <= documented, (name, changed)
         net, _, _ = checkpoint.shipped(tuned.controller.network)
         assert net.config.position_feature
 
@@ -346,3 +350,15 @@ def test_every_traced_field_reaches_the_inputs_and_shares_the_program(name):
         assert any(
             a.shape != b.shape or not np.array_equal(a, b) for a, b in zip(leaves, new, strict=True)
         ), f"{name}: traced field {field} does not reach the rollout inputs"
+
+
+def test_a_rate_changed_with_the_buffer_rate_builds_its_program_inputs():
+    """The plant of a program is made from the config's whole static key: a config of
+    its plant and run fields alone (50 Hz with the default 100 Hz buffer) is not valid."""
+    from nacjax.experiments.program import batch_inputs
+
+    cfg = ex.get_config(
+        "pendulum-friction", {"run.control_hz": 50.0, "run.metric_hz": 50.0, "buffer_hz": 50.0}
+    )
+    inputs, _ = batch_inputs([cfg])
+    assert inputs.q0.shape == (1, 1)

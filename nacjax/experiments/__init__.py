@@ -19,16 +19,14 @@ from nacjax.experiments.paper import (
     PendulumFriction,
 )
 from nacjax.experiments.program import batch_inputs, group_by_static, program, run_configs
-from nacjax.experiments.protocols import run_two_systems
-from nacjax.experiments.registry import DEVIATIONS, REGISTRY, SCENARIOS, register
+from nacjax.experiments.protocols import TwoSystems, run_two_systems
+from nacjax.experiments.registry import REGISTRY, register
 from nacjax.experiments.run import get_config, run_experiment
 from nacjax.experiments.scenario import Scenario
 from nacjax.experiments.soak import BaxterSoak
 
 __all__ = [
-    "DEVIATIONS",
     "REGISTRY",
-    "SCENARIOS",
     "BaxterExp1",
     "BaxterExp1Ideal",
     "BaxterExp2",
@@ -45,6 +43,7 @@ __all__ = [
     "register",
     "run_configs",
     "run_experiment",
+    "TwoSystems",
     "run_two_systems",
     "with_overrides",
 ]

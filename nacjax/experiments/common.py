@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import json
 import math
 from pathlib import Path
 
@@ -19,7 +18,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from nacjax import checkpoint
-from nacjax.storage import write_text_atomic
 
 
 class ConfigError(ValueError):
@@ -95,8 +93,7 @@ def stack_trees(trees):
     """Stack the trees leaf by leaf along a new leading axis.
 
     Stacked on the host, one transfer per leaf: ``jnp.stack`` of thousands of arrays
-    compiles one concatenation with that many operands (4096 configs of the bench
-    workload: 220 s on 2 CPU cores, against 4.4 s here; ``benchmarks/stack_inputs.py``).
+    compiles one concatenation with that many operands, which takes minutes.
     """
     return jax.tree_util.tree_map(lambda *xs: jnp.asarray(np.stack(xs)), *trees)
 
@@ -108,7 +105,3 @@ def index_tree(tree, i):
 def diverged(e, bound: float) -> bool:
     e = np.asarray(e)
     return bool((~np.isfinite(e)).any() or np.nanmax(np.abs(e)) > bound)
-
-
-def write_json(path: Path, obj) -> None:
-    write_text_atomic(path, json.dumps(obj, indent=1, allow_nan=True) + "\n")

@@ -16,7 +16,7 @@ import numpy as np
 
 from nacjax import plants, references
 from nacjax.experiments.common import ConfigError, check_positive, traced
-from nacjax.experiments.scenario import Scenario
+from nacjax.experiments.scenario import Scenario, variant
 from nacjax.experiments.sections import (
     ControllerSection,
     LawSection,
@@ -36,13 +36,13 @@ IDEAL_BAXTER_DEVIATIONS = {
     "plant.drive": (
         "ideal: the paper's eq. 1, the motor position command on the spring at once "
         "(no servo, no joint friction beyond the MJCF's damping). On this plant the PD "
-        "baseline is 5-26x better than on the real arm (README)."
+        "baseline is 5-26x better than on the real arm (docs/training.md)."
     ),
     "run.control_hz": (
         "500, not the paper's 100: with the URDF's link inertias the velocity feedback "
         "of the paper's gains (K2 = 0.1, K_s s) is unstable under a 100 Hz zero-order "
         "hold on e0, e1, w0, w1, w2 (per-sample gain K2 k_p dt / I_ii > 2; measured, "
-        "README 'Known traps'); at 500 Hz the same gains are stable. Error norms still "
+        "docs/traps.md); at 500 Hz the same gains are stable. Error norms still "
         "use the samples at 100 Hz (metric_hz), as the paper's table; the buffer "
         "records at 100 Hz (buffer_hz)."
     ),
@@ -66,7 +66,8 @@ BAXTER_DEVIATIONS = {
     "plant.drive": (
         "rethink: a per-joint motor servo (time constant 0.06-0.6 s) with gravity "
         "compensation and damping across the spring between the command and the spring "
-        "(nacjax/plants/drive.py), fitted to the paper's PD column only - its l2, l-inf "
+        "(nacjax/plants/drive.py; its gravity compensation is the arm's own, without the "
+        "payload), fitted to the paper's PD column only - its l2, l-inf "
         "and peak/RMS per joint (assets/baxter_drive.json, scripts/calibrate_baxter.py); "
         "the adaptive controller played no part in it. rethink-viscous and "
         "rethink-latency fit the same column with joint friction or a tick of latency."
@@ -74,7 +75,7 @@ BAXTER_DEVIATIONS = {
     "controller.network": (
         "baxter-rethink: the paper's network and recipe (30 sinusoids x 2500 set-points "
         "at 100 Hz, spline acceleration, Adam 1e-3, batch 256), trained on this plant; "
-        "100 epochs, not 5 (README, Offline training)"
+        "100 epochs, not 5 (docs/training.md)"
     ),
     "controller.k": IDEAL_BAXTER_DEVIATIONS["controller.k"],
     "law.modifications": (
@@ -88,6 +89,18 @@ BAXTER_DEVIATIONS = {
     "update.learning_rate, update.steps": IDEAL_BAXTER_DEVIATIONS[
         "update.learning_rate, update.steps"
     ],
+    "update.holdout": (
+        "5: every 5th second of the buffer is held out of each slow update, which is kept "
+        "only if it lowers the error there (the paper keeps every update). On baxter-exp2 "
+        "it lowers I's [75,100] s error over seeds 102-106 from 1.61 to 1.36 (median) and "
+        "leaves [100,125] s as it was (studies/slow_updates)."
+    ),
+    "update.prox": (
+        "1, not 1e-3: the pull of each update towards the weights before it. Chosen on "
+        "seeds 202 and 102-106 among 1e-3, 0.1, 1, 3 and 10 (with 1e-3 the updates double "
+        "I's median last-window error, by e0); on seeds 107-111, which the choice did not "
+        "see, I ends 12 % and 36 % below II in the last two windows (studies/slow_updates)."
+    ),
 }
 
 PENDULUM_DEVIATIONS = {
@@ -267,7 +280,7 @@ class _Baxter(Scenario):
         network="baxter-rethink", lam=PAPER_LAMBDA, ks=PAPER_KS
     )
     law: LawSection = LawSection(P=0.05, modifications="normalised")
-    update: UpdateSection = UpdateSection(steps=100, learning_rate=3e-4)
+    update: UpdateSection = UpdateSection(steps=100, learning_rate=3e-4, prox=1.0, holdout=5)
 
     def shipped_plant(self):
         return plants.baxter(control_dt=1.0 / self.run.control_hz, drive=self.plant.drive)
@@ -301,7 +314,7 @@ class BaxterExp1(_Baxter):
     """Paper, Experiment I: PD baseline against the adaptive controller, no online learning."""
 
     name: ClassVar[str] = "baxter-exp1"
-    learning: ClassVar[bool] = False
+    slow_loop: ClassVar[bool] = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -330,37 +343,28 @@ class BaxterExp2(_Baxter):
         return [[a, b] for a, b in itertools.pairwise(edges)]
 
 
-def on_the_ideal_plant(cls):
-    """The section defaults that put Baxter scenario ``cls`` on the ideal plant
-    (eq. 1): 500 Hz, the ``baxter`` network, P = 0.005."""
-    return {
-        "run": dataclasses.replace(cls.run, control_hz=500.0),
-        "plant": dataclasses.replace(cls.plant, drive="ideal"),
-        "controller": dataclasses.replace(cls.controller, network="baxter"),
-        "law": dataclasses.replace(cls.law, P=0.005, modifications=""),
-    }
+# baxter-exp1/2 on the ideal plant (eq. 1): 500 Hz, the ``baxter`` network, P = 0.005,
+# the updates of the first calibration (prox 1e-3, every update kept that fits the buffer
+# no worse)
+ON_THE_IDEAL_PLANT = {
+    "run.control_hz": 500.0,
+    "plant.drive": "ideal",
+    "controller.network": "baxter",
+    "law.P": 0.005,
+    "law.modifications": "",
+    "update.prox": 1e-3,
+    "update.holdout": 0,
+}
 
-
-_IDEAL1, _IDEAL2 = on_the_ideal_plant(BaxterExp1), on_the_ideal_plant(BaxterExp2)
-
-
-@dataclasses.dataclass(frozen=True)
-class BaxterExp1Ideal(BaxterExp1):
-    """``baxter-exp1`` on the ideal plant (eq. 1) at 500 Hz with the ``baxter`` network."""
-
-    name: ClassVar[str] = "baxter-exp1-ideal"
-    run: RunSection = _IDEAL1["run"]
-    plant: BaxterPlantSection = _IDEAL1["plant"]
-    controller: ControllerSection = _IDEAL1["controller"]
-    law: LawSection = _IDEAL1["law"]
-
-
-@dataclasses.dataclass(frozen=True)
-class BaxterExp2Ideal(BaxterExp2):
-    """``baxter-exp2`` on the ideal plant (eq. 1) at 500 Hz with the ``baxter`` network."""
-
-    name: ClassVar[str] = "baxter-exp2-ideal"
-    run: RunSection = _IDEAL2["run"]
-    plant: BaxterPlantSection = _IDEAL2["plant"]
-    controller: ControllerSection = _IDEAL2["controller"]
-    law: LawSection = _IDEAL2["law"]
+BaxterExp1Ideal = variant(
+    BaxterExp1,
+    "baxter-exp1-ideal",
+    ON_THE_IDEAL_PLANT,
+    "``baxter-exp1`` on the ideal plant (eq. 1) at 500 Hz with the ``baxter`` network.",
+)
+BaxterExp2Ideal = variant(
+    BaxterExp2,
+    "baxter-exp2-ideal",
+    ON_THE_IDEAL_PLANT,
+    "``baxter-exp2`` on the ideal plant (eq. 1) at 500 Hz with the ``baxter`` network.",
+)

@@ -22,7 +22,7 @@ from nacjax import _xla
 from nacjax.experiments.common import ConfigError, stack_trees
 from nacjax.experiments.fields import from_static_key, static_key
 from nacjax.loops.fast import make_rollout
-from nacjax.loops.slow import make_learning_rollout
+from nacjax.loops.slow import make_slow_rollout
 from nacjax.plants import reset
 
 
@@ -39,11 +39,21 @@ def _plant_key(key: tuple) -> tuple:
     return tuple(item for item in key if item[0].startswith(("plant.", "run.")))
 
 
-@functools.lru_cache(maxsize=16)
-def _plant(plant_key: tuple, cls):
-    """``(plant, reset_fn)``: the plant and its jitted, vmapped reset ``q0 -> PlantState``."""
-    plant = from_static_key(cls, plant_key).make_plant()
-    return plant, _xla.jit(jax.vmap(lambda q0: reset(plant, q0)))
+_PLANTS: dict = {}  # (plant key, class) -> (plant, reset_fn), the 16 made last
+
+
+def _plant(key: tuple, cls):
+    """``(plant, reset_fn)`` of a static key: the plant and its jitted, vmapped reset
+    ``q0 -> PlantState``, one per plant (its key's plant and run fields), made from the
+    first whole key that needs it (a config of the plant fields alone need not be valid:
+    ``run.control_hz`` changed with ``schedule.buffer_hz``)."""
+    pk = (_plant_key(key), cls)
+    if pk not in _PLANTS:
+        plant = from_static_key(cls, key).make_plant()
+        _PLANTS[pk] = (plant, _xla.jit(jax.vmap(lambda q0: reset(plant, q0))))
+        while len(_PLANTS) > 16:
+            _PLANTS.pop(next(iter(_PLANTS)))
+    return _PLANTS[pk]
 
 
 def _holds_mjx(plant, controller) -> bool:
@@ -55,15 +65,15 @@ def _holds_mjx(plant, controller) -> bool:
 @functools.lru_cache(maxsize=16)
 def _program(key: tuple, cls, log: str, progress: bool):
     config = from_static_key(cls, key)  # traced fields at defaults: only statics matter
-    plant, _ = _plant(_plant_key(key), cls)
+    plant, _ = _plant(key, cls)
     controller = config.make_controller(plant)
     # a model with nothing to learn (the exact model) runs the fast loop alone: its
     # systems I and II are one rollout
-    if config.learning and getattr(controller.network, "learnable", True):
-        online = dataclasses.replace(
-            config.online(), log=log, metric_stride=config.metric_stride(), progress=progress
+    if config.slow_loop and getattr(controller.network, "learnable", True):
+        slow_cfg = dataclasses.replace(
+            config.slow(), log=log, metric_stride=config.metric_stride(), progress=progress
         )
-        run = make_learning_rollout(plant, controller, config.loop(), online, batched=True)
+        run = make_slow_rollout(plant, controller, config.loop(), slow_cfg, batched=True)
         return plant, controller, _xla.jit(run, mjx=_holds_mjx(plant, controller))
     if log != "full":
         raise ConfigError(f"{config.name}: only learning scenarios have a block log")
@@ -88,11 +98,11 @@ def program(config, log: str = "full", progress: bool = False):
 
 
 def batch_inputs(configs: list):
-    """Stacked ``(RolloutInputs, OnlineSchedule)`` of configs that share one program,
+    """Stacked ``(RolloutInputs, SlowSchedule)`` of configs that share one program,
     with the plant's state at time 0 (``RolloutInputs.initial``) computed."""
     if len(group_by_static(configs)) != 1:
         raise ConfigError("batch_inputs needs configs with the same static fields")
-    plant, reset_fn = _plant(_plant_key(static_key(configs[0])), type(configs[0]))
+    plant, reset_fn = _plant(static_key(configs[0]), type(configs[0]))
     pairs = [c.traced_inputs(plant) for c in configs]
     inputs = stack_trees([p[0] for p in pairs])
     return inputs.replace(initial=reset_fn(inputs.q0)), stack_trees([p[1] for p in pairs])

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import jax
 import numpy as np
 
 from nacjax import networks
+from nacjax.experiments import tables
 from nacjax.experiments.common import diverged, index_tree
 from nacjax.experiments.fields import with_overrides
 from nacjax.experiments.program import batch_inputs, program, run_configs
@@ -64,73 +66,31 @@ def _update_rows(updates, i, control_hz):
     return rows
 
 
-SATURATED_WARNING = 0.5  # of the ticks
-
-
-def _saturated_fraction(logs) -> np.ndarray:
-    """Per rollout, the fraction of ticks whose command was clipped to a limit."""
-    return np.mean(np.asarray(logs.saturated) != 0, axis=-1)
-
-
-def _saturation_warnings(frac, labels) -> list[str]:
-    """A warning for each rollout whose command sat at a limit on most ticks."""
-    return [
-        f"{label}: the command was at a position or rate limit on {100 * f:.0f} % of the "
-        "ticks; the gains are too strong for this arm (lower controller.k2 for PD, "
-        "controller.ks or law.P for the adaptive controller)"
-        for label, f in zip(labels, frac, strict=True)
-        if f > SATURATED_WARNING
-    ]
-
-
 def _seed_configs(config) -> list:
     """``config`` and the same protocol on each of its ``reference.more_seeds``."""
     more = getattr(config.reference, "more_seeds", ())
     return [config] + [with_overrides(config, {"reference.seed": int(s)}) for s in more]
 
 
-def _spread(rows) -> dict:
-    """Median, min and max over rollouts (axis 0) of ``rows``, as lists."""
-    rows = np.asarray(rows, np.float64)
-    return {
-        "median": np.median(rows, 0).tolist(),
-        "min": rows.min(0).tolist(),
-        "max": rows.max(0).tolist(),
-    }
+class TwoSystems(NamedTuple):
+    """What :func:`run_two_systems` measured: ``t`` and the tracking errors ``e``
+    ``(2, T, n)`` of systems I and II at the scenario's reference, its ``windows``, each
+    system's numbers (``systems['I']``, ``['II']``), the run's ``wall`` seconds and,
+    over the other reference seeds, ``more`` (``None`` without them)."""
+
+    plant: object
+    t: np.ndarray
+    e: np.ndarray
+    windows: list
+    systems: dict
+    wall: float
+    more: dict | None
 
 
-def _spread_cells(spread: dict, digits: int) -> str:
-    return " | ".join(
-        f"{m:.{digits}f} ({lo:.{digits}f}…{hi:.{digits}f})"
-        for m, lo, hi in zip(spread["median"], spread["min"], spread["max"], strict=True)
-    )
-
-
-def _improvement(a, b):
-    return [
-        float(100.0 * (x - y) / x) if x > 0 else float("nan") for x, y in zip(a, b, strict=True)
-    ]
-
-
-def _fmt(xs, p=4):
-    return " | ".join(f"{x:.{p}f}" for x in xs)
-
-
-def _window_table(title: str, windows, systems, key: str, digits: int) -> list[str]:
-    """A Markdown table of ``systems[s][key]`` per window for systems I and II."""
-    lines = [
-        title,
-        "",
-        "| system | " + " | ".join(f"[{a:g},{b:g}] s" for a, b in windows) + " |",
-        "|---|" + "---|" * len(windows),
-    ]
-    return lines + [f"| {s} | {_fmt(systems[s][key], digits)} |" for s in ("I", "II")]
-
-
-def run_two_systems(config, progress=True):
+def run_two_systems(config, progress=True) -> TwoSystems:
     """Systems I (``online_learning``) and II (not) of ``config``, in one batch, with
     the same pair on each of the reference's ``more_seeds`` (their windows' Frobenius
-    norms in ``more_seeds``: per system, a list over seeds)."""
+    norms in ``more``: per system, a list over seeds)."""
     seeds = _seed_configs(config)
     configs = [
         with_overrides(c, {"schedule.online_learning": on}) for c in seeds for on in (True, False)
@@ -142,7 +102,7 @@ def run_two_systems(config, progress=True):
     es = [config.samples(t, e[i])[1] for i in range(len(configs))]
     windows = config.windows()
     systems = {}
-    saturated = _saturated_fraction(logs)
+    saturated = tables.saturated_fraction(logs)
     for i, label in enumerate(("I", "II")):
         sel = [(ts >= a) & (ts < b) for a, b in windows]
         systems[label] = {
@@ -170,13 +130,13 @@ def run_two_systems(config, progress=True):
         more = {"seeds": [int(c.reference.seed) for c in seeds[1:]]}
         for k, label in enumerate(("I", "II")):
             frob = [window_frobenius(ts, es[i], windows) for i in range(2 + k, len(es), 2)]
-            more[label] = {"frobenius": frob, "frobenius_spread": _spread(frob)}
+            more[label] = {"frobenius": frob, "frobenius_spread": tables.spread(frob)}
             more[label]["diverged"] = [
                 diverged(es[i], config.run.divergence_bound) for i in range(2 + k, len(es), 2)
             ]
             if ff is not None:
                 more[label]["feedforward_error"] = ff["error"][2 + k :: 2]
-    return plant, t, e[:2], windows, systems, wall, more
+    return TwoSystems(plant, t, e[:2], windows, systems, wall, more)
 
 
 def _learned_feedforward(config, configs, plant, carry) -> dict | None:
@@ -184,7 +144,7 @@ def _learned_feedforward(config, configs, plant, carry) -> dict | None:
     left, its final ``â``) against the exact model, over the last window, told the
     payload in effect then (:mod:`nacjax.feedforward`); ``None`` for the exact model
     itself or a run without a slow loop."""
-    learner = getattr(carry, "learner", None)
+    learner = getattr(carry, "slow", None)
     if learner is None or config.controller.network == networks.EXACT:
         return None
     start, end = config.windows()[-1]
@@ -201,49 +161,9 @@ def _learned_feedforward(config, configs, plant, carry) -> dict | None:
     return {"window": [start, end], **ff}
 
 
-def _feedforward_rows(systems, more) -> list[str]:
-    ff = {k: systems[k]["feedforward"] for k in ("I", "II")}
-    if ff["I"] is None:
-        return []
-    a, b = ff["I"]["window"]
-    lines = [
-        "",
-        f"Feedforward error in [{a:g},{b:g}] s of the network each system ends with (the "
-        "regressor its slow updates left, its final â) against the exact model with the "
-        "payload, RMS mean over joints (mrad), and the largest ratio to the needed correction:",
-        "",
-        "| system | error | ratio, max over joints |"
-        + (" other seeds: error, median |" if more else ""),
-        "|---|---|---|" + ("---|" if more else ""),
-    ]
-    for k in ("I", "II"):
-        row = f"| {k} | {1e3 * np.mean(ff[k]['error']):.1f} | {max(ff[k]['ratio']):.2f} |"
-        if more:
-            row += f" {1e3 * np.median(np.mean(more[k]['feedforward_error'], axis=1)):.1f} |"
-        lines.append(row)
-    return lines
-
-
-def _more_seeds_table(windows, more) -> list[str]:
-    """Systems I and II over the other reference seeds: median (min…max) per window."""
-    if not more:
-        return []
-    seeds = ", ".join(str(s) for s in more["seeds"])
-    lines = [
-        "",
-        f"The same over reference seeds {seeds}: median (min…max) per window (rad):",
-        "",
-        "| system | " + " | ".join(f"[{a:g},{b:g}] s" for a, b in windows) + " |",
-        "|---|" + "---|" * len(windows),
-    ]
-    return lines + [
-        f"| {s} | {_spread_cells(more[s]['frobenius_spread'], 2)} |" for s in ("I", "II")
-    ]
-
-
 def _system_warnings(systems) -> list[str]:
     frac = [systems[s]["saturated_fraction"] for s in ("I", "II")]
-    return _saturation_warnings(frac, ("system I", "system II"))
+    return tables.saturation_warnings(frac, ("system I", "system II"))
 
 
 def pendulum_friction(config, out: Path, progress):
@@ -253,14 +173,14 @@ def pendulum_friction(config, out: Path, progress):
     metrics = {"windows": windows, "systems": systems, "more_seeds": more, "wall_s": wall}
     metrics["warnings"] = _system_warnings(systems)
     lines = [f"# {config.name}", ""]
-    lines += _window_table(
+    lines += tables.window_table(
         "Mean absolute tracking error (rad) per window, systems I (online learning) and II (none):",
         windows,
         systems,
         "mean_abs",
         4,
     )
-    lines += [""] + _window_table(
+    lines += [""] + tables.window_table(
         "Frobenius norm per window (rad):", windows, systems, "frobenius", 3
     )
     error_figure(
@@ -292,15 +212,15 @@ def baxter_exp2(config, out: Path, progress):
     metrics["wall_s"] = wall
     metrics["warnings"] = _system_warnings(systems)
     lines = [f"# {config.name}", ""]
-    lines += _window_table(
+    lines += tables.window_table(
         f"Frobenius norm of the {plant.n_joints}-joint tracking error (rad) per window:",
         windows,
         systems,
         "frobenius",
         3,
     )
-    lines += _more_seeds_table(windows, more)
-    lines += _feedforward_rows(systems, more)
+    lines += tables.more_seeds_table(windows, more)
+    lines += tables.feedforward_rows(systems, more)
     error_figure(
         out / "tracking_error.png",
         t,
@@ -325,25 +245,6 @@ def _feedforward(config, seeds, plant) -> dict | None:
     return {"seeds": [int(s.reference.seed) for s in seeds], **ff}
 
 
-def _feedforward_table(ff, joint_names) -> list[str]:
-    if ff is None:
-        return []
-    ratio = np.asarray(ff["ratio"])
-    return [
-        "",
-        "Feedforward error along the reference: the network's command against the exact "
-        f"model's (RMS, mrad), as a ratio to the correction it must supply (seed {ff['seeds'][0]}; "
-        "last row: the largest ratio over all the seeds):",
-        "",
-        "| | " + " | ".join(joint_names) + " |",
-        "|---|" + "---|" * len(joint_names),
-        "| network − exact | " + _fmt(1e3 * np.asarray(ff["error"][0]), 1) + " |",
-        "| exact − θ_d (needed) | " + _fmt(1e3 * np.asarray(ff["needed"][0]), 1) + " |",
-        "| ratio | " + _fmt(ratio[0], 2) + " |",
-        "| ratio, max over seeds | " + _fmt(ratio.max(0), 2) + " |",
-    ]
-
-
 def baxter_exp1(config, out: Path, progress):
     from nacjax.plotting import tracking_figure
 
@@ -363,11 +264,12 @@ def baxter_exp1(config, out: Path, progress):
         controllers[kind] = {
             **norms[kind][0],
             "diverged": diverged(es, config.run.divergence_bound),
-            "saturated_fraction": float(_saturated_fraction(logs)[0]),
+            "saturated_fraction": float(tables.saturated_fraction(logs)[0]),
             "wall_s": wall,
         }
     imp = {
-        k: _improvement(controllers["pd"][k], controllers["adaptive"][k]) for k in ("l2", "linf")
+        k: tables.improvement(controllers["pd"][k], controllers["adaptive"][k])
+        for k in ("l2", "linf")
     }
     metrics = {
         "joints": list(plant.joint_names),
@@ -378,7 +280,7 @@ def baxter_exp1(config, out: Path, progress):
     }
     if len(seeds) > 1:
         per_seed = [
-            _improvement(norms["pd"][i]["l2"], norms["adaptive"][i]["l2"])
+            tables.improvement(norms["pd"][i]["l2"], norms["adaptive"][i]["l2"])
             for i in range(1, len(seeds))
         ]
         rows = [[*x, float(np.nanmean(x))] for x in per_seed]  # joints, then the mean
@@ -387,10 +289,10 @@ def baxter_exp1(config, out: Path, progress):
             "pd_l2": [n["l2"] for n in norms["pd"][1:]],
             "adaptive_l2": [n["l2"] for n in norms["adaptive"][1:]],
             "l2_improvement_percent": per_seed,
-            "l2_improvement_spread": _spread(rows),
+            "l2_improvement_spread": tables.spread(rows),
         }
     metrics["feedforward"] = _feedforward(config, seeds, plant)
-    warnings = _saturation_warnings(
+    warnings = tables.saturation_warnings(
         [controllers[k]["saturated_fraction"] for k in runs], ("PD", "adaptive")
     )
     if np.nanmean(imp["l2"]) < 0:
@@ -421,7 +323,7 @@ def baxter_exp1(config, out: Path, progress):
             f"{a['linf'][j]:.4f} | {imp['l2'][j]:.1f} | {imp['linf'][j]:.1f} |"
         )
     lines.append(f"| mean | | | | | {np.nanmean(imp['l2']):.1f} | {np.nanmean(imp['linf']):.1f} |")
-    lines += _feedforward_table(metrics["feedforward"], plant.joint_names)
+    lines += tables.feedforward_table(metrics["feedforward"], plant.joint_names)
     more = metrics["more_seeds"]
     if more:
         names = [*plant.joint_names, "mean"]
@@ -433,7 +335,7 @@ def baxter_exp1(config, out: Path, progress):
             "",
             "| " + " | ".join(names) + " |",
             "|" + "---|" * len(names),
-            "| " + _spread_cells(more["l2_improvement_spread"], 0) + " |",
+            "| " + tables.spread_cells(more["l2_improvement_spread"], 0) + " |",
         ]
     logs_pd, logs_ad = runs["pd"][0], runs["adaptive"][0]
     tracking_figure(

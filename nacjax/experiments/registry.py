@@ -1,6 +1,7 @@
 """Every scenario by name: one registration each, as MuJoCo Playground registers
-environments — the config class (its defaults), the protocol that runs it and
-writes its results, and the ways its defaults differ from the paper."""
+environments — the config class (its defaults; a variant is its base scenario and the
+values it changes, :func:`~nacjax.experiments.scenario.variant`), the protocol that runs
+it and writes its results, and the ways its defaults differ from the paper."""
 
 from __future__ import annotations
 
@@ -39,9 +40,6 @@ class Registration:
 
 
 REGISTRY: dict[str, Registration] = {}
-# name -> class and name -> deviations, kept in step with the registry by ``register``
-SCENARIOS: dict[str, type[Scenario]] = {}
-DEVIATIONS: dict[str, dict] = {}
 
 
 def register(config: type[Scenario], protocol: Callable, deviations: dict) -> None:
@@ -49,8 +47,6 @@ def register(config: type[Scenario], protocol: Callable, deviations: dict) -> No
     if config.name in REGISTRY:
         raise ValueError(f"scenario {config.name!r} is registered already")
     REGISTRY[config.name] = Registration(config, protocol, deviations)
-    SCENARIOS[config.name] = config
-    DEVIATIONS[config.name] = deviations
 
 
 register(PendulumFriction, protocols.pendulum_friction, PENDULUM_DEVIATIONS)

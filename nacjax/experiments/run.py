@@ -8,15 +8,11 @@ interrupted run leaves the previous results or none, never half a file.
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
-import jax
-
-from nacjax.experiments.common import write_json
+from nacjax import runs
 from nacjax.experiments.fields import config_dict, with_overrides
 from nacjax.experiments.registry import REGISTRY
-from nacjax.storage import claim_output, machine, write_text_atomic
 
 
 def get_config(
@@ -53,31 +49,21 @@ def run_experiment(
     what makes the numbers mean less than they seem."""
     config = get_config(name, overrides, model=model, network=network)
     config.preflight()
-    out = Path(out) if out is not None else Path("runs") / name
-    claim_output(
-        out,
-        {"scenario": name, "config": config_dict(config)},
-        finished="metrics.json",
+    settings = {"scenario": name, "config": config_dict(config)}
+    run = runs.start(
+        Path("runs") / name if out is None else out,
+        settings,
         what="experiment",
+        finished="metrics.json",
         force=force,
+        progress=progress,
     )
-    write_json(
-        out / "config.json",
-        {
-            "scenario": name,
-            "config": config_dict(config),
-            "deviations_from_paper": REGISTRY[name].deviations,
-            "jax": jax.__version__,
-            "device": str(jax.devices()[0].device_kind),
-            "machine": machine(),
-            "date": time.strftime("%Y-%m-%d"),
-        },
-    )
-    metrics, lines = REGISTRY[name].protocol(config, out, progress)
+    deviations = {"deviations_from_paper": REGISTRY[name].deviations}
+    run.write_json("config.json", {**settings, **deviations, **runs.provenance()})
+    metrics, lines = REGISTRY[name].protocol(config, run.out, progress)
     warnings = config.warnings() + metrics.pop("warnings", [])
     if warnings:
         metrics["warnings"] = warnings
         lines += ["", *(f"Warning: {w}" for w in warnings)]
-    write_json(out / "metrics.json", metrics)
-    write_text_atomic(out / "table.md", "\n".join(lines) + "\n")
-    return metrics
+    run.write_text("table.md", "\n".join(lines) + "\n")
+    return run.finish("metrics.json", metrics, stamp=False)

@@ -32,11 +32,11 @@ from nacjax.experiments.sections import (
 from nacjax.identification import params as identification
 from nacjax.loops.fast import LoopConfig, make_inputs
 from nacjax.loops.slow import (
-    OnlineConfig,
-    OnlineSchedule,
     ScheduleTicks,
-    online_schedule,
+    SlowConfig,
+    SlowSchedule,
     schedule_ticks,
+    slow_schedule,
     update_due,
 )
 from nacjax.loops.slow_update import SlowUpdateConfig
@@ -66,7 +66,10 @@ class Scenario:
     """
 
     name: ClassVar[str] = ""
-    learning: ClassVar[bool] = True
+    slow_loop: ClassVar[bool] = True
+    # a variant's scenario and the values it changes (:func:`variant`)
+    base: ClassVar[str | None] = None
+    overrides: ClassVar[dict] = {}
     # flat names of earlier versions -> paths (``config.json`` files recorded then)
     renamed: ClassVar[dict] = {"controller": "controller.kind", "update_steps": "update.steps"}
 
@@ -112,7 +115,7 @@ class Scenario:
         """``{path: time}`` of the scenario's events (s), for the warning when one falls
         after the end; subclasses add their own (a payload, a friction change)."""
         ev = {"law.adapt_on_s": self.law.adapt_on_s}
-        if self.learning and self.schedule.online_learning:
+        if self.slow_loop and self.schedule.online_learning:
             ev["schedule.first_update_s"] = self.schedule.first_update_s
         return ev
 
@@ -214,13 +217,24 @@ class Scenario:
     def loop(self) -> LoopConfig:
         return LoopConfig(n_ticks=self.n_ticks)
 
-    def online(self) -> OnlineConfig:
+    def slow(self) -> SlowConfig:
         sched, hz = self.schedule, self.run.control_hz
-        return OnlineConfig(
+        capacity = round(sched.buffer_s * sched.buffer_hz)
+        # held-out stretches of one second, shorter where the buffer holds fewer than
+        # two of each cycle
+        chunk = round(sched.buffer_hz)
+        if self.update.holdout:
+            chunk = max(1, min(chunk, capacity // (2 * self.update.holdout)))
+        return SlowConfig(
             block_ticks=round(sched.block_s * hz),
-            buffer_capacity=round(sched.buffer_s * sched.buffer_hz),
+            buffer_capacity=capacity,
             buffer_stride=round(hz / sched.buffer_hz),
-            update=SlowUpdateConfig(steps=self.update.steps, batch_size=self.update.batch_size),
+            update=SlowUpdateConfig(
+                steps=self.update.steps,
+                batch_size=self.update.batch_size,
+                holdout=self.update.holdout,
+                chunk=chunk,
+            ),
         )
 
     def network_and_params(self, plant=None):
@@ -275,7 +289,7 @@ class Scenario:
         )
 
     def traced_inputs(self, plant):
-        """``(RolloutInputs, OnlineSchedule)`` of this config (one rollout)."""
+        """``(RolloutInputs, SlowSchedule)`` of this config (one rollout)."""
         _, params = self.network_and_params(plant)
         ref = self.make_reference(plant)
         inputs = make_inputs(
@@ -288,13 +302,13 @@ class Scenario:
             q0=self.initial_position(plant, ref),
             seed=self.run.seed,
         )
-        return inputs, self.online_schedule()
+        return inputs, self.slow_schedule()
 
-    def online_schedule(self) -> OnlineSchedule:
+    def slow_schedule(self) -> SlowSchedule:
         """When the slow loop collects and updates (no update without online learning)."""
         sched, upd = self.schedule, self.update
         first = sched.first_update_s if sched.online_learning else math.inf
-        return online_schedule(
+        return slow_schedule(
             collect_on_time=sched.collect_on_s,
             first_update_time=max(first, sched.collect_on_s),
             period=sched.slow_period_s,
@@ -306,9 +320,9 @@ class Scenario:
 
     def update_ticks(self) -> np.ndarray:
         """The ticks at which slow updates start (block ends before the run's end)."""
-        ticks = schedule_ticks(self.online_schedule(), 1.0 / self.run.control_hz)
+        ticks = schedule_ticks(self.slow_schedule(), 1.0 / self.run.control_hz)
         ticks = ScheduleTicks(*(np.asarray(x) for x in ticks))
-        bt = self.online().block_ticks
+        bt = self.slow().block_ticks
         ends = np.arange(bt, self.n_ticks, bt)
         return ends[update_due(ticks, ends)]
 
@@ -322,3 +336,25 @@ class Scenario:
         """The log's ``(t, e)`` at the metric rate (every ``metric_stride``-th tick)."""
         k = self.metric_stride()
         return np.asarray(t)[::k], np.asarray(e, dtype=np.float64)[::k]
+
+
+def variant(base: type[Scenario], name: str, overrides: dict, doc: str) -> type[Scenario]:
+    """Scenario ``name``: ``base`` with the section defaults of ``overrides`` (field path
+    -> value, as ``--set`` takes them), described by ``doc``. Its ``base`` and
+    ``overrides`` stay on the class, so a variant is its base and a few values."""
+    sections = {}
+    for path, value in overrides.items():
+        section, _, field = path.partition(".")
+        current = sections.get(section, getattr(base, section))
+        sections[section] = dataclasses.replace(current, **{field: value})
+    namespace = {
+        "__doc__": doc,
+        "__module__": base.__module__,
+        "__annotations__": {s: type(v) for s, v in sections.items()},
+        "name": name,
+        "base": base.name,
+        "overrides": dict(overrides),
+        **sections,
+    }
+    title = "".join(w.capitalize() for w in name.split("-"))
+    return dataclasses.dataclass(frozen=True)(type(title, (base,), namespace))

@@ -180,7 +180,9 @@ class ScheduleSection:
 class UpdateSection:
     """One slow update of the regressor: ``steps`` Adam steps on minibatches of
     ``batch_size`` with ``learning_rate``; ``prox`` pulls the weights towards those
-    before the update, ``l2`` towards zero."""
+    before the update, ``l2`` towards zero. ``holdout``: every ``holdout``-th second
+    of the buffer is held out of training, and an update that does not lower the
+    error there is rejected (0: the whole buffer judges, no worse is enough)."""
 
     section: ClassVar[str] = "update"
 
@@ -189,9 +191,15 @@ class UpdateSection:
     learning_rate: float = traced(1e-3)
     prox: float = traced(1e-3)
     l2: float = traced(0.0)
+    holdout: int = 0
 
     def __post_init__(self):
         check_positive(self, "learning_rate")
         check_positive(self, "prox", "l2", allow_zero=True)
         if self.steps < 0 or self.batch_size < 1:
             raise ConfigError("update.steps must be >= 0 and update.batch_size >= 1")
+        if self.holdout < 0 or self.holdout == 1:
+            raise ConfigError(
+                f"update.holdout must be 0 (none) or >= 2 (every holdout-th second held out), "
+                f"got {self.holdout}"
+            )

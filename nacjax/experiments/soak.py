@@ -5,8 +5,8 @@ collection from 50 s, a regressor update every 25 s) continued for an hour, with
 sensor noise and a new payload every ``payload_change_s`` seconds: the first is
 ``payload_kg``, the later ones are drawn uniformly from ``[0, payload_max_kg]``
 with ``payload_seed``. The adaptation law defaults to σ-modification, the
-configuration that stays bounded over long runs (measured by
-``python benchmarks/soak.py``); ``--set law.modifications=`` gives the paper's law.
+configuration that stays bounded over long runs (``docs/reliability.md``);
+``--set law.modifications=`` gives the paper's law.
 """
 
 from __future__ import annotations

@@ -2,8 +2,7 @@
 
 ``baxter-exp1-tuned``: Experiment I with the network that has ``θ`` as its first
 column of ``Y`` (``baxter-position``), stronger ``K_s`` and a slow adaptation
-gain. What each change buys is measured in ``results/baxter-exp1-ideal-oracle/``
-(``python benchmarks/oracle_exp1.py``) and in the README.
+gain. What each change buys is measured in ``results/baxter-exp1-ideal-oracle/``.
 
 ``baxter-exp2-tuned``: Experiment II with the same network and ``K_s``, the
 paper's plain adaptation law (``P = 0.005`` as in ``baxter-exp2``); the gain
@@ -12,15 +11,12 @@ study is ``results/sweep-baxter-exp2-tuned-P/``.
 
 from __future__ import annotations
 
-import dataclasses
-from typing import ClassVar
-
 from nacjax.experiments.paper import (
     IDEAL_BAXTER_DEVIATIONS,
     BaxterExp1Ideal,
     BaxterExp2Ideal,
 )
-from nacjax.experiments.sections import ControllerSection, LawSection
+from nacjax.experiments.scenario import variant
 
 EXP1_TUNED_DEVIATIONS = {
     **IDEAL_BAXTER_DEVIATIONS,
@@ -34,8 +30,8 @@ EXP1_TUNED_DEVIATIONS = {
     ),
     "controller.ks": (
         "0.1 on every joint, not the paper's (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01): with "
-        "K_s = 0.01 even the exact inverse model (benchmarks/oracle_exp1.py) is worse than PD "
-        "on e0 and equal on w1"
+        "K_s = 0.01 even the exact inverse model (results/baxter-exp1-ideal-oracle/) is worse "
+        "than PD on e0 and equal on w1"
     ),
     "law.P, law.modifications, law.sigma": (
         "P = 1e-5 with sigma-modification (sigma = 0.05): on exp1 the network is already "
@@ -46,17 +42,18 @@ EXP1_TUNED_DEVIATIONS = {
 }
 
 
-@dataclasses.dataclass(frozen=True)
-class BaxterExp1Tuned(BaxterExp1Ideal):
-    """``baxter-exp1-ideal`` with the position-feature network and gains tuned for it."""
-
-    name: ClassVar[str] = "baxter-exp1-tuned"
-    controller: ControllerSection = dataclasses.replace(
-        BaxterExp1Ideal.controller, network="baxter-position", ks=(0.1,)
-    )
-    law: LawSection = dataclasses.replace(
-        BaxterExp1Ideal.law, P=1e-5, modifications="sigma", sigma=0.05
-    )
+BaxterExp1Tuned = variant(
+    BaxterExp1Ideal,
+    "baxter-exp1-tuned",
+    {
+        "controller.network": "baxter-position",
+        "controller.ks": (0.1,),
+        "law.P": 1e-5,
+        "law.modifications": "sigma",
+        "law.sigma": 0.05,
+    },
+    "``baxter-exp1-ideal`` with the position-feature network and gains tuned for it.",
+)
 
 
 EXP2_TUNED_DEVIATIONS = {
@@ -66,11 +63,9 @@ EXP2_TUNED_DEVIATIONS = {
 }
 
 
-@dataclasses.dataclass(frozen=True)
-class BaxterExp2Tuned(BaxterExp2Ideal):
-    """``baxter-exp2-ideal`` with the position-feature network and ``K_s = 0.1``."""
-
-    name: ClassVar[str] = "baxter-exp2-tuned"
-    controller: ControllerSection = dataclasses.replace(
-        BaxterExp2Ideal.controller, network="baxter-position", ks=(0.1,)
-    )
+BaxterExp2Tuned = variant(
+    BaxterExp2Ideal,
+    "baxter-exp2-tuned",
+    {"controller.network": "baxter-position", "controller.ks": (0.1,)},
+    "``baxter-exp2-ideal`` with the position-feature network and ``K_s = 0.1``.",
+)
