@@ -26,35 +26,33 @@ import collections
 import glob
 import json
 import re
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+import jax
+import jax.numpy as jnp
+import numpy as np
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-
-from nacjax import plants  # noqa: E402
-from nacjax.bench.timing import (  # noqa: E402
+from nacjax import plants
+from nacjax.bench.timing import (
     result_header,
     time_calls,
     timed,
     write_result,
 )
-from nacjax.bench.workloads import (  # noqa: E402
+from nacjax.bench.workloads import (
     QUICK_EXP2,
     SHORT_EXP2,
     n_updates,
     random_full_buffer,
     workload_config,
 )
-from nacjax.experiments import program  # noqa: E402
-from nacjax.experiments.program import batch_inputs  # noqa: E402
-from nacjax.loops.slow_update import slow_update  # noqa: E402
+from nacjax.experiments import program
+from nacjax.experiments.program import batch_inputs
+from nacjax.loops.slow_update import slow_update
+
+ROOT = Path(__file__).resolve().parents[1]
 
 _META = re.compile(r'^\s*(?:ROOT )?%?([\w.\-]+) = .*?op_name="([^"]+)"', re.M)
 
@@ -120,13 +118,13 @@ def device_op_times(compiled, args, top: int = 25) -> dict:
 
 def _update_inputs(cfg, batch: int):
     net, params = cfg.network_and_params()
-    online = cfg.online()
-    buf = random_full_buffer(online.buffer_capacity, net.config.n_joints)
+    slow_cfg = cfg.slow()
+    buf = random_full_buffer(slow_cfg.buffer_capacity, net.config.n_joints)
     rep = lambda t: jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch, *x.shape)), t)  # noqa: E731
     keys = jax.random.split(jax.random.PRNGKey(0), batch)
-    dt_buf = online.buffer_stride / cfg.run.control_hz
+    dt_buf = slow_cfg.buffer_stride / cfg.run.control_hz
     fn = jax.jit(
-        jax.vmap(lambda reg, a, b, k: slow_update(net, online.update, reg, a, b, dt_buf, k)[0])
+        jax.vmap(lambda reg, a, b, k: slow_update(net, slow_cfg.update, reg, a, b, dt_buf, k)[0])
     )
     return fn, (rep(params.regressor), rep(params.a), rep(buf), keys)
 

@@ -32,19 +32,19 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 # One core, as a real-time loop would be pinned: without pinning, XLA's dispatch and
 # compute threads hand work across cores and each call pays ~60 µs of wake-ups.
 if hasattr(os, "sched_setaffinity"):
     os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
+import jax
+import jax.numpy as jnp
+import numpy as np
 
-import nacjax  # noqa: E402
-from nacjax import controllers, networks  # noqa: E402
+import nacjax
+from nacjax import controllers, networks
+
+ROOT = Path(__file__).resolve().parents[1]
 
 jax.config.update("jax_platforms", "cpu")
 # Synchronous dispatch: a control loop waits for every result anyway.

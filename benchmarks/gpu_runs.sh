@@ -6,7 +6,7 @@
 # profile:   where the closed loop's time goes at batches 1024, 4096 and 16384
 #            (benchmarks/closed_loop_profile.py, 5 s rollouts)
 # tune:      one gradient of baxter-exp1's metric over Λ, K_s and P (15 numbers) for
-#            64 trajectories, forward against reverse mode (benchmarks/tune_modes.py)
+#            64 trajectories, forward against reverse mode (studies/tuning/tune_modes.py)
 # tune-exp2: baxter-exp2 compressed to 20 s (payload at 2 s, three slow updates at 7, 12
 #            and 17 s) tuned over P, the slow update's learning rate and prox through the
 #            updates, 16 training and 16 held-out trajectories, then a grid of about as many
@@ -29,12 +29,12 @@ for part in $parts; do
       timeout 320 python3 benchmarks/closed_loop_profile.py --batches 1024 4096 16384 --quick \
         --repeats 2 --out "$out" ;;
     tune)
-      timeout 200 python3 benchmarks/tune_modes.py --scenario baxter-exp1 --params lam ks P \
+      timeout 200 python3 studies/tuning/tune_modes.py --scenario baxter-exp1 --params lam ks P \
         --set duration_s=5 --train 64 --repeats 3 --out "$out/tune_modes.json" ;;
     tune-exp2)
       sets=(duration_s=20 window_s=5 payload_s=2 adapt_on_s=2 collect_on_s=2 first_update_s=7
             slow_period_s=5 buffer_s=5)
-      timeout 420 python3 benchmarks/tune_vs_grid.py --scenario baxter-exp2 \
+      timeout 420 python3 studies/tuning/tune_vs_grid.py --scenario baxter-exp2 \
         --params P learning_rate prox "${sets[@]/#/--set=}" --iterations 20 --truncate-s 0.1 \
         --train 16 --heldout 16 --tune "$out/tune-exp2" --factors 0.3 1 3 \
         --out "$out/tune-vs-grid-exp2.json" ;;

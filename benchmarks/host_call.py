@@ -17,20 +17,17 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import jax
+import jax.numpy as jnp
+import numpy as np
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-
-import nacjax  # noqa: E402
-from nacjax import plants  # noqa: E402
-from nacjax._host import host_call  # noqa: E402
-from nacjax.bench.timing import result_header  # noqa: E402
+import nacjax
+from nacjax import plants
+from nacjax._host import host_call
+from nacjax.bench.timing import result_header
 
 
 def _median_per_call(fn, x, ticks, repeats):
@@ -89,7 +86,7 @@ def main(argv=None):
         print(row, rows[row], flush=True)
     os.environ.pop("NACJAX_C_TICK")
 
-    from nacjax.plants import mujoco_c
+    from nacjax.plants import mujoco_c, mujoco_host
 
     words = np.asarray(
         jnp.concatenate(
@@ -115,7 +112,7 @@ def main(argv=None):
     for _ in range(args.repeats):
         t0 = time.perf_counter()
         for _ in range(ticks):
-            mujoco_c._tick_host(*args_)
+            mujoco_host.tick_host(*args_)
         runs.append((time.perf_counter() - t0) / ticks)
     rows["mujoco-c tick from python"] = {"us_per_call": float(np.median(runs)) * 1e6}
     print("mujoco-c tick from python", rows["mujoco-c tick from python"], flush=True)

@@ -32,19 +32,18 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from mujoco import rollout as mj_rollout  # noqa: E402
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
 
 import nacjax  # noqa: E402  (XLA:CPU workaround before JAX starts)
-from nacjax import plants  # noqa: E402
-from nacjax._mjx import mjx  # noqa: E402
-from nacjax.bench.timing import device_name, timed  # noqa: E402
+from nacjax import plants
+from nacjax._mjx import mjx
+from nacjax.bench.timing import device_name, timed
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def bench_nacjax(plant, batch, ticks, shape, repeats):

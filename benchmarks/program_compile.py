@@ -24,9 +24,6 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
 FLAGS = {
     "cheap": "--xla_llvm_disable_expensive_passes=true",
     "O0": "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true",

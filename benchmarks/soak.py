@@ -21,16 +21,15 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
+from nacjax.bench.timing import device_name
+from nacjax.experiments import get_config, run_experiment
+from nacjax.experiments.fields import config_dict
+from nacjax.plotting import soak_figure
+from nacjax.storage import write_json
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-import numpy as np  # noqa: E402
-
-from nacjax.bench.timing import device_name  # noqa: E402
-from nacjax.experiments import get_config, run_experiment  # noqa: E402
-from nacjax.experiments.common import write_json  # noqa: E402
-from nacjax.experiments.fields import config_dict  # noqa: E402
-from nacjax.plotting import soak_figure  # noqa: E402
 
 LAWS = {
     "paper": {"modifications": "", "sigma": 0.0},

@@ -13,12 +13,9 @@ import importlib.metadata
 import json
 import os
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from nacjax import _xla, plants  # noqa: E402
-from nacjax.bench.timing import kinematics_seconds  # noqa: E402
+from nacjax import _xla, plants
+from nacjax.bench.timing import kinematics_seconds
 
 
 def main() -> int:

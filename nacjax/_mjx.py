@@ -12,4 +12,14 @@ with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
     warnings.simplefilter("ignore")
     from mujoco import mjx
 
-__all__ = ["mjx"]
+__all__ = ["mjx", "without_body_inertia"]
+
+
+def without_body_inertia(data, body: int):
+    """MJX data with body ``body``'s composite-frame inertia (``cinert``) zeroed: the
+    next ``mjx.rne`` sees the tree without that body's mass (across MJX versions,
+    where ``cinert`` is on the data or on its backend part)."""
+    impl = getattr(data, "_impl", None)
+    if impl is not None and hasattr(impl, "cinert"):
+        return data.tree_replace({"_impl.cinert": impl.cinert.at[body].set(0.0)})
+    return data.replace(cinert=data.cinert.at[body].set(0.0))

@@ -16,11 +16,8 @@ nacjax turns the emitters off for every program on the CPU:
   compiled functions get it even when JAX was started before nacjax was imported.
 
 A program that holds no MJX is better off with the emitters: they vectorise
-``tanh`` and the other elementwise work. Measured on 2 cores, bit for bit the same
-results (``benchmarks/results/2026-12-18-cpu-2core-fusion-emitters/``): ``tanh`` after
-a ``(1792, 100) @ (100, 200)`` matmul costs 0.86 ms without them and almost nothing
-with them; the MuJoCo C path's fast loop (its physics a custom call) runs 1.29x
-faster, a slow update 1.12x. ``jit(fun, mjx=False)``
+``tanh`` and the other elementwise work, with bit for bit the same results (measured:
+``docs/traps.md``). ``jit(fun, mjx=False)``
 keeps them for such a program (the C path's closed loop, training, the real-time
 controller step, a slow update alone).
 

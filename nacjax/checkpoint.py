@@ -187,12 +187,21 @@ def is_shipped(name: str) -> bool:
     return "/" not in name and (asset_path("networks") / name / "network").is_dir()
 
 
+def shipped_names() -> list[str]:
+    """The networks shipped with nacjax, by name (the folders of ``assets/networks/``)."""
+    from nacjax.plants import asset_path
+
+    root = asset_path("networks")
+    return sorted(p.parent.name for p in root.glob("*/network") if p.is_dir())
+
+
 def shipped(name: str):
-    """``(network, params, config)`` of a network shipped with nacjax (``'baxter'``,
-    ``'baxter-position'``, ``'baxter-rethink'``, ``'pendulum'``)."""
+    """``(network, params, config)`` of a network shipped with nacjax, by name
+    (:func:`shipped_names`: ``'baxter'``, ``'baxter-position'``, ``'baxter-rethink'``,
+    ``'pendulum'``)."""
     from nacjax.plants import asset_path
 
     path = asset_path(f"networks/{name}/network")
     if not path.is_dir():
-        raise CheckpointError(f"no shipped network {name!r} (looked in {path})")
+        raise CheckpointError(f"no shipped network {name!r}; shipped: {', '.join(shipped_names())}")
     return restore(path)

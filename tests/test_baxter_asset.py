@@ -174,7 +174,7 @@ def test_timestep_is_stable():
 
 def test_timestep_error_is_first_order_and_small():
     """A smooth 0.5 Hz command: the 1 ms trajectory is within 5e-3 rad (measured
-    2.0e-3, benchmarks/accuracy.py) of a 10x finer step, and halving the step halves the gap."""
+    2.0e-3, studies/integration_accuracy/accuracy.py) of a 10x finer step, and halving the step halves the gap."""
 
     def cmd(t):
         return 0.3 * np.sin(2 * np.pi * 0.5 * t)

@@ -2,6 +2,7 @@
 same MJCF with the drive written out again in NumPy (rate limit, latency, servo
 with integral action, bias feedforward, damping across the spring, joint losses)."""
 
+import copy
 import math
 
 import mujoco
@@ -24,15 +25,28 @@ DRIVE = dict(
 )
 
 
-def _drive_c(path, commands, n_substeps, q0, p, stiffness_scale):
-    """MuJoCo C with the drive in NumPy and each spring scaled; q after each tick (float64)."""
+def _drive_c(path, commands, n_substeps, q0, p, stiffness_scale, payload=None):
+    """MuJoCo C with the drive in NumPy and each spring scaled; q after each tick (float64).
+
+    ``payload``: ``(mass, radius, known)``, a solid sphere on the body ``payload`` from
+    the start; unless ``known``, the drive's feedforward takes the bias force of a
+    second model, the arm as the file has it, at the state each step starts from.
+    """
     m = mujoco.MjModel.from_xml_path(str(path))
     m.actuator_gainprm[:, 0] *= stiffness_scale
     m.actuator_biasprm[:, 1] *= stiffness_scale
+    arm, d_arm = m, None
+    if payload is not None:
+        arm = copy.copy(m)
+        body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "payload")
+        m.body_mass[body] = payload[0]
+        m.body_inertia[body] = 0.4 * payload[0] * payload[1] ** 2
+        d_arm = None if payload[2] else mujoco.MjData(arm)
     d = mujoco.MjData(m)
     d.qpos[:] = q0
     d.ctrl[:] = q0
-    mujoco.mj_forward(m, d)
+    mujoco.mj_forward(arm, d)  # the bias at reset: the arm's
+    bias = d.qfrc_bias.copy()
     dt = m.opt.timestep
     K = m.actuator_gainprm[:, 0].copy()
     setpoint, integral, motor, previous = q0.copy(), np.zeros_like(q0), q0.copy(), q0.copy()
@@ -43,14 +57,18 @@ def _drive_c(path, commands, n_substeps, q0, p, stiffness_scale):
             step = p["rate_limit"] * dt
             setpoint = setpoint + np.clip(u - setpoint, -step, step)
             integral = integral + p["servo_ki"] * dt * (setpoint - d.qpos)
-            target = setpoint + integral + p["gravity_ff"] * d.qfrc_bias / K
+            target = setpoint + integral + p["gravity_ff"] * bias / K
             new_motor = motor + (1 - math.exp(-dt / p["servo_tau"])) * (target - motor)
             across = p["spring_damping"] * ((new_motor - motor) / dt - d.qvel)
             losses = -(p["viscous"] * d.qvel + p["coulomb"] * np.tanh(d.qvel / 0.05))
             motor = new_motor
             d.ctrl[:] = motor
             d.qfrc_applied[:] = across + losses
+            if d_arm is not None:  # the arm's bias at the state this step starts from
+                d_arm.qpos[:], d_arm.qvel[:] = d.qpos, d.qvel
+                mujoco.mj_forward(arm, d_arm)
             mujoco.mj_step(m, d)
+            bias = (d if d_arm is None else d_arm).qfrc_bias.copy()
         previous = u_tick.copy()
         out.append(d.qpos.copy())
     return np.array(out)
@@ -90,6 +108,31 @@ def test_drive_matches_mujoco_c_with_the_drive_in_numpy(which, physics, request)
     assert np.abs(np.asarray(plain.q) - ref).max() > 10 * 2e-4
     _, off = rollout(plants.nominal(plant, drive=plants.ideal_drive(n)), state, cmds)
     np.testing.assert_allclose(np.asarray(off.q), np.asarray(plain.q), atol=1e-5)
+
+
+@pytest.mark.parametrize("physics", ["mjx", "c"])
+def test_the_drives_feedforward_leaves_the_payload_out(physics, baxter, baxter_rollout):
+    """A payload from the start: the drive's gravity feedforward is the arm's without
+    it (a second MuJoCo C model, the file's), so the payload's weight sags the arm."""
+    plant, rollout, tol = baxter, baxter_rollout, 2e-4
+    if physics == "c":
+        (plant, rollout), tol = _c_rollout(baxter), 1e-5
+    n, T, mass = plant.n_joints, 40, 2.5
+    cmds = sinusoid_commands(
+        n, T, plant.control_dt, amplitude=0.4, seed=4, ranges=np.asarray(plant.joint_range)
+    ).astype(np.float32)
+    p = dict(DRIVE, latency_steps=0, rate_limit=np.inf)
+    var = plants.nominal(plant, drive=plants.drive(n, **p), payload_mass=mass, payload_time=0.0)
+    state = plants.reset(plant, cmds[0])
+    _, meas = rollout(var, state, cmds)
+    one = np.ones(n)
+    args = (plant.n_substeps, cmds[0].astype(np.float64), p, one)
+    radius = float(plant.payload_radius)
+    ref = _drive_c(plant.path, cmds.astype(np.float64), *args, payload=(mass, radius, False))
+    np.testing.assert_allclose(np.asarray(meas.q), ref, atol=tol)
+    # a drive that knew the payload would have held the arm elsewhere
+    knows = _drive_c(plant.path, cmds.astype(np.float64), *args, payload=(mass, radius, True))
+    assert np.abs(knows - ref).max() > 10 * tol
 
 
 def test_drive_parameters_are_checked(pendulum):

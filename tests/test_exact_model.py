@@ -24,26 +24,34 @@ def rethink():
     return plants.baxter(drive="rethink-latency")  # every term: servo, latency, damping
 
 
-def _c_command(plant, qd1, q, qd2, qdd):
+def _c_command(plant, qd1, q, qd2, qdd, payload_kg=0.0):
     """The same command from MuJoCo C: ``mj_inverse`` at ``(q, qd1, qdd)`` (inertia,
-    Coriolis at ``qd1``, gravity, the MJCF's damping) and ``mj_forward``'s bias at
-    ``(q, qd2)``, in float64, with the drive's terms written out."""
+    Coriolis at ``qd1``, gravity, the MJCF's damping; the payload attached) and
+    ``mj_forward``'s bias at ``(q, qd2)`` of the arm as the file has it (the drive's
+    feedforward does not know the payload), in float64, with the drive's terms
+    written out."""
+    arm = mujoco.MjModel.from_xml_path(plant.path)
     m = mujoco.MjModel.from_xml_path(plant.path)
+    body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "payload")
+    m.body_mass[body] = payload_kg
+    m.body_inertia[body] = 0.4 * payload_kg * float(plant.payload_radius) ** 2
     d = mujoco.MjData(m)
     drive = plants.drive_as_dict(plant.drive)
     d.qpos[:7], d.qvel[:7], d.qacc[:7] = q, qd1, qdd
     mujoco.mj_inverse(m, d)
     torque = d.qfrc_inverse[:7] + np.asarray(drive["viscous"]) * qd1
-    d.qvel[:7] = qd2
-    mujoco.mj_forward(m, d)
+    d = mujoco.MjData(arm)
+    d.qpos[:7], d.qvel[:7] = q, qd2
+    mujoco.mj_forward(arm, d)
     bias = d.qfrc_bias[:7].copy()
     K = m.actuator_gainprm[:7, 0]
     lead = np.asarray(drive["servo_tau"]) + drive["latency_steps"] * m.opt.timestep
     return q + (torque - drive["gravity_ff"] * bias) / K + lead * qd1
 
 
-def test_exact_command_is_mujoco_c_inverse_dynamics_with_the_drive(rethink):
-    net, params = networks.exact_model(rethink)
+@pytest.mark.parametrize("payload_kg", [0.0, 2.5])
+def test_exact_command_is_mujoco_c_inverse_dynamics_with_the_drive(rethink, payload_kg):
+    net, params = networks.exact_model(rethink, payload_kg)
     f = nacjax.jit(lambda *x: net.apply(params, *x))
     rng = np.random.default_rng(0)
     jr = np.asarray(rethink.joint_range)
@@ -51,7 +59,7 @@ def test_exact_command_is_mujoco_c_inverse_dynamics_with_the_drive(rethink):
         q = rng.uniform(jr[:, 0], jr[:, 1]) * 0.8
         qd1, qd2, qdd = (rng.normal(0, s, 7) for s in (0.5, 0.5, 2.0))
         ours = np.asarray(f(*(jnp.asarray(x, jnp.float32) for x in (qd1, q, qd2, qdd))))
-        ref = _c_command(rethink, qd1, q, qd2, qdd)
+        ref = _c_command(rethink, qd1, q, qd2, qdd, payload_kg)
         # float32 MJX against float64 C; the corrections are 1e-2-1e-1 rad
         np.testing.assert_allclose(ours - q, ref - q, atol=2e-5, rtol=1e-4)
 

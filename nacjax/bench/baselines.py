@@ -116,11 +116,11 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
     ref_at = _numpy_reference(ref)
     ctrl = NumpyController(cfg, plant, params, batch, network.config.position_feature)
     q0 = np.asarray(cfg.initial_position(plant, ref), np.float64)
-    online = cfg.online()
-    stride = online.buffer_stride
-    cap = online.buffer_capacity
+    slow_cfg = cfg.slow()
+    stride = slow_cfg.buffer_stride
+    cap = slow_cfg.buffer_capacity
     bufs = [([], [], []) for _ in range(batch)]
-    update = _update_fn(network, online.update, dt * stride)
+    update = _update_fn(network, slow_cfg.update, dt * stride)
     # the update keys of nacjax's slow loop: one split per block of the carried key
     key = jax.random.fold_in(jax.random.PRNGKey(cfg.run.seed), 1)
     regs = None
@@ -169,7 +169,7 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
             st, _ = mj_rollout.rollout(m, datas, state, controls, persistent_pool=True)
             state = st[:, -1]
         end = k + 1
-        if end % online.block_ticks:
+        if end % slow_cfg.block_ticks:
             continue
         key, k_up = jax.random.split(key)
         if end in update_ticks:

@@ -28,10 +28,10 @@ def _update_cost(cfg, net, params) -> tuple[float, float]:
     with 1 step minus 0 steps would also count the extra buffer fit once per step)."""
     from nacjax.loops.slow_update import slow_update
 
-    online = cfg.online()
+    slow_cfg = cfg.slow()
     n = net.config.n_joints
-    buf = random_full_buffer(online.buffer_capacity, n)
-    no_steps = dataclasses.replace(online.update, steps=0)
+    buf = random_full_buffer(slow_cfg.buffer_capacity, n)
+    no_steps = dataclasses.replace(slow_cfg.update, steps=0)
     key = jax.random.PRNGKey(0)
     f0, b0 = _cost(
         lambda r, a, b: slow_update(net, no_steps, r, a, b, 0.01, key),
@@ -39,8 +39,8 @@ def _update_cost(cfg, net, params) -> tuple[float, float]:
         params.a,
         buf,
     )
-    x = jnp.zeros((online.update.batch_size, 4, n))
-    y = jnp.zeros((online.update.batch_size, n))
+    x = jnp.zeros((slow_cfg.update.batch_size, 4, n))
+    y = jnp.zeros((slow_cfg.update.batch_size, n))
     stats = params.regressor["stats"]
 
     def loss(w, a, x, y):
@@ -49,7 +49,7 @@ def _update_cost(cfg, net, params) -> tuple[float, float]:
         return jnp.mean(jnp.square(pred - y))
 
     fs, bs = _cost(jax.grad(loss), params.regressor["weights"], params.a, x, y)
-    return f0 + online.update.steps * fs, b0 + online.update.steps * bs
+    return f0 + slow_cfg.update.steps * fs, b0 + slow_cfg.update.steps * bs
 
 
 def floor_row() -> dict:

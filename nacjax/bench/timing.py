@@ -1,4 +1,4 @@
-"""Timing and result files shared by ``nacjax bench`` and the scripts in ``benchmarks/``.
+"""Timing and result files shared by ``nacjax bench`` and the benchmark scripts.
 
 Every timing: compile apart (``lower().compile()``), a warm-up call, then the median
 of ``repeats`` calls with ``block_until_ready``.

@@ -62,7 +62,7 @@ def workload_config(kind: str, overrides: dict | None = None):
 
 def timed_batch(cfg, batch: int, repeats: int):
     """``(plant, compile_s, run_s, spread_s)`` of ``cfg``'s program on ``batch`` copies."""
-    plant, _, fn = program(cfg, log="blocks" if cfg.learning else "full")
+    plant, _, fn = program(cfg, log="blocks" if cfg.slow_loop else "full")
     inputs, schedule = batch_inputs([cfg] * batch)
     c, r, spread, _ = timed(fn, inputs, schedule, repeats=repeats)
     return plant, c, r, spread
@@ -135,18 +135,18 @@ def slow_update_row(repeats: int) -> dict:
 
     cfg = get_config("baxter-exp2-ideal")
     net, params = cfg.network_and_params()
-    online = cfg.online()
-    buf = random_full_buffer(online.buffer_capacity, net.config.n_joints)
+    slow_cfg = cfg.slow()
+    buf = random_full_buffer(slow_cfg.buffer_capacity, net.config.n_joints)
     fn = _xla.jit(
-        lambda reg, a, b, k: slow_update(net, online.update, reg, a, b, 0.01, k), mjx=False
+        lambda reg, a, b, k: slow_update(net, slow_cfg.update, reg, a, b, 0.01, k), mjx=False
     )
     c, r, spread, _ = timed(
         fn, params.regressor, params.a, buf, jax.random.PRNGKey(0), repeats=repeats
     )
     return {
         "what": "slow update, 2500-sample buffer",
-        "steps": online.update.steps,
-        "batch_size": online.update.batch_size,
+        "steps": slow_cfg.update.steps,
+        "batch_size": slow_cfg.update.batch_size,
         "compile_s": round(c, 2),
         "run_s": r,
         "spread_s": spread,

@@ -8,8 +8,9 @@ that makes the link follow ``(θ̇₁, θ̈)`` at ``(θ, θ̇₂)`` is, to first
 
     θ_m = θ + K⁻¹ (M(θ) θ̈ + C(θ, θ̇₁) θ̇₁ + G(θ) + D θ̇₁ − g b(θ, θ̇₂)) + (τ + L dt) θ̇₁
 
-(``b = C(θ, θ̇₂) θ̇₂ + G``: the drive's feedforward cancels gravity and the measured
-Coriolis force; ``τ θ̇₁`` is the servo's lead, ``m + τ ṁ`` with ``ṁ ≈ θ̇₁``). Evaluated at
+(``b = C(θ, θ̇₂) θ̇₂ + G`` of the arm without its payload: the drive's feedforward
+cancels the arm's gravity and measured Coriolis force, not the payload's; ``τ θ̇₁`` is
+the servo's lead, ``m + τ ṁ`` with ``ṁ ≈ θ̇₁``). Evaluated at
 the controller's ``(θ̇_r, θ, θ̇, θ̈_r)`` it is eq. 6's ``Y â`` with the true model, ``Y`` one
 column and ``â = 1``. The damping across the spring and the servo's second-order terms
 are left out (they act through ``d/dt (τ_needed / K)``, small beside the lead).
@@ -25,8 +26,8 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 import numpy as np
-from mujoco import mjx
 
+from nacjax._mjx import mjx, without_body_inertia
 from nacjax.networks.regressor import NetworkParams
 from nacjax.plants.friction import friction_torque
 
@@ -58,6 +59,8 @@ class ExactModel:
         self._stiffness = plant.stiffness
         self._damping = jnp.asarray(np.asarray(m.dof_damping)[self._dofs], jnp.float32)
         self.drive = plant.drive
+        # the drive's feedforward knows the arm, not its payload (plants.step.drive_bias)
+        self._carried = plant.payload_body if payload_kg else None
         self.n_joints = plant.n_joints
         self._timestep = plant.timestep
 
@@ -99,7 +102,8 @@ class ExactModel:
             return cmd
         d = self.drive
         lead = d.servo_tau + d.latency_steps * self._timestep
-        return cmd - d.gravity_ff * self._bias(d_q, qd2) / self._stiffness + lead * qd1
+        d_arm = d_q if self._carried is None else without_body_inertia(d_q, self._carried)
+        return cmd - d.gravity_ff * self._bias(d_arm, qd2) / self._stiffness + lead * qd1
 
     def regressor(self, regressor_params, qd1, q, qd2, qdd):
         del regressor_params

@@ -22,6 +22,7 @@ from nacjax.plants.model import (
     velocity_gain_bound,
 )
 from nacjax.plants.mujoco_c import PHYSICS, with_physics
+from nacjax.plants.registry import PLANTS
 from nacjax.plants.step import (
     Measurement,
     PlantState,
@@ -50,6 +51,7 @@ __all__ = [
     "ideal_drive",
     "FrictionParams",
     "PHYSICS",
+    "PLANTS",
     "Measurement",
     "ModelError",
     "Plant",

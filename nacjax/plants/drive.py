@@ -15,7 +15,8 @@ tick's for the first ``latency_steps`` steps),
 1. setpoint ``p ← p + clip(u − p, −r dt, r dt)`` (``r = rate_limit``; ``inf``: ``p = u``);
 2. integral ``I ← I + k_i dt (p − θ)`` (``servo_ki``, 1/s; 0: none);
 3. target ``p + I + g b(θ, θ̇) / K`` (``gravity_ff = g``; ``b`` MuJoCo's bias force,
-   gravity and Coriolis at the current state);
+   gravity and Coriolis, of the arm without its payload, as a robot's own model knows
+   it: ``plants.step.drive_bias``; at the state the previous physics step started from);
 4. motor ``m ← m + (1 − e^{−dt/τ}) (target − m)`` (``servo_tau = τ``; 0: ``m`` = target);
 5. the spring gets ``m`` (``ctrl = m``), plus the torque ``c (ṁ − θ̇)`` of damping across
    the spring (``spring_damping = c``) and the joint's own losses (``losses``: viscous

@@ -1,22 +1,19 @@
 // One control tick of MuJoCo C as an XLA FFI handler: the physics of
 // nacjax.plants.mujoco_c without a call back into Python.
 //
-// The words of each rollout are those of mujoco_c._tick_host: the float64 full
-// physics state as uint32 words, then in float32 the command (n), the fields
-// (7 n + 4: spring stiffness, payload mass and inertia, joint damping, the five
-// friction fields) and MuJoCo's bias force of the last substep (n). The result is
-// the state after the tick's substeps, then in float32 qpos, qvel and the bias
-// force. The work is the Python path's, step for step: each rollout's own model,
-// its fields written where they changed, mj_setState, the command held, friction
-// from each substep's velocity, mj_step, mj_getState.
+// The words of each rollout: the float64 full physics state as uint32 words, then
+// the float32 fields of nacjax.plants.tick_layout (tick_layout.h, generated from it
+// at build time: kIn... and kOut... give each field's offset). The result is the
+// state after the tick's substeps, then qpos, qvel and the bias force of the last
+// substep (with the drive, the one its feedforward knows: DriveBias). The work is the
+// Python path's, step for step: each rollout's own model, its fields written where
+// they changed, mj_setState, the command held, friction from each substep's velocity,
+// mj_step, mj_getState.
 //
 // With the drive (attribute drive = 1; nacjax.plants.drive) the input goes on with
-// the drive's parameters (9 n + 2: rate limit, servo time constant, servo integral
-// gain, spring damping, the five fields of its losses, latency steps, gravity
-// feedforward weight) and state (4 n: setpoint, integral, motor, last command), and
-// the output with the new setpoint, integral and motor (3 n): per substep the
-// drive_substep of drive.py turns the command into the motor position on the
-// spring and a joint torque, in double.
+// the drive's parameters and state, and the output with its new setpoint, integral
+// and motor: per substep the drive_substep of drive.py turns the command into the
+// motor position on the spring and a joint torque, in double.
 //
 // A pool (nacjax_pool_new) holds the models and data of one plant file; the
 // handler gets its number as an attribute (a number, not an address, so that the
@@ -36,6 +33,7 @@
 #include <mutex>
 #include <vector>
 
+#include "tick_layout.h"
 #include "xla/ffi/api/ffi.h"
 
 namespace ffi = xla::ffi;
@@ -54,16 +52,17 @@ struct Pool {
   std::mutex lock;
 };
 
-void WriteFields(mjModel* m, const float* f, int n, int body) {
+// x: the float32 words after the state
+void WriteFields(mjModel* m, const float* x, int n, int body) {
   for (int j = 0; j < n; ++j) {
-    const double k = f[j];
+    const double k = x[kInStiffness(n) + j];
     m->actuator_gainprm[j * mjNGAIN] = k;
     m->actuator_biasprm[j * mjNBIAS + 1] = -k;
-    m->dof_damping[j] = f[n + 4 + j];
+    m->dof_damping[j] = x[kInDamping(n) + j];
   }
   if (body >= 0) {
-    m->body_mass[body] = f[n];
-    for (int c = 0; c < 3; ++c) m->body_inertia[3 * body + c] = f[n + 1 + c];
+    m->body_mass[body] = x[kInPayload(n)];
+    for (int c = 0; c < 3; ++c) m->body_inertia[3 * body + c] = x[kInPayload(n) + 1 + c];
   }
 }
 
@@ -82,11 +81,15 @@ void Friction(const float* fr, const double* v, double* tau, int n) {
 // position for the spring into ctrl, damping across the spring and the drive's
 // losses added to qfrc_applied. dv: the drive's parameters, ds: its state (setpoint,
 // integral, motor, last command; updated), bias: the bias force for this substep.
-void DriveSubstep(const float* dv, double* ds, const float* command, const float* kp,
-                  const double* bias, int k, double dt, int n, mjData* d) {
-  const float *rate = dv, *tau = dv + n, *ki = dv + 2 * n, *damping = dv + 3 * n;
-  const float* losses = dv + 4 * n;
-  const double latency = dv[9 * n], gravity_ff = dv[9 * n + 1];
+// x: the float32 words after the state (command, stiffness, the drive's parameters).
+void DriveSubstep(const float* x, double* ds, const double* bias, int k, double dt, int n,
+                  mjData* d) {
+  const float *rate = x + kInRateLimit(n), *tau = x + kInServoTau(n);
+  const float *ki = x + kInServoKi(n), *damping = x + kInSpringDamping(n);
+  const float *losses = x + kInLosses(n), *command = x + kInCommand(n);
+  const float* kp = x + kInStiffness(n);
+  const double latency = x[kInLatencyGravityFf(n)];
+  const double gravity_ff = x[kInLatencyGravityFf(n) + 1];
   double *setpoint = ds, *integral = ds + n, *motor = ds + 2 * n;
   const double* last = ds + 3 * n;
   double loss[64];
@@ -109,15 +112,35 @@ void DriveSubstep(const float* dv, double* ds, const float* command, const float
   }
 }
 
+// The bias force the drive's feedforward knows after a step (step.py, drive_bias):
+// the arm's own at the state the step started from (velocity qvel), by mj_rne again
+// on the step's kinematics with the payload body's composite inertia zeroed; where
+// the payload is massless, qfrc_bias itself.
+void DriveBias(const mjModel* m, mjData* d, int body, const double* qvel, double* out) {
+  if (body < 0 || m->body_mass[body] == 0) {
+    mju_copy(out, d->qfrc_bias, m->nv);
+    return;
+  }
+  mjtNum inertia[10], velocity[64];
+  mju_copy(inertia, d->cinert + 10 * body, 10);
+  mju_copy(velocity, d->qvel, m->nv);
+  mju_zero(d->cinert + 10 * body, 10);
+  mju_copy(d->qvel, qvel, m->nv);
+  mj_rne(m, d, 0, out);
+  mju_copy(d->cinert + 10 * body, inertia, 10);
+  mju_copy(d->qvel, velocity, m->nv);
+}
+
 void OneTick(Pool* p, int i, mjData* d, int body, int n_sub, bool drive, const uint32_t* in,
              uint32_t* out) {
-  const int n = p->n, w = p->words, nf = 7 * n + 4;
+  const int n = p->n, w = p->words;
   const float* x = reinterpret_cast<const float*>(in + w);
-  const float* f = x + n;
+  const float* f = x + kInStiffness(n);  // the model fields, stiffness to friction
+  const int nf = kInBias(n) - kInStiffness(n);
   std::vector<float>& held = p->fields[i];
   if (held.size() != static_cast<size_t>(nf) ||
       std::memcmp(held.data(), f, nf * sizeof(float)) != 0) {
-    WriteFields(p->models[i], f, n, body);
+    WriteFields(p->models[i], x, n, body);
     held.assign(f, f + nf);
   }
   const mjModel* m = p->models[i];
@@ -130,27 +153,29 @@ void OneTick(Pool* p, int i, mjData* d, int body, int n_sub, bool drive, const u
   }
   std::memcpy(s, in, w * sizeof(uint32_t));
   mj_setState(m, d, s, kSpec);
-  for (int j = 0; j < n; ++j) d->ctrl[j] = x[j];
-  const float* fr = f + 2 * n + 4;  // viscous, Coulomb, static, Stribeck, smoothing
+  for (int j = 0; j < n; ++j) d->ctrl[j] = x[kInCommand(n) + j];
+  const float* fr = x + kInFriction(n);  // viscous, Coulomb, static, Stribeck, smoothing
   bool rubbing = false;
   for (int j = 0; j < 3 * n; ++j) rubbing |= fr[j] != 0.0f;
-  const float* bias_in = f + nf;
+  double bias[64];  // the drive's: DriveBias of the last substep
   if (drive) {
-    const float* dv = bias_in + n;
-    double ds[4 * 64], bias[64];
-    for (int j = 0; j < 4 * n; ++j) ds[j] = dv[9 * n + 2 + j];
-    for (int j = 0; j < n; ++j) bias[j] = bias_in[j];
+    double ds[4 * 64];  // setpoint, integral, motor, last command
+    for (int j = 0; j < 4 * n; ++j) ds[j] = x[kInSetpoint(n) + j];
+    for (int j = 0; j < n; ++j) bias[j] = x[kInBias(n) + j];
     for (int k = 0; k < n_sub; ++k) {
       if (rubbing) {
         Friction(fr, d->qvel, d->qfrc_applied, n);
       } else {
         mju_zero(d->qfrc_applied, m->nv);
       }
-      DriveSubstep(dv, ds, x, f, k == 0 ? bias : d->qfrc_bias, k, m->opt.timestep, n, d);
+      DriveSubstep(x, ds, bias, k, m->opt.timestep, n, d);
+      double qvel[64];
+      mju_copy(qvel, d->qvel, m->nv);
       mj_step(m, d);
+      DriveBias(m, d, body, qvel, bias);
     }
-    float* dout = reinterpret_cast<float*>(out + w) + 3 * n;
-    for (int j = 0; j < 3 * n; ++j) dout[j] = static_cast<float>(ds[j]);
+    float* dout = reinterpret_cast<float*>(out + w) + kOutSetpoint(n);
+    for (int j = 0; j < 3 * n; ++j) dout[j] = static_cast<float>(ds[j]);  // to the motor
   } else if (rubbing) {
     for (int k = 0; k < n_sub; ++k) {
       Friction(fr, d->qvel, d->qfrc_applied, n);
@@ -163,10 +188,11 @@ void OneTick(Pool* p, int i, mjData* d, int body, int n_sub, bool drive, const u
   mj_getState(m, d, s, kSpec);
   std::memcpy(out, s, w * sizeof(uint32_t));
   float* q = reinterpret_cast<float*>(out + w);
+  const double* bias_out = drive ? bias : d->qfrc_bias;
   for (int j = 0; j < n; ++j) {
-    q[j] = static_cast<float>(d->qpos[j]);
-    q[n + j] = static_cast<float>(d->qvel[j]);
-    q[2 * n + j] = static_cast<float>(d->qfrc_bias[j]);
+    q[kOutQpos(n) + j] = static_cast<float>(d->qpos[j]);
+    q[kOutQvel(n) + j] = static_cast<float>(d->qvel[j]);
+    q[kOutBias(n) + j] = static_cast<float>(bias_out[j]);
   }
 }
 
@@ -184,8 +210,8 @@ ffi::Error Tick(ffi::ThreadPool thread_pool, ffi::Buffer<ffi::U32> words,
   if (p == nullptr) return ffi::Error::InvalidArgument("nacjax_mj_tick: no such pool");
   const int n = p->n, w = p->words;
   if (n > 64) return ffi::Error::InvalidArgument("nacjax_mj_tick: more than 64 joints");
-  const int64_t width_in = w + 9 * n + 4 + (drive ? 13 * n + 2 : 0);
-  const int64_t width_out = w + 3 * n + (drive ? 3 * n : 0);
+  const int64_t width_in = w + kInWidth(n, drive != 0);
+  const int64_t width_out = w + kOutWidth(n, drive != 0);
   auto dims = words.dimensions();
   if (dims.size() == 0 || dims.back() != width_in) {
     return ffi::Error::InvalidArgument("nacjax_mj_tick: words of the wrong width");

@@ -1,7 +1,7 @@
 """The MuJoCo C tick compiled into the program: an XLA FFI handler (``mj_tick.cc``)
 that steps the substeps of a control tick with no call back into Python.
 
-The handler does what :func:`nacjax.plants.mujoco_c._tick_host` does, in C++ against
+The handler does what :func:`nacjax.plants.mujoco_host.tick_host` does, in C++ against
 the ``libmujoco`` that the ``mujoco`` package ships: the same words in and out, the
 same model per rollout with its fields written where they changed, the same
 friction torque from each substep's velocity. A batch is split over XLA's CPU
@@ -33,6 +33,8 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+from nacjax.plants import tick_layout
 
 TARGET = "nacjax_mj_tick"
 SOURCE = Path(__file__).with_name("mj_tick.cc")
@@ -72,6 +74,8 @@ def _build(out: Path) -> None:
     if not libs:
         raise RuntimeError(f"no libmujoco.so in {mj}")
     out.parent.mkdir(parents=True, exist_ok=True)
+    include = Path(tempfile.mkdtemp(dir=out.parent))  # the generated word layout
+    (include / "tick_layout.h").write_text(tick_layout.header())
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
     os.close(fd)
     cmd = [
@@ -83,6 +87,7 @@ def _build(out: Path) -> None:
         "-w",
         f"-I{jax.ffi.include_dir()}",
         f"-I{mj / 'include'}",
+        f"-I{include}",
         str(SOURCE),
         "-o",
         tmp,
@@ -90,6 +95,7 @@ def _build(out: Path) -> None:
         f"-Wl,-rpath,{mj}",
     ]
     done = subprocess.run(cmd, capture_output=True, text=True)
+    shutil.rmtree(include, ignore_errors=True)
     if done.returncode != 0:
         os.unlink(tmp)
         raise RuntimeError(f"{cxx} failed: {done.stderr.strip()[-2000:]}")
@@ -113,7 +119,8 @@ def library() -> ctypes.CDLL | None:
     """The built handler library, registered with XLA; ``None`` (after one warning)
     where it cannot be built."""
     versions = "-".join(importlib.metadata.version(p) for p in ("jaxlib", "mujoco"))
-    key = hashlib.sha256(SOURCE.read_bytes() + versions.encode()).hexdigest()[:16]
+    source = SOURCE.read_bytes() + tick_layout.header().encode() + versions.encode()
+    key = hashlib.sha256(source).hexdigest()[:16]
     path = _cache_dir() / f"mj_tick-{key}.so"
     try:
         if not path.exists():
@@ -146,7 +153,7 @@ def available() -> bool:
 
 
 def pool_number(models) -> int:
-    """The handler's pool for a :class:`nacjax.plants.mujoco_c._Models` (made once;
+    """The handler's pool for a :class:`nacjax.plants.mujoco_host.Models` (made once;
     it points at the base model, which ``models`` keeps alive)."""
     if models.ffi_pool is None:
         models.ffi_pool = int(library().nacjax_pool_new(models.base._address))

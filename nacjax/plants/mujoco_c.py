@@ -18,8 +18,8 @@ The state between ticks is MuJoCo's full physics state (``mjSTATE_FULLPHYSICS``)
 in float64, carried through the program bit for bit as ``uint32`` words (the
 program runs in float32), with float32 copies of ``qpos`` and ``qvel`` for the
 controller and the log. What crosses to the host and back is one array of words
-per rollout each way (the state, then the tick's float32 inputs; the state, then
-``qpos`` and ``qvel``): each array more is a cost of every tick. Every tick writes the variation's fields of the time
+per rollout each way (the state, then the tick's float32 fields of
+:mod:`nacjax.plants.tick_layout`): each array more is a cost of every tick. Every tick writes the variation's fields of the time
 (spring stiffness, payload mass and inertia) into one ``MjModel`` per rollout, as
 the MJX step writes them into its model, and the MJX model's joint damping (where
 identified values go); friction torque enters as
@@ -35,24 +35,17 @@ with a drive is refused with a message.
 
 from __future__ import annotations
 
-import copy
 import functools
-import os
-import threading
 
 import jax
 import jax.numpy as jnp
-import mujoco
-import numpy as np
 from flax import struct
-from mujoco import rollout as mj_rollout
 
 from nacjax._host import host_call
-from nacjax.plants import mj_tick
+from nacjax.plants import mj_tick, tick_layout
+from nacjax.plants import mujoco_host as host
 
 PHYSICS = ("mjx", "c")
-SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
-CONTROLS = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
 
 
 @struct.dataclass
@@ -62,9 +55,11 @@ class CData:
     Attributes:
       qpos: ``(n,)`` joint positions, float32 (what the controller and the log read).
       qvel: ``(n,)`` joint velocities, float32.
-      bias: ``(n,)`` MuJoCo's bias force (``qfrc_bias``) of the last substep, float32,
-        as MJX's ``Data.qfrc_bias`` after a step (the drive's gravity feedforward; the
-        host call, which steps no drive, leaves it zero after the first tick).
+      bias: ``(n,)`` the bias force of the last substep, float32, as MJX's
+        ``Data.qfrc_bias`` after a step: with a drive, the one its gravity feedforward
+        uses (the arm's without its payload, ``plants.step.drive_bias``), else
+        ``qfrc_bias`` (the host call, which steps no drive, leaves it zero after the
+        first tick).
       bits: ``(2 S,)`` uint32, the float64 full physics state (``S`` =
         ``mj_stateSize(model, mjSTATE_FULLPHYSICS)``) as 32-bit words.
     """
@@ -73,61 +68,6 @@ class CData:
     qvel: jnp.ndarray
     bias: jnp.ndarray
     bits: jnp.ndarray
-
-
-class _Models:
-    """The MuJoCo models and data of one plant file: one model per rollout (its
-    variation's fields written in each tick where they changed), one data per thread,
-    a lock (the models are shared by every call of this file)."""
-
-    def __init__(self, path: str, keep: str | None):
-        from nacjax.plants.model import load_mjmodel
-
-        self.base = load_mjmodel(path, keep=keep)
-        self.models: list[mujoco.MjModel] = []
-        self.written: np.ndarray | None = None  # the fields the models hold
-        self.written_key = b""  # their bytes, for the check of each tick
-        self.rubbing = np.zeros(0, bool)  # per model: friction on (its fields say)
-        self.datas = [mujoco.MjData(self.base) for _ in range(os.cpu_count() or 1)]
-        self.lock = threading.Lock()
-        self.n = self.base.nv
-        self.words = 2 * mujoco.mj_stateSize(self.base, SPEC)
-        self.ffi_pool = None  # the compiled tick's models and data (mj_tick.pool_number)
-
-    def with_fields(self, fields: np.ndarray, body: int) -> list[mujoco.MjModel]:
-        """The first ``len(fields)`` models, each with its row of ``fields`` (float32
-        ``(B, 7 n + 4)``: spring stiffness, payload mass and inertia, joint damping,
-        the five friction fields) written where it changed."""
-        batch, n = len(fields), self.n
-        key = fields.tobytes()  # the fields of every tick after the first: unchanged
-        if key == self.written_key:
-            return self.models[:batch]
-        while len(self.models) < batch:
-            self.models.append(copy.copy(self.base))
-            self.written, self.written_key = None, b""
-        if self.written is None or self.written.shape != fields.shape:
-            changed = range(batch)
-        else:
-            changed = np.flatnonzero((fields != self.written).any(axis=1))
-        x = fields.astype(np.float64)
-        for i in changed:
-            m, row = self.models[i], x[i]
-            m.actuator_gainprm[:, 0] = row[:n]
-            m.actuator_biasprm[:, 1] = -row[:n]
-            if body >= 0:
-                m.body_mass[body] = row[n]
-                m.body_inertia[body] = row[n + 1 : n + 4]
-            m.dof_damping[:] = row[n + 4 : 2 * n + 4]
-        self.written = fields.copy()
-        self.written_key = key
-        self.rubbing = fields[:, 2 * n + 4 : 5 * n + 4].any(axis=1)  # viscous, Coulomb, static
-        self.friction = x[:, 2 * n + 4 :].reshape(batch, 5, n)
-        return self.models[:batch]
-
-
-@functools.lru_cache(maxsize=8)
-def _models(path: str, keep: str | None) -> _Models:
-    return _Models(path, keep)
 
 
 def with_physics(plant, physics: str):
@@ -155,129 +95,17 @@ def check_drive(drive, what: str):
         )
 
 
-def _friction_np(fr, v):
-    """:func:`nacjax.plants.friction.friction_torque` in NumPy; ``fr`` ``(5, ..., n)``."""
-    b, fc, fs, vs, ve = fr
-    level = fc + (fs - fc) * np.exp(-np.square(v / vs))
-    return -(b * v + level * np.tanh(v / ve))
-
-
-def _out(pool: _Models, state: np.ndarray, bias=None) -> np.ndarray:
-    """``(B, 2 S + 3 n)`` words: the state, then ``qpos``, ``qvel`` and the bias force
-    (zero where not given) in float32."""
-    n, w = pool.n, pool.words
-    out = np.zeros((len(state), w + 3 * n), np.uint32)
-    out[:, :w] = state.view(np.uint32)
-    f = out[:, w:].view(np.float32)
-    f[:, : 2 * n] = state[:, 1 : 1 + 2 * n]  # qpos, qvel (nq = nv = n)
-    if bias is not None:
-        f[:, 2 * n :] = bias
-    return out
-
-
-def _reset_host(path, keep, qv):
-    pool = _models(path, keep)
-    lead, n = qv.shape[:-1], pool.n
-    qv = qv.reshape(-1, 2 * n)
-    d = mujoco.MjData(pool.base)
-    state = np.empty((len(qv), pool.words // 2))
-    bias = np.empty((len(qv), n))
-    for i in range(len(qv)):
-        d.time, d.qpos[:], d.qvel[:] = 0.0, qv[i, :n], qv[i, n:]
-        mujoco.mj_getState(pool.base, d, state[i], SPEC)
-        mujoco.mj_forward(pool.base, d)  # the bias force at the start, as MJX's reset
-        bias[i] = d.qfrc_bias
-    return (_out(pool, state, bias).reshape(lead + (-1,)),)
-
-
-def _tick_host(path, keep, body, n_sub, words):
-    """One tick of a batch; ``words`` ``(..., 2 S + 9 n + 4)``: per rollout the state,
-    then in float32 the command, the fields of :meth:`_Models.with_fields` and the
-    bias force (not used: no drive here)."""
-    pool = _models(path, keep)
-    lead, n, w = words.shape[:-1], pool.n, pool.words
-    words = words.reshape(-1, words.shape[-1])
-    state = words[:, :w].view(np.float64)
-    x = words[:, w:].view(np.float32)
-    batch = len(x)
-    with pool.lock:
-        models = pool.with_fields(x[:, n : 8 * n + 4], body)
-        if batch == 1:  # one rollout: mj_step here, no hand-off to the pool
-            return (_one_tick(pool, models[0], n_sub, state[0], x[0, :n]).reshape(lead + (-1,)),)
-        u = x[:, :n].astype(np.float64)
-        if not pool.rubbing.any():  # the command held over every substep: one call
-            control = np.concatenate([u, np.zeros((batch, n))], axis=1)[:, None]
-            state = _rollout(models, pool, state, control, n_sub)
-        else:  # friction from each substep's velocity: one call per substep
-            fr = pool.friction.transpose(1, 0, 2)
-            for _ in range(n_sub):
-                tau = _friction_np(fr, state[:, 1 + n : 1 + 2 * n])
-                state = _rollout(models, pool, state, np.concatenate([u, tau], axis=1)[:, None], 1)
-    return (_out(pool, state).reshape(lead + (-1,)),)
-
-
-def _one_tick(pool: _Models, m, n_sub: int, state, u) -> np.ndarray:
-    """One rollout's tick by ``mj_step``, the result written straight into the words."""
-    d, n, w = pool.datas[0], pool.n, pool.words
-    mujoco.mj_setState(m, d, state, SPEC)
-    d.ctrl[:] = u
-    if pool.rubbing[0]:
-        fr, applied = pool.friction[0], d.qfrc_applied
-        for _ in range(n_sub):
-            applied[:] = _friction_np(fr, d.qvel)
-            mujoco.mj_step(m, d)
-    else:
-        d.qfrc_applied[:] = 0.0
-        mujoco.mj_step(m, d, n_sub)
-    out = np.zeros(w + 3 * n, np.uint32)
-    mujoco.mj_getState(m, d, out[:w].view(np.float64), SPEC)
-    f = out[w:].view(np.float32)
-    f[:n], f[n : 2 * n] = d.qpos, d.qvel
-    return out
-
-
-def _rollout(models, pool, state, control, nstep):
-    out, _ = mj_rollout.rollout(
-        models,
-        pool.datas,
-        state,
-        control,
-        control_spec=CONTROLS,
-        nstep=nstep,
-        persistent_pool=True,
-    )
-    return out[:, -1]
-
-
-def _mass_host(path, keep, body, words):
-    pool = _models(path, keep)
-    lead, n, w = words.shape[:-1], pool.n, pool.words
-    words = words.reshape(-1, words.shape[-1])
-    state = words[:, :w].view(np.float64)
-    payload = words[:, w:].view(np.float32).astype(np.float64)  # mass, inertia (3)
-    out = np.empty((len(state), n, n))
-    with pool.lock:
-        m, d = pool.base, pool.datas[0]
-        saved = (float(m.body_mass[body]), m.body_inertia[body].copy()) if body >= 0 else None
-        for i in range(len(state)):
-            if body >= 0:
-                m.body_mass[body], m.body_inertia[body] = payload[i, 0], payload[i, 1:]
-            mujoco.mj_setState(m, d, state[i], SPEC)
-            mujoco.mj_forward(m, d)
-            mujoco.mj_fullM(m, d, out[i])
-        if saved is not None:
-            m.body_mass[body], m.body_inertia[body] = saved
-    return (out.astype(np.float32).reshape(lead + (n, n)),)
-
-
 def _words(x) -> jnp.ndarray:
     return jax.lax.bitcast_convert_type(jnp.asarray(x, jnp.float32), jnp.uint32)
 
 
-def _data(pool: _Models, out) -> CData:
+def _data(pool: host.Models, out) -> CData:
     w, n = pool.words, pool.n
-    f = jax.lax.bitcast_convert_type(out[w : w + 3 * n], jnp.float32)
-    return CData(qpos=f[:n], qvel=f[n : 2 * n], bias=f[2 * n :], bits=out[:w])
+    at = tick_layout.offsets(n, drive=False, out=True)
+    f = jax.lax.bitcast_convert_type(
+        out[w : w + tick_layout.width(n, False, out=True)], jnp.float32
+    )
+    return CData(qpos=f[at["qpos"]], qvel=f[at["qvel"]], bias=f[at["bias"]], bits=out[:w])
 
 
 NO_DERIVATIVE = (
@@ -287,17 +115,26 @@ NO_DERIVATIVE = (
 )
 
 
-def _call(fn, pool: _Models, words) -> CData:
-    shape = jax.ShapeDtypeStruct((pool.words + 3 * pool.n,), jnp.uint32)
+def _call(fn, pool: host.Models, words) -> CData:
+    shape = jax.ShapeDtypeStruct(
+        (pool.words + tick_layout.width(pool.n, False, out=True),), jnp.uint32
+    )
     (out,) = host_call(fn, (shape,), words, no_derivative=NO_DERIVATIVE)
     return _data(pool, out)
 
 
 def reset(plant, q, v) -> CData:
     """The state at time 0 with joint positions ``q`` and velocities ``v``."""
-    pool = _models(plant.path, plant.payload_name)
-    fn = functools.partial(_reset_host, plant.path, plant.payload_name)
+    pool = host.pool_of(plant.path, plant.payload_name)
+    fn = functools.partial(host.reset_host, plant.path, plant.payload_name)
     return _call(fn, pool, jnp.concatenate([q, v]).astype(jnp.float32))
+
+
+def _friction_fields(f) -> jnp.ndarray:
+    """The five friction fields of ``f`` (a :class:`~nacjax.plants.friction.FrictionParams`)
+    as one ``(5, n)`` array, in the tick's order."""
+    fields = (f.viscous, f.coulomb, f.static, f.stribeck_velocity, f.smoothing_velocity)
+    return jnp.stack([jnp.asarray(x, jnp.float32) for x in fields])
 
 
 def _payload(plant, variation, t):
@@ -322,37 +159,31 @@ def step(plant, variation, data: CData, drive_state, t, theta_m):
     f = select(
         t >= variation.friction_switch_time, variation.friction_before, variation.friction_after
     )
-    inputs = [
-        theta_m,
-        plant.stiffness * variation.stiffness_scale,
-        _payload(plant, variation, t),
-        plant.model.dof_damping,  # identified values land here (plant_with)
-        f.viscous,
-        f.coulomb,
-        f.static,
-        f.stribeck_velocity,
-        f.smoothing_velocity,
-        data.bias,
-    ]
+    values = {
+        "command": theta_m,
+        "stiffness": plant.stiffness * variation.stiffness_scale,
+        "payload": _payload(plant, variation, t),
+        "damping": plant.model.dof_damping,  # identified values land here (plant_with)
+        "friction": _friction_fields(f),
+        "bias": data.bias,
+    }
     if drive is not None:
-        loss = drive.losses
-        inputs += [
-            drive.rate_limit,
-            drive.servo_tau,
-            drive.servo_ki,
-            drive.spring_damping,
-            loss.viscous,
-            loss.coulomb,
-            loss.static,
-            loss.stribeck_velocity,
-            loss.smoothing_velocity,
-            jnp.stack([drive.latency_steps.astype(jnp.float32), drive.gravity_ff]),
-            drive_state.setpoint,
-            drive_state.integral,
-            drive_state.motor,
-            drive_state.command,
-        ]
-    pool = _models(plant.path, plant.payload_name)
+        values |= {
+            "rate_limit": drive.rate_limit,
+            "servo_tau": drive.servo_tau,
+            "servo_ki": drive.servo_ki,
+            "spring_damping": drive.spring_damping,
+            "losses": _friction_fields(drive.losses),
+            "latency_gravity_ff": jnp.stack(
+                [drive.latency_steps.astype(jnp.float32), drive.gravity_ff]
+            ),
+            "setpoint": drive_state.setpoint,
+            "integral": drive_state.integral,
+            "motor": drive_state.motor,
+            "last_command": drive_state.command,
+        }
+    inputs = [values[name] for name, _, _ in tick_layout.fields(drive is not None)]
+    pool = host.pool_of(plant.path, plant.payload_name)
     words = jnp.concatenate(
         [
             data.bits,
@@ -365,13 +196,14 @@ def step(plant, variation, data: CData, drive_state, t, theta_m):
         )
         if drive is not None:
             n, w = pool.n, pool.words
-            ds = jax.lax.bitcast_convert_type(out[w + 3 * n :], jnp.float32)
+            at = tick_layout.offsets(n, drive=True, out=True)
+            ds = jax.lax.bitcast_convert_type(out[w:], jnp.float32)
             drive_state = drive_state.replace(  # the command: plants.step's end_of_tick
-                setpoint=ds[:n], integral=ds[n : 2 * n], motor=ds[2 * n :]
+                setpoint=ds[at["setpoint"]], integral=ds[at["integral"]], motor=ds[at["motor"]]
             )
         return _data(pool, out), drive_state
     fn = functools.partial(
-        _tick_host, plant.path, plant.payload_name, plant.payload_body, plant.n_substeps
+        host.tick_host, plant.path, plant.payload_name, plant.payload_body, plant.n_substeps
     )
     return _call(fn, pool, words), drive_state
 
@@ -379,7 +211,7 @@ def step(plant, variation, data: CData, drive_state, t, theta_m):
 def mass_matrix(plant, variation, data: CData, t) -> jnp.ndarray:
     """``M(θ)`` ``(n, n)`` at ``data``, with the payload of time ``t``."""
     n = plant.n_joints
-    fn = functools.partial(_mass_host, plant.path, plant.payload_name, plant.payload_body)
+    fn = functools.partial(host.mass_host, plant.path, plant.payload_name, plant.payload_body)
     words = jnp.concatenate([data.bits, _words(_payload(plant, variation, t))])
     (M,) = host_call(
         fn, (jax.ShapeDtypeStruct((n, n), jnp.float32),), words, no_derivative=NO_DERIVATIVE

@@ -7,8 +7,10 @@
    (spring stiffness, payload mass and inertia once attached);
 2. per substep: without a drive (``variation.drive is None``, eq. 1) ``ctrl = θ_m``;
    with one (:mod:`nacjax.plants.drive`) the drive turns ``θ_m`` into the motor
-   position on the spring (``ctrl``) and adds its torques; friction torque (before/after the switch) plus those into
-   ``qfrc_applied``; ``mjx.step``.
+   position on the spring (``ctrl``) and adds its torques, its gravity feedforward
+   from the arm's own bias force (:func:`drive_bias`: the payload is not in it);
+   friction torque (before/after the switch) plus those into ``qfrc_applied``;
+   ``mjx.step``.
 
 A plant with ``physics='c'`` hands stage 2 to MuJoCo C instead
 (:mod:`nacjax.plants.mujoco_c`; its state's ``data`` is a
@@ -25,7 +27,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from nacjax._mjx import mjx
+from nacjax._mjx import mjx, without_body_inertia
 from nacjax.plants import mujoco_c
 from nacjax.plants.drive import DriveState, drive_init, drive_substep, end_of_tick
 from nacjax.plants.friction import friction_torque, select
@@ -123,12 +125,31 @@ def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> Plan
                 drive, ds, theta_m, j, data.qpos, data.qvel, data.qfrc_bias, kp, plant.timestep
             )
             data = data.replace(ctrl=motor, qfrc_applied=tau_f + torque)
+            stepped = mjx.step(m, data)
+            return (stepped.replace(qfrc_bias=drive_bias(plant, m, stepped, data.qvel)), ds), None
         return (mjx.step(m, data), ds), None
 
     (data, ds), _ = jax.lax.scan(
         substep, (state.data, state.drive), jnp.arange(plant.n_substeps, dtype=jnp.int32)
     )
     return PlantState(data=data, tick=state.tick + plant.n_substeps, drive=end_of_tick(ds, theta_m))
+
+
+def drive_bias(plant: Plant, m: mjx.Model, stepped: mjx.Data, qvel) -> jnp.ndarray:
+    """The bias force the drive's feedforward knows, after a step: the arm's own at the
+    state the step started from (velocity ``qvel``), its payload's share left out (the
+    robot's model does not know what it carries).
+
+    MuJoCo's recursive Newton-Euler pass again on the step's kinematics, the payload
+    body's inertia zeroed; where the payload is massless, ``qfrc_bias`` itself. With a
+    drive, the MJX data of a state holds this in ``qfrc_bias``, as
+    :class:`~nacjax.plants.mujoco_c.CData` does in ``bias``.
+    """
+    if plant.payload_body < 0:
+        return stepped.qfrc_bias
+    body = plant.payload_body
+    arm = mjx.rne(m, without_body_inertia(stepped.replace(qvel=qvel), body)).qfrc_bias
+    return jnp.where(m.body_mass[body] > 0, arm, stepped.qfrc_bias)
 
 
 def mass_matrix(plant: Plant, variation: Variation, state: PlantState) -> jnp.ndarray:
