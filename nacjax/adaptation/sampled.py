@@ -1,0 +1,119 @@
+"""The sampled loop of the adaptation law: when one Euler step per control tick is stable.
+
+The law moves the command by ``Y Δâ = −Δt G s`` each tick, with ``G = P Y Yᵀ`` for the
+paper's law and ``G = P Y Yᵀ / (1 + γ ‖Y‖²_F)`` normalised (:mod:`nacjax.adaptation.laws`);
+the rate on joint ``i`` is ``G_ii = P ‖Y_i‖²`` (normalised: divided by ``1 + γ ‖Y‖²``).
+Around a trajectory the controller tracks, the deviations obey a linear loop: per
+joint, the link of inertia ``I`` on its spring ``K`` (mode ``ω = √(K/I)``, damping ratio
+``ζ`` across the spring) driven by the motor ``m``, which follows the held command
+``u`` through a first-order servo of time constant ``τ`` (``τ = 0``: eq. 1, ``m = u``);
+the controller's
+
+    u_k = v_k − K_s s_k,     v_{k+1} = v_k − Δt G s_k,     s_k = θ̃̇_k + Λ θ̃_k
+
+(``v = Y δâ``, the command's adapted part) with the command held over the tick. The
+loop is stable iff every eigenvalue of its one-tick map lies inside the unit circle.
+:func:`loop_radius` gives that spectral radius, :func:`largest_rate` the largest scale
+of ``G`` that keeps it below one: the bound on ``P ‖Y_i‖²`` for the given ``Δt``, spring
+mode, servo and gains. Quasi-statically (``θ̃ = v``) the bound would be
+``Δt Λ G < 2``; the spring mode and the servo's lag put it far lower.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.linalg import expm
+
+
+@dataclasses.dataclass(frozen=True)
+class JointLoop:
+    """One joint's linearised plant (SI units): link ``inertia`` (kg m²), spring
+    ``stiffness`` (N m/rad), ``damping_ratio`` of the spring mode (the damping across
+    the spring, ``c = 2 ζ √(K I)``), motor ``servo_tau`` (s; 0: the command on the
+    spring at once)."""
+
+    inertia: float
+    stiffness: float
+    damping_ratio: float = 0.0
+    servo_tau: float = 0.0
+
+    def __post_init__(self):
+        if not (self.inertia > 0 and self.stiffness > 0):
+            raise ValueError("JointLoop needs inertia > 0 and stiffness > 0")
+        if self.damping_ratio < 0 or self.servo_tau < 0:
+            raise ValueError("JointLoop needs damping_ratio >= 0 and servo_tau >= 0")
+
+    @property
+    def mode(self) -> float:
+        """The spring mode ``√(K/I)``, rad/s."""
+        return float(np.sqrt(self.stiffness / self.inertia))
+
+    def continuous(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(A, B)`` of ``ẋ = A x + B u``, ``x = (θ, θ̇[, m])``."""
+        w2 = self.stiffness / self.inertia
+        c = 2.0 * self.damping_ratio * self.mode  # c / I
+        if self.servo_tau == 0:
+            return np.array([[0.0, 1.0], [-w2, -c]]), np.array([0.0, w2])
+        t = self.servo_tau
+        # I θ̈ = K (m − θ) + c I (ṁ − θ̇),  τ ṁ = u − m
+        a = np.array([[0.0, 1.0, 0.0], [-w2, -c, w2 - c / t], [0.0, 0.0, -1.0 / t]])
+        return a, np.array([0.0, c / t, 1.0 / t])
+
+
+def _held(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The zero-order-hold map of one tick: ``x⁺ = Φ x + Γ u``."""
+    n = len(a)
+    big = np.zeros((n + 1, n + 1))
+    big[:n, :n], big[:n, n] = a, b
+    e = expm(big * dt)
+    return e[:n, :n], e[:n, n]
+
+
+def loop_map(joints, dt: float, lam, ks, gain) -> np.ndarray:
+    """The one-tick map of the linearised closed loop of ``joints`` (a sequence of
+    :class:`JointLoop`) under the controller with ``Λ = lam``, ``K_s = ks`` (per joint)
+    and the law's ``G = gain`` (``(n, n)``); its state is each joint's ``(θ̃, θ̃̇[, m̃])``
+    then ``v``."""
+    n = len(joints)
+    lam, ks = np.broadcast_to(lam, (n,)), np.broadcast_to(ks, (n,))
+    gain = np.asarray(gain, float).reshape(n, n)
+    blocks = [_held(*j.continuous(), dt) for j in joints]
+    sizes = [len(p) for p, _ in blocks]
+    offs = np.concatenate([[0], np.cumsum(sizes)])
+    nx = offs[-1]
+    phi, gam, c = np.zeros((nx, nx)), np.zeros((nx, n)), np.zeros((n, nx))
+    for i, (p, g) in enumerate(blocks):
+        sl = slice(offs[i], offs[i + 1])
+        phi[sl, sl], gam[sl, i] = p, g
+        c[i, offs[i]], c[i, offs[i] + 1] = lam[i], 1.0  # s = Λ θ̃ + θ̃̇
+    m = np.zeros((nx + n, nx + n))
+    m[:nx, :nx] = phi - gam @ (ks[:, None] * c)  # u = v − K_s s, held
+    m[:nx, nx:] = gam
+    m[nx:, :nx] = -dt * gain @ c
+    m[nx:, nx:] = np.eye(n)
+    return m
+
+
+def loop_radius(joints, dt: float, lam, ks, gain) -> float:
+    """Spectral radius of :func:`loop_map`: below 1 the sampled loop is stable."""
+    return float(np.max(np.abs(np.linalg.eigvals(loop_map(joints, dt, lam, ks, gain)))))
+
+
+def largest_rate(joints, dt: float, lam, ks, shape=None, hi: float = 1e4) -> float:
+    """The largest ``r`` for which the loop with ``G = r · shape`` is stable (``shape``
+    ``(n, n)``, default the identity: a rate ``r`` on every joint alone). Bisection on
+    :func:`loop_radius`, from a rate small enough to be stable; ``inf`` if ``hi`` is."""
+    n = len(joints)
+    shape = np.eye(n) if shape is None else np.asarray(shape, float)
+    stable = lambda r: loop_radius(joints, dt, lam, ks, r * shape) < 1.0  # noqa: E731
+    lo = 1e-6
+    if not stable(lo):
+        return 0.0
+    if stable(hi):
+        return float("inf")
+    for _ in range(60):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return float(lo)

@@ -1,0 +1,58 @@
+"""The adaptation law's sampled-loop bound against the loop simulated by an ODE solver:
+the spring, the servo and the damping integrated by scipy between ticks, the command
+held, the law's Euler step at each tick."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from nacjax.adaptation.sampled import JointLoop, largest_rate, loop_radius
+
+JOINT = JointLoop(inertia=0.4, stiffness=900.0, damping_ratio=0.05, servo_tau=0.08)
+DT, LAM, KS = 0.01, 5.0, 0.05
+
+
+def _simulate(joint, rate, ticks=400):
+    """Peak of |s| over the last 50 ticks / over the first 50, from a small offset."""
+    c = 2.0 * joint.damping_ratio * np.sqrt(joint.stiffness * joint.inertia)
+    tau, K, inertia = joint.servo_tau, joint.stiffness, joint.inertia
+
+    def f(t, x, u):
+        q, qd, m = x
+        md = (u - m) / tau
+        return [qd, (K * (m - q) + c * (md - qd)) / inertia, md]
+
+    x, v, s_log = np.array([1e-3, 0.0, 0.0]), 0.0, []
+    for _ in range(ticks):
+        s = LAM * x[0] + x[1]
+        u = v - KS * s
+        v = v - DT * rate * s
+        x = solve_ivp(f, (0.0, DT), x, args=(u,), rtol=1e-10, atol=1e-13).y[:, -1]
+        s_log.append(abs(s))
+    s_log = np.asarray(s_log)
+    return s_log[-50:].max() / s_log[:50].max()
+
+
+def test_the_bound_separates_decay_from_growth_in_the_simulated_loop():
+    r = largest_rate([JOINT], DT, LAM, KS)
+    assert 0 < r < 2 / (DT * LAM)  # below the quasi-static bound: the mode and the servo
+    assert _simulate(JOINT, 0.8 * r) < 0.5
+    assert _simulate(JOINT, 1.25 * r) > 2.0
+
+
+def test_the_radius_is_one_at_the_bound_and_a_stiff_joint_gives_the_one_tick_delay_limit():
+    r = largest_rate([JOINT], DT, LAM, KS)
+    assert loop_radius([JOINT], DT, LAM, KS, [[r]]) == pytest.approx(1.0, abs=1e-6)
+    # a stiff, well-damped spring settles within the tick: θ̃_k = u_{k−1}, so
+    # v_{k+1} = v_k − Δt Λ r v_{k−1}, stable iff Δt Λ r < 1 (half the static 2)
+    stiff = JointLoop(inertia=0.4, stiffness=4e6, damping_ratio=0.7)
+    assert largest_rate([stiff], DT, LAM, 0.0) == pytest.approx(1 / (DT * LAM), rel=0.02)
+
+
+def test_uncoupled_joints_are_bounded_by_the_weakest_and_bad_input_is_refused():
+    """``G = r I``: the loop is block-diagonal, its bound the smaller of the joints'."""
+    two = [JOINT, JointLoop(inertia=0.2, stiffness=600.0, damping_ratio=0.1, servo_tau=0.05)]
+    alone = [largest_rate([j], DT, LAM, KS) for j in two]
+    assert largest_rate(two, DT, LAM, KS) == pytest.approx(min(alone), rel=1e-6)
+    with pytest.raises(ValueError, match="inertia > 0"):
+        JointLoop(inertia=0.0, stiffness=1.0)
