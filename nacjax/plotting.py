@@ -242,3 +242,34 @@ def identify_figure(path: Path, t, measured, before, after, joints, report: dict
         fontsize=9,
     )
     return _save(fig, path)
+
+
+def latency_figure(path: Path, logs: dict[str, dict], rate_hz: float) -> Path:
+    """``nacjax realtime``: histograms of each system's read-to-write latency and of the
+    state's lateness against the tick's start, apart for ticks with a slow update
+    running; the tick's period marked."""
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.4))
+    period_ms = 1e3 / rate_hz
+    for ax, key, name in (
+        (axes[0], "latency_s", "read-to-write latency"),
+        (axes[1], "late_s", "lateness of the state"),
+    ):
+        values = [1e3 * np.asarray(log[key][:, 0]) for log in logs.values()]
+        top = max([period_ms] + [float(np.nanmax(v)) for v in values if v.size])
+        bins = np.logspace(-3, np.log10(max(top, 1e-2)) + 0.1, 60)
+        for label, log in logs.items():
+            ms = 1e3 * np.asarray(log[key][:, 0])
+            busy = np.asarray(log["updating"][:, 0]) > 0
+            ax.hist(ms[~busy], bins=bins, histtype="step", label=f"{label}")
+            if busy.any():
+                ax.hist(
+                    ms[busy], bins=bins, histtype="step", ls="--", label=f"{label}, update running"
+                )
+        ax.axvline(period_ms, color="k", lw=0.8, ls=":")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(f"{name} (ms); dotted: the period")
+        ax.set_ylabel("ticks")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    return _save(fig, path)

@@ -4,7 +4,7 @@ With the true regressor of the rigid pendulum (``nacjax.networks.true_regressor`
 in place of the network, ``V = ½ I s² + ½ k_p ãᵀ P⁻¹ ã`` must not increase along
 the closed loop, and the tracking error must go to zero. The controller runs at
 100 Hz with a zero-order hold while the plant integrates at 2 kHz, so ``V`` can
-rise by a discretisation error within a tick: measured at most 4.0e-4 of ``V(0)`` (``benchmarks/accuracy.py``)
+rise by a discretisation error within a tick: measured at most 4.0e-4 of ``V(0)`` (``studies/integration_accuracy/accuracy.py``)
 per tick; the test allows 2e-3 of ``V(0)`` and requires a net decrease.
 """
 

@@ -9,7 +9,7 @@ from scipy.interpolate import CubicSpline
 import nacjax
 from nacjax import checkpoint, controllers, loops, plants, references
 from nacjax.acceleration import spline_acceleration_jax
-from nacjax.loops.slow import OnlineConfig, make_learning_rollout, online_schedule
+from nacjax.loops.slow import SlowConfig, make_slow_rollout, slow_schedule
 
 
 def test_buffer_wraps_around_and_records_only_while_collecting():
@@ -99,14 +99,14 @@ def pendulum_program(pendulum, pendulum_net):
     net, _, _ = pendulum_net
     ctrl = controllers.make_controller(net, plant=pendulum, switching="saturation")
     loop = loops.LoopConfig(n_ticks=round(SECONDS / pendulum.control_dt))
-    cfg = OnlineConfig(
+    cfg = SlowConfig(
         block_ticks=50,
         buffer_capacity=300,
         update=loops.SlowUpdateConfig(
             steps=20, batch_size=64, learning_rate=3e-4, require_improvement=False
         ),
     )
-    return ctrl, loop, nacjax.jit(make_learning_rollout(pendulum, ctrl, loop, cfg))
+    return ctrl, loop, nacjax.jit(make_slow_rollout(pendulum, ctrl, loop, cfg))
 
 
 def _pendulum_setup(pendulum, pendulum_net, program, period, first, latency=0.0):
@@ -130,7 +130,7 @@ def _pendulum_setup(pendulum, pendulum_net, program, period, first, latency=0.0)
         q0=jnp.zeros(1),
     )
     ctrl, loop, run = program
-    schedule = online_schedule(
+    schedule = slow_schedule(
         collect_on_time=1.0, first_update_time=first, period=period, latency=latency
     )
     return ctrl, loop, inputs, run, schedule
@@ -147,7 +147,7 @@ def test_learning_run_with_no_update_equals_the_plain_run(pendulum, pendulum_net
     _, log_plain = nacjax.jit(loops.make_rollout(pendulum, ctrl, loop))(inputs)
     assert not bool(np.asarray(updates.due).any())
     for a, b in zip(
-        jax.tree_util.tree_leaves(final.learner.active),
+        jax.tree_util.tree_leaves(final.slow.active),
         jax.tree_util.tree_leaves(inputs.net.regressor),
         strict=True,
     ):
@@ -170,12 +170,12 @@ def test_a_batch_logs_each_rollout_in_its_own_row(pendulum, pendulum_net, pendul
     other = inputs.replace(reference=references.sinusoids([0.3], [0.7]), q0=jnp.full(1, 0.1))
     batch = jax.tree_util.tree_map(lambda *x: jnp.stack(x), inputs, other)
     schedules = jax.tree_util.tree_map(lambda *x: jnp.stack(x), schedule, schedule)
-    cfg = OnlineConfig(
+    cfg = SlowConfig(
         block_ticks=50,
         buffer_capacity=300,
         update=loops.SlowUpdateConfig(steps=2, batch_size=16, learning_rate=3e-4),
     )
-    learn = nacjax.jit(make_learning_rollout(plant, ctrl, loop, cfg, batched=True))
+    learn = nacjax.jit(make_slow_rollout(plant, ctrl, loop, cfg, batched=True))
     _, log_learn, _ = learn(batch, schedules)
     _, log_plain = nacjax.jit(loops.make_rollout(plant, ctrl, loop, batched=True))(batch)
     assert loop.n_ticks // cfg.block_ticks > 1
@@ -198,7 +198,7 @@ def test_the_update_sees_the_buffer_spacing_of_its_stride(pendulum, pendulum_net
     plant = plants.with_physics(plants.pendulum(control_dt=0.005), "c")
     ctrl = controllers.make_controller(net, plant=plant, switching="saturation")
     loop = loops.LoopConfig(n_ticks=300)  # 1.5 s, 6 blocks of 50 ticks
-    cfg = OnlineConfig(
+    cfg = SlowConfig(
         block_ticks=50,
         buffer_capacity=40,
         buffer_stride=2,
@@ -209,8 +209,8 @@ def test_the_update_sees_the_buffer_spacing_of_its_stride(pendulum, pendulum_net
     inputs = loops.make_inputs(
         plant, references.sinusoids([0.6], [0.8]), net=params, adapt_on_time=np.inf
     )
-    schedule = online_schedule(collect_on_time=0.25, first_update_time=1.0, period=10.0)
-    run = nacjax.jit(make_learning_rollout(plant, ctrl, loop, cfg))
+    schedule = slow_schedule(collect_on_time=0.25, first_update_time=1.0, period=10.0)
+    run = nacjax.jit(make_slow_rollout(plant, ctrl, loop, cfg))
     final, log, updates = run(inputs, schedule)
     (block,) = np.flatnonzero(np.asarray(updates.due))
     end = (block + 1) * cfg.block_ticks  # the update at the end of this block
@@ -237,7 +237,7 @@ def test_the_update_sees_the_buffer_spacing_of_its_stride(pendulum, pendulum_net
     assert abs(float(wrong.mse_before) - got) > 1e-3 * got  # the spacing shows
     # the weights it wrote: the same minibatches (its key) and Adam steps
     for x, y in zip(
-        jax.tree_util.tree_leaves(final.learner.pending),
+        jax.tree_util.tree_leaves(final.slow.pending),
         jax.tree_util.tree_leaves(new),
         strict=True,
     ):
@@ -254,7 +254,7 @@ def test_block_log_sums_every_stride_th_tick_of_the_full_log(
     ctrl, loop, inputs, run, schedule = _pendulum_setup(
         pendulum, pendulum_net, pendulum_program, 1.0, 1.5
     )
-    cfg = OnlineConfig(
+    cfg = SlowConfig(
         block_ticks=50,
         buffer_capacity=300,
         update=loops.SlowUpdateConfig(
@@ -263,7 +263,7 @@ def test_block_log_sums_every_stride_th_tick_of_the_full_log(
         log="blocks",
         metric_stride=5,
     )
-    blocks_run = nacjax.jit(make_learning_rollout(pendulum, ctrl, loop, cfg))
+    blocks_run = nacjax.jit(make_slow_rollout(pendulum, ctrl, loop, cfg))
     _, full, _ = run(inputs, schedule)
     _, blocks, _ = blocks_run(inputs, schedule)
     e = np.asarray(full.e, np.float64)
@@ -294,7 +294,7 @@ def test_updates_happen_on_schedule_and_leave_a_untouched(pendulum, pendulum_net
     assert np.all(np.asarray(updates.mse_before)[sel] > 0)
     # the regressor changed, the output layer is the fast law's alone (P = 0.01)
     w0 = jax.tree_util.tree_leaves(inputs.net.regressor["weights"])
-    w1 = jax.tree_util.tree_leaves(final.learner.active["weights"])
+    w1 = jax.tree_util.tree_leaves(final.slow.active["weights"])
     assert any(
         not np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(w0, w1, strict=True)
     )
@@ -312,14 +312,14 @@ def test_a_rollout_not_due_records_no_update_when_another_of_the_batch_is(
     )
     never = schedule.replace(first_update_time=jnp.float32(jnp.inf))
     pair = lambda a, b: jax.tree_util.tree_map(lambda x, y: jnp.stack([x, y]), a, b)  # noqa: E731
-    cfg = OnlineConfig(
+    cfg = SlowConfig(
         block_ticks=50,
         buffer_capacity=300,
         update=loops.SlowUpdateConfig(
             steps=20, batch_size=64, learning_rate=3e-4, require_improvement=False
         ),
     )
-    run = nacjax.jit(make_learning_rollout(pendulum, ctrl, loop, cfg, batched=True))
+    run = nacjax.jit(make_slow_rollout(pendulum, ctrl, loop, cfg, batched=True))
     final, _, updates = run(pair(inputs, inputs), pair(schedule, never))
     due = np.asarray(updates.due)
     assert due[0].sum() == 2 and not due[1].any()
@@ -327,7 +327,7 @@ def test_a_rollout_not_due_records_no_update_when_another_of_the_batch_is(
     for field in ("accepted", "mse_before", "mse_after", "samples", "weight_change"):
         assert not np.asarray(getattr(updates, field))[1].any(), field
     for a, b in zip(
-        jax.tree_util.tree_leaves(final.learner.active),
+        jax.tree_util.tree_leaves(final.slow.active),
         jax.tree_util.tree_leaves(inputs.net.regressor),
         strict=True,
     ):
@@ -369,10 +369,10 @@ def test_slow_update_never_touches_a(pendulum, pendulum_net, pendulum_program):
     assert not np.asarray(updates.accepted)[~due].any()
     np.testing.assert_array_equal(np.asarray(final.fast.ctrl.a_hat), np.asarray(inputs.net.a))
     np.testing.assert_array_equal(
-        np.asarray(final.learner.active["stats"].std), np.asarray(inputs.net.regressor["stats"].std)
+        np.asarray(final.slow.active["stats"].std), np.asarray(inputs.net.regressor["stats"].std)
     )
     w0 = jax.tree_util.tree_leaves(inputs.net.regressor["weights"])
-    w1 = jax.tree_util.tree_leaves(final.learner.active["weights"])
+    w1 = jax.tree_util.tree_leaves(final.slow.active["weights"])
     assert any(
         not np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(w0, w1, strict=True)
     )
@@ -403,8 +403,60 @@ def test_an_update_that_fits_worse_is_rejected(pendulum, pendulum_net):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 
+def _held_out_update(net, params, heldout_target, train_target):
+    """One slow update with every 4th stretch of 20 samples held out, on a 1-joint
+    buffer whose training samples have ``train_target(q)`` and whose held-out ones
+    ``heldout_target(i)`` (``None``: the training target there too)."""
+    cfg = loops.SlowUpdateConfig(steps=20, batch_size=32, learning_rate=3e-3, holdout=4, chunk=20)
+    buf = loops.buffer_init(200, 1)
+    t = np.arange(200) * 0.01
+    q = 0.3 * np.sin(2 * np.pi * 0.5 * t)
+    qd = 0.3 * np.pi * np.cos(2 * np.pi * 0.5 * t)
+    held = (np.arange(200) // 20) % 4 == 3
+    for i in range(200):
+        y = train_target(q[i]) if heldout_target is None or not held[i] else heldout_target(i)
+        buf = loops.buffer_push(
+            buf, jnp.asarray([y]), jnp.asarray([q[i]]), jnp.asarray([qd[i]]), True
+        )
+    new, info = jax.jit(
+        lambda b: loops.slow_update(
+            net, cfg, params.regressor, params.a, b, 0.01, jax.random.PRNGKey(0)
+        )
+    )(buf)
+    return buf, new, info
+
+
+def test_an_update_is_kept_only_if_it_lowers_the_held_out_error(pendulum_net):
+    """Held-out stretches decide alone, at the margin: their targets halfway between
+    the old and the trained weights' predictions, nudged by ±2 % of the difference
+    towards one or the other. The training samples, hence the trained weights, are
+    the same in both; only the nudge toward them is kept."""
+    net, params, _ = pendulum_net
+    target = lambda q: 1.1 * q  # noqa: E731
+    buf, trained, info = _held_out_update(net, params, None, target)
+    assert bool(info.accepted)  # the same function held out: the update generalises
+    x, _, _ = loops.buffer_samples(buf, 0.01, 5)
+
+    def predict(regressor):
+        f = lambda xi: net.sample_regressor(regressor, xi[1], xi[0], xi[3]) @ params.a  # noqa: E731
+        return np.asarray(jax.vmap(f)(x))[:, 0]
+
+    before, after = predict(params.regressor), predict(trained)
+    for nudge, kept in ((0.02, trained), (-0.02, params.regressor)):
+        mid = lambda i, e=nudge: 0.5 * (before[i] + after[i]) + e * (after[i] - before[i])  # noqa: E731
+        _, new, info = _held_out_update(net, params, mid, target)
+        assert bool(info.accepted) == (nudge > 0)
+        if nudge > 0:  # kept: its held-out error, just below the old one
+            assert float(info.mse_after) < float(info.mse_before) < 1.2 * float(info.mse_after)
+        else:  # rejected: the old weights and their error
+            assert float(info.mse_after) == float(info.mse_before)
+        leaves = zip(jax.tree_util.tree_leaves(new), jax.tree_util.tree_leaves(kept), strict=True)
+        for a, b in leaves:
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
 def test_bad_schedule_is_rejected():
     with pytest.raises(ValueError, match="before collect_on_time"):
-        online_schedule(collect_on_time=10.0, first_update_time=5.0)
+        slow_schedule(collect_on_time=10.0, first_update_time=5.0)
     with pytest.raises(ValueError, match="period must be > 0"):
-        online_schedule(period=0.0)
+        slow_schedule(period=0.0)

@@ -8,7 +8,7 @@
   :mod:`~nacjax.loops.slow_update` (online backpropagation with ``a`` frozen) runs
   on the schedule.
 
-Both factories, ``make_rollout`` and ``make_learning_rollout``, return the function of
+Both factories, ``make_rollout`` and ``make_slow_rollout``, return the function of
 one rollout, or with ``batched=True`` of a batch (a leading axis on every input and
 output leaf).
 """
@@ -27,15 +27,15 @@ from nacjax.loops.fast import (
 )
 from nacjax.loops.slow import (
     BlockLog,
-    LearnCarry,
-    LearnerState,
-    OnlineConfig,
-    OnlineSchedule,
     ScheduleTicks,
+    SlowCarry,
+    SlowConfig,
+    SlowSchedule,
+    SlowState,
     UpdateLog,
-    make_learning_rollout,
-    online_schedule,
+    make_slow_rollout,
     schedule_ticks,
+    slow_schedule,
     summarize_block,
     update_due,
 )
@@ -53,12 +53,12 @@ __all__ = [
     "BlockLog",
     "Buffer",
     "Carry",
-    "LearnCarry",
-    "LearnerState",
+    "SlowCarry",
+    "SlowState",
     "Log",
     "LoopConfig",
-    "OnlineConfig",
-    "OnlineSchedule",
+    "SlowConfig",
+    "SlowSchedule",
     "RolloutInputs",
     "ScheduleTicks",
     "SlowUpdateConfig",
@@ -73,10 +73,10 @@ __all__ = [
     "initial_carry",
     "lyapunov_value",
     "make_inputs",
-    "make_learning_rollout",
+    "make_slow_rollout",
     "make_rollout",
     "make_tick",
-    "online_schedule",
+    "slow_schedule",
     "schedule_ticks",
     "slow_update",
     "slow_update_gains",

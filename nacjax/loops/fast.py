@@ -251,7 +251,7 @@ def make_rollout(plant: Plant, controller: Controller, config: LoopConfig, batch
     """A pure function ``inputs -> (final Carry, Log)`` running ``config.n_ticks`` ticks.
 
     ``jax.jit`` it (``nacjax.jit`` on the CPU). With ``batched`` (the convention of
-    :func:`~nacjax.loops.slow.make_learning_rollout` too), every leaf of ``inputs``
+    :func:`~nacjax.loops.slow.make_slow_rollout` too), every leaf of ``inputs``
     has a leading batch axis and so do the outputs (``jax.vmap`` of the one-rollout
     function).
     """

@@ -9,10 +9,10 @@ the schedule says so; it trains the regressor on the buffer with ``â`` frozen
 different update periods share one compiled program (a per-rollout mask, not a
 different loop).
 
-    run = make_learning_rollout(plant, controller, LoopConfig(n_ticks), OnlineConfig())
+    run = make_slow_rollout(plant, controller, LoopConfig(n_ticks), SlowConfig())
     final, log, updates = jax.jit(run)(inputs, schedule)
     # or a batch (leading axis on every input leaf), one compiled program:
-    run_b = make_learning_rollout(plant, controller, loop, online, batched=True)
+    run_b = make_slow_rollout(plant, controller, loop, slow_cfg, batched=True)
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from nacjax.plants import Plant
 
 
 @struct.dataclass
-class OnlineSchedule:
+class SlowSchedule:
     """When to collect and update (seconds; traced, batchable).
 
     Attributes:
@@ -60,7 +60,7 @@ class OnlineSchedule:
     update: SlowUpdateGains
 
 
-def online_schedule(
+def slow_schedule(
     collect_on_time=0.0,
     first_update_time=jnp.inf,
     period=25.0,
@@ -68,7 +68,7 @@ def online_schedule(
     learning_rate=1e-3,
     prox=1e-3,
     l2=0.0,
-) -> OnlineSchedule:
+) -> SlowSchedule:
     """A validated schedule (events in order, period > 0, latency >= 0)."""
     vals = [float(v) for v in (collect_on_time, first_update_time, period, latency)]
     if vals[2] <= 0 or vals[3] < 0:
@@ -76,13 +76,13 @@ def online_schedule(
     if vals[1] < vals[0]:
         raise ValueError(f"first_update_time {vals[1]} s is before collect_on_time {vals[0]} s")
     f = jnp.float32
-    return OnlineSchedule(
+    return SlowSchedule(
         f(vals[0]), f(vals[1]), f(vals[2]), f(vals[3]), slow_update_gains(learning_rate, prox, l2)
     )
 
 
 @dataclasses.dataclass(frozen=True)
-class OnlineConfig:
+class SlowConfig:
     """Static shape of the slow loop.
 
     Attributes:
@@ -110,11 +110,17 @@ class OnlineConfig:
 
     def __post_init__(self):
         if self.log not in ("full", "blocks"):
-            raise ValueError(f"OnlineConfig.log must be 'full' or 'blocks', got {self.log!r}")
+            raise ValueError(f"SlowConfig.log must be 'full' or 'blocks', got {self.log!r}")
         for name in ("block_ticks", "buffer_capacity", "buffer_stride", "metric_stride"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
-                raise ValueError(f"OnlineConfig.{name} must be an integer >= 1, got {v!r}")
+                raise ValueError(f"SlowConfig.{name} must be an integer >= 1, got {v!r}")
+        u = self.update
+        if u.holdout and self.buffer_capacity < u.holdout * u.chunk:
+            raise ValueError(
+                f"a buffer of {self.buffer_capacity} samples holds no held-out stretch "
+                f"(every {u.holdout}th of {u.chunk} samples): shorten update.chunk"
+            )
 
 
 @struct.dataclass
@@ -152,7 +158,7 @@ def _report_progress(b, *, n_blocks: int, block_s: float) -> None:
 
 
 class ScheduleTicks(NamedTuple):
-    """An :class:`OnlineSchedule` in control ticks (int32, traced).
+    """An :class:`SlowSchedule` in control ticks (int32, traced).
 
     ``collect``: first recorded tick; ``first``: first update's tick; ``period`` and
     ``latency`` in ticks; ``never``: no update at all (``first_update_time = inf``).
@@ -165,7 +171,7 @@ class ScheduleTicks(NamedTuple):
     never: jnp.ndarray
 
 
-def schedule_ticks(schedule: OnlineSchedule, dt: float) -> ScheduleTicks:
+def schedule_ticks(schedule: SlowSchedule, dt: float) -> ScheduleTicks:
     """The schedule's times as ticks of ``dt``: events at the first tick at or after
     their time (far future or ``inf``: tick 2**30), period and latency rounded."""
 
@@ -208,7 +214,7 @@ class UpdateLog:
     regressor_norm: jnp.ndarray
 
 
-class LearnerState(NamedTuple):
+class SlowState(NamedTuple):
     """The regressor weights of the slow loop: ``active`` are in use; ``pending``,
     the last update's result, replace them from tick ``apply_tick`` on (an update's
     latency; 2**30: nothing pending)."""
@@ -218,87 +224,87 @@ class LearnerState(NamedTuple):
     apply_tick: jnp.ndarray
 
 
-class LearnCarry(NamedTuple):
-    """The slow loop's carry: the fast loop's, the buffer, the learner's weights and
+class SlowCarry(NamedTuple):
+    """The slow loop's carry: the fast loop's, the buffer, the slow loop's weights and
     the key of the slow updates (folded from the rollout's key, so one key per
     rollout seeds both the sensor noise and the updates' minibatches)."""
 
     fast: Carry
     buffer: Buffer
-    learner: LearnerState
+    slow: SlowState
     key: jax.Array
 
 
-def make_learning_rollout(
+def make_slow_rollout(
     plant: Plant,
     controller: Controller,
     loop: LoopConfig,
-    online: OnlineConfig,
+    slow_cfg: SlowConfig,
     batched: bool = False,
 ):
-    """A pure function ``(inputs, schedule) -> (LearnCarry, log, UpdateLog)``.
+    """A pure function ``(inputs, schedule) -> (SlowCarry, log, UpdateLog)``.
 
     ``log`` is the fast loop's :class:`~nacjax.loops.fast.Log` per tick or a
-    :class:`BlockLog` per block (``online.log``). With ``batched``, every leaf of
+    :class:`BlockLog` per block (``slow_cfg.log``). With ``batched``, every leaf of
     ``inputs`` and ``schedule`` has a leading batch axis and so do the outputs. The
     fast blocks run under ``vmap``; the update is computed only in blocks where some
     rollout of the batch is due (a ``lax.cond`` outside the ``vmap``: a ``cond``
     under ``vmap`` would run the update every block).
     """
-    if loop.n_ticks % online.block_ticks:
+    if loop.n_ticks % slow_cfg.block_ticks:
         raise ValueError(
-            f"n_ticks {loop.n_ticks} must be a multiple of block_ticks {online.block_ticks}"
+            f"n_ticks {loop.n_ticks} must be a multiple of block_ticks {slow_cfg.block_ticks}"
         )
     tick = make_tick(plant, controller, loop)
     dt = plant.control_dt
-    n_blocks = loop.n_ticks // online.block_ticks
-    bt = online.block_ticks
+    n_blocks = loop.n_ticks // slow_cfg.block_ticks
+    bt = slow_cfg.block_ticks
 
     def init(inputs: RolloutInputs):
         reg = inputs.net.regressor
-        return LearnCarry(
+        return SlowCarry(
             fast=initial_carry(plant, controller, inputs),
-            buffer=buffer_init(online.buffer_capacity, plant.n_joints),
-            learner=LearnerState(active=reg, pending=reg, apply_tick=jnp.int32(2**30)),
+            buffer=buffer_init(slow_cfg.buffer_capacity, plant.n_joints),
+            slow=SlowState(active=reg, pending=reg, apply_tick=jnp.int32(2**30)),
             key=jax.random.fold_in(inputs.key, 1),
         )
 
-    def fast_block(lc: LearnCarry, inputs: RolloutInputs, ticks: ScheduleTicks, b):
-        def fast_tick(lc: LearnCarry, k):
-            ls = lc.learner
+    def fast_block(lc: SlowCarry, inputs: RolloutInputs, ticks: ScheduleTicks, b):
+        def fast_tick(lc: SlowCarry, k):
+            ls = lc.slow
             reg = tree_where(k >= ls.apply_tick, ls.pending, ls.active)
             fast, log, (meas, theta_m) = tick(lc.fast, inputs, reg, k)
             since = k - ticks.collect
-            record = (since >= 0) & (since % online.buffer_stride == 0)
+            record = (since >= 0) & (since % slow_cfg.buffer_stride == 0)
             buf = buffer_push(lc.buffer, theta_m, meas.q, meas.qd, record)
-            return lc._replace(fast=fast, buffer=buf, learner=ls._replace(active=reg)), log
+            return lc._replace(fast=fast, buffer=buf, slow=ls._replace(active=reg)), log
 
         ks = b * bt + jnp.arange(bt, dtype=jnp.int32)
         lc, log = jax.lax.scan(fast_tick, lc, ks)
-        if online.log == "blocks":
-            return lc, summarize_block(log, ks, online.metric_stride)
+        if slow_cfg.log == "blocks":
+            return lc, summarize_block(log, ks, slow_cfg.metric_stride)
         return lc, log
 
-    def do_update(lc: LearnCarry, key, schedule: OnlineSchedule):
+    def do_update(lc: SlowCarry, key, schedule: SlowSchedule):
         return slow_update(
             controller.network,
-            online.update,
-            lc.learner.active,
+            slow_cfg.update,
+            lc.slow.active,
             lc.fast.ctrl.a_hat,
             lc.buffer,
-            dt * online.buffer_stride,
+            dt * slow_cfg.buffer_stride,
             key,
             schedule.update,
         )
 
-    def skip_update(lc: LearnCarry):
-        return lc.learner.active, UpdateInfo.none()
+    def skip_update(lc: SlowCarry):
+        return lc.slow.active, UpdateInfo.none()
 
-    def slow_tick(lc: LearnCarry, b, inputs, ticks: ScheduleTicks, schedule):
+    def slow_tick(lc: SlowCarry, b, inputs, ticks: ScheduleTicks, schedule):
         """One block of fast ticks, then the update due at its end (if any)."""
         block = jax.vmap(fast_block, in_axes=(0, 0, 0, None))
         lc, logs = (jax.checkpoint(block) if loop.remat else block)(lc, inputs, ticks, b)
-        if online.progress:
+        if slow_cfg.progress:
             jax.debug.callback(
                 functools.partial(_report_progress, n_blocks=n_blocks, block_s=float(bt * dt)),
                 b,
@@ -313,8 +319,8 @@ def make_learning_rollout(
             lambda: jax.vmap(do_update)(lc, k_up, schedule),
             lambda: jax.vmap(skip_update)(lc),
         )
-        ls = lc.learner
-        learner = LearnerState(
+        ls = lc.slow
+        slow_state = SlowState(
             active=ls.active,
             pending=jax.vmap(tree_where)(due, new_reg, ls.pending),
             apply_tick=jnp.where(due, end + ticks.latency, ls.apply_tick),
@@ -334,9 +340,9 @@ def make_learning_rollout(
             # the regressor in use at the block's end (its internal weights)
             regressor_norm=jax.vmap(optax.tree.norm)(ls.active["weights"]),
         )
-        return lc._replace(learner=learner, key=key), (logs, record)
+        return lc._replace(slow=slow_state, key=key), (logs, record)
 
-    def run_batch(inputs: RolloutInputs, schedule: OnlineSchedule):
+    def run_batch(inputs: RolloutInputs, schedule: SlowSchedule):
         carry = jax.vmap(init)(inputs)
         ticks = jax.vmap(schedule_ticks, in_axes=(0, None))(schedule, dt)
         carry, (logs, updates) = jax.lax.scan(
@@ -346,7 +352,7 @@ def make_learning_rollout(
         )
         # full: (blocks, batch, block_ticks, ...) -> (batch, ticks, ...);
         # blocks and updates: (blocks, batch, ...) -> (batch, blocks, ...)
-        if online.log == "full":
+        if slow_cfg.log == "full":
             logs = jax.tree_util.tree_map(
                 lambda x: jnp.moveaxis(x, 0, 1).reshape((x.shape[1], loop.n_ticks) + x.shape[3:]),
                 logs,
@@ -359,7 +365,7 @@ def make_learning_rollout(
     if batched:
         return run_batch
 
-    def run(inputs: RolloutInputs, schedule: OnlineSchedule):
+    def run(inputs: RolloutInputs, schedule: SlowSchedule):
         expand = lambda t: jax.tree_util.tree_map(lambda x: x[None], t)  # noqa: E731
         out = run_batch(expand(inputs), expand(schedule))
         return jax.tree_util.tree_map(lambda x: x[0], out)

@@ -3,8 +3,10 @@ regressor's internal weights with the output layer ``a`` frozen, minimising the 
 of ``θ_m = Y(θ̇, θ, θ̇, θ̈) a`` on the buffer plus a pull toward the pre-update weights
 and/or L2. A pure function, usable inside the jitted slow loop.
 
-A non-finite result, or one that fits the buffer worse than before, is rejected:
-the previous weights are kept.
+A non-finite result, or one that fits worse than before, is rejected: the previous
+weights are kept. "Fits" is judged on the whole buffer, or with ``holdout`` on samples
+the update did not train on: every ``holdout``-th stretch of ``chunk`` samples is held
+out, and only an update that lowers the error there is kept.
 """
 
 from __future__ import annotations
@@ -31,8 +33,12 @@ class SlowUpdateConfig:
       prox: weight of ``‖w − w_before‖²`` (stay near the pre-update weights).
       l2: weight of ``‖w‖²``.
       edge: samples ignored at each end of the recorded window (spline end effects).
-      require_improvement: reject an update whose weights fit the buffer worse than
-        the previous ones (the previous weights are kept, as for a non-finite result).
+      require_improvement: reject an update whose weights fit worse than the previous
+        ones (the previous weights are kept, as for a non-finite result): on the whole
+        buffer (no worse), or with ``holdout`` on the held-out samples (strictly better).
+      holdout: hold out every ``holdout``-th stretch of ``chunk`` consecutive samples
+        from training; they alone decide acceptance (0: none held out).
+      chunk: samples per stretch (100: 1 s of the paper's 100 Hz data).
     """
 
     steps: int = 50
@@ -42,10 +48,17 @@ class SlowUpdateConfig:
     l2: float = 0.0
     edge: int = 5
     require_improvement: bool = True
+    holdout: int = 0
+    chunk: int = 100
 
     def __post_init__(self):
         if self.steps < 0 or self.batch_size < 1 or self.edge < 0:
             raise ValueError("SlowUpdateConfig needs steps >= 0, batch_size >= 1, edge >= 0")
+        if self.holdout < 0 or self.holdout == 1 or self.chunk < 1:
+            raise ValueError(
+                "SlowUpdateConfig needs holdout = 0 (none) or >= 2 (every holdout-th stretch "
+                f"held out) and chunk >= 1; got holdout={self.holdout}, chunk={self.chunk}"
+            )
         if not (self.learning_rate > 0 and self.prox >= 0 and self.l2 >= 0):
             raise ValueError("SlowUpdateConfig needs learning_rate > 0, prox >= 0, l2 >= 0")
 
@@ -55,10 +68,11 @@ class UpdateInfo:
     """What one slow update did (traced; a leading axis per rollout in a batch).
 
     Attributes:
-      mse_before: buffer MSE of the weights before the update (usable samples).
-      mse_after: buffer MSE of the weights kept (the old ones if rejected).
-      accepted: the new weights are finite (and fit no worse, if required).
-      samples: usable samples in the buffer.
+      mse_before: MSE of the weights before the update on the samples that judge it
+        (the usable ones; with ``holdout``, the held-out ones).
+      mse_after: the same of the weights kept (the old ones if rejected).
+      accepted: the new weights are finite (and fit better, if required).
+      samples: usable samples the update trained on.
       weight_change: global norm of the change of the weights (0 if rejected).
     """
 
@@ -144,6 +158,10 @@ def slow_update(
     if gains is None:
         gains = slow_update_gains(cfg.learning_rate, cfg.prox, cfg.l2)
     x, y, usable = buffer_samples(buf, dt, cfg.edge)
+    train = judge = usable
+    if cfg.holdout:
+        held = (jnp.arange(buf.capacity) // cfg.chunk) % cfg.holdout == cfg.holdout - 1
+        train, judge = usable & ~held, usable & held
     w0 = regressor_params["weights"]
     stats = regressor_params["stats"]
 
@@ -154,7 +172,7 @@ def slow_update(
         return slow_update_loss(network, w, w0, stats, a, x[idx], y[idx], weights, gains)
 
     opt = optax.adam(gains.learning_rate)
-    prob = usable.astype(jnp.float32) / jnp.maximum(jnp.sum(usable), 1)
+    prob = train.astype(jnp.float32) / jnp.maximum(jnp.sum(train), 1)
     all_idx = jnp.arange(buf.capacity)
 
     def step(carry, k):
@@ -169,18 +187,18 @@ def slow_update(
     ok = jnp.all(
         jnp.asarray([jnp.all(jnp.isfinite(leaf)) for leaf in jax.tree_util.tree_leaves(w1)])
     )
-    ok = ok & (jnp.sum(usable) > 0)
-    mask = usable.astype(jnp.float32)
+    ok = ok & (jnp.sum(train) > 0) & (jnp.sum(judge) > 0)
+    mask = judge.astype(jnp.float32)
     mse_before = mse_on(w0, all_idx, mask)
     mse_new = mse_on(w1, all_idx, mask)
     if cfg.require_improvement:
-        ok = ok & (mse_new <= mse_before)
+        ok = ok & ((mse_new < mse_before) if cfg.holdout else (mse_new <= mse_before))
     w_new = tree_where(ok, w1, w0)
     info = UpdateInfo(
         mse_before=mse_before,
         mse_after=jnp.where(ok, mse_new, mse_before),  # the MSE of the weights kept
         accepted=ok,
-        samples=jnp.sum(usable),
+        samples=jnp.sum(train),
         weight_change=safe_norm(jax.tree_util.tree_map(jnp.subtract, w_new, w0)),
     )
     return {"weights": w_new, "stats": stats}, info
