@@ -189,8 +189,9 @@ def test_limits_from_plant_margin_and_no_rate_limit(baxter):
 
 
 def test_realtime_step_gives_the_steps_commands_and_keeps_its_state():
-    """The lean call path (weights compiled in, the state one vector) against
-    ``Controller.step`` tick by tick, across a swap of the regressor's weights."""
+    """The lean call path (the state and the weights one vector each) against
+    ``Controller.step`` tick by tick, across a swap of the regressor's weights that
+    compiles nothing."""
     n = 2
     net, params, ctrl, gains = _setup(n, "saturation", "all")
     other = net.init(jax.random.PRNGKey(99)).regressor
@@ -217,5 +218,29 @@ def test_realtime_step_gives_the_steps_commands_and_keeps_its_state():
         saturated_ticks += int(np.sum(rt.saturated))
     np.testing.assert_allclose(np.asarray(rt.state.a_hat), np.asarray(state.a_hat), atol=1e-6)
     assert 0 < saturated_ticks < n * len(ticks)  # flags compared both ways
+    assert rt._tick._cache_size() == 1  # the swap compiled nothing
     with pytest.raises(ValueError, match=r"must each have shape \(2,\)"):
         rt(np.zeros(3), *ticks[0][1:])
+    with pytest.raises(ValueError, match="not the same network"):
+        rt.set_regressor(jax.tree_util.tree_map(lambda x: x[..., :1], other))
+
+
+def test_realtime_step_switches_adaptation_per_call_as_the_loop_does():
+    """``adapt=None``: each call says whether ``â`` adapts (the scenario's switch-on
+    time), against ``Controller.step`` with the same switch."""
+    n = 2
+    net, params, ctrl, gains = _setup(n, "saturation", "all")
+    rng = np.random.default_rng(1)
+    ticks = [[rng.normal(0, 0.05, n).astype(np.float32) for _ in range(5)] for _ in range(8)]
+    state = ctrl.init(params.a, jnp.asarray(ticks[0][0]))
+    rt = controllers.RealtimeStep(ctrl, gains, params.regressor, state, adapt=None)
+    step = nacjax.jit(ctrl.step)
+    for k, (q, qd, rq, rqd, rqdd) in enumerate(ticks):
+        on = k >= 4
+        ref = controllers.Reference(q=jnp.asarray(rq), qd=jnp.asarray(rqd), qdd=jnp.asarray(rqdd))
+        want, state, _ = step(
+            gains, params.regressor, state, jnp.asarray(q), jnp.asarray(qd), ref, on
+        )
+        np.testing.assert_allclose(np.asarray(rt(q, qd, rq, rqd, rqdd, adapt=on)), want, atol=1e-6)
+        np.testing.assert_allclose(np.asarray(rt.state.a_hat), np.asarray(state.a_hat), atol=1e-6)
+    assert not np.allclose(np.asarray(state.a_hat), np.asarray(params.a))  # it did adapt

@@ -1,0 +1,163 @@
+"""The control loop on a robot's clock: the scenario's controller and law, one tick per
+period at absolute deadlines, the buffer filled from the live loop, the slow updates
+in a background worker and their weights swapped in between two ticks.
+
+Each tick ``k`` (at ``t0 + k Δt``): ``robot.read()``, the reference at ``k Δt``, one
+:class:`~nacjax.controllers.RealtimeStep` (the adaptation on from the scenario's time),
+``robot.write(θ_m)``, the sample into the buffer where the schedule records. At the
+blocks' ends where an update is due, the buffer, ``â`` and the regressor in use go to
+the :class:`~nacjax.realtime.worker.SlowWorker`; its weights take over at the tick the
+offline slow loop would use them (the update's start plus its latency), or as soon as
+they are back if later (logged). These are the offline loop's steps in its order, with
+its keys, so with every command in time the run is the offline run.
+
+A fault (no state from the robot, an exception, Ctrl-C) ends the loop; the robot,
+hearing nothing, holds its last command and its watchdog then its position. The log
+(:mod:`~nacjax.realtime.logfile`) is written as the loop goes.
+"""
+
+from __future__ import annotations
+
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from nacjax.controllers import RealtimeStep
+from nacjax.loops.slow import ScheduleTicks, schedule_ticks
+from nacjax.realtime import wire
+from nacjax.realtime.logfile import LogWriter
+
+
+def references(reference, n_ticks: int, dt: float):
+    """``(q, qd, qdd)`` of ``reference`` at every tick ``k Δt``, each ``(n_ticks, n)``,
+    evaluated tick by tick as the offline loop does (``lax.map``: a ``vmap`` over more
+    than 4681 ticks of a multi-harmonic reference gives wrong values on XLA:CPU, jax
+    0.10.2)."""
+    k = jnp.arange(n_ticks, dtype=jnp.int32)
+    at = jax.jit(lambda ks: jax.lax.map(lambda k: reference(k.astype(jnp.float32) * dt), ks))
+    ref = at(k)
+    return tuple(np.asarray(x, np.float32) for x in (ref.q, ref.qd, ref.qdd))
+
+
+def _update_keys(inputs, n_blocks: int) -> list:
+    """The key of each block's update, as the offline slow loop draws them."""
+    key, out = jax.random.fold_in(inputs.key, 1), []
+    for _ in range(n_blocks):
+        keys = jax.random.split(key)
+        key = keys[0]
+        out.append(np.asarray(keys[1]))
+    return out
+
+
+class _Buffer:
+    """The slow loop's ring buffer (:mod:`nacjax.loops.buffer`) on the host."""
+
+    def __init__(self, capacity: int, n: int):
+        self.theta_m, self.q, self.qd = (np.zeros((capacity, n), np.float32) for _ in range(3))
+        self.count = 0
+
+    def push(self, theta_m, q, qd) -> None:
+        i = self.count % len(self.q)
+        self.theta_m[i], self.q[i], self.qd[i] = theta_m, q, qd
+        self.count += 1
+
+    def snapshot(self):
+        return self.theta_m.copy(), self.q.copy(), self.qd.copy(), np.int32(self.count)
+
+
+class ControlLoop:
+    """One system's control loop, built (and its step compiled) before the clock starts:
+    ``ControlLoop(config, worker).run(robot, log_path, t0)``."""
+
+    def __init__(self, config, worker=None):
+        plant = config.make_plant()
+        controller = config.make_controller(plant)
+        inputs, schedule = config.traced_inputs(plant)
+        self.config, self.worker = config, worker
+        self.n, self.dt, self.n_ticks = plant.n_joints, plant.control_dt, config.n_ticks
+        self.refs = references(inputs.reference, self.n_ticks, self.dt)
+        self.adapt_on = float(inputs.adapt_on_time)
+        state = controller.init(inputs.net.a, inputs.q0)
+        self.step = RealtimeStep(controller, inputs.gains, inputs.net.regressor, state, adapt=None)
+        self.active = jax.device_get(inputs.net.regressor)
+        self.learning = config.slow_loop and worker is not None
+        if self.learning:
+            self.slow_cfg = config.slow()
+            self.ticks = ScheduleTicks(*(np.asarray(x) for x in schedule_ticks(schedule, self.dt)))
+            self.due = {
+                int(e): int(e) // self.slow_cfg.block_ticks - 1 for e in config.update_ticks()
+            }
+            blocks = self.n_ticks // self.slow_cfg.block_ticks
+            self.keys = _update_keys(inputs, blocks) if self.due else []
+
+    def run(self, robot, log_path, t0: float, say=print) -> dict:
+        """The loop from ``t0`` (monotonic clock) for the scenario's ticks; returns the
+        slow updates it ran."""
+        n, dt, rt, worker = self.n, self.dt, self.step, self.worker
+        rq, rqd, rqdd = self.refs
+        buf = _Buffer(self.slow_cfg.buffer_capacity, n) if self.learning else None
+        active, pending, apply_at, updates = self.active, None, None, []
+        columns = {"tick": 1, "late_s": 1, "latency_s": 1, "theta_m": n, "q": n, "qd": n}
+        log = LogWriter(
+            log_path, {**columns, "updating": 1, "swapped": 1}, meta={"dt": dt, "n_joints": n}
+        )
+        timeout = max(0.05, 5 * dt)
+        k, skipped = -1, 0
+        try:
+            while k < self.n_ticks - 1:
+                wire.sleep_until(t0 + (k + 1) * dt)
+                t, q, qd = robot.read(timeout)
+                got = time.monotonic()
+                k, before = robot.tick, k  # the robot's tick: later than k + 1 if we fell behind
+                skipped += k - before - 1
+                swapped = pending is not None and pending[1] is not None and k >= apply_at
+                if swapped:
+                    rt.set_regressor(pending[1])
+                    active, pending = pending[0], None
+                adapt = k * dt >= self.adapt_on - 1e-9
+                theta_m = np.asarray(rt(q, qd, rq[k], rqd[k], rqdd[k], adapt=adapt))
+                robot.write(theta_m)
+                sent = time.monotonic()
+                busy = self.learning and worker.busy_since is not None
+                log.write(
+                    tick=k,
+                    late_s=got - (t0 + k * dt),
+                    latency_s=sent - got,
+                    theta_m=theta_m,
+                    q=q,
+                    qd=qd,
+                    updating=busy,
+                    swapped=swapped,
+                )
+                if not self.learning:
+                    continue
+                since = k - int(self.ticks.collect)
+                if since >= 0 and since % self.slow_cfg.buffer_stride == 0:
+                    buf.push(theta_m, q, qd)
+                due = [e for e in range(before + 2, k + 2) if e in self.due]  # ends passed
+                if due:
+                    a = np.asarray(rt.host_state().a_hat)
+                    key = self.keys[self.due[due[-1]]]
+                    started = worker.submit(active, a, buf.snapshot(), key)
+                    updates.append({"start_s": due[-1] * dt, "started": started})
+                    if started:  # (else the last update is still running: this one skipped)
+                        pending, apply_at = [None, None], due[-1] + int(self.ticks.latency)
+                        updates[-1]["apply_tick"] = apply_at
+                result = worker.poll()
+                if result is not None:
+                    reg, info, seconds = result
+                    pending = [reg, rt.flat_regressor(reg)]
+                    updates[-1].update(
+                        seconds=seconds,
+                        mse_before=float(info.mse_before),
+                        mse_after=float(info.mse_after),
+                        accepted=bool(info.accepted),
+                        back_tick=k + 1,
+                    )
+        except wire.RobotTimeout as err:
+            say(f"  stopped at tick {k}: {err}")
+        finally:
+            log.close()
+        return {"ticks": self.n_ticks, "skipped": skipped, "updates": updates}
