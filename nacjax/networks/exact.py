@@ -1,7 +1,8 @@
 """The plant's own model as a one-column regressor: the upper bound of any network.
 
 For a flexible-joint plant ``M(θ) θ̈ + C(θ, θ̇) θ̇ + G(θ) + D θ̇ = K (m − θ)`` (``D`` the
-model's joint damping plus the drive's friction) whose motor position ``m`` follows the
+model's joint damping, the actuator's velocity gain ``K_d`` on an arm under a joint
+position servo, and the drive's friction) whose motor position ``m`` follows the
 command through the drive (:mod:`nacjax.plants.drive`: bias feedforward ``g b(θ, θ̇)/K``,
 a first-order servo of time constant ``τ``, ``L`` physics steps of latency), the command
 that makes the link follow ``(θ̇₁, θ̈)`` at ``(θ, θ̇₂)`` is, to first order in the lag,
@@ -57,7 +58,9 @@ class ExactModel:
         self._dofs = np.asarray(m.jnt_dofadr)[trn]
         self._model = m
         self._stiffness = plant.stiffness
-        self._damping = jnp.asarray(np.asarray(m.dof_damping)[self._dofs], jnp.float32)
+        # the joint's own damping and the servo's velocity gain act alike on the link
+        damping = np.asarray(m.dof_damping)[self._dofs] + np.asarray(plant.servo_damping)
+        self._damping = jnp.asarray(damping, jnp.float32)
         self.drive = plant.drive
         # the drive's feedforward knows the arm, not its payload (plants.step.drive_bias)
         self._carried = plant.payload_body if payload_kg else None
@@ -91,7 +94,8 @@ class ExactModel:
         return tau
 
     def torque(self, qd1, q, qdd):
-        """``M(θ) θ̈ + C(θ, θ̇₁) θ̇₁ + G(θ) + D θ̇₁`` (the drive's friction included)."""
+        """``M(θ) θ̈ + C(θ, θ̇₁) θ̇₁ + G(θ) + D θ̇₁`` (``K_d`` and the drive's friction
+        included)."""
         return self._torque(self._at(q), qd1, qdd)
 
     def command(self, qd1, q, qd2, qdd):

@@ -9,8 +9,10 @@ from nacjax.plants.friction import (
     stribeck,
     viscous_coulomb,
 )
+from nacjax.plants.linear import joint_loops
 from nacjax.plants.model import (
     BAXTER_DRIVES,
+    ModelAdjusted,
     ModelError,
     Plant,
     asset_path,
@@ -19,7 +21,6 @@ from nacjax.plants.model import (
     load_mjmodel,
     load_plant,
     pendulum,
-    velocity_gain_bound,
 )
 from nacjax.plants.mujoco_c import PHYSICS, with_physics
 from nacjax.plants.registry import PLANTS
@@ -53,6 +54,7 @@ __all__ = [
     "PHYSICS",
     "PLANTS",
     "Measurement",
+    "ModelAdjusted",
     "ModelError",
     "Plant",
     "PlantState",
@@ -62,6 +64,7 @@ __all__ = [
     "baxter",
     "check_flexible_joint_model",
     "friction_torque",
+    "joint_loops",
     "load_mjmodel",
     "load_plant",
     "mass_matrix",
@@ -71,7 +74,6 @@ __all__ = [
     "observe",
     "payload_at",
     "pendulum",
-    "velocity_gain_bound",
     "randomize",
     "reset",
     "rollout",

@@ -1,9 +1,20 @@
 """Flexible-joint plants: an MJCF model whose joints are driven by springs.
 
 A plant is an MJCF model in which every joint is a hinge (or slide) driven by one
-MuJoCo ``position`` actuator. The actuator's ``kp`` is the series-elastic spring
-``K`` and its control is the motor position ``θ_m``, so MuJoCo integrates the
-outer-loop model of the paper, ``M(θ)θ̈ + C(θ,θ̇)θ̇ + G(θ) = K(θ_m − θ)``.
+MuJoCo ``position`` actuator (or a ``general`` one with the same affine bias). The
+actuator's ``kp`` is the spring ``K`` and its control is the motor position ``θ_m``, so
+MuJoCo integrates the outer-loop model of the paper,
+``M(θ)θ̈ + C(θ,θ̇)θ̇ + G(θ) = K(θ_m − θ) − K_d θ̇``, the force clipped to the actuator's
+``forcerange``. Two kinds of arm have this form: a **series-elastic** arm (``K`` the
+spring, ``K_d = 0``: the paper's Baxter) and a **rigid arm under a joint position servo**
+(``K = K_p``, ``K_d`` the servo's velocity gain ``kv``, usually a torque limit: the arms
+of MuJoCo Menagerie, the paper's Discussion). :attr:`Plant.kind` names which.
+
+A file MJX cannot take as it is gets the nearest setting it can, each change said once
+as a :class:`ModelAdjusted` warning: the ``implicit`` integrator becomes
+``implicitfast``; an actuator on a tendon, site or body (a gripper's) is left out, and
+joints without an actuator are held at their pose in the file. An actuator on a joint
+that is not a position servo (a motor) is refused by name.
 
 :class:`Plant` holds the MJX model and the facts the controller needs (spring
 stiffness, joint and velocity limits); sizes are static fields, arrays are leaves.
@@ -30,6 +41,13 @@ class ModelError(ValueError):
     """The MJCF file cannot be used as a flexible-joint plant."""
 
 
+class ModelAdjusted(UserWarning):
+    """An MJCF setting nacjax cannot run was replaced by the nearest one it can."""
+
+
+_SAID: set[tuple[str, str]] = set()  # the adjustments already said
+
+
 def asset_path(name: str) -> Path:
     """Path of a model shipped with nacjax (``'baxter_left_arm.xml'``, ``'pendulum.xml'``)."""
     try:
@@ -48,6 +66,9 @@ class Plant:
     Attributes:
       model: the MJX model (``mjx.Model``).
       stiffness: ``(n,)`` spring stiffness ``K`` of each joint, N·m/rad (actuator ``kp``).
+      servo_damping: ``(n,)`` the actuator's velocity gain ``K_d``, N·m·s/rad (``kv``;
+        0 for a series-elastic joint).
+      torque_range: ``(n, 2)`` the actuator's force range, N·m (``±inf`` where unlimited).
       joint_range: ``(n, 2)`` joint position limits, rad (``±inf`` where unlimited).
       velocity_limit: ``(n,)`` joint velocity limits, rad/s (``inf`` where not given).
       payload_radius: radius of the payload sphere (its inertia), m.
@@ -66,6 +87,8 @@ class Plant:
 
     model: mjx.Model
     stiffness: jnp.ndarray
+    servo_damping: jnp.ndarray
+    torque_range: jnp.ndarray
     joint_range: jnp.ndarray
     velocity_limit: jnp.ndarray
     payload_radius: jnp.ndarray
@@ -81,6 +104,14 @@ class Plant:
     @property
     def n_joints(self) -> int:
         return len(self.joint_names)
+
+    @property
+    def kind(self) -> str:
+        """``'servo'`` (a rigid arm under a joint position servo: a velocity gain or a
+        torque limit on some actuator) or ``'elastic'`` (springs alone, eq. 1)."""
+        damped = bool(np.any(np.asarray(self.servo_damping) > 0))
+        limited = bool(np.any(np.isfinite(np.asarray(self.torque_range))))
+        return "servo" if damped or limited else "elastic"
 
     @property
     def control_dt(self) -> float:
@@ -101,9 +132,83 @@ def load_mjmodel(path: str | Path, keep: str | None = "payload") -> mujoco.MjMod
     if not path.is_file():
         raise ModelError(f"model file not found: {path}")
     try:
-        return _fuse_static(mujoco.MjSpec.from_file(str(path)), keep)
+        spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as err:
         raise ModelError(f"cannot load MJCF {path}: {err}") from None
+    notes = _conform(spec, path)
+    try:
+        m = _fuse_static(spec, keep)
+    except ValueError as err:
+        done = f" (after: {'; '.join(notes)})" if notes else ""
+        raise ModelError(f"cannot load MJCF {path}{done}: {err}") from None
+    for note in notes:
+        if (str(path), note) not in _SAID:  # once per file and process
+            _SAID.add((str(path), note))
+            warnings.warn(f"{path}: {note}", ModelAdjusted, stacklevel=2)
+    return m
+
+
+def _is_position_servo(a) -> bool:
+    """A joint actuator ``kp (u − θ) − kv θ̇`` (``position``, or ``general`` alike)."""
+    return (
+        a.trntype == mujoco.mjtTrn.mjTRN_JOINT
+        and a.gaintype == mujoco.mjtGain.mjGAIN_FIXED
+        and a.biastype == mujoco.mjtBias.mjBIAS_AFFINE
+        and a.gainprm[0] > 0
+        and a.biasprm[0] == 0
+        and a.biasprm[1] == -a.gainprm[0]
+        and a.biasprm[2] <= 0
+        and a.gear[0] == 1
+        and a.dyntype == mujoco.mjtDyn.mjDYN_NONE
+    )
+
+
+def _conform(spec: mujoco.MjSpec, path) -> list[str]:
+    """Change what MJX or nacjax cannot run into the nearest setting that it can; return
+    one line per change (nothing changes where nothing needs to)."""
+    notes = []
+    if spec.option.integrator == mujoco.mjtIntegrator.mjINT_IMPLICIT:
+        spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        notes.append(
+            "integrator 'implicit' is not in MJX; using 'implicitfast' (the same implicit "
+            "damping, without the velocity derivatives of the Coriolis forces)"
+        )
+    servos = [a for a in spec.actuators if _is_position_servo(a)]
+    if not servos:
+        return notes  # check_flexible_joint_model says what is missing
+    # an actuator on a tendon, site or body (a gripper's) goes; one on a joint that is
+    # not a position servo stays, for check_flexible_joint_model to refuse by name
+    others = [a for a in spec.actuators if a.trntype != mujoco.mjtTrn.mjTRN_JOINT]
+    driven = {a.target for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT}
+    for a in others:
+        what = a.name or f"on {a.target}"
+        kind = str(a.trntype).split("_")[-1].lower()
+        notes.append(f"actuator {what!r} drives a {kind}, not a joint; left out")
+        spec.delete(a)
+    hinge_or_slide = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+    # a free or ball joint stays: check_flexible_joint_model refuses it
+    held = [j for j in spec.joints if j.name not in driven and j.type in hinge_or_slide]
+    if not held:
+        return notes
+    # what refers to a held joint goes with it: tendons over it, equalities, keyframes
+    # and sensors (none of which nacjax reads)
+    m = spec.compile()
+    ids = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j.name) for j in held}
+    over = [
+        t
+        for t in range(m.ntendon)
+        for w in range(m.tendon_adr[t], m.tendon_adr[t] + m.tendon_num[t])
+        if m.wrap_type[w] == mujoco.mjtWrap.mjWRAP_JOINT and m.wrap_objid[w] in ids
+    ]
+    for t in sorted(set(over), reverse=True):
+        spec.delete(spec.tendons[t])
+    for group in (spec.equalities, spec.keys, spec.sensors):
+        for x in list(group):
+            spec.delete(x)
+    for j in held:
+        notes.append(f"joint {j.name!r} has no position servo; held at its pose in the file")
+        spec.delete(j)
+    return notes
 
 
 def _fuse_static(spec: mujoco.MjSpec, keep: str | None) -> mujoco.MjModel:
@@ -140,9 +245,13 @@ def check_flexible_joint_model(m: mujoco.MjModel, path: str | Path = "<model>") 
             and m.actuator_biastype[i] == mujoco.mjtBias.mjBIAS_AFFINE
             and m.actuator_biasprm[i, 0] == 0
             and m.actuator_biasprm[i, 1] == -m.actuator_gainprm[i, 0]
+            and m.actuator_biasprm[i, 2] <= 0
         )
         if not is_position:
-            raise ModelError(f"{path}: {name} is not a <position> actuator on a joint")
+            raise ModelError(
+                f"{path}: {name} is not a <position> actuator on a joint (kp (u - q) - kv "
+                "qdot: gainprm = kp, biasprm = 0 -kp -kv)"
+            )
         if m.actuator_gainprm[i, 0] <= 0:
             raise ModelError(
                 f"{path}: {name} has kp = {m.actuator_gainprm[i, 0]}; the spring must be > 0"
@@ -161,25 +270,6 @@ def check_flexible_joint_model(m: mujoco.MjModel, path: str | Path = "<model>") 
     return joints
 
 
-def velocity_gain_bound(path: str | Path, control_dt: float) -> np.ndarray:
-    """Per joint, the velocity-feedback gain at which the sampled loop goes unstable.
-
-    A command ``θ_m = … − K θ̇`` held for ``Δt`` over a spring ``k_p`` is a per-sample
-    velocity gain ``K k_p Δt (M⁻¹)ᵢᵢ``, with ``M`` the joint-space inertia at the
-    model's ``qpos0`` (armature included; ``(M⁻¹)ᵢᵢ`` is the joint's response to its own
-    torque with the other links free, larger than ``1 / Mᵢᵢ`` where links are
-    coupled); above 2 it diverges, so the bound is ``K = 2 / (k_p Δt (M⁻¹)ᵢᵢ)``.
-    """
-    m = load_mjmodel(path)
-    d = mujoco.MjData(m)
-    mujoco.mj_forward(m, d)
-    full = np.zeros((m.nv, m.nv))
-    mujoco.mj_fullM(m, d, full)
-    dofs = m.jnt_dofadr[m.actuator_trnid[:, 0]]
-    mobility = np.diag(np.linalg.inv(full))[dofs]
-    return 2.0 / (m.actuator_gainprm[:, 0] * control_dt * mobility)
-
-
 def _velocity_limit(m: mujoco.MjModel) -> np.ndarray:
     for i in range(m.nnumeric):
         if m.numeric(i).name == "velocity_limit":
@@ -190,6 +280,19 @@ def _velocity_limit(m: mujoco.MjModel) -> np.ndarray:
                 f"custom numeric velocity_limit must hold {m.nu} positive values, got {data}"
             )
     return np.full((m.nu,), np.inf, dtype=np.float32)
+
+
+def _torque_range(m: mujoco.MjModel) -> np.ndarray:
+    lo_hi = np.where(
+        m.actuator_forcelimited[:, None].astype(bool), m.actuator_forcerange, [-np.inf, np.inf]
+    )
+    bad = np.flatnonzero(~(lo_hi[:, 0] < 0) | ~(lo_hi[:, 1] > 0))
+    if bad.size:
+        raise ModelError(
+            f"actuator {m.actuator(int(bad[0])).name or int(bad[0])}: forcerange "
+            f"{m.actuator_forcerange[bad[0]]} must hold 0 (lower < 0 < upper)"
+        )
+    return lo_hi
 
 
 def load_plant(
@@ -231,6 +334,8 @@ def load_plant(
     return Plant(
         model=mx,
         stiffness=jnp.asarray(m.actuator_gainprm[:, 0], dtype=jnp.float32),
+        servo_damping=jnp.asarray(-m.actuator_biasprm[:, 2], dtype=jnp.float32),
+        torque_range=jnp.asarray(_torque_range(m), dtype=jnp.float32),
         joint_range=jnp.asarray(rng, dtype=jnp.float32),
         velocity_limit=jnp.asarray(_velocity_limit(m)),
         payload_radius=jnp.float32(payload_radius),
