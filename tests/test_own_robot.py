@@ -8,12 +8,12 @@ from __future__ import annotations
 import json
 import math
 
-import numpy as np
 import pytest
 from models import TWO_LINK
 
 from nacjax import experiments as ex
 from nacjax import plants, training
+from nacjax.adaptation import sampled
 from nacjax.cli import main as cli_main
 
 SHORT_EXP2 = [
@@ -72,8 +72,18 @@ def test_the_paper_protocols_and_a_sweep_run_on_an_arm_of_ones_own(arm, tmp_path
     )
     m = json.loads((out / "metrics.json").read_text())
     assert m["joints"] == ["j1", "j2"] and (out / "tracking.png").stat().st_size > 0
-    cfg = json.loads((out / "config.json").read_text())["config"]
+    written = json.loads((out / "config.json").read_text())
+    cfg = written["config"]
     assert cfg["plant"]["model"] == str(model) and cfg["plant"]["drive"] == "ideal"
+    # only the deviations that apply: not Baxter's drive and network, which it does not use
+    deviations = written["deviations_from_paper"]
+    assert "plant.model" in deviations
+    assert "plant.drive" not in deviations and "controller.network" not in deviations
+    # the exact model's row beside PD's and the network's
+    assert (
+        len(m["controllers"]["exact"]["l2"]) == 2 and len(m["improvement_percent"]["exact_l2"]) == 2
+    )
+    assert "exact model ℓ2" in (out / "table.md").read_text()
     # the default velocity gains are capped for this light arm: PD is not pinned at a limit
     assert m["controllers"]["pd"]["saturated_fraction"] < 0.5
     assert not any(w.startswith("PD:") for w in m.get("warnings", []))
@@ -141,15 +151,51 @@ def test_what_does_not_fit_is_one_message_before_anything_runs(arm, tmp_path, ca
 
 def test_a_model_of_ones_own_gets_gains_for_its_joints(arm):
     """Baxter's seven per-joint gains become their median per joint of the arm; the
-    velocity gains are capped at half the sampled-loop bound, which for one joint is
-    ``2 I / (k_p Δt)`` with the inertia ``I`` the MJCF states."""
+    velocity gains are capped at half the largest the sampled loop carries (each
+    joint's linear loop: its inertia with the other links free, its spring)."""
     model, net = arm
     cfg = ex.get_config("baxter-exp2", model=model, network=net)
     assert cfg.controller.lam == (10.0, 10.0)  # median of (3, 6, 3, 20, 10, 10, 10)
-    cap = 0.5 * plants.velocity_gain_bound(model, 0.01)
-    assert np.allclose(cfg.controller.k2, np.minimum(0.1, cap))
-    assert np.allclose(cfg.controller.ks, np.minimum(0.01, cap))
+    loops = plants.joint_loops(plants.load_plant(model))
+    c = cfg.controller
+    for ks, k2, lam, j in zip(c.ks, c.k2, c.lam, loops, strict=True):
+        assert 0 < ks <= 0.01 and 0 < k2 <= 0.1
+        assert sampled.feedback_radius([j], 0.01, lam, 2 * ks) <= 1.0 + 1e-9
+        assert sampled.feedback_radius([j], 0.01, 0.2 / 0.1, 2 * k2) <= 1.0 + 1e-9
     assert cfg.plant.drive == "ideal"
-    # the pendulum: I = 1/3 m L² = 0.0833 kg m², k_p = 50 N m/rad (assets/pendulum.xml)
-    bound = plants.velocity_gain_bound(plants.asset_path("pendulum.xml"), 0.01)
-    assert bound == pytest.approx([2 * (1.0 * 0.5**2 / 3) / (50 * 0.01)], rel=1e-6)
+    # the pendulum, one joint: I = 1/3 m L² = 0.0833 kg m², k_p = 50 N m/rad
+    (pend,) = plants.joint_loops(plants.pendulum())
+    assert pend.inertia == pytest.approx(1.0 * 0.5**2 / 3, rel=1e-6)
+    assert pend.stiffness == 50.0 and pend.damping_ratio == 0.0
+
+
+def test_a_rate_the_sampled_loop_cannot_carry_is_refused_before_compiling(tmp_path):
+    """A velocity gain above the held command's bound at 100 Hz: one message naming the
+    joints, the gain each would carry and a rate at which the loop would be stable; at
+    that rate the same config passes (the loop itself against scipy:
+    tests/test_sampled_loop.py)."""
+    model = tmp_path / "arm.xml"
+    model.write_text(TWO_LINK)
+    kw = {"model": model, "network": "exact"}
+    cfg = ex.get_config("baxter-exp1", {"controller.ks": 0.05}, **kw)
+    with pytest.raises(ex.ConfigError, match=r"at 100 Hz the sampled loop cannot be stable") as err:
+        cfg.preflight()
+    msg = str(err.value)
+    assert "j2: K_s = 0.05" in msg and "stable below K_s" in msg
+    rate = float(msg.split("--set run.control_hz=")[1].split(")")[0])
+    assert rate > 100
+    ex.get_config("baxter-exp1", {"controller.ks": 0.05, "run.control_hz": rate}, **kw).preflight()
+
+
+def test_the_worse_than_pd_warning_names_the_part_that_holds_it_back():
+    """With the exact model's row beside it: where the exact model loses to PD too, the
+    form and rate; where it wins, the network or its law; no warning where every joint
+    is better than PD."""
+    from nacjax.experiments import tables
+
+    joints = ("j1", "j2")
+    form = tables.worse_than_pd_warnings({"l2": [10, -5], "exact_l2": [20, -1]}, joints, True)
+    assert "worse than PD on j2" in form[0] and "form and the control rate" in form[0]
+    net = tables.worse_than_pd_warnings({"l2": [-10, 5], "exact_l2": [20, 30]}, joints, False)
+    assert "the network or its law" in net[0] and "--position-feature" in net[0]
+    assert tables.worse_than_pd_warnings({"l2": [1, 2], "exact_l2": [-1, 2]}, joints, True) == []

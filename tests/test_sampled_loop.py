@@ -6,26 +6,35 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from nacjax.adaptation.sampled import JointLoop, largest_rate, loop_radius
+from nacjax.adaptation.sampled import (
+    JointLoop,
+    feedback_radius,
+    largest_feedback_gain,
+    largest_rate,
+    loop_radius,
+)
 
 JOINT = JointLoop(inertia=0.4, stiffness=900.0, damping_ratio=0.05, servo_tau=0.08)
 DT, LAM, KS = 0.01, 5.0, 0.05
 
 
-def _simulate(joint, rate, ticks=400):
-    """Peak of |s| over the last 50 ticks / over the first 50, from a small offset."""
+def _simulate(joint, rate, ticks=400, ks=KS):
+    """Peak of |s| over the last 50 ticks / over the first 50, from a small offset
+    (``rate = 0``: the feedback ``u = −K_s s`` alone)."""
     c = 2.0 * joint.damping_ratio * np.sqrt(joint.stiffness * joint.inertia)
     tau, K, inertia = joint.servo_tau, joint.stiffness, joint.inertia
 
     def f(t, x, u):
         q, qd, m = x
+        if tau == 0:  # the command on the spring at once; the damping to the ground
+            return [qd, (K * (u - q) - c * qd) / inertia, 0.0]
         md = (u - m) / tau
         return [qd, (K * (m - q) + c * (md - qd)) / inertia, md]
 
     x, v, s_log = np.array([1e-3, 0.0, 0.0]), 0.0, []
     for _ in range(ticks):
         s = LAM * x[0] + x[1]
-        u = v - KS * s
+        u = v - ks * s
         v = v - DT * rate * s
         x = solve_ivp(f, (0.0, DT), x, args=(u,), rtol=1e-10, atol=1e-13).y[:, -1]
         s_log.append(abs(s))
@@ -56,3 +65,25 @@ def test_uncoupled_joints_are_bounded_by_the_weakest_and_bad_input_is_refused():
     assert largest_rate(two, DT, LAM, KS) == pytest.approx(min(alone), rel=1e-6)
     with pytest.raises(ValueError, match="inertia > 0"):
         JointLoop(inertia=0.0, stiffness=1.0)
+
+
+@pytest.mark.parametrize(
+    "joint",
+    [
+        JointLoop(inertia=0.05, stiffness=900.0),  # a light link on a stiff, bare spring
+        JointLoop(inertia=0.02, stiffness=400.0, damping_ratio=7.0),  # an overdamped servo
+        JOINT,  # spring, servo and a little damping across the spring
+    ],
+)
+def test_the_feedback_bound_separates_decay_from_growth_in_the_simulated_loop(joint):
+    """The law off: the largest ``K_s`` the held command carries, against the loop
+    integrated by scipy; the radius just inside it is below one."""
+    k = largest_feedback_gain([joint], DT, LAM)[0]
+    assert 0 < k < np.inf
+    assert (
+        feedback_radius([joint], DT, LAM, 0.9 * k)
+        < 1.0
+        < feedback_radius([joint], DT, LAM, 1.1 * k)
+    )
+    assert _simulate(joint, 0.0, ks=0.8 * k) < 0.5
+    assert _simulate(joint, 0.0, ks=1.25 * k) > 2.0

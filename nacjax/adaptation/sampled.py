@@ -117,3 +117,28 @@ def largest_rate(joints, dt: float, lam, ks, shape=None, hi: float = 1e4) -> flo
         mid = np.sqrt(lo * hi)
         lo, hi = (mid, hi) if stable(mid) else (lo, mid)
     return float(lo)
+
+
+def feedback_radius(joints, dt: float, lam, ks) -> float:
+    """Spectral radius of the loop without the law (``u = −K_s s`` alone; PD's
+    ``−K₁ e − K₂ ė`` is ``K_s = K₂``, ``Λ = K₁ / K₂``): below 1 the feedback is stable."""
+    n = len(joints)
+    return float(np.max(np.abs(np.linalg.eigvals(loop_map(joints, dt, lam, ks, 0.0)[:-n, :-n]))))
+
+
+def largest_feedback_gain(joints, dt: float, lam, hi: float = 1e3) -> np.ndarray:
+    """Per joint, the largest ``K_s`` (with ``Λ = lam``) for which :func:`feedback_radius`
+    of that joint alone stays below 1 (bisection; ``inf`` if ``hi`` is stable)."""
+    lam = np.broadcast_to(np.asarray(lam, float), (len(joints),))
+    out = []
+    for j, lam_j in zip(joints, lam, strict=True):
+        stable = lambda k: feedback_radius([j], dt, lam_j, k) < 1.0  # noqa: E731, B023
+        lo, top = 0.0, hi
+        if stable(top):
+            out.append(float("inf"))
+            continue
+        for _ in range(60):
+            mid = 0.5 * (lo + top)
+            lo, top = (mid, top) if stable(mid) else (lo, mid)
+        out.append(lo)
+    return np.asarray(out)

@@ -103,6 +103,7 @@ def run_two_systems(config, progress=True) -> TwoSystems:
     windows = config.windows()
     systems = {}
     saturated = tables.saturated_fraction(logs)
+    torque = tables.torque_limited_fraction(logs, plant)
     for i, label in enumerate(("I", "II")):
         sel = [(ts >= a) & (ts < b) for a, b in windows]
         systems[label] = {
@@ -114,6 +115,8 @@ def run_two_systems(config, progress=True) -> TwoSystems:
             "updates": _update_rows(updates, i, config.run.control_hz),
             "saturated_fraction": float(saturated[i]),
         }
+        if torque is not None:
+            systems[label]["torque_limited_fraction"] = torque[i].tolist()
     ff = _learned_feedforward(config, configs, plant, carry)
     for i, label in enumerate(("I", "II")):
         systems[label]["feedforward"] = (
@@ -161,9 +164,14 @@ def _learned_feedforward(config, configs, plant, carry) -> dict | None:
     return {"window": [start, end], **ff}
 
 
-def _system_warnings(systems) -> list[str]:
+def _system_warnings(systems, joints) -> list[str]:
+    labels = ("system I", "system II")
     frac = [systems[s]["saturated_fraction"] for s in ("I", "II")]
-    return tables.saturation_warnings(frac, ("system I", "system II"))
+    out = tables.saturation_warnings(frac, labels)
+    if "torque_limited_fraction" in systems["I"]:
+        torque = [systems[s]["torque_limited_fraction"] for s in ("I", "II")]
+        out += tables.torque_warnings(torque, labels, joints)
+    return out
 
 
 def pendulum_friction(config, out: Path, progress):
@@ -171,7 +179,7 @@ def pendulum_friction(config, out: Path, progress):
 
     plant, t, e, windows, systems, wall, more = run_two_systems(config, progress)
     metrics = {"windows": windows, "systems": systems, "more_seeds": more, "wall_s": wall}
-    metrics["warnings"] = _system_warnings(systems)
+    metrics["warnings"] = _system_warnings(systems, plant.joint_names)
     lines = [f"# {config.name}", ""]
     lines += tables.window_table(
         "Mean absolute tracking error (rad) per window, systems I (online learning) and II (none):",
@@ -210,7 +218,7 @@ def baxter_exp2(config, out: Path, progress):
     metrics = {"joints": list(plant.joint_names), "windows": windows, "systems": systems}
     metrics["more_seeds"] = more
     metrics["wall_s"] = wall
-    metrics["warnings"] = _system_warnings(systems)
+    metrics["warnings"] = _system_warnings(systems, plant.joint_names)
     lines = [f"# {config.name}", ""]
     lines += tables.window_table(
         f"Frobenius norm of the {plant.n_joints}-joint tracking error (rad) per window:",
@@ -249,9 +257,13 @@ def baxter_exp1(config, out: Path, progress):
     from nacjax.plotting import tracking_figure
 
     seeds = _seed_configs(config)
+    kinds = {"pd": {"controller.kind": "pd"}, "adaptive": {"controller.kind": "adaptive"}}
+    if config.plant.model and config.controller.network != networks.EXACT:
+        # on an arm of one's own, the bound of any network beside the network's row
+        kinds["exact"] = {"controller.kind": "adaptive", "controller.network": networks.EXACT}
     runs = {}
-    for kind in ("pd", "adaptive"):
-        cs = [with_overrides(c, {"controller.kind": kind}) for c in seeds]
+    for kind, fields in kinds.items():
+        cs = [with_overrides(c, fields) for c in seeds]
         plant, _, logs, _, wall = _timed_run(cs, progress, f"{config.name} {kind}")
         runs[kind] = (logs, wall)
     t = np.asarray(runs["pd"][0].t[0])
@@ -267,10 +279,15 @@ def baxter_exp1(config, out: Path, progress):
             "saturated_fraction": float(tables.saturated_fraction(logs)[0]),
             "wall_s": wall,
         }
+        torque = tables.torque_limited_fraction(logs, plant)
+        if torque is not None:
+            controllers[kind]["torque_limited_fraction"] = torque[0].tolist()
     imp = {
         k: tables.improvement(controllers["pd"][k], controllers["adaptive"][k])
         for k in ("l2", "linf")
     }
+    if "exact" in controllers:
+        imp["exact_l2"] = tables.improvement(controllers["pd"]["l2"], controllers["exact"]["l2"])
     metrics = {
         "joints": list(plant.joint_names),
         "controllers": controllers,
@@ -292,51 +309,23 @@ def baxter_exp1(config, out: Path, progress):
             "l2_improvement_spread": tables.spread(rows),
         }
     metrics["feedforward"] = _feedforward(config, seeds, plant)
+    labels = [{"pd": "PD", "exact": "exact model"}.get(k, k) for k in runs]
     warnings = tables.saturation_warnings(
-        [controllers[k]["saturated_fraction"] for k in runs], ("PD", "adaptive")
+        [controllers[k]["saturated_fraction"] for k in runs], labels
     )
-    if np.nanmean(imp["l2"]) < 0:
-        net, _ = config.network_and_params()
-        feature = getattr(getattr(net, "config", None), "position_feature", True)
-        warnings.append(
-            "the adaptive controller is worse than PD on this arm (mean ℓ2 improvement "
-            f"{np.nanmean(imp['l2']):.1f} %): its feedforward is only as good as the network "
-            "and the control rate; try a faster rate (--set run.control_hz=…, a multiple of "
-            "the model's timestep), a more accurate network (nacjax train: more --epochs or "
-            "--n-traj"
-            + ("" if feature else ", --position-feature")
-            + "), or a smaller law.P if â drifts"
+    if "torque_limited_fraction" in controllers["pd"]:
+        warnings += tables.torque_warnings(
+            [controllers[k]["torque_limited_fraction"] for k in runs], labels, plant.joint_names
         )
+    net, _ = config.network_and_params()
+    feature = getattr(getattr(net, "config", None), "position_feature", True)
+    warnings += tables.worse_than_pd_warnings(imp, plant.joint_names, feature)
     metrics["warnings"] = warnings
-    lines = [
-        f"# {config.name}",
-        "",
-        f"Tracking error per joint over {len(ts)} samples at {config.run.metric_hz:g} Hz (rad):",
-        "",
-        "| joint | PD ℓ2 | PD ℓ∞ | adaptive ℓ2 | adaptive ℓ∞ | ℓ2 improvement % | ℓ∞ improvement % |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for j, name in enumerate(plant.joint_names):
-        p, a = controllers["pd"], controllers["adaptive"]
-        lines.append(
-            f"| {name} | {p['l2'][j]:.4f} | {p['linf'][j]:.4f} | {a['l2'][j]:.4f} | "
-            f"{a['linf'][j]:.4f} | {imp['l2'][j]:.1f} | {imp['linf'][j]:.1f} |"
-        )
-    lines.append(f"| mean | | | | | {np.nanmean(imp['l2']):.1f} | {np.nanmean(imp['linf']):.1f} |")
+    lines = tables.exp1_lines(
+        config.name, plant.joint_names, controllers, imp, len(ts), config.run.metric_hz
+    )
     lines += tables.feedforward_table(metrics["feedforward"], plant.joint_names)
-    more = metrics["more_seeds"]
-    if more:
-        names = [*plant.joint_names, "mean"]
-        lines += [
-            "",
-            "ℓ2 improvement % over reference seeds "
-            + ", ".join(str(s) for s in more["seeds"])
-            + ": median (min…max):",
-            "",
-            "| " + " | ".join(names) + " |",
-            "|" + "---|" * len(names),
-            "| " + tables.spread_cells(more["l2_improvement_spread"], 0) + " |",
-        ]
+    lines += tables.exp1_more_seeds_lines(metrics["more_seeds"], plant.joint_names)
     logs_pd, logs_ad = runs["pd"][0], runs["adaptive"][0]
     tracking_figure(
         out / "tracking.png",

@@ -11,7 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from nacjax import runs
-from nacjax.experiments.fields import config_dict, with_overrides
+from nacjax.experiments import rate_check
+from nacjax.experiments.fields import config_dict, get, paths, with_overrides
 from nacjax.experiments.registry import REGISTRY
 
 
@@ -32,6 +33,36 @@ def get_config(
     if network is not None:
         config = with_overrides(config, {"controller.network": str(network)})
     return with_overrides(config, overrides or {})
+
+
+def deviations(name: str, config) -> dict:
+    """The deviations of scenario ``name`` from the paper that apply to ``config``: those
+    whose fields still hold the scenario's values (a drive or network the run replaced,
+    as on a model of one's own, is not listed), plus, on a model of one's own, the line
+    that says so."""
+    base = REGISTRY[name].config()
+    known = set(paths(base))
+    out = {}
+    for key, why in REGISTRY[name].deviations.items():
+        fields = [f.strip() for f in key.split(",")]
+        if all(f not in known or get(config, f) == get(base, f) for f in fields):
+            out[key] = why
+    if config.plant.model:
+        out["plant.model"] = (
+            f"{config.plant.model}, an arm of one's own in place of the paper's Baxter: its "
+            "gains from the scenario's, capped where the sampled loop needs it "
+            "(Scenario.on_model)"
+        )
+        light = rate_check.lightly_damped(config.make_plant())
+        if light and config.controller.form == "desired" and base.controller.form == "paper":
+            zeta = ", ".join(f"{k} {v:.2f}" for k, v in light.items())
+            out["controller.form"] = (
+                f"desired, not the paper's: the damping ratio of this arm's joint modes is "
+                f"below {rate_check.LIGHT_DAMPING} ({zeta}); the paper's form feeds the "
+                "measured state through the model, which on such an arm at 100 Hz loses to "
+                "PD even with the exact model (studies/own_robots)"
+            )
+    return out
 
 
 def run_experiment(
@@ -58,8 +89,8 @@ def run_experiment(
         force=force,
         progress=progress,
     )
-    deviations = {"deviations_from_paper": REGISTRY[name].deviations}
-    run.write_json("config.json", {**settings, **deviations, **runs.provenance()})
+    applicable = {"deviations_from_paper": deviations(name, config)}
+    run.write_json("config.json", {**settings, **applicable, **runs.provenance()})
     metrics, lines = REGISTRY[name].protocol(config, run.out, progress)
     warnings = config.warnings() + metrics.pop("warnings", [])
     if warnings:

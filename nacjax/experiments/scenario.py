@@ -17,7 +17,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from nacjax import controllers, networks, plants
-from nacjax.adaptation import AdaptationConfig, adaptation_gains
+from nacjax.adaptation import AdaptationConfig, adaptation_gains, sampled
+from nacjax.experiments import rate_check
 from nacjax.experiments.common import ConfigError, check_multiple, load_network, per_joint
 from nacjax.experiments.fields import with_overrides
 from nacjax.experiments.sections import (
@@ -125,22 +126,33 @@ class Scenario:
         where the scenario has a drive, and gains for its joints. A per-joint gain given
         for another joint count (the paper's seven for Baxter) becomes its median over
         those joints; then the velocity gains (PD's ``k2``, the adaptive ``ks``) are
-        capped per joint at half the gain at which the sampled loop goes unstable
-        (:func:`nacjax.plants.velocity_gain_bound`: a light link on a stiff spring at
-        100 Hz cannot take the paper's K₂ = 0.1). ``--set`` after this sets any of them."""
+        capped per joint at half the gain at which the sampled loop goes unstable with
+        the scenario's ``Λ`` (:mod:`nacjax.experiments.rate_check`: a light link on a stiff
+        spring at 100 Hz cannot take the paper's K₂ = 0.1; a servo's damping raises the
+        bound). An arm with a lightly damped joint mode runs the desired-compensation
+        form (:data:`~nacjax.experiments.rate_check.LIGHT_DAMPING`). ``--set`` after this
+        sets any of them."""
         dt = 1.0 / self.run.control_hz
-        mj = plants.load_mjmodel(path)
-        plants.check_flexible_joint_model(mj, path)
-        n = mj.nu
-        cap = 0.5 * plants.velocity_gain_bound(path, dt)
+        own = plants.load_plant(path, control_dt=dt)
+        n = own.n_joints
+        loops = plants.joint_loops(own)
+        lam = np.asarray(self.controller.lam, np.float64)
+        lam = np.median(lam) if lam.size not in (1, n) else lam
+        pd_lam = np.median(self.controller.k1) / np.median(self.controller.k2)
+        caps = {
+            "ks": 0.5 * sampled.largest_feedback_gain(loops, dt, lam),
+            "k2": 0.5 * sampled.largest_feedback_gain(loops, dt, pd_lam),
+        }
         overrides = {"plant.model": str(path)}
         if hasattr(self.plant, "drive"):
             overrides["plant.drive"] = "ideal"
+        if self.controller.form == "paper" and rate_check.lightly_damped(own):
+            overrides["controller.form"] = "desired"
         for f in ("lam", "ks", "k1", "k2"):
             v = np.asarray(getattr(self.controller, f), np.float64)
             v = np.full(n, np.median(v)) if v.size not in (1, n) else np.broadcast_to(v, (n,))
-            if f in ("ks", "k2"):
-                v = np.minimum(v, cap)
+            if f in caps:
+                v = np.minimum(v, caps[f])
             overrides[f"controller.{f}"] = tuple(float(x) for x in v)
         return with_overrides(self, overrides)
 
@@ -150,6 +162,7 @@ class Scenario:
         that a bad combination is one message before anything compiles. Returns the plant."""
         plant = self.make_plant()
         self.make_controller(plant)
+        rate_check.check(self, plant)
         try:
             self.traced_inputs(plant)
         except ValueError as err:

@@ -6,11 +6,40 @@ from __future__ import annotations
 import numpy as np
 
 SATURATED_WARNING = 0.5  # of the ticks
+TORQUE_WARNING = 0.1  # of the ticks
 
 
 def saturated_fraction(logs) -> np.ndarray:
     """Per rollout, the fraction of ticks whose command was clipped to a limit."""
     return np.mean(np.asarray(logs.saturated) != 0, axis=-1)
+
+
+def torque_limited_fraction(logs, plant) -> np.ndarray | None:
+    """Per rollout and joint ``(B, n)``, the fraction of ticks on which the servo's torque
+    ``K_p (θ_m − θ) − K_d θ̇`` at the tick's start lay at or beyond its force range;
+    ``None`` where no actuator has one, or where a drive stands between the command and
+    the spring (the motor is not the command there)."""
+    lo, hi = np.asarray(plant.torque_range, np.float64).T
+    if plant.drive is not None or not np.isfinite(np.r_[lo, hi]).any():
+        return None
+    kp, kd = np.asarray(plant.stiffness), np.asarray(plant.servo_damping)
+    q, qd, u = (np.asarray(x, np.float64) for x in (logs.q, logs.qd, logs.theta_m))
+    tau = kp * (u - q) - kd * qd
+    return np.mean((tau <= lo) | (tau >= hi), axis=-2)
+
+
+def torque_warnings(frac, labels, joints) -> list[str]:
+    """A warning for each rollout whose servo torque was at a limit on many ticks."""
+    out = []
+    for label, f in zip(labels, frac, strict=True):
+        j = int(np.argmax(f))
+        if f[j] > TORQUE_WARNING:
+            out.append(
+                f"{label}: the servo torque of {joints[j]} was at its limit on "
+                f"{100 * f[j]:.0f} % of the ticks; the arm cannot follow this reference as "
+                "fast as it asks (a slower reference: reference.*)"
+            )
+    return out
 
 
 def saturation_warnings(frac, labels) -> list[str]:
@@ -21,6 +50,39 @@ def saturation_warnings(frac, labels) -> list[str]:
         "controller.ks or law.P for the adaptive controller)"
         for label, f in zip(labels, frac, strict=True)
         if f > SATURATED_WARNING
+    ]
+
+
+def worse_than_pd_warnings(imp, joints, position_feature: bool) -> list[str]:
+    """A warning naming the joints where the adaptive controller is worse than PD and,
+    where the exact model ran beside it (``imp['exact_l2']``), which part holds it back:
+    the form and rate (the exact model loses there too) or the network and its law."""
+    worse = [j for j, x in zip(joints, imp["l2"], strict=True) if x < 0]
+    if not worse:
+        return []
+    head = f"the adaptive controller is worse than PD on {', '.join(worse)}"
+    network = (
+        "a more accurate network (nacjax train: more --epochs or --n-traj"
+        + ("" if position_feature else ", --position-feature")
+        + "), or a smaller law.P if â drifts (--set law.adapt_on_s=inf tells the law apart)"
+    )
+    form = (
+        "the desired-compensation form (--set controller.form=desired) or a faster rate "
+        "(--set run.control_hz=…, a multiple of the model's timestep)"
+    )
+    exact = imp.get("exact_l2")
+    if exact is None:
+        return [f"{head}: try {form}, {network}"]
+    lost = [j for j, x in zip(joints, exact, strict=True) if x < 0]
+    if lost:
+        return [
+            f"{head}; the exact model in the network's place loses to PD too on "
+            f"{', '.join(lost)}: the form and the control rate hold it back, not the "
+            f"network; try {form}"
+        ]
+    return [
+        f"{head}, where the exact model in its place beats PD: the network or its law "
+        f"holds it back; try {network}"
     ]
 
 
@@ -118,4 +180,54 @@ def feedforward_table(ff, joint_names) -> list[str]:
         "| exact − θ_d (needed) | " + fmt(1e3 * np.asarray(ff["needed"][0]), 1) + " |",
         "| ratio | " + fmt(ratio[0], 2) + " |",
         "| ratio, max over seeds | " + fmt(ratio.max(0), 2) + " |",
+    ]
+
+
+def exp1_lines(name, joints, controllers, imp, n_samples, metric_hz) -> list[str]:
+    """baxter-exp1's per-joint table: PD, the adaptive controller and, where it ran, the
+    exact model in the network's place (``controllers['exact']``)."""
+    p, a = controllers["pd"], controllers["adaptive"]
+    x = controllers.get("exact")
+    head = "| joint | PD ℓ2 | PD ℓ∞ | adaptive ℓ2 | adaptive ℓ∞ | ℓ2 improvement % | ℓ∞ improvement % |"
+    rule = "|---|---|---|---|---|---|---|"
+    if x is not None:
+        head += " exact model ℓ2 | exact ℓ2 improvement % |"
+        rule += "---|---|"
+    lines = [
+        f"# {name}",
+        "",
+        f"Tracking error per joint over {n_samples} samples at {metric_hz:g} Hz (rad):",
+        "",
+        head,
+        rule,
+    ]
+    for j, joint in enumerate(joints):
+        row = (
+            f"| {joint} | {p['l2'][j]:.4f} | {p['linf'][j]:.4f} | {a['l2'][j]:.4f} | "
+            f"{a['linf'][j]:.4f} | {imp['l2'][j]:.1f} | {imp['linf'][j]:.1f} |"
+        )
+        if x is not None:
+            row += f" {x['l2'][j]:.4f} | {imp['exact_l2'][j]:.1f} |"
+        lines.append(row)
+    mean = f"| mean | | | | | {np.nanmean(imp['l2']):.1f} | {np.nanmean(imp['linf']):.1f} |"
+    if x is not None:
+        mean += f" | {np.nanmean(imp['exact_l2']):.1f} |"
+    lines.append(mean)
+    return lines
+
+
+def exp1_more_seeds_lines(more, joints) -> list[str]:
+    """baxter-exp1's improvement over the other reference seeds (none: no lines)."""
+    if not more:
+        return []
+    names = [*joints, "mean"]
+    return [
+        "",
+        "ℓ2 improvement % over reference seeds "
+        + ", ".join(str(s) for s in more["seeds"])
+        + ": median (min…max):",
+        "",
+        "| " + " | ".join(names) + " |",
+        "|" + "---|" * len(names),
+        "| " + spread_cells(more["l2_improvement_spread"], 0) + " |",
     ]
