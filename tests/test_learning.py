@@ -12,6 +12,7 @@ from models import TWO_LINK
 
 from nacjax import checkpoint, networks, training
 from nacjax.cli import main as cli_main
+from nacjax.training.train import samples
 
 
 def test_spline_acceleration_matches_analytic_signal():
@@ -108,6 +109,31 @@ def test_training_is_deterministic_and_learns(small_baxter_data):
     hist = a.report["epoch_train_mse"]
     assert hist[-1] < hist[0]
     assert len(a.report["test"]["normalised_error_per_joint"]) == 7
+
+
+def test_training_until_stable_stops_at_patience_and_keeps_the_best_epoch(small_baxter_data):
+    """With ``patience``: validation trajectories apart from the training and test ones,
+    a stop ``patience`` epochs after the best validation MSE (or at the cap), and the
+    weights of that best epoch (their validation MSE is the smallest recorded)."""
+    ds, _ = small_baxter_data
+    net = networks.RegressorNetwork(
+        networks.NetworkConfig(n_joints=7, width=32, conv_width=16, n_features=24)
+    )
+    cfg = training.TrainConfig(epochs=12, batch_size=64, seed=1, learning_rate=3e-2, patience=2)
+    r = training.train(net, ds, cfg, progress=False).report
+    val = r["epoch_validation_mse"]
+    best = int(np.argmin(val)) + 1
+    assert r["best_epoch"] == best and len(val) == r["epochs"]
+    assert r["epochs"] == 12 or r["epochs"] == best + 2
+    groups = [
+        set(r[k]) for k in ("train_trajectories", "validation_trajectories", "test_trajectories")
+    ]
+    assert sum(map(len, groups)) == 5 and not set.intersection(*groups)
+    # the weights kept: their validation error is the best epoch's
+    res = training.train(net, ds, cfg, progress=False)
+    x, y = samples(ds, [(i, 0, 150) for i in r["validation_trajectories"]])
+    kept = training.evaluate(net, res.params, x, y)["mse"]
+    assert kept == pytest.approx(min(val), rel=1e-4)
 
 
 def test_checkpoint_round_trip_is_bit_identical(tmp_path):

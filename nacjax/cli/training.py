@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 from nacjax.cli import flags as F
@@ -62,14 +63,25 @@ def train_arguments(p) -> None:
             "learning_rate": "--learning-rate",
             "batch_size": "--batch-size",
             "l2": "--l2",
+            "patience": "--patience",
         },
-        defaults={"epochs": "default 100 for a shipped plant, 5 for a model of your own"},
+        defaults={
+            "epochs": "default 100 for a shipped plant, 500 at most for a model of your own",
+            "patience": "default 0 for a shipped plant, 10 for a model of your own",
+        },
+    )
+    p.add_argument(
+        "--recipe",
+        choices=("paper", "until-stable"),
+        help="start from a named recipe: the paper's 5 epochs, or until the validation "
+        "error stops improving (default: a shipped plant's own, else until-stable)",
     )
     p.add_argument(
         "--position-feature",
-        action="store_true",
+        action=argparse.BooleanOptionalAction,
         dest="position_feature",
-        help="make θ the first column of Y (the layers model only the dynamics part)",
+        help="make θ the first column of Y (the layers model only the dynamics part; "
+        "default on for a model of your own, off for a shipped plant)",
     )
     F.add_run_control(p, resume="continue an interrupted run in --out")
 
@@ -77,8 +89,8 @@ def train_arguments(p) -> None:
 def train(args) -> int:
     import dataclasses
 
-    from nacjax.training import NETWORK_DEFAULTS, TrainConfig, train_plant
-    from nacjax.training.recipe import plant_of_dataset
+    from nacjax.training import TrainConfig, train_plant
+    from nacjax.training.recipe import RECIPES, default_train_config, plant_of_dataset
 
     if args.plant is not None and args.model is not None:
         raise ValueError("give one of --plant or --model, not both")
@@ -87,16 +99,18 @@ def train(args) -> int:
             raise ValueError("give --plant or --model (or --data: the plant it was collected on)")
         args.plant, args.model = plant_of_dataset(args.data)
     name = args.plant or Path(args.model).stem
-    cfg = dataclasses.replace(
-        NETWORK_DEFAULTS.get(name, TrainConfig()), **F.config_values(args, TrainConfig)
-    )
+    base = RECIPES[args.recipe] if args.recipe else default_train_config(name)
+    cfg = dataclasses.replace(base, **F.config_values(args, TrainConfig))
+    feature = args.position_feature
+    if feature is None:
+        feature = args.plant is None  # a model of one's own: the spring's θ term given
     out = args.out or Path("runs") / f"train-{name}"
     report = train_plant(
         out,
         plant=args.plant,
         model=args.model,
         train_config=cfg,
-        position_feature=args.position_feature,
+        position_feature=feature,
         data=args.data,
         seed=cfg.seed,
         n_traj=args.n_traj,

@@ -34,6 +34,15 @@ NETWORK_DEFAULTS = {
     "baxter-rethink": TrainConfig(epochs=100),
     "pendulum": TrainConfig(epochs=100),
 }
+# Recipes by name: the paper's (5 epochs) and the one a model of one's own gets by
+# default: until the validation error has not improved for 10 epochs (500 at most).
+RECIPES = {"paper": TrainConfig(), "until-stable": TrainConfig(epochs=500, patience=10)}
+
+
+def default_train_config(name: str) -> TrainConfig:
+    """The training settings plant ``name`` gets unless told otherwise: a shipped
+    plant's recipe, else ``RECIPES['until-stable']``."""
+    return NETWORK_DEFAULTS.get(name, RECIPES["until-stable"])
 
 
 def load_target_plant(
@@ -207,7 +216,7 @@ def train_plant(
     if plant is None and model is None and data is not None:
         plant, model = plant_of_dataset(data)
     name, p = load_target_plant(plant, model)
-    tcfg = train_config or NETWORK_DEFAULTS.get(name, TrainConfig())
+    tcfg = train_config or default_train_config(name)
     ncfg = network_config or NetworkConfig(n_joints=p.n_joints, position_feature=position_feature)
     settings = {
         "plant": p.path,

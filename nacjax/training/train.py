@@ -40,6 +40,9 @@ class TrainConfig:
       l2: weight of the L2 penalty on all weights (the paper's "L2 regularization").
       test_fraction: share of trajectories (or of time, for one trajectory) held out.
       seed: PRNG seed for initialisation, split and batches.
+      patience: epochs without a better validation MSE after which training stops,
+        keeping the best epoch's weights (``epochs`` the most; the same share again of
+        the training trajectories is held out for it). 0: exactly ``epochs`` epochs.
     """
 
     epochs: int = 5
@@ -48,6 +51,7 @@ class TrainConfig:
     l2: float = 1e-6
     test_fraction: float = 0.2
     seed: int = 0
+    patience: int = 0
 
     def __post_init__(self):
         if not (isinstance(self.epochs, int) and self.epochs >= 1):
@@ -60,6 +64,8 @@ class TrainConfig:
             raise ValueError(f"l2 must be >= 0, got {self.l2}")
         if not (0 < self.test_fraction < 1):
             raise ValueError(f"test_fraction must be in (0, 1), got {self.test_fraction}")
+        if not (isinstance(self.patience, int) and self.patience >= 0):
+            raise ValueError(f"patience must be an integer >= 0, got {self.patience!r}")
 
 
 def split(ds: Dataset, test_fraction: float, seed: int):
@@ -77,6 +83,20 @@ def split(ds: Dataset, test_fraction: float, seed: int):
     return [(int(i), 0, T) for i in sorted(order[n_test:])], [
         (int(i), 0, T) for i in sorted(order[:n_test])
     ]
+
+
+def _split_slices(slices, fraction: float, seed: int):
+    """``slices`` into two parts, the second ``fraction`` of the trajectories (or of the
+    time of one)."""
+    if len(slices) == 1:
+        i, a, b = slices[0]
+        cut = a + int(round((b - a) * (1 - fraction)))
+        return [(i, a, cut)], [(i, cut, b)]
+    order = np.random.default_rng(seed).permutation(len(slices))
+    n = max(1, math.ceil(fraction * len(slices)))
+    if n >= len(slices):
+        raise DatasetError(f"{len(slices)} training trajectories leave none after validation")
+    return [slices[k] for k in sorted(order[n:])], [slices[k] for k in sorted(order[:n])]
 
 
 def samples(ds: Dataset, slices):
@@ -192,8 +212,12 @@ def train(
             f"data set has {ds.n_joints} joints, the network {network.config.n_joints}"
         )
     train_sl, test_sl = split(ds, cfg.test_fraction, cfg.seed)
+    val_sl = []
+    if cfg.patience:
+        train_sl, val_sl = _split_slices(train_sl, cfg.test_fraction, cfg.seed + 1)
     x_tr, y_tr = samples(ds, train_sl)
     x_te, y_te = samples(ds, test_sl)
+    xy_val = samples(ds, val_sl) if val_sl else None
     if len(x_tr) < cfg.batch_size:
         raise DatasetError(
             f"{len(x_tr)} training samples, fewer than one batch of {cfg.batch_size}"
@@ -205,6 +229,7 @@ def train(
     opt = optax.adam(cfg.learning_rate)
     trainable = _trainable(params)
     opt_state = opt.init(trainable)
+    best = (trainable, np.inf, 0)  # weights, validation MSE, epoch (1-based)
     xd, yd = jnp.asarray(x_tr), jnp.asarray(y_tr)
     steps_per_epoch = len(x_tr) // cfg.batch_size
     # steps per compiled call: the largest divisor of an epoch up to 50, so every
@@ -233,9 +258,14 @@ def train(
             *(np.asarray(x) for x in (ds.theta_m, ds.q, ds.qd, ds.qdd)),
             *(np.asarray(x) for x in jax.tree_util.tree_leaves(params)),
         )
-        saved = _load_state(state_path, tag, (trainable, opt_state))
+        like = (trainable, opt_state, best[0]) if cfg.patience else (trainable, opt_state)
+        saved = _load_state(state_path, tag, like)
         if saved is not None:
-            (trainable, opt_state), key, first, history = saved
+            tree, key, first, history = saved
+            trainable, opt_state = tree[:2]
+            if cfg.patience and history:
+                val = [h["validation_mse"] for h in history]
+                best = (tree[2], min(val), int(np.argmin(val)) + 1)
         elif Path(state_path).exists():
             why = "cannot be read" if load_npz(state_path) is None else "is of another run"
             print(
@@ -245,12 +275,14 @@ def train(
     bar = tqdm(
         total=cfg.epochs * steps_per_epoch,
         initial=first * steps_per_epoch,
-        desc="train",
+        desc="train" if not cfg.patience else f"train (stops {cfg.patience} epochs after the best)",
         unit="step",
         disable=not progress,
         mininterval=1.0,
     )
     for epoch in range(first, cfg.epochs):
+        if cfg.patience and epoch - best[2] >= cfg.patience:
+            break  # stopped here before (a resumed run)
         key, k_perm = jax.random.split(key)
         perm = np.asarray(jax.random.permutation(k_perm, len(x_tr)))[
             : steps_per_epoch * cfg.batch_size
@@ -263,15 +295,24 @@ def train(
             running.extend(np.asarray(mses).tolist())
             bar.update(chunk)
             bar.set_postfix(epoch=epoch + 1, loss=f"{np.mean(running[-chunk:]):.3e}")
-        history.append(float(np.mean(running)))
+        entry = {"train_mse": float(np.mean(running))}
+        if cfg.patience:
+            entry["validation_mse"] = evaluate(network, _with(params, trainable), *xy_val)["mse"]
+            if entry["validation_mse"] < best[1]:
+                best = (trainable, entry["validation_mse"], epoch + 1)
+        history.append(entry)
         if state_path is not None:
-            _save_state(state_path, tag, (trainable, opt_state), key, epoch + 1, history)
+            tree = (trainable, opt_state, best[0]) if cfg.patience else (trainable, opt_state)
+            _save_state(state_path, tag, tree, key, epoch + 1, history)
     bar.close()
+    epochs_run = len(history)
+    if cfg.patience:
+        trainable = best[0]
     train_s = time.perf_counter() - t0
     params = _with(params, trainable)
     report = {
-        "epochs": cfg.epochs,
-        "steps": cfg.epochs * steps_per_epoch,
+        "epochs": epochs_run,
+        "steps": epochs_run * steps_per_epoch,
         "train_seconds": train_s,
         "train_samples": len(x_tr),
         "test_samples": len(x_te),
@@ -280,7 +321,16 @@ def train(
         "split": "by trajectory"
         if ds.q.shape[0] > 1
         else "in time (last part of the one trajectory)",
-        "epoch_train_mse": history,
+        "epoch_train_mse": [h["train_mse"] for h in history],
+        **(
+            {
+                "epoch_validation_mse": [h["validation_mse"] for h in history],
+                "best_epoch": best[2],
+                "validation_trajectories": sorted({s[0] for s in val_sl}),
+            }
+            if cfg.patience
+            else {}
+        ),
         "resumed_from_epoch": first,
         "test": evaluate(network, params, x_te, y_te),
         "device": jax.devices()[0].device_kind,
