@@ -231,6 +231,28 @@ def test_tune_command_writes_its_files_and_its_gains_run(tmp_path, capsys):
     assert "--force" in capsys.readouterr().err
 
 
+def test_a_failed_full_horizon_check_truncates_by_itself_and_says_so(tmp_path, capsys, monkeypatch):
+    """Without ``--truncate-s``, a gradient that fails its check (here: every check
+    fails, the threshold below any error) makes the run truncate at the fallback window,
+    said in the output and kept in the report."""
+    import importlib
+
+    tune_module = importlib.import_module("nacjax.tuning.tune")
+
+    monkeypatch.setattr(tune_module, "GRAD_CHECK_WARNING", -1.0)
+    out = tmp_path / "tune"
+    argv = ["tune", "--scenario", "pendulum-friction", "--params", "ks", "--out", str(out)]
+    argv += ["--iterations", "1", "--train", "1", "--heldout", "1", "--grad-check", "1"]
+    argv += [a for k, v in {**BASE, "duration_s": 1.0}.items() for a in ("--set", f"{k}={v}")]
+    assert cli_main(argv) == 0
+    report = json.loads((out / "report.json").read_text())
+    window = tune_module.FALLBACK_TRUNCATE_S
+    assert report["tune"]["truncate_s"] == window
+    assert report["grad_check"]["truncated_s"] == window
+    assert f"truncated every {window:g} s" in report["warnings"][0]
+    assert f"truncated every {window:g} s" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     "params,match",
     [

@@ -35,6 +35,8 @@ from nacjax.tuning.params import TUNABLE, param_space
 
 HELDOUT_SEED = 10_000  # held-out trajectories use seeds from here on
 GRAD_CHECK_WARNING = 0.1  # a larger relative error of the gradient check is reported
+# the window a run without truncate_s takes when its full-horizon gradient fails the check
+FALLBACK_TRUNCATE_S = 0.1
 
 
 class TuneError(ValueError):
@@ -55,16 +57,14 @@ class TuneConfig:
       fd_step: its step along a unit direction of ``z``.
       payload_spread: training payloads within ``±spread`` of the scenario's mass.
       seed: first training seed is ``seed + 1``; also the check's directions.
-      truncate_s: cut the derivatives of the carried state every this many seconds
-        (0: the exact gradient). Where the loop chatters on a command limit its
-        linearisation grows without bound over a run (``docs/tuning.md``)
-        and the exact gradient is useless; the truncated one counts each window's own
-        response. It is then no longer the metric's gradient, so the check against
-        finite differences is not expected to agree.
-      truncate_law_s: cut the derivatives of ``â`` (and the law's state) every this
-        many seconds instead (``None``: with the plant's, every ``truncate_s``; 0: never).
-        A window of seconds keeps how ``P`` acts through ``â``; without any cut the
-        derivative of ``â`` can grow without bound (``docs/tuning.md``).
+      truncate_s: cut the derivatives of the carried state every this many seconds (0:
+        the exact gradient, or every :data:`FALLBACK_TRUNCATE_S` where that fails its
+        check). Where the loop chatters on a command limit its linearisation grows
+        without bound (``docs/tuning.md``); the truncated gradient counts each window's
+        own response, and is no longer the metric's (the check need not agree).
+      truncate_law_s: cut the derivatives of ``â`` (and the law's state) every this many
+        seconds instead (``None``: every ``truncate_s``; 0: never); a window of seconds
+        keeps how ``P`` acts through ``â`` (``docs/tuning.md``).
     """
 
     iterations: int = 20
@@ -247,6 +247,24 @@ def _check_gradient(pb: _Problem, tc: TuneConfig, z, grad) -> tuple[dict, str | 
     )
 
 
+def _horizon(pb: _Problem, tc: TuneConfig, bounds, run: runs.Run):
+    """``(problem, config, note)``: as given, or truncated every :data:`FALLBACK_TRUNCATE_S`
+    where no ``truncate_s`` was given and the full-horizon gradient fails its check."""
+    if pb.truncated or not tc.grad_check or FALLBACK_TRUNCATE_S >= pb.config.run.duration_s:
+        return pb, tc, None
+    check, warning = _check_gradient(pb, tc, pb.z0, pb.step(pb.z0, *pb.train)[1])
+    if warning is None:
+        return pb, tc, None
+    note = (
+        f"the full-horizon gradient does not match finite differences (max relative error "
+        f"{check['max_rel_error']:.2g}); tuning with the derivatives truncated every "
+        f"{FALLBACK_TRUNCATE_S:g} s instead (truncate_s; set it to choose another window)"
+    )
+    run.say(f"  {note}")
+    tc = dataclasses.replace(tc, truncate_s=FALLBACK_TRUNCATE_S)
+    return _problem(pb.config, pb.paths, tc, bounds), tc, note
+
+
 def _descend(pb: _Problem, tc: TuneConfig, run: runs.Run) -> dict:
     """Adam on ``z``; a step that makes a rollout diverge is taken back, its size halved."""
     opt = optax.inject_hyperparams(optax.adam)(learning_rate=tc.learning_rate)
@@ -364,7 +382,10 @@ def tune(
         f"tune {config.name}: {pb.space.size} numbers ({', '.join(paths_)}), {tc.mode} mode, "
         f"{tc.n_train} training trajectories; compiling …"
     )
+    pb, tc, note = _horizon(pb, tc, bounds, run)
     tr = _descend(pb, tc, run)
+    if note:
+        tr["warnings"].insert(0, note)
     report = _report(pb, tc, tr)
     run.write_json("tuned.json", pb.space.values(tr["z_best"]))
     from nacjax.plotting import tune_figure
