@@ -17,12 +17,16 @@ from nacjax import checkpoint, networks, plants, training
         ("baxter-position", 7, True),
         ("baxter-rethink", 7, False),
         ("pendulum", 1, False),
+        ("servo-arm", 6, True),  # assets/servo_arm.xml, trained as a model of one's own
     ],
 )
 def test_shipped_network_loads(name, n, position):
     net, params, cfg = checkpoint.shipped(name)
     assert net.config == networks.NetworkConfig(n_joints=n, position_feature=position)
-    assert cfg["train"]["epochs"] == training.NETWORK_DEFAULTS[name.split("-")[0]].epochs
+    plant = {"servo-arm": "servo_arm"}.get(name, name.split("-")[0])
+    recipe = training.recipe.default_train_config(plant)
+    assert cfg["train"]["epochs"] == recipe.epochs
+    assert cfg["train"].get("patience", 0) == recipe.patience  # (older files: none, 0)
     x = [jnp.zeros(n)] * 4
     assert np.all(np.isfinite(np.asarray(net.apply(params, *x))))
     report = json.loads(plants.asset_path(f"networks/{name}/report.json").read_text())
