@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -14,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from nacjax.realtime import LogWriter, read_log
+from nacjax.realtime import LogWriter, read_log, wire
 
 # pendulum-friction at 50 Hz, 6 s: adaptation from 1 s, the buffer from 0 s, updates
 # at 2 and 4 s taking effect 1 s later (time enough for the worker on a busy machine)
@@ -131,3 +132,30 @@ def test_a_robot_that_does_not_answer_is_one_message(tmp_path, capsys):
     argv = [*argv, "--set", "run.duration_s=2", "--systems", "II", "--no-progress"]
     assert cli_main([*argv, "--robot", "127.0.0.1:9"]) == 2  # the discard port: silence
     assert "no robot answers at" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("spin", [False, True])
+def test_a_robot_read_by_polling_or_waiting_gives_the_newest_state(spin):
+    """``UdpRobot.read`` with ``spin`` (non-blocking polls, the thread awake) or without
+    (one blocking read): the newest of the states queued, and a timeout as one error;
+    ``sleep_until`` with a spin returns at the deadline, not before."""
+    robot = wire.UdpRobot(("127.0.0.1", 9), 2, spin=spin)
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        port = robot.sock.getsockname()[1]
+        for k in (3, 4):
+            q = np.full(2, 0.1 * k)
+            sender.sendto(wire.state_packet(k, 0.01 * k, q, -q, False), ("127.0.0.1", port))
+        time.sleep(0.05)
+        t, q, qd = robot.read(0.5)
+        assert robot.tick == 4 and t == pytest.approx(0.04)
+        np.testing.assert_allclose(q, [0.4, 0.4])
+        np.testing.assert_allclose(qd, [-0.4, -0.4])
+        with pytest.raises(wire.RobotTimeout, match="no state from the robot within 20 ms"):
+            robot.read(0.02)
+        deadline = time.monotonic() + 0.01
+        wire.sleep_until(deadline, spin_s=0.005 if spin else 0.0)
+        assert time.monotonic() >= deadline
+    finally:
+        robot.close()
+        sender.close()

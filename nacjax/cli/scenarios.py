@@ -184,6 +184,13 @@ def realtime_arguments(p) -> None:
         help="a robot already running (python -m nacjax.realtime.sim_robot, or a driver "
         "speaking nacjax.realtime.wire) in place of the simulated one; one system",
     )
+    p.add_argument(
+        "--spin",
+        action="store_true",
+        help="stay awake through the last 0.5 ms of each period and the state's arrival "
+        "(polling): a warmer step where a core is free for it; on 2 cores it takes the "
+        "robot's and the worker's time (docs/realtime.md)",
+    )
     F.add_out(p, "runs/realtime-SCENARIO")
     F.add_scenario_inputs(p)
     F.add_run_control(p)
@@ -213,6 +220,7 @@ def realtime(args) -> int:
         progress,
         args.systems,
         robot,
+        spin=args.spin,
     )
     print((out / "table.md").read_text())
     missed = sum(s["deadlines"]["missed"] for s in metrics["systems"].values())

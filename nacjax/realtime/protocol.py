@@ -51,9 +51,13 @@ def _robot(name, overrides, model, network, log):
     return proc, parent.recv()
 
 
-def run_system(name, overrides, model, network, out: Path, label: str, say, address=None) -> dict:
+def run_system(
+    name, overrides, model, network, out: Path, label: str, say, address=None, spin=False
+) -> dict:
     """One system against a fresh simulated robot (or the robot at ``address``, a
-    ``(host, port)`` speaking :mod:`~nacjax.realtime.wire`); its logs in ``out``."""
+    ``(host, port)`` speaking :mod:`~nacjax.realtime.wire`); its logs in ``out``.
+    ``spin``: the loop stays awake through the end of each period and the state's
+    arrival (:data:`~nacjax.realtime.runner.SPIN_S`); else it sleeps."""
     config = get_config(name, overrides, model, network)
     n = config.make_plant().n_joints
     say(f"{label}: starting the robot and compiling …")
@@ -63,9 +67,9 @@ def run_system(name, overrides, model, network, out: Path, label: str, say, addr
         address = ("127.0.0.1", port)
     learning = config.slow_loop and config.schedule.online_learning
     worker = SlowWorker(name, overrides, model, network) if learning else None
-    robot = wire.UdpRobot(address, n)
+    robot = wire.UdpRobot(address, n, spin=spin)
     try:
-        loop = runner.ControlLoop(config, worker)
+        loop = runner.ControlLoop(config, worker, spin_s=runner.SPIN_S if spin else 0.0)
         if worker is not None:
             worker.wait_ready()
         t0 = time.monotonic() + 0.2
@@ -125,11 +129,13 @@ def run_realtime(
     progress=True,
     systems=None,
     robot=None,
+    spin=False,
 ):
     """Run scenario ``name``'s protocol on the simulated robot in real time (see the
     module); returns the metrics. ``systems``: labels of :func:`systems_of` to run
     (default all); ``robot``: ``(host, port)`` of a robot already running (one system;
-    its log is its own, so the tracking error is that of the measured ``q``)."""
+    its log is its own, so the tracking error is that of the measured ``q``); ``spin``:
+    see :func:`run_system`."""
     overrides = dict(overrides or {})
     config = get_config(name, overrides, model, network)
     notes = []
@@ -159,7 +165,15 @@ def run_realtime(
     for label, extra in chosen.items():
         cfg = with_overrides(config, extra)
         loop = run_system(
-            name, {**(overrides or {}), **extra}, model, network, run.out, label, run.say, robot
+            name,
+            {**(overrides or {}), **extra},
+            model,
+            network,
+            run.out,
+            label,
+            run.say,
+            robot,
+            spin,
         )
         ctrl = read_log(run.out / f"controller-{label}.log")
         robot_log = run.out / f"robot-{label}.log"

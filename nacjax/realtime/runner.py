@@ -29,6 +29,8 @@ from nacjax.loops.slow import ScheduleTicks, schedule_ticks
 from nacjax.realtime import wire
 from nacjax.realtime.logfile import LogWriter
 
+SPIN_S = 5e-4  # the end of each period a spinning loop spends awake, s
+
 
 def references(reference, n_ticks: int, dt: float):
     """``(q, qd, qdd)`` of ``reference`` at every tick ``k Δt``, each ``(n_ticks, n)``,
@@ -71,12 +73,14 @@ class ControlLoop:
     """One system's control loop, built (and its step compiled) before the clock starts:
     ``ControlLoop(config, worker).run(robot, log_path, t0)``."""
 
-    def __init__(self, config, worker=None):
+    def __init__(self, config, worker=None, spin_s: float = 0.0):
         plant = config.make_plant()
         controller = config.make_controller(plant)
         inputs, schedule = config.traced_inputs(plant)
         self.config, self.worker = config, worker
         self.n, self.dt, self.n_ticks = plant.n_joints, plant.control_dt, config.n_ticks
+        # awake through the last spin_s of each period (at most a quarter of it)
+        self.spin_s = min(spin_s, 0.25 * self.dt)
         self.refs = references(inputs.reference, self.n_ticks, self.dt)
         self.adapt_on = float(inputs.adapt_on_time)
         state = controller.init(inputs.net.a, inputs.q0)
@@ -107,7 +111,7 @@ class ControlLoop:
         k, skipped = -1, 0
         try:
             while k < self.n_ticks - 1:
-                wire.sleep_until(t0 + (k + 1) * dt)
+                wire.sleep_until(t0 + (k + 1) * dt, self.spin_s)
                 t, q, qd = robot.read(timeout)
                 got = time.monotonic()
                 k, before = robot.tick, k  # the robot's tick: later than k + 1 if we fell behind

@@ -38,11 +38,15 @@ def parse_command(data: bytes):
     return int(x[0]), x[1:]
 
 
-def sleep_until(deadline: float) -> None:
-    """Sleep until ``deadline`` on ``time.monotonic`` (an absolute time: no drift)."""
-    left = deadline - time.monotonic()
+def sleep_until(deadline: float, spin_s: float = 0.0) -> None:
+    """Sleep until ``deadline`` on ``time.monotonic`` (an absolute time: no drift); the
+    last ``spin_s`` spinning, so that the thread is awake and its core warm at the
+    deadline (a sleeping thread's next call runs 2-3x slower, benchmarks/realtime_step.py)."""
+    left = deadline - spin_s - time.monotonic()
     if left > 0:
         time.sleep(left)
+    while spin_s and time.monotonic() < deadline:
+        pass
 
 
 class RobotTimeout(ConnectionError):
@@ -53,8 +57,8 @@ class UdpRobot:
     """A robot that streams its state by UDP (:mod:`nacjax.realtime.sim_robot`, or a
     driver of one's own speaking :mod:`this protocol <nacjax.realtime.wire>`)."""
 
-    def __init__(self, address: tuple[str, int], n_joints: int):
-        self.address, self.n = address, int(n_joints)
+    def __init__(self, address: tuple[str, int], n_joints: int, spin: bool = False):
+        self.address, self.n, self.spin = address, int(n_joints), spin
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", 0))
         self.tick = -1  # the tick of the last state read
@@ -73,13 +77,12 @@ class UdpRobot:
 
     def read(self, timeout: float):
         """``(t, q, qd)`` of the newest state (waiting up to ``timeout`` s for one newer
-        than the last read); older packets still queued are dropped."""
-        self.sock.settimeout(timeout)
+        than the last read; with ``spin``, polling, the thread kept awake); older
+        packets still queued are dropped."""
         size = 8 * (3 + 2 * self.n)
-        try:
-            data = self.sock.recv(size)
-        except TimeoutError:
-            raise RobotTimeout(f"no state from the robot within {timeout * 1e3:.0f} ms") from None
+        data = self._poll(size, timeout) if self.spin else self._wait(size, timeout)
+        if data is None:
+            raise RobotTimeout(f"no state from the robot within {timeout * 1e3:.0f} ms")
         self.sock.setblocking(False)
         try:  # the newest one, if more have queued up
             while True:
@@ -89,6 +92,25 @@ class UdpRobot:
         k, t, q, qd, self.held = parse_state(data, self.n)
         self.tick = k
         return t, q, qd
+
+    def _wait(self, size: int, timeout: float):
+        """A packet by one blocking read of at most ``timeout`` s (``None``: none)."""
+        self.sock.settimeout(timeout)
+        try:
+            return self.sock.recv(size)
+        except TimeoutError:
+            return None
+
+    def _poll(self, size: int, timeout: float):
+        """A packet by non-blocking reads for at most ``timeout`` s (``None``: none)."""
+        self.sock.setblocking(False)
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            try:
+                return self.sock.recv(size)
+            except BlockingIOError:
+                continue
+        return None
 
     def write(self, theta_m) -> None:
         """The command for the state read last."""
