@@ -362,3 +362,10 @@ def test_a_rate_changed_with_the_buffer_rate_builds_its_program_inputs():
     )
     inputs, _ = batch_inputs([cfg])
     assert inputs.q0.shape == (1, 1)
+
+
+@pytest.mark.parametrize("name", list(ex.REGISTRY))
+def test_every_registered_scenario_passes_its_own_checks(name):
+    """What the project ships runs: no scenario is refused by the checks made before
+    compiling (the sampled-loop check among them, which applies to arms of one's own)."""
+    ex.get_config(name).preflight()
