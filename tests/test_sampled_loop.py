@@ -87,3 +87,26 @@ def test_the_feedback_bound_separates_decay_from_growth_in_the_simulated_loop(jo
     )
     assert _simulate(joint, 0.0, ks=0.8 * k) < 0.5
     assert _simulate(joint, 0.0, ks=1.25 * k) > 2.0
+
+
+def test_pd_radius_is_the_feedback_radius_and_takes_k2_zero():
+    """PD's ``−K₁ θ̃ − K₂ θ̃̇`` is ``K_s = K₂``, ``Λ = K₁/K₂``; with ``K₂ = 0`` (position
+    feedback alone) the radius still separates decay from growth in the loop integrated
+    by scipy."""
+    from nacjax.adaptation.sampled import pd_radius
+
+    assert pd_radius(JOINT, DT, 0.2, 0.1) == pytest.approx(feedback_radius([JOINT], DT, 2.0, 0.1))
+    bare = JointLoop(inertia=0.05, stiffness=900.0, damping_ratio=0.02)
+    K, inertia, c = bare.stiffness, bare.inertia, 2 * 0.02 * np.sqrt(900.0 * 0.05)
+
+    def grows(k1):
+        x, peaks = np.array([1e-3, 0.0]), []
+        for _ in range(300):
+            u = -k1 * x[0]
+            f = lambda t, y: [y[1], (K * (u - y[0]) - c * y[1]) / inertia]  # noqa: E731, B023
+            x = solve_ivp(f, (0.0, DT), x, rtol=1e-10, atol=1e-13).y[:, -1]
+            peaks.append(abs(x[0]))
+        return max(peaks[-50:]) > max(peaks[:50])
+
+    assert pd_radius(bare, DT, 0.02, 0.0) < 1.0 < pd_radius(bare, DT, 0.5, 0.0)
+    assert not grows(0.02) and grows(0.5)

@@ -120,10 +120,18 @@ def largest_rate(joints, dt: float, lam, ks, shape=None, hi: float = 1e4) -> flo
 
 
 def feedback_radius(joints, dt: float, lam, ks) -> float:
-    """Spectral radius of the loop without the law (``u = −K_s s`` alone; PD's
-    ``−K₁ e − K₂ ė`` is ``K_s = K₂``, ``Λ = K₁ / K₂``): below 1 the feedback is stable."""
+    """Spectral radius of the loop without the law (``u = −K_s s`` alone): below 1 the
+    feedback is stable."""
     n = len(joints)
     return float(np.max(np.abs(np.linalg.eigvals(loop_map(joints, dt, lam, ks, 0.0)[:-n, :-n]))))
+
+
+def pd_radius(joint: JointLoop, dt: float, k1: float, k2: float) -> float:
+    """The same for PD's ``u = −K₁ θ̃ − K₂ θ̃̇`` on one joint (``K₂ = 0`` allowed)."""
+    phi, gam = _held(*joint.continuous(), dt)
+    c = np.zeros(len(phi))
+    c[0], c[1] = k1, k2
+    return float(np.max(np.abs(np.linalg.eigvals(phi - np.outer(gam, c)))))
 
 
 def largest_feedback_gain(joints, dt: float, lam, hi: float = 1e3) -> np.ndarray:

@@ -51,16 +51,11 @@ def problems(joints, dt: float, controller, law) -> list[tuple[int, str]]:
             np.broadcast_to(np.asarray(v, float), (n,)) for v in (controller.k1, controller.k2)
         )
         for i, j in enumerate(joints):
-            r = sampled.feedback_radius([j], dt, k1[i] / k2[i], k2[i])
+            r = sampled.pd_radius(j, dt, k1[i], k2[i])
             if r >= 1.0:
-                top = sampled.largest_feedback_gain([j], dt, k1[i] / k2[i])[0]
-                out.append(
-                    (
-                        i,
-                        f"PD's K1, K2 = {k1[i]:g}, {k2[i]:g} (radius {r:.2f}; stable below "
-                        f"K2 = {top:.3g} at this K1/K2)",
-                    )
-                )
+                top = sampled.largest_feedback_gain([j], dt, k1[i] / k2[i])[0] if k2[i] else None
+                more = f"; stable below K2 = {top:.3g} at this K1/K2" if top else ""
+                out.append((i, f"PD's K1, K2 = {k1[i]:g}, {k2[i]:g} (radius {r:.2f}{more})"))
         return out
     lam, ks = (np.broadcast_to(np.asarray(v, float), (n,)) for v in (controller.lam, controller.ks))
     normalised = "normalised" in law.modification_tuple() and law.gamma > 0

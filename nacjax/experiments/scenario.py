@@ -138,11 +138,11 @@ class Scenario:
         loops = plants.joint_loops(own)
         lam = np.asarray(self.controller.lam, np.float64)
         lam = np.median(lam) if lam.size not in (1, n) else lam
-        pd_lam = np.median(self.controller.k1) / np.median(self.controller.k2)
-        caps = {
-            "ks": 0.5 * sampled.largest_feedback_gain(loops, dt, lam),
-            "k2": 0.5 * sampled.largest_feedback_gain(loops, dt, pd_lam),
-        }
+        caps = {"ks": 0.5 * sampled.largest_feedback_gain(loops, dt, lam)}
+        k2 = np.median(self.controller.k2)
+        if k2 > 0:
+            pd_lam = np.median(self.controller.k1) / k2
+            caps["k2"] = 0.5 * sampled.largest_feedback_gain(loops, dt, pd_lam)
         overrides = {"plant.model": str(path)}
         if hasattr(self.plant, "drive"):
             overrides["plant.drive"] = "ideal"
