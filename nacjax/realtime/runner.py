@@ -18,6 +18,7 @@ hearing nothing, holds its last command and its watchdog then its position. The 
 
 from __future__ import annotations
 
+import gc
 import time
 
 import jax
@@ -98,7 +99,9 @@ class ControlLoop:
 
     def run(self, robot, log_path, t0: float, say=print) -> dict:
         """The loop from ``t0`` (monotonic clock) for the scenario's ticks; returns the
-        slow updates it ran."""
+        slow updates it ran. Python's cyclic garbage collector is off while it runs (a
+        collection is a pause of milliseconds at a moment of its own choosing); what
+        the loop allocates is freed by reference counting."""
         n, dt, rt, worker = self.n, self.dt, self.step, self.worker
         rq, rqd, rqdd = self.refs
         buf = _Buffer(self.slow_cfg.buffer_capacity, n) if self.learning else None
@@ -109,6 +112,9 @@ class ControlLoop:
         )
         timeout = max(0.05, 5 * dt)
         k, skipped = -1, 0
+        collecting = gc.isenabled()
+        gc.collect()
+        gc.disable()
         try:
             while k < self.n_ticks - 1:
                 wire.sleep_until(t0 + (k + 1) * dt, self.spin_s)
@@ -163,5 +169,7 @@ class ControlLoop:
         except wire.RobotTimeout as err:
             say(f"  stopped at tick {k}: {err}")
         finally:
+            if collecting:
+                gc.enable()
             log.close()
         return {"ticks": self.n_ticks, "skipped": skipped, "updates": updates}
