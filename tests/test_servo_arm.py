@@ -126,3 +126,35 @@ def test_torque_limit_hits_are_counted_where_mujoco_c_clips_the_force(plant, arm
     assert 0 < hit.mean() < 1
     np.testing.assert_allclose(frac[0], hit.mean(0))
     assert tables.torque_limited_fraction(logs, plants.pendulum()) is None
+
+
+def test_the_exact_command_accounts_for_gravity_compensation_and_joint_springs(tmp_path):
+    """Body ``gravcomp`` (on the passive side, and routed through j2's actuator with
+    ``actuatorgravcomp``) and a joint spring lower what the servo must supply: against
+    MuJoCo C's ``mj_inverse`` less the compensation its actuator adds."""
+    text = (
+        SERVO_GRIPPER.replace('<body name="l1">', '<body name="l1" gravcomp="1">')
+        .replace(
+            '<body name="l2" pos="0 0 -0.3">', '<body name="l2" pos="0 0 -0.3" gravcomp="0.5">'
+        )
+        .replace('range="-1.5 1.5" damping="0.2"', 'range="-1.5 1.5" damping="0.2" stiffness="5"')
+        .replace('range="-2 2" damping="0.1"', 'range="-2 2" damping="0.1" actuatorgravcomp="true"')
+    )
+    path = tmp_path / "gravcomp.xml"
+    path.write_text(text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", plants.ModelAdjusted)
+        plant = plants.load_plant(path)
+    m = _held_arm(path)
+    assert m.body_gravcomp.max() == 1.0 and m.jnt_actgravcomp[1] == 1
+    d = mujoco.MjData(m)
+    net, params = networks.exact_model(plant)
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q, qd1, qd2, qdd = rng.uniform(-1, 1, 2), *rng.normal(0, 1.0, (3, 2))
+        d.qpos[:], d.qvel[:], d.qacc[:] = q, qd1, qdd
+        mujoco.mj_inverse(m, d)
+        servo = d.qfrc_inverse - d.qfrc_gravcomp * m.jnt_actgravcomp
+        want = q + (servo + np.array([40.0, 30.0]) * qd1) / np.array([400.0, 300.0])
+        got = net.apply(params, *(jnp.asarray(x, jnp.float32) for x in (qd1, q, qd2, qdd)))
+        np.testing.assert_allclose(np.asarray(got) - q, want - q, atol=1e-5, rtol=1e-4)

@@ -1,13 +1,14 @@
 """The plant's own model as a one-column regressor: the upper bound of any network.
 
-For a flexible-joint plant ``M(θ) θ̈ + C(θ, θ̇) θ̇ + G(θ) + D θ̇ = K (m − θ)`` (``D`` the
-model's joint damping, the actuator's velocity gain ``K_d`` on an arm under a joint
-position servo, and the drive's friction) whose motor position ``m`` follows the
+For a flexible-joint plant ``M(θ) θ̈ + C(θ, θ̇) θ̇ + G(θ) + D θ̇ − P(θ) = K (m − θ)`` (``D``
+the model's joint damping, the actuator's velocity gain ``K_d`` on an arm under a joint
+position servo, and the drive's friction; ``P`` the model's joint springs and gravity
+compensation, ``gravcomp``, also where it is routed through the actuators) whose motor position ``m`` follows the
 command through the drive (:mod:`nacjax.plants.drive`: bias feedforward ``g b(θ, θ̇)/K``,
 a first-order servo of time constant ``τ``, ``L`` physics steps of latency), the command
 that makes the link follow ``(θ̇₁, θ̈)`` at ``(θ, θ̇₂)`` is, to first order in the lag,
 
-    θ_m = θ + K⁻¹ (M(θ) θ̈ + C(θ, θ̇₁) θ̇₁ + G(θ) + D θ̇₁ − g b(θ, θ̇₂)) + (τ + L dt) θ̇₁
+    θ_m = θ + K⁻¹ (M(θ) θ̈ + C(θ, θ̇₁) θ̇₁ + G(θ) + D θ̇₁ − P(θ) − g b(θ, θ̇₂)) + (τ + L dt) θ̇₁
 
 (``b = C(θ, θ̇₂) θ̇₂ + G`` of the arm without its payload: the drive's feedforward
 cancels the arm's gravity and measured Coriolis force, not the payload's; ``τ θ̇₁`` is
@@ -61,6 +62,9 @@ class ExactModel:
         # the joint's own damping and the servo's velocity gain act alike on the link
         damping = np.asarray(m.dof_damping)[self._dofs] + np.asarray(plant.servo_damping)
         self._damping = jnp.asarray(damping, jnp.float32)
+        # position-dependent passive forces (joint springs, gravity compensation, also
+        # where the model routes it through the actuators) lower what the servo must give
+        self._passive = bool(m.flg_gravcomp) or bool(np.any(np.asarray(m.jnt_stiffness) > 0))
         self.drive = plant.drive
         # the drive's feedforward knows the arm, not its payload (plants.step.drive_bias)
         self._carried = plant.payload_body if payload_kg else None
@@ -89,6 +93,10 @@ class ExactModel:
         m = self._model
         acc = jnp.zeros_like(d.qvel).at[self._dofs].set(qdd)
         tau = mjx.mul_m(m, d, acc)[self._dofs] + self._bias(d, qd1) + self._damping * qd1
+        if self._passive:  # at rest: the joint springs and the gravity compensation
+            p = mjx.passive(m, d)
+            routed = p.qfrc_gravcomp * jnp.asarray(m.jnt_actgravcomp)[np.asarray(m.dof_jntid)]
+            tau = tau - (p.qfrc_passive + routed)[self._dofs]
         if self.drive is not None:
             tau = tau - friction_torque(self.drive.losses, qd1)
         return tau
