@@ -96,6 +96,7 @@ class ControlLoop:
             }
             blocks = self.n_ticks // self.slow_cfg.block_ticks
             self.keys = _update_keys(inputs, blocks) if self.due else []
+        gc.collect()  # what building and compiling left, collected before the clock starts
 
     def run(self, robot, log_path, t0: float, say=print) -> dict:
         """The loop from ``t0`` (monotonic clock) for the scenario's ticks; returns the
@@ -113,8 +114,7 @@ class ControlLoop:
         timeout = max(0.05, 5 * dt)
         k, skipped = -1, 0
         collecting = gc.isenabled()
-        gc.collect()
-        gc.disable()
+        gc.disable()  # (the collection before the clock: __init__)
         try:
             while k < self.n_ticks - 1:
                 wire.sleep_until(t0 + (k + 1) * dt, self.spin_s)
