@@ -41,7 +41,7 @@ def parse_command(data: bytes):
 def sleep_until(deadline: float, spin_s: float = 0.0) -> None:
     """Sleep until ``deadline`` on ``time.monotonic`` (an absolute time: no drift); the
     last ``spin_s`` spinning, so that the thread is awake and its core warm at the
-    deadline (a sleeping thread's next call runs 2-3x slower, benchmarks/realtime_step.py)."""
+    deadline (docs/realtime.md measures what that buys)."""
     left = deadline - spin_s - time.monotonic()
     if left > 0:
         time.sleep(left)
