@@ -94,20 +94,27 @@ def test_the_plant_steps_as_mujoco_c_with_the_servo_damping_and_torque_limits(
     np.testing.assert_allclose(obs.qd, d.qvel, atol=5e-3)
 
 
-def test_the_exact_command_accounts_for_the_servo_damping(plant, arm_file):
-    """``u = θ + (τ + K_d θ̇₁) / K_p`` with ``τ`` MuJoCo C's ``mj_inverse`` (inertia,
-    Coriolis, gravity, the joints' damping), in float64."""
-    m = _held_arm(arm_file)
+def _check_exact_command(plant, m, seed):
+    """nacjax's exact command against ``u = θ + (τ + K_d θ̇₁) / K_p``, ``τ`` the servo's
+    share of MuJoCo C's ``mj_inverse`` (less the gravity compensation its actuators
+    add), in float64, at three random states."""
     d = mujoco.MjData(m)
     net, params = networks.exact_model(plant)
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(seed)
     for _ in range(3):
         q, qd1, qd2, qdd = rng.uniform(-1, 1, 2), *rng.normal(0, 1.0, (3, 2))
         d.qpos[:], d.qvel[:], d.qacc[:] = q, qd1, qdd
         mujoco.mj_inverse(m, d)
-        want = q + (d.qfrc_inverse + np.array([40.0, 30.0]) * qd1) / np.array([400.0, 300.0])
+        servo = d.qfrc_inverse - d.qfrc_gravcomp * m.jnt_actgravcomp
+        want = q + (servo + np.array([40.0, 30.0]) * qd1) / np.array([400.0, 300.0])
         got = net.apply(params, *(jnp.asarray(x, jnp.float32) for x in (qd1, q, qd2, qdd)))
         np.testing.assert_allclose(np.asarray(got) - q, want - q, atol=1e-5, rtol=1e-4)
+
+
+def test_the_exact_command_accounts_for_the_servo_damping(plant, arm_file):
+    """``u = θ + (τ + K_d θ̇₁) / K_p`` with ``τ`` MuJoCo C's ``mj_inverse`` (inertia,
+    Coriolis, gravity, the joints' damping), in float64."""
+    _check_exact_command(plant, _held_arm(arm_file), seed=3)
 
 
 def test_torque_limit_hits_are_counted_where_mujoco_c_clips_the_force(plant, arm_file):
@@ -147,14 +154,4 @@ def test_the_exact_command_accounts_for_gravity_compensation_and_joint_springs(t
         plant = plants.load_plant(path)
     m = _held_arm(path)
     assert m.body_gravcomp.max() == 1.0 and m.jnt_actgravcomp[1] == 1
-    d = mujoco.MjData(m)
-    net, params = networks.exact_model(plant)
-    rng = np.random.default_rng(5)
-    for _ in range(3):
-        q, qd1, qd2, qdd = rng.uniform(-1, 1, 2), *rng.normal(0, 1.0, (3, 2))
-        d.qpos[:], d.qvel[:], d.qacc[:] = q, qd1, qdd
-        mujoco.mj_inverse(m, d)
-        servo = d.qfrc_inverse - d.qfrc_gravcomp * m.jnt_actgravcomp
-        want = q + (servo + np.array([40.0, 30.0]) * qd1) / np.array([400.0, 300.0])
-        got = net.apply(params, *(jnp.asarray(x, jnp.float32) for x in (qd1, q, qd2, qdd)))
-        np.testing.assert_allclose(np.asarray(got) - q, want - q, atol=1e-5, rtol=1e-4)
+    _check_exact_command(plant, m, seed=5)

@@ -70,8 +70,9 @@ def problems(joints, dt: float, controller, law) -> list[tuple[int, str]]:
                     f"K_s = {top:.3g})",
                 )
             )
-        elif normalised and law.P / law.gamma > sampled.largest_rate([j], dt, lam[i], ks[i]):
-            carried = sampled.largest_rate([j], dt, lam[i], ks[i])
+        elif normalised and law.P / law.gamma > (
+            carried := sampled.largest_rate([j], dt, lam[i], ks[i])
+        ):
             out.append(
                 (
                     i,
