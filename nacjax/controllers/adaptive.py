@@ -18,6 +18,7 @@ from nacjax.controllers.base import (
     Reference,
     Signals,
     StepInfo,
+    Structure,
     as_gain,
     check_dt,
 )
@@ -147,4 +148,7 @@ def neural_adaptive(
         )
         return cmd, ControllerState(a_hat, law_state, cmd), StepInfo.unguarded(signals, a_dot)
 
-    return Controller(init=init, step=step, dt=dt, network=network, adaptive=True)
+    structure = Structure("adaptive", switching, form, tuple(law.modifications))
+    return Controller(
+        init=init, step=step, dt=dt, network=network, adaptive=True, structure=structure
+    )

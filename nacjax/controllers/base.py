@@ -107,6 +107,29 @@ class StepInfo:
 
 
 @dataclasses.dataclass(frozen=True)
+class Structure:
+    """What a controller is built of, for a step that computes it without tracing it
+    (:class:`~nacjax.controllers.native.NativeStep`).
+
+    Attributes:
+      kind: ``'pd'`` or ``'adaptive'``.
+      switching, form: the adaptive controller's (``adaptive.SWITCHING``, ``FORMS``).
+      modifications: its law's modifications, in their order (``AdaptationConfig``).
+      wrappers: the wrappers around it, innermost first (``'saturated'``,
+        ``'fault_guard'``).
+    """
+
+    kind: str
+    switching: str = "sign"
+    form: str = "paper"
+    modifications: tuple[str, ...] = ()
+    wrappers: tuple[str, ...] = ()
+
+    def wrapped(self, name: str) -> Structure:
+        return dataclasses.replace(self, wrappers=(*self.wrappers, name))
+
+
+@dataclasses.dataclass(frozen=True)
 class Controller:
     """A controller: two pure functions and what the loops need to know of it.
 
@@ -119,6 +142,8 @@ class Controller:
       adaptive: whether ``â`` adapts (the loops record Lyapunov terms only then).
       limits: the command limits a :func:`~nacjax.controllers.saturated` wrapper
         enforces (``None``: not saturated).
+      structure: what it is built of (:class:`Structure`; ``None``: a controller of
+        one's own).
     """
 
     init: Callable
@@ -127,6 +152,7 @@ class Controller:
     network: Any = None
     adaptive: bool = False
     limits: Any = None
+    structure: Structure | None = None
 
 
 def check_dt(dt) -> None:

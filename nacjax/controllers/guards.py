@@ -91,7 +91,14 @@ def saturated(controller: Controller, limits: CommandLimits) -> Controller:
         info = info.replace(saturated=info.saturated | active)
         return theta_m, new._replace(last_command=theta_m), info
 
-    return dataclasses.replace(controller, step=step, limits=limits)
+    return dataclasses.replace(
+        controller, step=step, limits=limits, structure=_wrapped(controller, "saturated")
+    )
+
+
+def _wrapped(controller: Controller, name: str):
+    s = controller.structure
+    return None if s is None else s.wrapped(name)
 
 
 def _all_finite(*xs):
@@ -137,4 +144,4 @@ def fault_guard(controller: Controller) -> Controller:
         )
         return theta_m, new, info
 
-    return dataclasses.replace(controller, step=step)
+    return dataclasses.replace(controller, step=step, structure=_wrapped(controller, "fault_guard"))

@@ -11,6 +11,7 @@ from nacjax.controllers.base import (
     Reference,
     Signals,
     StepInfo,
+    Structure,
     as_gain,
     check_dt,
 )
@@ -58,4 +59,4 @@ def pd(dt: float = 0.01) -> Controller:
         info = StepInfo.unguarded(signals, jnp.zeros_like(state.a_hat))
         return cmd, state._replace(last_command=cmd), info
 
-    return Controller(init=init, step=step, dt=dt)
+    return Controller(init=init, step=step, dt=dt, structure=Structure("pd"))

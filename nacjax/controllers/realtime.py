@@ -36,6 +36,8 @@ class RealtimeStep:
 
     """
 
+    backend = "xla"
+
     def __init__(
         self, controller: Controller, gains, regressor, state: ControllerState, adapt=True
     ):
