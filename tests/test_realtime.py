@@ -159,3 +159,41 @@ def test_a_robot_read_by_polling_or_waiting_gives_the_newest_state(spin):
     finally:
         robot.close()
         sender.close()
+
+
+def test_the_loop_the_robot_and_the_worker_each_have_their_core():
+    from nacjax.realtime.scheduling import core_of
+
+    assert [core_of(r, [0]) for r in ("loop", "robot", "worker")] == [None] * 3
+    assert [core_of(r, [4, 5]) for r in ("loop", "robot", "worker")] == [4, 5, None]
+    assert [core_of(r, [0, 1, 2, 3]) for r in ("loop", "robot", "worker")] == [0, 1, None]
+    with pytest.raises(ValueError, match="role must be one of"):
+        core_of("viewer", [0, 1])
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="Linux scheduling calls")
+def test_placing_the_loop_pins_it_and_restoring_undoes_it():
+    """On its thread (as the loop's): its core and SCHED_FIFO where permitted (else
+    one sentence saying so), and both undone by ``restore``."""
+    import threading
+
+    from nacjax.realtime import scheduling
+
+    seen = {}
+
+    def loop():
+        before = (os.sched_getaffinity(0), os.sched_getscheduler(0))
+        placed = scheduling.place("loop", scheduling.PRIORITY)
+        seen["in"] = (os.sched_getaffinity(0), os.sched_getscheduler(0), placed.refused)
+        scheduling.restore(placed)
+        seen["after"] = (os.sched_getaffinity(0), os.sched_getscheduler(0))
+        seen["before"] = before
+
+    thread = threading.Thread(target=loop)
+    thread.start()
+    thread.join()
+    cores, policy, refused = seen["in"]
+    if len(seen["before"][0]) >= 2:
+        assert cores == {min(seen["before"][0])}
+    assert policy == os.SCHED_FIFO or "not permitted" in refused
+    assert seen["after"] == seen["before"]

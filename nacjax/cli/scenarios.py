@@ -191,6 +191,20 @@ def realtime_arguments(p) -> None:
         "(polling): a warmer step where a core is free for it; on 2 cores it takes the "
         "robot's and the worker's time (docs/realtime.md)",
     )
+    p.add_argument(
+        "--step",
+        choices=("auto", "native", "xla"),
+        default="auto",
+        help="the control step: compiled C++ (native; auto: where it runs, else XLA) or "
+        "the jitted JAX step (xla)",
+    )
+    p.add_argument(
+        "--priority",
+        type=int,
+        default=50,
+        help="SCHED_FIFO priority of the loop and the simulated robot where the system "
+        "allows it (default 50; 0: the default scheduler)",
+    )
     F.add_out(p, "runs/realtime-SCENARIO")
     F.add_scenario_inputs(p)
     F.add_run_control(p)
@@ -221,6 +235,8 @@ def realtime(args) -> int:
         args.systems,
         robot,
         spin=args.spin,
+        step=args.step,
+        priority=args.priority,
     )
     print((out / "table.md").read_text())
     missed = sum(s["deadlines"]["missed"] for s in metrics["systems"].values())

@@ -24,7 +24,7 @@ from nacjax import runs
 from nacjax.experiments.fields import config_dict, with_overrides
 from nacjax.experiments.run import get_config
 from nacjax.metrics import per_joint_norms, window_frobenius
-from nacjax.realtime import runner, sim_robot, wire
+from nacjax.realtime import runner, scheduling, sim_robot, wire
 from nacjax.realtime.logfile import read_log
 from nacjax.realtime.worker import SlowWorker
 
@@ -38,10 +38,10 @@ def systems_of(config) -> dict[str, dict]:
     return {"PD": {"controller.kind": "pd"}, "adaptive": {"controller.kind": "adaptive"}}
 
 
-def _robot(name, overrides, model, network, log):
+def _robot(name, overrides, model, network, log, priority):
     ctx = mp.get_context("spawn")
     parent, child = ctx.Pipe()
-    spec = sim_robot.RobotSpec(name, overrides, str(log), model, network)
+    spec = sim_robot.RobotSpec(name, overrides, str(log), model, network, priority=priority)
     proc = ctx.Process(target=sim_robot.serve, args=(spec, 0, child), daemon=True)
     proc.start()
     deadline = time.monotonic() + 600
@@ -52,31 +52,51 @@ def _robot(name, overrides, model, network, log):
 
 
 def run_system(
-    name, overrides, model, network, out: Path, label: str, say, address=None, spin=False
+    name,
+    overrides,
+    model,
+    network,
+    out: Path,
+    label: str,
+    say,
+    address=None,
+    spin=False,
+    step="auto",
+    priority=scheduling.PRIORITY,
 ) -> dict:
     """One system against a fresh simulated robot (or the robot at ``address``, a
     ``(host, port)`` speaking :mod:`~nacjax.realtime.wire`); its logs in ``out``.
     ``spin``: the loop stays awake through the end of each period and the state's
-    arrival (:data:`~nacjax.realtime.runner.SPIN_S`); else it sleeps."""
+    arrival (:data:`~nacjax.realtime.runner.SPIN_S`); else it sleeps. ``step``: the
+    control step's backend (:class:`~nacjax.realtime.runner.ControlLoop`); ``priority``:
+    the loop's and the simulated robot's ``SCHED_FIFO`` priority (0: none;
+    :mod:`~nacjax.realtime.scheduling`)."""
     config = get_config(name, overrides, model, network)
     n = config.make_plant().n_joints
     say(f"{label}: starting the robot and compiling …")
     proc = None
     if address is None:
-        proc, port = _robot(name, overrides, model, network, out / f"robot-{label}.log")
+        log = out / f"robot-{label}.log"
+        proc, port = _robot(name, overrides, model, network, log, priority)
         address = ("127.0.0.1", port)
     learning = config.slow_loop and config.schedule.online_learning
     worker = SlowWorker(name, overrides, model, network) if learning else None
     robot = wire.UdpRobot(address, n, spin=spin)
     try:
-        loop = runner.ControlLoop(config, worker, spin_s=runner.SPIN_S if spin else 0.0)
+        spin_s = runner.SPIN_S if spin else 0.0
+        loop = runner.ControlLoop(config, worker, spin_s, step, say, priority)
         if worker is not None:
             worker.wait_ready()
+        if priority > 0:
+            refused = scheduling.lock_memory()
+            if refused:
+                say(f"  {refused}")
         t0 = time.monotonic() + 0.2
         robot.start(t0)
         say(f"{label}: running {config.run.duration_s:g} s on the clock …")
         return loop.run(robot, out / f"controller-{label}.log", t0, say)
     finally:
+        scheduling.unlock_memory()
         robot.close()
         if proc is not None:
             proc.join(timeout=30 + config.run.duration_s)
@@ -113,6 +133,11 @@ def _deadlines(ctrl: dict, robot: dict) -> dict:
             "late_s": _stats(ctrl["late_s"][sel, 0]),
         }
     out["missed"] = int(np.sum(robot["missed"]))
+    if "late" in robot:  # the simulated robot's own lateness: its state sent after its start
+        late = robot["late"][:, 0]
+        out["robot_late_s"] = _stats(late)
+        dt = robot["meta"]["dt"]
+        out["missed_robot_late"] = int(np.sum((robot["missed"][:, 0] > 0) & (late > 0.5 * dt)))
     out["held"] = bool(np.any(robot["held"]))
     out["round_trip_s"] = _stats(robot["rtt"][:, 0])
     out["ticks"] = {"controller": int(len(ctrl["tick"])), "robot": int(len(robot["tick"]))}
@@ -130,12 +155,14 @@ def run_realtime(
     systems=None,
     robot=None,
     spin=False,
+    step="auto",
+    priority=scheduling.PRIORITY,
 ):
     """Run scenario ``name``'s protocol on the simulated robot in real time (see the
     module); returns the metrics. ``systems``: labels of :func:`systems_of` to run
     (default all); ``robot``: ``(host, port)`` of a robot already running (one system;
-    its log is its own, so the tracking error is that of the measured ``q``); ``spin``:
-    see :func:`run_system`."""
+    its log is its own, so the tracking error is that of the measured ``q``); ``spin``,
+    ``step``, ``priority``: see :func:`run_system`."""
     overrides = dict(overrides or {})
     config = get_config(name, overrides, model, network)
     notes = []
@@ -174,6 +201,8 @@ def run_realtime(
             run.say,
             robot,
             spin,
+            step,
+            priority,
         )
         ctrl = read_log(run.out / f"controller-{label}.log")
         robot_log = run.out / f"robot-{label}.log"
@@ -189,6 +218,7 @@ def run_realtime(
             "frobenius_offline": window_frobenius(ts_o, es_o, windows),
             **per_joint_norms(es),
             "max_abs_error_difference": float(np.max(np.abs(e - e_off[k]))) if len(k) else None,
+            "step": loop["step"],
             "deadlines": _deadlines(ctrl, seen),
             "updates": loop["updates"],
         }
@@ -251,8 +281,8 @@ def _tables(windows, systems) -> list[str]:
         "",
     ]
     lines += [
-        "| system | ticks | latency p50 / p99 / max | with an update running: p99 / max | late p99 / max | missed | largest error difference to offline (rad) |",
-        "|---|---|---|---|---|---|---|",
+        "| system | step | ticks | latency p50 / p99 / max | with an update running: p99 / max | late p99 / max | missed | largest error difference to offline (rad) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for label, s in systems.items():
         d = s["deadlines"]
@@ -262,7 +292,7 @@ def _tables(windows, systems) -> list[str]:
             return f"{1e3 * st[key]:.3f}" if st.get("n") else "—"
 
         lines.append(
-            f"| {label} | {d['ticks']['controller']} | {ms(lat, 'p50')} / {ms(lat, 'p99')} / {ms(lat, 'max')} | "
+            f"| {label} | {s['step']} | {d['ticks']['controller']} | {ms(lat, 'p50')} / {ms(lat, 'p99')} / {ms(lat, 'max')} | "
             f"{ms(up, 'p99')} / {ms(up, 'max')} | {ms(late, 'p99')} / {ms(late, 'max')} | {d['missed']} | "
             f"{s['max_abs_error_difference']:.2e} |"
         )

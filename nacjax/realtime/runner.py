@@ -2,8 +2,9 @@
 period at absolute deadlines, the buffer filled from the live loop, the slow updates
 in a background worker and their weights swapped in between two ticks.
 
-Each tick ``k`` (at ``t0 + k Δt``): ``robot.read()``, the reference at ``k Δt``, one
-:class:`~nacjax.controllers.RealtimeStep` (the adaptation on from the scenario's time),
+Each tick ``k`` (at ``t0 + k Δt``): ``robot.read()``, the reference at ``k Δt``, one control
+step (the adaptation on from the scenario's time: :func:`~nacjax.controllers.native.realtime_step`,
+the C++ step where it runs, else :class:`~nacjax.controllers.RealtimeStep`),
 ``robot.write(θ_m)``, the sample into the buffer where the schedule records. At the
 blocks' ends where an update is due, the buffer, ``â`` and the regressor in use go to
 the :class:`~nacjax.realtime.worker.SlowWorker`; its weights take over at the tick the
@@ -25,9 +26,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from nacjax.controllers import RealtimeStep
+from nacjax.controllers.native import realtime_step
 from nacjax.loops.slow import ScheduleTicks, schedule_ticks
-from nacjax.realtime import wire
+from nacjax.realtime import scheduling, wire
 from nacjax.realtime.logfile import LogWriter
 
 SPIN_S = 5e-4  # the end of each period a spinning loop spends awake, s
@@ -72,20 +73,33 @@ class _Buffer:
 
 class ControlLoop:
     """One system's control loop, built (and its step compiled) before the clock starts:
-    ``ControlLoop(config, worker).run(robot, log_path, t0)``."""
+    ``ControlLoop(config, worker).run(robot, log_path, t0)``; ``step``: the control
+    step's backend (``'auto'``, ``'native'``, ``'xla'``: :func:`realtime_step`), ``say``
+    told where ``'auto'`` cannot use the native one; ``priority``: the loop's
+    ``SCHED_FIFO`` priority while it runs (0: the default scheduler)."""
 
-    def __init__(self, config, worker=None, spin_s: float = 0.0):
+    def __init__(
+        self,
+        config,
+        worker=None,
+        spin_s: float = 0.0,
+        step="auto",
+        say=None,
+        priority: int = scheduling.PRIORITY,
+    ):
         plant = config.make_plant()
         controller = config.make_controller(plant)
         inputs, schedule = config.traced_inputs(plant)
-        self.config, self.worker = config, worker
+        self.config, self.worker, self.priority = config, worker, int(priority)
         self.n, self.dt, self.n_ticks = plant.n_joints, plant.control_dt, config.n_ticks
         # awake through the last spin_s of each period (at most a quarter of it)
         self.spin_s = min(spin_s, 0.25 * self.dt)
         self.refs = references(inputs.reference, self.n_ticks, self.dt)
         self.adapt_on = float(inputs.adapt_on_time)
         state = controller.init(inputs.net.a, inputs.q0)
-        self.step = RealtimeStep(controller, inputs.gains, inputs.net.regressor, state, adapt=None)
+        self.step = realtime_step(
+            controller, inputs.gains, inputs.net.regressor, state, None, step, say
+        )
         self.active = jax.device_get(inputs.net.regressor)
         self.learning = config.slow_loop and worker is not None
         if self.learning:
@@ -99,8 +113,9 @@ class ControlLoop:
         gc.collect()  # what building and compiling left, collected before the clock starts
 
     def run(self, robot, log_path, t0: float, say=print) -> dict:
-        """The loop from ``t0`` (monotonic clock) for the scenario's ticks; returns the
-        slow updates it ran. Python's cyclic garbage collector is off while it runs (a
+        """The loop from ``t0`` (monotonic clock) for the scenario's ticks, on the first
+        core alone, under ``SCHED_FIFO`` where allowed (:mod:`~nacjax.realtime.scheduling`);
+        returns the slow updates it ran. Python's cyclic garbage collector is off while it runs (a
         collection is a pause of milliseconds at a moment of its own choosing); what
         the loop allocates is freed by reference counting."""
         n, dt, rt, worker = self.n, self.dt, self.step, self.worker
@@ -115,6 +130,9 @@ class ControlLoop:
         k, skipped = -1, 0
         collecting = gc.isenabled()
         gc.disable()  # (the collection before the clock: __init__)
+        placed = scheduling.place("loop", self.priority)  # this thread, while it runs
+        if placed.refused:
+            say(f"  {placed.refused}")
         try:
             while k < self.n_ticks - 1:
                 wire.sleep_until(t0 + (k + 1) * dt, self.spin_s)
@@ -169,7 +187,13 @@ class ControlLoop:
         except wire.RobotTimeout as err:
             say(f"  stopped at tick {k}: {err}")
         finally:
+            scheduling.restore(placed)
             if collecting:
                 gc.enable()
             log.close()
-        return {"ticks": self.n_ticks, "skipped": skipped, "updates": updates}
+        return {
+            "ticks": self.n_ticks,
+            "skipped": skipped,
+            "updates": updates,
+            "step": self.step.backend,
+        }

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import gc
 import socket
 import struct
 import sys
@@ -27,7 +28,7 @@ import time
 
 import numpy as np
 
-from nacjax.realtime import wire
+from nacjax.realtime import scheduling, wire
 from nacjax.realtime.logfile import LogWriter
 
 
@@ -42,6 +43,7 @@ class RobotSpec:
       budget: the fraction of a tick it waits for the command of that tick.
       watchdog_s: no command for this long and it holds its position.
       linger_s: it stops this long after the watchdog holds.
+      priority: its ``SCHED_FIFO`` priority on the clock (0: the default scheduler).
     """
 
     scenario: str
@@ -52,6 +54,7 @@ class RobotSpec:
     budget: float = 0.8
     watchdog_s: float = 0.2
     linger_s: float = 1.0
+    priority: int = scheduling.PRIORITY
 
 
 def _plant_program(spec: RobotSpec):
@@ -59,6 +62,11 @@ def _plant_program(spec: RobotSpec):
 
     import nacjax
     from nacjax import plants
+
+    try:  # each step on the calling thread, the one under the robot's priority
+        jax.config.update("jax_cpu_enable_async_dispatch", False)
+    except (AttributeError, KeyError, ValueError):
+        pass
     from nacjax.experiments import get_config
 
     config = get_config(spec.scenario, spec.overrides, spec.model, spec.network)
@@ -85,11 +93,17 @@ def _plant_program(spec: RobotSpec):
 
 def serve(spec: RobotSpec, port: int = 0, ready=None) -> int:
     """Run the robot (blocking); ``ready``: a connection told the bound port once the
-    plant's program is compiled. Returns the number of missed commands."""
+    plant's program is compiled. Returns the number of missed commands. The process
+    takes the robot's core, off the control loop's, and its physics runs on the
+    thread that keeps the clock (:mod:`~nacjax.realtime.scheduling`)."""
+    scheduling.place("robot")  # before JAX starts its threads: they inherit it
     config, plant, (state, key, meas), step = _plant_program(spec)
     n, dt, n_ticks = plant.n_joints, plant.control_dt, config.n_ticks
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", port))
+    refused = scheduling.lock_memory() if spec.priority > 0 else None
+    if refused:
+        print(f"robot: {refused}", file=sys.stderr, flush=True)
     if ready is not None:
         ready.send(sock.getsockname()[1])
     else:
@@ -101,10 +115,17 @@ def serve(spec: RobotSpec, port: int = 0, ready=None) -> int:
             (t0,) = struct.unpack("<d", data[len(wire.HELLO) :])
             break
     sock.sendto(wire.READY, controller)
-    columns = {"tick": 1, "t": 1, "q": n, "qd": n, "theta_m": n, "missed": 1, "held": 1, "rtt": 1}
+    columns = {"tick": 1, "t": 1, "q": n, "qd": n, "theta_m": n, "missed": 1, "held": 1}
+    columns |= {"rtt": 1, "late": 1}  # the command's round trip; the state sent after start
     log = LogWriter(spec.log, columns, meta={"dt": dt, "t0": t0, "n_joints": n})
     command = np.asarray(state.data.qpos, np.float32)  # at rest where it starts
     last_heard, held_at, missed = t0, None, 0
+    placed = scheduling.place("robot", spec.priority)
+    if placed.refused:
+        print(f"robot: {placed.refused}", file=sys.stderr, flush=True)
+    gc.collect()  # then off while the clock runs, as the control loop's (runner.ControlLoop.run)
+    collecting = gc.isenabled()
+    gc.disable()
     try:
         for k in range(n_ticks):
             start = t0 + k * dt
@@ -135,11 +156,14 @@ def serve(spec: RobotSpec, port: int = 0, ready=None) -> int:
                 missed=got is None and not held,
                 held=held_at is not None,
                 rtt=rtt,
+                late=sent - start,
             )
             if held_at is not None and now - held_at > spec.linger_s:
                 break
             state, key, meas = step(state, key, command)
     finally:
+        if collecting:
+            gc.enable()
         log.close()
         sock.close()
     return missed
@@ -173,6 +197,7 @@ def main(argv=None) -> int:
     ap.add_argument("--port", type=int, default=7600, help="UDP port (0: any free one, printed)")
     ap.add_argument("--log", required=True)
     ap.add_argument("--watchdog-s", type=float, default=0.2, dest="watchdog_s")
+    ap.add_argument("--priority", type=int, default=scheduling.PRIORITY, help="SCHED_FIFO; 0: none")
     args = ap.parse_args(argv)
     from nacjax.experiments import parse_set
 
@@ -183,6 +208,7 @@ def main(argv=None) -> int:
         args.model,
         args.network,
         watchdog_s=args.watchdog_s,
+        priority=args.priority,
     )
     missed = serve(spec, args.port)
     print(f"robot: {missed} commands missed; log in {args.log}", file=sys.stderr)

@@ -1,6 +1,6 @@
 """The slow updates of a real-time run, in a process of their own beside the control
-loop: niced and on the last CPU core, so that an update (a few hundred milliseconds of
-backpropagation) never takes the control loop's core.
+loop, under ``SCHED_IDLE`` (:mod:`~nacjax.realtime.scheduling`): an update (a few hundred
+milliseconds of backpropagation) takes only the time the control loop and the robot leave.
 
 The loop sends the buffer, ``â``, the regressor in use and the update's key as the
 offline slow loop has them at the block's end; the worker runs
@@ -12,17 +12,13 @@ took.
 from __future__ import annotations
 
 import multiprocessing as mp
-import os
 import time
+
+from nacjax.realtime import scheduling
 
 
 def _serve(scenario, overrides, model, network, conn) -> None:
-    try:
-        cpus = sorted(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cpus[-1]})
-        os.nice(10)
-    except (AttributeError, OSError):  # not Linux, or not allowed: run as it is
-        pass
+    scheduling.place("worker")  # before JAX starts its threads: they inherit it
     import jax
     import numpy as np
 
