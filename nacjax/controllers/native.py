@@ -45,6 +45,8 @@ SPEC = (
     + ("dt", "lower", "upper", "max_step")
 )
 BACKENDS = ("auto", "native", "xla")
+# the wrappers around the controller it computes, innermost first
+WRAPPINGS = ((), ("saturated",), ("fault_guard",), ("saturated", "fault_guard"))
 
 
 class NotNative(ValueError):
@@ -173,7 +175,7 @@ def _constants(gains, controller, n: int, big_n: int, words: dict) -> np.ndarray
     put("dt", controller.dt, ())
     limits = controller.limits
     inf = np.full(n, np.inf, np.float32)
-    put("lower", inf * -1 if limits is None else limits.lower, (n,))
+    put("lower", -inf if limits is None else limits.lower, (n,))
     put("upper", inf if limits is None else limits.upper, (n,))
     put("max_step", inf if limits is None else limits.max_step, (n,))
     return np.concatenate(parts)
@@ -193,12 +195,10 @@ class NativeStep:
         structure = controller.structure
         if structure is None:
             raise NotNative("the controller was not built by make_controller")
-        if structure.wrappers not in ((), ("saturated",), ("fault_guard",)) + (
-            ("saturated", "fault_guard"),
-        ):
+        if structure.wrappers not in WRAPPINGS:
             raise NotNative(f"wrappers {structure.wrappers} in this order have no C++ version")
         self._adapt = None if adapt is None else bool(adapt)
-        leaves, self._treedef = jax.tree_util.tree_flatten(state)
+        self._treedef = jax.tree_util.tree_structure(state)
         a_hat, last = (np.asarray(x, np.float32) for x in (state.a_hat, state.last_command))
         anchors = jax.tree_util.tree_leaves(state.adapt_state)
         if any(np.shape(x) != a_hat.shape for x in anchors):
