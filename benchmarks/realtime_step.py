@@ -11,7 +11,8 @@ a scenario's controller, in one process.
 ``--wake-seconds``: no step at all, the machine's own floor: a bare loop sleeping to
 each deadline on the loop's core and one on the robot's, side by side, placed as
 ``nacjax realtime`` places them (:mod:`nacjax.realtime.scheduling`: the core, memory
-locked, ``SCHED_FIFO``) and then again under the default scheduler; how late each wakes.
+locked, ``SCHED_FIFO``), then the same storing one log-sized row a tick into memory
+allocated before, then under the default scheduler; how late each wakes.
 
 Each case: ``--ticks`` calls (reference of each tick, the measurement zero), the median,
 p99 and max of the call (``block_until_ready`` through ``np.asarray``). ``--xla-threads
@@ -106,13 +107,14 @@ def main(argv=None) -> int:
     return 0
 
 
-def _bare_loop(role: str, priority: int, period: float, seconds: float, conn) -> None:
+def _bare_loop(role: str, priority: int, rows: bool, period: float, seconds: float, conn):
     from nacjax.realtime import scheduling
 
-    placed = scheduling.place(role, priority)
-    refused = [x for x in (placed.refused, priority and scheduling.lock_memory()) if x]
     n = int(seconds / period)
     late = np.empty(n)
+    table = np.zeros((n, 48)) if rows else None  # a log's row a tick, in memory
+    placed = scheduling.place(role, priority)
+    refused = [x for x in (placed.refused, priority and scheduling.lock_memory()) if x]
     conn.recv()  # both loops start together
     t0 = time.monotonic() + 0.05
     for k in range(n):
@@ -121,6 +123,8 @@ def _bare_loop(role: str, priority: int, period: float, seconds: float, conn) ->
         if left > 0:
             time.sleep(left)
         late[k] = time.monotonic() - deadline
+        if rows:
+            table[k] = k
     conn.send((late, refused))
 
 
@@ -132,13 +136,12 @@ def _wake(args, argv) -> int:
 
     result = {**result_header("benchmarks/realtime_step.py", argv), "cases": {}}
     ctx = mp.get_context("spawn")
-    for priority in (scheduling.PRIORITY, 0):
+    for priority, rows in ((scheduling.PRIORITY, False), (scheduling.PRIORITY, True), (0, False)):
         pipes, procs = [], []
         for role in ("loop", "robot"):
             parent, child = ctx.Pipe()
-            p = ctx.Process(
-                target=_bare_loop, args=(role, priority, args.period, args.wake_seconds, child)
-            )
+            loop_args = (role, priority, rows, args.period, args.wake_seconds, child)
+            p = ctx.Process(target=_bare_loop, args=loop_args)
             p.start()
             pipes.append((role, parent))
             procs.append(p)
@@ -149,6 +152,7 @@ def _wake(args, argv) -> int:
             late, refused = parent.recv()
             ms = 1e3 * late
             case = f"{role}'s core, {f'SCHED_FIFO {priority}' if priority else 'default'}"
+            case += ", a row stored a tick" if rows else ""
             result["cases"][case] = {
                 "p50_ms": float(np.median(ms)),
                 "p99_ms": float(np.percentile(ms, 99)),
