@@ -173,7 +173,8 @@ def _wake(args, argv) -> int:
         "|---|---|---|---|---|---|",
     ]
     md += [
-        f"| {n} | {c['p50_ms']:.3f} | {c['p99_ms']:.3f} | {c['max_ms']:.2f} | "
+        f"| {n}{' (refused: ' + '; '.join(c['refused']) + ')' if c['refused'] else ''} | "
+        f"{c['p50_ms']:.3f} | {c['p99_ms']:.3f} | {c['max_ms']:.2f} | "
         f"{c['over_half_period']} | {c['over_0.8_period']} |"
         for n, c in result["cases"].items()
     ]
