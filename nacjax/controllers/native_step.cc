@@ -16,8 +16,9 @@
 //   law       nacjax.adaptation.laws: −P Yᵀ s, then the modifications in their order
 //             (projection last), one Euler step where adaptation is on
 //   guards    nacjax.controllers.guards.saturate and fault_guard
-// tanh is a rational fit (x P(x²) / Q(x²) on |x| ≤ 9, ±1 beyond; largest error
-// 3.3e-7 in float32, against 2.7e-7 for XLA's) so that the compiler vectorises it.
+// tanh is a rational fit (x P(x²) / Q(x²) on |x| ≤ 9, ±1 beyond; a weighted least-
+// squares fit to float64's tanh, within 4e-7 of it in float32: tests/test_native_step.py)
+// so that the compiler vectorises it.
 
 #include <cmath>
 #include <cstdint>

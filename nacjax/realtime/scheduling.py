@@ -4,18 +4,15 @@ the system allows it (as a robot's control loop runs); the slow-update worker on
 core under ``SCHED_IDLE``, so that it takes only the time the two leave. The loop's
 and the robot's processes lock their memory (``mlockall``) before the clock starts.
 
-A loop that shares its core
-with the robot is preempted by it: the robot wakes on the command's arrival (UDP on
-loopback delivers it inside the loop's ``sendto``) and steps its physics there, so
-every other ``sendto`` took 175 µs in place of 19. Under the default scheduler a
-thread that sleeps its period waits for whatever else the kernel runs on its core:
-on the 2-core development machine a kernel thread took a core for up to 4 ms every
-512 ms, and a 1 kHz loop woke late by that much. ``SCHED_FIFO`` wakes it first
-And memory the kernel pages out (a reclaimer that writes cold pages back, as the
-development machine's does) costs a major page fault, milliseconds, when the loop next
-touches it: locked, it stays (docs/realtime.md has the measurements). Where affinity,
-the policy or the lock cannot be had (not Linux, not permitted) the process runs as the
-system puts it, and says so.
+A loop that shares its core with the robot is preempted by it: the robot wakes on the
+command's arrival (UDP on loopback delivers it inside the loop's ``sendto``) and steps
+its physics there, inside the loop's tick. Under the default scheduler a thread that
+sleeps its period wakes when the kernel gets to it, after whatever else runs on its
+core; ``SCHED_FIFO`` wakes it first. Memory the kernel pages out (a reclaimer that
+writes cold pages back, as the development machine's does) costs a major page fault
+when the loop next touches it; locked, it stays. docs/realtime.md has the
+measurements. Where affinity, the policy or the lock cannot be had (not Linux, not
+permitted) the process runs as the system puts it, and says so.
 """
 
 from __future__ import annotations
