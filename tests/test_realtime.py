@@ -129,6 +129,8 @@ def test_a_robot_that_does_not_answer_is_one_message(tmp_path, capsys):
     argv = ["realtime", "--scenario", "pendulum-friction", "--out", str(tmp_path / "a")]
     assert cli_main([*argv, "--systems", "III"]) == 2
     assert "choose systems of pendulum-friction: I, II" in capsys.readouterr().err
+    assert cli_main([*argv, "--priority", "120"]) == 2
+    assert "--priority 120: give 0 (none) to 99" in capsys.readouterr().err
     argv = [*argv, "--set", "run.duration_s=2", "--systems", "II", "--no-progress"]
     assert cli_main([*argv, "--robot", "127.0.0.1:9"]) == 2  # the discard port: silence
     assert "no robot answers at" in capsys.readouterr().err

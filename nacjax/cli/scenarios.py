@@ -201,9 +201,9 @@ def realtime_arguments(p) -> None:
     p.add_argument(
         "--priority",
         type=int,
-        default=50,
         help="SCHED_FIFO priority of the loop and the simulated robot where the system "
-        "allows it (default 50; 0: the default scheduler)",
+        "allows it (default: nacjax.realtime.scheduling.PRIORITY, 50; 0: the default "
+        "scheduler)",
     )
     F.add_out(p, "runs/realtime-SCENARIO")
     F.add_scenario_inputs(p)
@@ -211,7 +211,7 @@ def realtime_arguments(p) -> None:
 
 
 def realtime(args) -> int:
-    from nacjax.realtime import run_realtime
+    from nacjax.realtime import run_realtime, scheduling
 
     overrides = _overrides(args)
     if args.rate is not None:
@@ -222,6 +222,8 @@ def realtime(args) -> int:
         if not port.isdigit():
             raise ValueError(f"--robot {args.robot}: give HOST:PORT")
         robot = (host or "127.0.0.1", int(port))
+    if args.priority is not None and not 0 <= args.priority <= 99:
+        raise ValueError(f"--priority {args.priority}: give 0 (none) to 99, SCHED_FIFO's range")
     out = args.out or Path("runs") / f"realtime-{args.scenario}"
     progress = not args.no_progress
     metrics = run_realtime(
@@ -236,7 +238,7 @@ def realtime(args) -> int:
         robot,
         spin=args.spin,
         step=args.step,
-        priority=args.priority,
+        priority=scheduling.PRIORITY if args.priority is None else args.priority,
     )
     print((out / "table.md").read_text())
     missed = sum(s["deadlines"]["missed"] for s in metrics["systems"].values())

@@ -8,6 +8,8 @@
   the slow updates handed to :mod:`~nacjax.realtime.worker` and swapped in between ticks.
 * :mod:`~nacjax.realtime.protocol`: ``nacjax realtime``, a scenario's protocol against
   the simulated robot beside the same runs offline, with the deadline statistics.
+* :mod:`~nacjax.realtime.scheduling`: the cores, priorities and memory lock of the
+  loop, the robot and the worker.
 * :mod:`~nacjax.realtime.logfile`: logs written as the loop goes.
 """
 

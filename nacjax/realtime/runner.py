@@ -2,9 +2,9 @@
 period at absolute deadlines, the buffer filled from the live loop, the slow updates
 in a background worker and their weights swapped in between two ticks.
 
-Each tick ``k`` (at ``t0 + k Δt``): ``robot.read()``, the reference at ``k Δt``, one control
-step (the adaptation on from the scenario's time: :func:`~nacjax.controllers.native.realtime_step`,
-the C++ step where it runs, else :class:`~nacjax.controllers.RealtimeStep`),
+Each tick ``k`` (at ``t0 + k Δt``): ``robot.read()``, the reference at ``k Δt``, one
+control step (the adaptation on from the scenario's time; the C++ step where it runs,
+else :class:`~nacjax.controllers.RealtimeStep`: :func:`~nacjax.controllers.native.realtime_step`),
 ``robot.write(θ_m)``, the sample into the buffer where the schedule records. At the
 blocks' ends where an update is due, the buffer, ``â`` and the regressor in use go to
 the :class:`~nacjax.realtime.worker.SlowWorker`; its weights take over at the tick the
@@ -114,10 +114,10 @@ class ControlLoop:
 
     def run(self, robot, log_path, t0: float, say=print) -> dict:
         """The loop from ``t0`` (monotonic clock) for the scenario's ticks, on the first
-        core alone, under ``SCHED_FIFO`` where allowed (:mod:`~nacjax.realtime.scheduling`);
-        returns the slow updates it ran. Python's cyclic garbage collector is off while it runs (a
-        collection is a pause of milliseconds at a moment of its own choosing); what
-        the loop allocates is freed by reference counting."""
+        core, under ``SCHED_FIFO`` where allowed (:mod:`~nacjax.realtime.scheduling`);
+        returns the slow updates it ran. Python's cyclic garbage collector is off while
+        it runs (a collection is a pause of milliseconds at a moment of its own
+        choosing); what the loop allocates is freed by reference counting."""
         n, dt, rt, worker = self.n, self.dt, self.step, self.worker
         rq, rqd, rqdd = self.refs
         buf = _Buffer(self.slow_cfg.buffer_capacity, n) if self.learning else None
