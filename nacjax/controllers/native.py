@@ -122,8 +122,9 @@ def _leaf_names(tree) -> list[str]:
     return ["/".join(part(k) for k in path) for path, _ in paths]
 
 
-def _network_words(network, regressor, words: dict) -> list[np.ndarray]:
-    """The network's spec words (into ``words``) and its weights' leaves."""
+def _network_words(network, regressor, words: dict) -> int:
+    """The network's spec words (into ``words``); returns the number of its weights'
+    arrays."""
     if not isinstance(network, RegressorNetwork):
         kind = type(network).__name__
         raise NotNative(f"the network is a {kind}, not a RegressorNetwork")
@@ -148,7 +149,7 @@ def _network_words(network, regressor, words: dict) -> list[np.ndarray]:
         symmetric=int(cfg.symmetric_velocity),
         activation=ACTIVATIONS.index(cfg.activation),
     )
-    return leaves
+    return len(leaves)
 
 
 def _constants(gains, controller, n: int, big_n: int, words: dict) -> np.ndarray:
@@ -220,7 +221,7 @@ class NativeStep:
             **{f"mod{i}": MODIFICATIONS[m] for i, m in enumerate(mods)},
         }
         if structure.kind == "adaptive":
-            self._net_leaves = len(_network_words(controller.network, regressor, words))
+            self._net_leaves = _network_words(controller.network, regressor, words)
             self._regressor_size = sum(
                 int(np.size(x)) for x in jax.tree_util.tree_leaves(regressor)
             )

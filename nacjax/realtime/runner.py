@@ -98,7 +98,7 @@ class ControlLoop:
         self.adapt_on = float(inputs.adapt_on_time)
         state = controller.init(inputs.net.a, inputs.q0)
         self.step = realtime_step(
-            controller, inputs.gains, inputs.net.regressor, state, None, step, say
+            controller, inputs.gains, inputs.net.regressor, state, adapt=None, backend=step, say=say
         )
         self.active = jax.device_get(inputs.net.regressor)
         self.learning = config.slow_loop and worker is not None
