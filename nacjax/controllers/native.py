@@ -11,7 +11,7 @@ step, saturation and the fault guard of a controller built by
 :func:`~nacjax.controllers.make_controller` with a
 :class:`~nacjax.networks.RegressorNetwork`, operation for operation in float32
 (``tests/test_native_step.py`` holds it to ``Controller.step``). A slow update's
-weights go in with :meth:`NativeStep.set_regressor`, a copy into a second buffer.
+weights go in with :meth:`NativeStep.set_regressor`: a new vector, nothing compiled.
 
 :func:`realtime_step` picks it where it can run (and says why not where it cannot:
 no compiler, the exact model as network, a controller of one's own) and
@@ -239,13 +239,10 @@ class NativeStep:
         self._weights = (
             self.flat_regressor(regressor) if self._regressor_size else np.zeros(1, np.float32)
         )
-        self._spare = None
-        self._fixed = [
-            ctypes.c_void_p(x.ctypes.data) for x in (self._spec, self._constants)
-        ]  # the buffers stay for the step's life; their addresses once
-        self._rest = [ctypes.c_void_p(x.ctypes.data) for x in (self._state, self._in, self._out)]
-        self._w = ctypes.c_void_p(self._weights.ctypes.data)
-        self._work_p = ctypes.c_void_p(self._work.ctypes.data)
+        # the call's arguments, their addresses taken once (the buffers live as long as
+        # the step); the weights' (index 2) changes with set_regressor
+        buffers = (self._spec, self._constants, self._weights, self._state, self._in)
+        self._args = [ctypes.c_void_p(x.ctypes.data) for x in (*buffers, self._out, self._work)]
 
     def flat_regressor(self, regressor) -> np.ndarray:
         """``regressor``'s weights as the one float32 vector the step takes (refused if
@@ -266,7 +263,7 @@ class NativeStep:
         if flat is None or flat.shape != self._weights.shape or flat.dtype != np.float32:
             flat = self.flat_regressor(regressor)
         self._weights = np.ascontiguousarray(flat)
-        self._w = ctypes.c_void_p(self._weights.ctypes.data)
+        self._args[2] = ctypes.c_void_p(self._weights.ctypes.data)
 
     def __call__(self, q, qd, ref_q, ref_qd, ref_qdd, adapt=True) -> np.ndarray:
         """Motor positions ``θ_m`` ``(n,)`` (see :class:`RealtimeStep`)."""
@@ -280,9 +277,7 @@ class NativeStep:
                 f"got {[np.shape(v) for v in (q, qd, ref_q, ref_qd, ref_qdd)]}"
             ) from None
         x[5 * n] = float(adapt if self._adapt is None else self._adapt)
-        spec, consts = self._fixed
-        state, inputs, out = self._rest
-        self._tick(spec, consts, self._w, state, inputs, out, self._work_p)
+        self._tick(*self._args)
         return self._out[:n].copy()
 
     @property
