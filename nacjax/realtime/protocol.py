@@ -301,6 +301,9 @@ def _tables(windows, systems) -> list[str]:
         lines += ["", "Slow updates: start, seconds in the worker, back before their tick:", ""]
         lines += ["| system | start s | seconds | in time | accepted |", "|---|---|---|---|---|"]
         for label, u in ups:
+            if not u["started"]:  # the last update still ran at its start
+                lines.append(f"| {label} | {u['start_s']:g} | — | skipped | — |")
+                continue
             in_time = u.get("back_tick", np.inf) <= u["apply_tick"]
             lines.append(
                 f"| {label} | {u['start_s']:g} | {u.get('seconds', float('nan')):.3f} | {'yes' if in_time else 'no'} | {u.get('accepted')} |"
