@@ -1,7 +1,8 @@
 """Where and how the processes of a real-time run are scheduled: the control loop on
 the first CPU core, the simulated robot on the second, both under ``SCHED_FIFO`` where
 the system allows it (as a robot's control loop runs); the slow-update worker on every
-core under ``SCHED_IDLE``, so that it takes only the time the two leave. The loop's
+core under ``SCHED_BATCH`` at nice 10, below everything else (``SCHED_IDLE``, which
+the records of 2026-12-22 used, starves it outright on a machine busy with other work). The loop's
 and the robot's processes lock their memory (``mlockall``) before the clock starts.
 
 A loop that shares its core with the robot is preempted by it: the robot wakes on the
@@ -55,16 +56,17 @@ class Placement:
 def place(role: str, priority: int = 0) -> Placement:
     """Pin the calling thread (and the threads it starts later) to ``role``'s core and,
     with ``priority`` > 0, run it under ``SCHED_FIFO`` at that priority; the worker
-    under ``SCHED_IDLE`` (where that is refused, niced)."""
+    under ``SCHED_BATCH`` at nice 10."""
     done = Placement()
     if role == "worker":
         try:
-            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+            os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
         except (AttributeError, OSError):
-            try:
-                os.nice(19)
-            except (AttributeError, OSError):
-                pass
+            pass
+        try:
+            os.nice(10)
+        except (AttributeError, OSError):
+            pass
         return done
     cores = available()
     core = core_of(role, cores)

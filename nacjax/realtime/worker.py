@@ -1,6 +1,6 @@
 """The slow updates of a real-time run, in a process of their own beside the control
-loop, under ``SCHED_IDLE`` (:mod:`~nacjax.realtime.scheduling`): an update (a few hundred
-milliseconds of backpropagation) takes only the time the control loop and the robot leave.
+loop, below everything else (:mod:`~nacjax.realtime.scheduling`): an update (a few
+hundred milliseconds of backpropagation) never delays the control loop or the robot.
 
 The loop sends the buffer, ``â``, the regressor in use and the update's key as the
 offline slow loop has them at the block's end; the worker runs
