@@ -49,10 +49,11 @@ _SAID: set[tuple[str, str]] = set()  # the adjustments already said
 
 
 def asset_path(name: str) -> Path:
-    """Path of a model shipped with nacjax (``'baxter_left_arm.xml'``, ``'pendulum.xml'``)."""
+    """Path of a file or folder shipped with nacjax (``'baxter_left_arm.xml'``,
+    ``'networks'``): in the installed package, else in the checkout's ``assets/``."""
     try:
         shipped = importlib.resources.files("nacjax.assets") / name
-        if shipped.is_file():
+        if shipped.is_file() or shipped.is_dir():
             return Path(str(shipped))
     except ModuleNotFoundError:
         pass
