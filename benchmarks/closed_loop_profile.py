@@ -119,12 +119,15 @@ def device_op_times(compiled, args, top: int = 25) -> dict:
 def _update_inputs(cfg, batch: int):
     net, params = cfg.network_and_params()
     slow_cfg = cfg.slow()
+    gains = cfg.slow_schedule().update
     buf = random_full_buffer(slow_cfg.buffer_capacity, net.config.n_joints)
     rep = lambda t: jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch, *x.shape)), t)  # noqa: E731
     keys = jax.random.split(jax.random.PRNGKey(0), batch)
     dt_buf = slow_cfg.buffer_stride / cfg.run.control_hz
     fn = jax.jit(
-        jax.vmap(lambda reg, a, b, k: slow_update(net, slow_cfg.update, reg, a, b, dt_buf, k)[0])
+        jax.vmap(
+            lambda reg, a, b, k: slow_update(net, slow_cfg.update, reg, a, b, dt_buf, k, gains)[0]
+        )
     )
     return fn, (rep(params.regressor), rep(params.a), rep(buf), keys)
 

@@ -408,9 +408,7 @@ def test_slow_update_needs_one_usable_sample_and_keeps_the_weights_without(small
     the old ones. A window of exactly one usable sample (``2 edge + 1`` pushed): the
     update runs on it and is accepted."""
     net, params = small_net
-    cfg = loops.SlowUpdateConfig(
-        steps=5, batch_size=8, learning_rate=1e-2, edge=3, require_improvement=False
-    )
+    cfg = loops.SlowUpdateConfig(steps=5, batch_size=8, edge=3, require_improvement=False)
     run = jax.jit(
         lambda b: loops.slow_update(
             net,
@@ -446,9 +444,7 @@ def test_prox_and_l2_shape_the_update(small_net):
     large L2 weight the new weights are smaller than the old."""
     net, params = small_net
     buf = _filled_buffer(net, params)
-    cfg = loops.SlowUpdateConfig(
-        steps=30, batch_size=64, learning_rate=1e-2, require_improvement=False
-    )
+    cfg = loops.SlowUpdateConfig(steps=30, batch_size=64, require_improvement=False)
     run = jax.jit(
         lambda g: loops.slow_update(
             net, cfg, params.regressor, params.a, buf, 0.01, jax.random.PRNGKey(0), g

@@ -102,9 +102,7 @@ def pendulum_program(pendulum, pendulum_net):
     cfg = SlowConfig(
         block_ticks=50,
         buffer_capacity=300,
-        update=loops.SlowUpdateConfig(
-            steps=20, batch_size=64, learning_rate=3e-4, require_improvement=False
-        ),
+        update=loops.SlowUpdateConfig(steps=20, batch_size=64, require_improvement=False),
     )
     return ctrl, loop, nacjax.jit(make_slow_rollout(pendulum, ctrl, loop, cfg))
 
@@ -131,7 +129,11 @@ def _pendulum_setup(pendulum, pendulum_net, program, period, first, latency=0.0)
     )
     ctrl, loop, run = program
     schedule = slow_schedule(
-        collect_on_time=1.0, first_update_time=first, period=period, latency=latency
+        collect_on_time=1.0,
+        first_update_time=first,
+        period=period,
+        latency=latency,
+        learning_rate=3e-4,
     )
     return ctrl, loop, inputs, run, schedule
 
@@ -173,7 +175,7 @@ def test_a_batch_logs_each_rollout_in_its_own_row(pendulum, pendulum_net, pendul
     cfg = SlowConfig(
         block_ticks=50,
         buffer_capacity=300,
-        update=loops.SlowUpdateConfig(steps=2, batch_size=16, learning_rate=3e-4),
+        update=loops.SlowUpdateConfig(steps=2, batch_size=16),
     )
     learn = nacjax.jit(make_slow_rollout(plant, ctrl, loop, cfg, batched=True))
     _, log_learn, _ = learn(batch, schedules)
@@ -202,14 +204,14 @@ def test_the_update_sees_the_buffer_spacing_of_its_stride(pendulum, pendulum_net
         block_ticks=50,
         buffer_capacity=40,
         buffer_stride=2,
-        update=loops.SlowUpdateConfig(
-            steps=5, batch_size=16, learning_rate=3e-4, require_improvement=False
-        ),
+        update=loops.SlowUpdateConfig(steps=5, batch_size=16, require_improvement=False),
     )
     inputs = loops.make_inputs(
         plant, references.sinusoids([0.6], [0.8]), net=params, adapt_on_time=np.inf
     )
-    schedule = slow_schedule(collect_on_time=0.25, first_update_time=1.0, period=10.0)
+    schedule = slow_schedule(
+        collect_on_time=0.25, first_update_time=1.0, period=10.0, learning_rate=3e-4
+    )
     run = nacjax.jit(make_slow_rollout(plant, ctrl, loop, cfg))
     final, log, updates = run(inputs, schedule)
     (block,) = np.flatnonzero(np.asarray(updates.due))
@@ -226,6 +228,7 @@ def test_the_update_sees_the_buffer_spacing_of_its_stride(pendulum, pendulum_net
     for _ in range(block + 1):
         key, k_up = jax.random.split(key)
     gains = schedule.update
+    assert float(gains.learning_rate) == pytest.approx(3e-4)
     new, info = slow_update(
         net, cfg.update, params.regressor, params.a, buf, 2 * plant.control_dt, k_up, gains
     )
@@ -244,6 +247,37 @@ def test_the_update_sees_the_buffer_spacing_of_its_stride(pendulum, pendulum_net
         np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-4, atol=1e-6)
     moved = jax.tree_util.tree_map(jnp.subtract, new, params.regressor)
     assert max(float(jnp.abs(m).max()) for m in jax.tree_util.tree_leaves(moved)) > 1e-6
+    # the rate the schedule carries is the one the loop ran at: by hand at the default
+    # rate the weights differ from the loop's
+    other, _ = slow_update(
+        net,
+        cfg.update,
+        params.regressor,
+        params.a,
+        buf,
+        2 * plant.control_dt,
+        k_up,
+        loops.slow_update_gains(),
+    )
+    assert float(gains.learning_rate) != float(loops.slow_update_gains().learning_rate)
+    differs = [
+        float(np.abs(np.asarray(x) - np.asarray(y)).max())
+        for x, y in zip(
+            jax.tree_util.tree_leaves(final.slow.pending),
+            jax.tree_util.tree_leaves(other),
+            strict=True,
+        )
+    ]
+    assert max(differs) > 1e-5
+
+
+def test_the_slow_update_rates_have_one_home():
+    """The rates live in the traced gains alone: the static config refuses them, so a
+    test (or a user) cannot set a rate the loop does not run at."""
+    for name in ("learning_rate", "prox", "l2"):
+        with pytest.raises(TypeError):
+            loops.SlowUpdateConfig(**{name: 1e-4})
+        assert name in loops.SlowUpdateGains.__dataclass_fields__
 
 
 def test_block_log_sums_every_stride_th_tick_of_the_full_log(
@@ -257,9 +291,7 @@ def test_block_log_sums_every_stride_th_tick_of_the_full_log(
     cfg = SlowConfig(
         block_ticks=50,
         buffer_capacity=300,
-        update=loops.SlowUpdateConfig(
-            steps=20, batch_size=64, learning_rate=3e-4, require_improvement=False
-        ),
+        update=loops.SlowUpdateConfig(steps=20, batch_size=64, require_improvement=False),
         log="blocks",
         metric_stride=5,
     )
@@ -315,9 +347,7 @@ def test_a_rollout_not_due_records_no_update_when_another_of_the_batch_is(
     cfg = SlowConfig(
         block_ticks=50,
         buffer_capacity=300,
-        update=loops.SlowUpdateConfig(
-            steps=20, batch_size=64, learning_rate=3e-4, require_improvement=False
-        ),
+        update=loops.SlowUpdateConfig(steps=20, batch_size=64, require_improvement=False),
     )
     run = nacjax.jit(make_slow_rollout(pendulum, ctrl, loop, cfg, batched=True))
     final, _, updates = run(pair(inputs, inputs), pair(schedule, never))
@@ -382,7 +412,8 @@ def test_an_update_that_fits_worse_is_rejected(pendulum, pendulum_net):
     """With ``require_improvement`` an update whose weights fit the buffer worse
     (here: a learning rate of 1, which wrecks the fit) is not applied."""
     net, params, _ = pendulum_net
-    cfg = loops.SlowUpdateConfig(steps=5, batch_size=32, learning_rate=1.0)
+    cfg = loops.SlowUpdateConfig(steps=5, batch_size=32)
+    gains = loops.slow_update_gains(learning_rate=1.0)
     buf = loops.buffer_init(64, 1)
     t = np.arange(64) * 0.01
     q = 0.3 * np.sin(2 * np.pi * 0.5 * t)
@@ -393,7 +424,7 @@ def test_an_update_that_fits_worse_is_rejected(pendulum, pendulum_net):
         )
     new, info = jax.jit(
         lambda b: loops.slow_update(
-            net, cfg, params.regressor, params.a, b, 0.01, jax.random.PRNGKey(0)
+            net, cfg, params.regressor, params.a, b, 0.01, jax.random.PRNGKey(0), gains
         )
     )(buf)
     assert not bool(info.accepted)
@@ -407,7 +438,8 @@ def _held_out_update(net, params, heldout_target, train_target):
     """One slow update with every 4th stretch of 20 samples held out, on a 1-joint
     buffer whose training samples have ``train_target(q)`` and whose held-out ones
     ``heldout_target(i)`` (``None``: the training target there too)."""
-    cfg = loops.SlowUpdateConfig(steps=20, batch_size=32, learning_rate=3e-3, holdout=4, chunk=20)
+    cfg = loops.SlowUpdateConfig(steps=20, batch_size=32, holdout=4, chunk=20)
+    gains = loops.slow_update_gains(learning_rate=3e-3)
     buf = loops.buffer_init(200, 1)
     t = np.arange(200) * 0.01
     q = 0.3 * np.sin(2 * np.pi * 0.5 * t)
@@ -420,7 +452,7 @@ def _held_out_update(net, params, heldout_target, train_target):
         )
     new, info = jax.jit(
         lambda b: loops.slow_update(
-            net, cfg, params.regressor, params.a, b, 0.01, jax.random.PRNGKey(0)
+            net, cfg, params.regressor, params.a, b, 0.01, jax.random.PRNGKey(0), gains
         )
     )(buf)
     return buf, new, info

@@ -120,7 +120,7 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
     stride = slow_cfg.buffer_stride
     cap = slow_cfg.buffer_capacity
     bufs = [([], [], []) for _ in range(batch)]
-    update = _update_fn(network, slow_cfg.update, dt * stride)
+    update_fn, gains = _update_fn(network, slow_cfg.update, dt * stride), cfg.slow_schedule().update
     # the update keys of nacjax's slow loop: one split per block of the carried key
     key = jax.random.fold_in(jax.random.PRNGKey(cfg.run.seed), 1)
     regs = None
@@ -178,7 +178,7 @@ def run_baseline(cfg, plant, network, params, batch: int, kind: str, nthread: in
             # set of weights serves the whole batch
             keys = jnp.broadcast_to(k_up, (batch, *k_up.shape))
             reg0 = params.regressor if regs is None else regs
-            new = update(reg0, jnp.asarray(ctrl.a), buf, keys)
+            new = update_fn(reg0, jnp.asarray(ctrl.a), buf, keys, gains)
             regs = jax.tree_util.tree_map(lambda x: x[0], new)  # one regressor (batch shares it)
             ctrl.set_regressor(regs)
     return time.perf_counter() - t0, errs
@@ -189,8 +189,8 @@ def _update_fn(network, update_cfg, dt):
     # compiled as the update inside nacjax's MuJoCo C program is (no MJX in it)
     return _xla.jit(
         jax.vmap(
-            lambda reg, a, b, k: slow_update(network, update_cfg, reg, a, b, dt, k)[0],
-            in_axes=(None, 0, 0, 0),
+            lambda reg, a, b, k, g: slow_update(network, update_cfg, reg, a, b, dt, k, g)[0],
+            in_axes=(None, 0, 0, 0, None),
         ),
         mjx=False,
     )

@@ -29,12 +29,13 @@ def _update_cost(cfg, net, params) -> tuple[float, float]:
     from nacjax.loops.slow_update import slow_update
 
     slow_cfg = cfg.slow()
+    gains = cfg.slow_schedule().update
     n = net.config.n_joints
     buf = random_full_buffer(slow_cfg.buffer_capacity, n)
     no_steps = dataclasses.replace(slow_cfg.update, steps=0)
     key = jax.random.PRNGKey(0)
     f0, b0 = _cost(
-        lambda r, a, b: slow_update(net, no_steps, r, a, b, 0.01, key),
+        lambda r, a, b: slow_update(net, no_steps, r, a, b, 0.01, key, gains),
         params.regressor,
         params.a,
         buf,

@@ -136,9 +136,10 @@ def slow_update_row(repeats: int) -> dict:
     cfg = get_config("baxter-exp2-ideal")
     net, params = cfg.network_and_params()
     slow_cfg = cfg.slow()
+    gains = cfg.slow_schedule().update
     buf = random_full_buffer(slow_cfg.buffer_capacity, net.config.n_joints)
     fn = _xla.jit(
-        lambda reg, a, b, k: slow_update(net, slow_cfg.update, reg, a, b, 0.01, k), mjx=False
+        lambda reg, a, b, k: slow_update(net, slow_cfg.update, reg, a, b, 0.01, k, gains), mjx=False
     )
     c, r, spread, _ = timed(
         fn, params.regressor, params.a, buf, jax.random.PRNGKey(0), repeats=repeats

@@ -24,14 +24,11 @@ from nacjax.loops.buffer import Buffer, buffer_samples
 
 @dataclasses.dataclass(frozen=True)
 class SlowUpdateConfig:
-    """One slow regressor update.
+    """What shapes one slow regressor update (its rates are traced: :class:`SlowUpdateGains`).
 
     Attributes:
       steps: Adam steps per update.
       batch_size: samples per step, drawn from the valid part of the buffer.
-      learning_rate: Adam step size.
-      prox: weight of ``‖w − w_before‖²`` (stay near the pre-update weights).
-      l2: weight of ``‖w‖²``.
       edge: samples ignored at each end of the recorded window (spline end effects).
       require_improvement: reject an update whose weights fit worse than the previous
         ones (the previous weights are kept, as for a non-finite result): on the whole
@@ -43,9 +40,6 @@ class SlowUpdateConfig:
 
     steps: int = 50
     batch_size: int = 256
-    learning_rate: float = 1e-3
-    prox: float = 1e-3
-    l2: float = 0.0
     edge: int = 5
     require_improvement: bool = True
     holdout: int = 0
@@ -59,8 +53,6 @@ class SlowUpdateConfig:
                 "SlowUpdateConfig needs holdout = 0 (none) or >= 2 (every holdout-th stretch "
                 f"held out) and chunk >= 1; got holdout={self.holdout}, chunk={self.chunk}"
             )
-        if not (self.learning_rate > 0 and self.prox >= 0 and self.l2 >= 0):
-            raise ValueError("SlowUpdateConfig needs learning_rate > 0, prox >= 0, l2 >= 0")
 
 
 @struct.dataclass
@@ -91,9 +83,13 @@ class UpdateInfo:
 
 @struct.dataclass
 class SlowUpdateGains:
-    """The traced hyperparameters of a slow update (a sweep may batch them).
+    """The traced hyperparameters of a slow update (a sweep may batch them); their
+    only home (made by :func:`slow_update_gains`, carried as ``SlowSchedule.update``).
 
-    ``learning_rate`` (> 0), ``prox`` and ``l2`` (>= 0) as in :class:`SlowUpdateConfig`.
+    Attributes:
+      learning_rate: Adam step size (> 0).
+      prox: weight of ``‖w − w_before‖²`` (stay near the pre-update weights; >= 0).
+      l2: weight of ``‖w‖²`` (>= 0).
     """
 
     learning_rate: jnp.ndarray
@@ -145,18 +141,16 @@ def slow_update(
     buf: Buffer,
     dt: float,
     key,
-    gains: SlowUpdateGains | None = None,
+    gains: SlowUpdateGains,
 ):
     """Train the regressor's weights on the buffer with ``a`` frozen.
 
-    ``dt`` is the spacing of the buffer's samples; ``gains`` (traced) override the
-    learning rate and regularisation weights of ``cfg``.
+    ``dt`` is the spacing of the buffer's samples; ``cfg`` shapes the update (steps,
+    batch, hold-out), ``gains`` (traced) are its learning rate and regularisation.
 
     Returns:
       ``(new_regressor_params, UpdateInfo)``.
     """
-    if gains is None:
-        gains = slow_update_gains(cfg.learning_rate, cfg.prox, cfg.l2)
     x, y, usable = buffer_samples(buf, dt, cfg.edge)
     train = judge = usable
     if cfg.holdout:

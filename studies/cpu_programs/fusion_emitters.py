@@ -87,11 +87,13 @@ def main(argv=None):
     exp2 = get_config("baxter-exp2-ideal")
     net, params = exp2.network_and_params()
     up = exp2.slow().update
+    gains = exp2.slow_schedule().update
     buf = random_full_buffer(exp2.slow().buffer_capacity, net.config.n_joints)
     bufs = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (args.batch, *x.shape)), buf)
     keys = jax.random.split(jax.random.PRNGKey(0), args.batch)
     update = jax.vmap(
-        lambda reg, a, b, k: slow_update(net, up, reg, a, b, 0.01, k)[0], in_axes=(None, None, 0, 0)
+        lambda reg, a, b, k: slow_update(net, up, reg, a, b, 0.01, k, gains)[0],
+        in_axes=(None, None, 0, 0),
     )
     rows["slow update (vmapped)"] = both_ways(
         update, (params.regressor, params.a, bufs, keys), args.repeats

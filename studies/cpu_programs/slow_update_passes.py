@@ -48,6 +48,7 @@ def main(argv=None) -> int:
     cfg = get_config("baxter-exp2-ideal")
     net, params = cfg.network_and_params()
     slow_cfg = cfg.slow()
+    gains = cfg.slow_schedule().update
     buf = random_full_buffer(slow_cfg.buffer_capacity, net.config.n_joints)
     dt_buf = slow_cfg.buffer_stride / cfg.run.control_hz
     args_ = (params.regressor, params.a, buf, jax.random.PRNGKey(0))
@@ -58,7 +59,7 @@ def main(argv=None) -> int:
         args_ = (*map(rep, args_[:3]), jax.random.split(args_[3], args.batch))
 
     def make(network):
-        f = lambda reg, a, b, k: slow_update(network, slow_cfg.update, reg, a, b, dt_buf, k)  # noqa: E731
+        f = lambda reg, a, b, k: slow_update(network, slow_cfg.update, reg, a, b, dt_buf, k, gains)  # noqa: E731
         return jax.jit(jax.vmap(f) if args.batch > 1 else f)
 
     rows: dict = {"two passes": [], "one pass": []}

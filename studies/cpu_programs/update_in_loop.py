@@ -48,11 +48,12 @@ def measure(physics: str, repeats: int) -> dict:
     reg0 = jax.tree_util.tree_map(lambda x: x[0], carry.slow.active)
     a0 = carry.fast.ctrl.a_hat[0]
     slow_cfg = cfg.slow()
+    gains = cfg.slow_schedule().update
     dt = plant.control_dt * slow_cfg.buffer_stride
     key = jax.random.PRNGKey(0)
 
     def one(reg, a, b, k):
-        return slow_update(controller.network, slow_cfg.update, reg, a, b, dt, k)
+        return slow_update(controller.network, slow_cfg.update, reg, a, b, dt, k, gains)
 
     alone = jax.jit(one)
     _, alone_s, alone_spread, _ = timed(alone, reg0, a0, buf0, key, repeats=repeats)
