@@ -2,7 +2,7 @@
 
 :func:`program` builds (and caches, per static key) the jitted, vmapped rollout
 of a scenario; :func:`batch_inputs` turns a list of configs that share the static
-key into stacked traced inputs. One call of the program runs all of them.
+key into batched traced inputs. One call of the program runs all of them.
 
 The plant's state at time 0 (``plants.reset``: one MJX forward pass) is computed by
 its own compiled function, one per plant, which :func:`batch_inputs` calls: the
@@ -17,9 +17,11 @@ import dataclasses
 import functools
 
 import jax
+import jax.numpy as jnp
+import numpy as np
 
 from nacjax import _xla
-from nacjax.experiments.common import ConfigError, stack_trees
+from nacjax.experiments.common import ConfigError
 from nacjax.experiments.fields import from_static_key, static_key
 from nacjax.loops.fast import make_rollout
 from nacjax.loops.slow import make_slow_rollout
@@ -99,13 +101,26 @@ def program(config, log: str = "full", progress: bool = False):
 
 def batch_inputs(configs: list):
     """Stacked ``(RolloutInputs, SlowSchedule)`` of configs that share one program,
-    with the plant's state at time 0 (``RolloutInputs.initial``) computed."""
+    with the plant's state at time 0 (``RolloutInputs.initial``) computed.
+
+    Each distinct config is built once, on the host (on a GPU, thousands of small
+    arrays built on the device cost a dispatch and a copy back each), and the batch is
+    gathered from those rows: one transfer per leaf.
+    """
     if len(group_by_static(configs)) != 1:
         raise ConfigError("batch_inputs needs configs with the same static fields")
     plant, reset_fn = _plant(static_key(configs[0]), type(configs[0]))
-    pairs = [c.traced_inputs(plant) for c in configs]
-    inputs = stack_trees([p[0] for p in pairs])
-    return inputs.replace(initial=reset_fn(inputs.q0)), stack_trees([p[1] for p in pairs])
+    distinct: dict = {}
+    rows = np.asarray([distinct.setdefault(c, len(distinct)) for c in configs])
+    with jax.default_device(jax.devices("cpu")[0]):
+        pairs = [c.traced_inputs(plant) for c in distinct]
+
+    def gather(*leaves):
+        stacked = np.stack(leaves)
+        return jnp.asarray(stacked if len(distinct) == len(configs) else stacked[rows])
+
+    inputs, schedule = (jax.tree_util.tree_map(gather, *part) for part in zip(*pairs, strict=True))
+    return inputs.replace(initial=reset_fn(inputs.q0)), schedule
 
 
 def run_configs(configs: list, progress: bool = False):
