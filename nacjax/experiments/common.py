@@ -65,9 +65,19 @@ def per_joint(config, name: str, n: int) -> np.ndarray:
     return v
 
 
-def traced(default):
-    """A scenario field that is a rollout input (batchable by a sweep), with ``default``."""
-    return dataclasses.field(default=default, metadata={"traced": True})
+def traced(default, at: str | None = None, tune: bool = False):
+    """A scenario field that is a rollout input (batchable by a sweep), with ``default``.
+
+    ``at``: the leaf of a rollout's traced inputs that holds the field's value, a dotted
+    path from ``inputs`` (:class:`~nacjax.loops.fast.RolloutInputs`) or ``schedule``
+    (:class:`~nacjax.loops.slow.SlowSchedule`), ``'inputs.gains.adaptive.lam'``; none
+    where the value is transformed on its way (a seed into a key, a reference's
+    parameters into its sinusoids). ``tune``: tunable by gradient (a positive value at
+    ``at``). Tuning, its bounds and the tests read these; nothing else lists them.
+    """
+    if tune and at is None:
+        raise ValueError("a tunable field needs the leaf it lives at (at=...)")
+    return dataclasses.field(default=default, metadata={"traced": True, "at": at, "tune": tune})
 
 
 _NETWORK_CACHE: dict = {}

@@ -132,6 +132,50 @@ def _traced_in(section_cls) -> frozenset[str]:
     )
 
 
+def _declared(section_cls, name: str) -> dict:
+    """The ``traced`` metadata of field ``name`` as the most derived class declaring it
+    traced has it (``{}`` for a static field)."""
+    for klass in section_cls.__mro__:
+        f = getattr(klass, "__dataclass_fields__", {}).get(name)
+        if f is not None and f.metadata.get("traced"):
+            return dict(f.metadata)
+    return {}
+
+
+def per_joint_field(config, path: str) -> bool:
+    """Whether the config holds ``path`` per joint (a tuple) rather than as one number."""
+    section, name = path.split(".", 1)
+    hint = typing.get_type_hints(type(sections(config)[section]))[name]
+    return typing.get_origin(hint) is tuple
+
+
+def _traced_names(section) -> list[str]:
+    traced = _traced_in(type(section))
+    return [f.name for f in dataclasses.fields(section) if f.name in traced]
+
+
+def leaves(config) -> dict[str, str]:
+    """``{path: leaf}`` of the traced fields declared with the leaf of the traced inputs
+    that holds their value (``controller.lam`` -> ``'inputs.gains.adaptive.lam'``)."""
+    out = {}
+    for s, sec in sections(config).items():
+        for name in _traced_names(sec):
+            at = _declared(type(sec), name).get("at")
+            if at:
+                out[f"{s}.{name}"] = at
+    return out
+
+
+def tunable(config) -> tuple[str, ...]:
+    """The paths of the fields declared tunable by gradient, section by section."""
+    return tuple(
+        f"{s}.{name}"
+        for s, sec in sections(config).items()
+        for name in _traced_names(sec)
+        if _declared(type(sec), name).get("tune")
+    )
+
+
 def traced_fields(config) -> frozenset[str]:
     """Dotted paths of the traced fields of a scenario config (or class)."""
     return frozenset(

@@ -117,13 +117,13 @@ class PendulumPlantSection(PlantSection):
     Stribeck (``static_after`` at rest, falling to ``coulomb_after`` over
     ``stribeck_velocity``)."""
 
-    friction_switch_s: float = traced(5.0)
-    viscous_before: float = traced(0.02)
-    coulomb_before: float = traced(0.02)
-    viscous_after: float = traced(0.3)
-    coulomb_after: float = traced(0.4)
-    static_after: float = traced(1.0)
-    stribeck_velocity: float = traced(0.1)
+    friction_switch_s: float = traced(5.0, at="inputs.variation.friction_switch_time")
+    viscous_before: float = traced(0.02, at="inputs.variation.friction_before.viscous")
+    coulomb_before: float = traced(0.02)  # its Coulomb and static friction
+    viscous_after: float = traced(0.3, at="inputs.variation.friction_after.viscous")
+    coulomb_after: float = traced(0.4, at="inputs.variation.friction_after.coulomb")
+    static_after: float = traced(1.0, at="inputs.variation.friction_after.static")
+    stribeck_velocity: float = traced(0.1, at="inputs.variation.friction_after.stribeck_velocity")
 
     def __post_init__(self):
         super().__post_init__()
@@ -220,8 +220,8 @@ class BaxterPlantSection(PlantSection):
     ``payload_kg`` at the gripper from ``payload_s``."""
 
     drive: str = "rethink"
-    payload_kg: float = traced(0.0)
-    payload_s: float = traced(math.inf)
+    payload_kg: float = traced(0.0, at="inputs.variation.payload_mass")
+    payload_s: float = traced(math.inf, at="inputs.variation.payload_time")
 
     def __post_init__(self):
         super().__post_init__()

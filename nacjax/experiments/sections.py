@@ -5,7 +5,8 @@ A scenario (:class:`~nacjax.experiments.scenario.Scenario`) holds ``run``,
 each is one of the frozen dataclasses here, checked on its own when made
 (the checks that span sections are the scenario's). A field declared with
 :func:`~nacjax.experiments.common.traced` is a rollout input (a sweep batches it
-into one program); the others are static (they shape the program). A field is
+into one program), declared with the leaf of the traced inputs it lives at and
+whether it is tuned by gradient; the others are static (they shape the program). A field is
 named by its dotted path, ``controller.lam``; see :mod:`nacjax.experiments.fields`.
 """
 
@@ -68,8 +69,8 @@ class PlantSection:
 
     model: str = ""
     identified: str = ""
-    noise_q: float = traced(0.0)
-    noise_qd: float = traced(0.0)
+    noise_q: float = traced(0.0, at="inputs.variation.noise_std_q")
+    noise_qd: float = traced(0.0, at="inputs.variation.noise_std_qd")
 
     def __post_init__(self):
         check_positive(self, "noise_q", "noise_qd", allow_zero=True)
@@ -97,12 +98,12 @@ class ControllerSection:
     network: str = ""
     form: str = "paper"
     switching: str = "saturation"
-    lam: tuple[float, ...] = traced((1.0,))
-    ks: tuple[float, ...] = traced((0.1,))
-    k: float = traced(0.0)
-    phi: float = traced(0.05)
-    k1: tuple[float, ...] = traced((0.2,))
-    k2: tuple[float, ...] = traced((0.1,))
+    lam: tuple[float, ...] = traced((1.0,), at="inputs.gains.adaptive.lam", tune=True)
+    ks: tuple[float, ...] = traced((0.1,), at="inputs.gains.adaptive.ks", tune=True)
+    k: float = traced(0.0, at="inputs.gains.adaptive.k", tune=True)
+    phi: float = traced(0.05, at="inputs.gains.adaptive.phi", tune=True)
+    k1: tuple[float, ...] = traced((0.2,), at="inputs.gains.pd.k1", tune=True)
+    k2: tuple[float, ...] = traced((0.1,), at="inputs.gains.pd.k2", tune=True)
 
     def __post_init__(self):
         check_positive(self, "lam", "phi")
@@ -126,12 +127,12 @@ class LawSection:
     section: ClassVar[str] = "law"
 
     modifications: str = ""
-    P: float = traced(0.05)
-    sigma: float = traced(0.0)
-    dead_zone: float = traced(0.0)
-    radius: float = traced(1e3)
-    gamma: float = traced(1.0)
-    adapt_on_s: float = traced(0.0)
+    P: float = traced(0.05, at="inputs.gains.adaptation.P", tune=True)
+    sigma: float = traced(0.0, at="inputs.gains.adaptation.sigma", tune=True)
+    dead_zone: float = traced(0.0, at="inputs.gains.adaptation.dead_zone")
+    radius: float = traced(1e3, at="inputs.gains.adaptation.radius")
+    gamma: float = traced(1.0, at="inputs.gains.adaptation.gamma")
+    adapt_on_s: float = traced(0.0, at="inputs.adapt_on_time")
 
     def __post_init__(self):
         check_positive(self, "P", "radius")
@@ -157,10 +158,10 @@ class ScheduleSection:
     section: ClassVar[str] = "schedule"
 
     online_learning: bool = traced(True)
-    collect_on_s: float = traced(0.0)
-    first_update_s: float = traced(math.inf)
-    slow_period_s: float = traced(25.0)
-    latency_s: float = traced(0.0)
+    collect_on_s: float = traced(0.0, at="schedule.collect_on_time")
+    first_update_s: float = traced(math.inf)  # with online_learning: the first update
+    slow_period_s: float = traced(25.0, at="schedule.period")
+    latency_s: float = traced(0.0, at="schedule.latency")
     block_s: float = 0.5
     buffer_s: float = 25.0
     buffer_hz: float = 100.0
@@ -188,9 +189,9 @@ class UpdateSection:
 
     steps: int = 50
     batch_size: int = 256
-    learning_rate: float = traced(1e-3)
-    prox: float = traced(1e-3)
-    l2: float = traced(0.0)
+    learning_rate: float = traced(1e-3, at="schedule.update.learning_rate", tune=True)
+    prox: float = traced(1e-3, at="schedule.update.prox", tune=True)
+    l2: float = traced(0.0, at="schedule.update.l2")
     holdout: int = 0
 
     def __post_init__(self):

@@ -44,6 +44,9 @@ class SoakPlantSection(BaxterPlantSection):
     """A new payload every ``payload_change_s``: the first ``payload_kg`` (at
     ``payload_s``), the later ones uniform in [0, ``payload_max_kg``] (``payload_seed``)."""
 
+    # the payload is a schedule here (its leaf holds one mass per change)
+    payload_kg: float = traced(0.0)
+    payload_s: float = traced(math.inf)
     payload_change_s: float = 300.0
     payload_max_kg: float = traced(1.5)
     payload_seed: int = traced(0)

@@ -1,7 +1,8 @@
 """Which scenario fields can be tuned by gradient, and where each lives in a rollout's
 traced inputs.
 
-A tunable field is a config path (``controller.lam``) tied to one leaf of
+A tunable field is a config path (``controller.lam``) declared with
+``traced(..., at=LEAF, tune=True)`` in its section, ``LEAF`` one leaf of
 ``(RolloutInputs, SlowSchedule)``: its value is read from and written into that
 leaf, so a gradient with respect to the leaf is the gradient with respect to the
 field. The optimiser works on ``log(value)`` (every tunable field is positive), a
@@ -16,15 +17,15 @@ from collections.abc import Callable
 import jax.numpy as jnp
 import numpy as np
 
-# path -> (read the leaf, write the leaf) on (RolloutInputs, SlowSchedule)
-_ACCESS: dict[str, tuple[Callable, Callable]] = {}
-
+from nacjax.experiments.fields import leaves, per_joint_field, tunable
+from nacjax.experiments.scenario import Scenario
 
 _ROOTS = ("inputs", "schedule")
 
 
-def _at(path: str, root: str, *attrs: str):
-    """Register ``path`` as the leaf ``root.attrs[0].attrs[1]…`` of ``(inputs, schedule)``."""
+def _access(leaf: str) -> tuple[Callable, Callable]:
+    """``(read, write)`` of the leaf ``'inputs.gains.adaptive.lam'`` of ``(inputs, schedule)``."""
+    root, *attrs = leaf.split(".")
     i = _ROOTS.index(root)
 
     def read(inputs, schedule):
@@ -43,24 +44,26 @@ def _at(path: str, root: str, *attrs: str):
         pair[i] = put(pair[i], attrs)
         return tuple(pair)
 
-    _ACCESS[path] = (read, write)
+    return read, write
 
 
-_at("controller.lam", "inputs", "gains", "adaptive", "lam")
-_at("controller.ks", "inputs", "gains", "adaptive", "ks")
-_at("controller.k", "inputs", "gains", "adaptive", "k")
-_at("controller.phi", "inputs", "gains", "adaptive", "phi")
-_at("controller.k1", "inputs", "gains", "pd", "k1")
-_at("controller.k2", "inputs", "gains", "pd", "k2")
-_at("law.P", "inputs", "gains", "adaptation", "P")
-_at("law.sigma", "inputs", "gains", "adaptation", "sigma")
-_at("update.learning_rate", "schedule", "update", "learning_rate")
-_at("update.prox", "schedule", "update", "prox")
-
-TUNABLE = tuple(_ACCESS)
+# the fields declared tunable (``traced(..., tune=True)`` in the sections), and where
+# each lives: path -> (read the leaf, write the leaf) on (RolloutInputs, SlowSchedule)
+_LEAVES = leaves(Scenario)
+TUNABLE = tunable(Scenario)
+_ACCESS: dict[str, tuple[Callable, Callable]] = {p: _access(_LEAVES[p]) for p in TUNABLE}
+# fields the config holds as one number (``controller.k``) at a leaf of one per joint:
+# tuned as one number, so the value tuning reports is one the config can take
+_ONE_VALUE = frozenset(p for p in TUNABLE if not per_joint_field(Scenario, p))
 
 # a log-parametrised value never reaches 0: fields whose default is 0 start here
 ZERO_START = 1e-4
+
+
+def _read(path, inputs, schedule):
+    """The value of ``path`` in one rollout's inputs, shaped as the config holds it."""
+    leaf = jnp.asarray(_ACCESS[path][0](inputs, schedule))
+    return leaf.reshape(-1)[0] if path in _ONE_VALUE and leaf.ndim else leaf
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,7 +73,8 @@ class ParamSpace:
 
     Attributes:
       paths: the config paths tuned, in order.
-      shapes: the shape of each field's leaf (``(n,)`` per joint, ``()`` a number).
+      shapes: the shape of each field in ``z`` (``(n,)`` per joint, ``()`` a number; a
+        field the config holds as one number is one number here, whatever its leaf).
       lower, upper: bounds of each field (positive numbers).
     """
 
@@ -86,8 +90,7 @@ class ParamSpace:
     def read(self, inputs, schedule) -> jnp.ndarray:
         """``z`` of one rollout's inputs (the log of each field's value; 0 → ``ZERO_START``)."""
         parts = [
-            jnp.log(jnp.maximum(jnp.asarray(_ACCESS[p][0](inputs, schedule)), ZERO_START)).ravel()
-            for p in self.paths
+            jnp.log(jnp.maximum(_read(p, inputs, schedule), ZERO_START)).ravel() for p in self.paths
         ]
         return jnp.concatenate(parts)
 
@@ -106,7 +109,10 @@ class ParamSpace:
         i = 0
         for p, s in zip(self.paths, self.shapes, strict=True):
             n = int(np.prod(s))
-            inputs, schedule = _ACCESS[p][1](inputs, schedule, jnp.exp(z[i : i + n]).reshape(s))
+            value = jnp.exp(z[i : i + n]).reshape(s)
+            if p in _ONE_VALUE:
+                value = jnp.broadcast_to(value, jnp.shape(_ACCESS[p][0](inputs, schedule)))
+            inputs, schedule = _ACCESS[p][1](inputs, schedule, value)
             i += n
         return inputs, schedule
 
@@ -129,7 +135,7 @@ def param_space(paths, inputs, schedule, bounds: dict | None = None) -> ParamSpa
     bounds = bounds or {}
     shapes, lower, upper = [], [], []
     for p in paths:
-        v = np.maximum(np.asarray(_ACCESS[p][0](inputs, schedule), dtype=np.float64), ZERO_START)
+        v = np.maximum(np.asarray(_read(p, inputs, schedule), dtype=np.float64), ZERO_START)
         shapes.append(tuple(v.shape))
         lo, hi = bounds.get(p, (float(v.min()) / 100.0, float(v.max()) * 100.0))
         if not 0 < lo < hi:

@@ -1,0 +1,129 @@
+"""The traced fields' one declaration (``traced(default, at=LEAF, tune=...)`` in the
+sections) walked field by field: every traced field reaches the program's inputs;
+one declared with its leaf is found there, set through ``--set``, batched by a sweep
+and, where tunable, read and written by tuning at that leaf."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from nacjax.experiments import REGISTRY, batch_inputs, with_overrides
+from nacjax.experiments.common import ConfigError
+from nacjax.experiments.fields import get, leaves, parse_set, sections, traced_fields, tunable
+from nacjax.tuning import TUNABLE, param_space
+from nacjax.tuning.params import _access
+
+
+def _one_per_kind():
+    """One registered scenario for each combination of section classes."""
+    kinds = {}
+    for reg in REGISTRY.values():
+        cfg = reg.config()
+        kinds.setdefault(tuple(type(s) for s in sections(cfg).values()), cfg)
+    return list(kinds.values())
+
+
+SCENARIOS = _one_per_kind()
+
+
+def _other_value(cfg, path):
+    """``(config, value)``: ``cfg`` with ``path`` set, through ``--set``'s strings, to a
+    value it accepts that differs from the current one."""
+    v = get(cfg, path)
+    if isinstance(v, bool):
+        candidates = [not v]
+    elif isinstance(v, tuple):
+        candidates = [tuple(2.0 * x + 0.1 for x in v)]
+    elif isinstance(v, int):
+        candidates = [v + 7]
+    else:
+        candidates = [2.0 * v + 0.5 if math.isfinite(v) else 1.0, 1.0, 2.0, 0.5, 3.0]
+    for new in candidates:
+        text = ",".join(map(str, new)) if isinstance(new, tuple) else str(new)
+        try:
+            return with_overrides(cfg, parse_set([f"{path}={text}"])), new
+        except ConfigError:
+            continue
+    raise AssertionError(f"{cfg.name}: no other value of {path} accepted")
+
+
+def _leaf(pair, at):
+    return np.asarray(_access(at)[0](*pair))
+
+
+@pytest.fixture(scope="module", params=SCENARIOS, ids=lambda c: c.name)
+def walked(request):
+    """A scenario, and a sweep-style batch: the scenario first, then one config per
+    traced field with that field changed."""
+    cfg = request.param
+    paths = sorted(traced_fields(cfg))
+    changed = [_other_value(cfg, p) for p in paths]
+    inputs, schedule = batch_inputs([cfg] + [c for c, _ in changed])
+    return cfg, paths, changed, (inputs, schedule)
+
+
+def test_every_traced_field_reaches_the_inputs(walked):
+    """Changing any traced field changes what the program gets; ``online_learning``
+    acts through the first update's time, so where the scenario has none it is checked
+    with one."""
+    cfg, paths, _, batch = walked
+    import jax
+
+    for i, path in enumerate(paths, start=1):
+        if path == "schedule.online_learning" and math.isinf(cfg.schedule.first_update_s):
+            first = with_overrides(cfg, {"schedule.first_update_s": cfg.schedule.block_s})
+            off = with_overrides(first, {"schedule.online_learning": False})
+            _, pair = batch_inputs([first, off])
+            assert np.asarray(pair.first_update_time).tolist() == [cfg.schedule.block_s, np.inf]
+            continue
+        differs = [
+            not np.array_equal(np.asarray(x)[0], np.asarray(x)[i])
+            for x in jax.tree_util.tree_leaves(batch)
+        ]
+        assert any(differs), f"{cfg.name}: {path} changes nothing the program gets"
+
+
+def test_a_declared_leaf_holds_the_value_set_and_batched(walked):
+    cfg, paths, changed, batch = walked
+    declared = leaves(cfg)
+    assert declared, "no field declares its leaf"
+    for i, path in enumerate(paths, start=1):
+        if path not in declared:
+            continue
+        leaf = _leaf(batch, declared[path])
+        old, new = get(cfg, path), changed[i - 1][1]
+        for row, value in ((0, old), (i, new)):
+            want = np.broadcast_to(np.asarray(value, np.float32), leaf[row].shape)
+            np.testing.assert_array_equal(leaf[row], want, err_msg=f"{cfg.name}: {path}")
+
+
+def test_tuning_reads_and_writes_each_tunable_field_at_its_leaf(walked):
+    """Tuning's vector holds the config's value; writing a value there gives the leaf
+    the config with that value builds; the value tuning reports sets that config."""
+    cfg, paths, changed, batch = walked
+    import jax
+
+    assert set(tunable(cfg)) == set(TUNABLE)
+    first = jax.tree_util.tree_map(lambda x: x[0], batch)
+    for path in TUNABLE:
+        i = paths.index(path) + 1
+        other_cfg, new = changed[i - 1]
+        space = param_space([path], *first)
+        old = np.asarray(get(cfg, path), np.float64)
+        got = np.exp(np.asarray(space.read(*first), np.float64))
+        np.testing.assert_allclose(
+            got, np.broadcast_to(np.maximum(old, 1e-4), got.shape), rtol=1e-6
+        )
+        target = jax.tree_util.tree_map(lambda x, i=i: x[i], batch)
+        z = np.log(np.asarray(_leaf(target, leaves(cfg)[path]), np.float64)).ravel()
+        written = space.write(*first, z)
+        np.testing.assert_allclose(
+            _leaf(written, leaves(cfg)[path]), _leaf(target, leaves(cfg)[path]), rtol=1e-6
+        )
+        reported = np.asarray(get(with_overrides(cfg, {path: space.values(z)[path]}), path))
+        want = np.asarray(get(other_cfg, path), np.float64)
+        np.testing.assert_allclose(reported, np.broadcast_to(want, reported.shape), rtol=1e-6)
+        assert np.shape(reported) in ((), (want.size,), _leaf(target, leaves(cfg)[path]).shape)
