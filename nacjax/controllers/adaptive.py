@@ -24,6 +24,9 @@ from nacjax.controllers.base import (
 )
 
 SWITCHING = ("sign", "saturation")
+# the paper's Λ and K_s for Baxter's seven joints (Experiment I)
+PAPER_LAMBDA = (3.0, 6.0, 3.0, 20.0, 10.0, 10.0, 10.0)
+PAPER_KS = (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01)
 # where the regressor is evaluated: eq. 6's ``(θ̇_r, θ, θ̇, θ̈_r)`` at the measured state,
 # or along the reference ``(θ̇_d, θ_d, θ̇_d, θ̈_d)`` (desired compensation, Sadegh &
 # Horowitz 1990: no measurement in the feedforward, so no noise or sampled-loop
@@ -60,9 +63,7 @@ def adaptive_gains(n: int, lam=1.0, ks=0.1, k=0.0, phi=0.05) -> AdaptiveGains:
 
 def paper_gains() -> AdaptiveGains:
     """The paper's Baxter gains (Experiment I): ``k = 5``, ``Λ``, ``K_s`` as published."""
-    return adaptive_gains(
-        7, lam=[3, 6, 3, 20, 10, 10, 10], ks=[0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01], k=5.0
-    )
+    return adaptive_gains(7, lam=PAPER_LAMBDA, ks=PAPER_KS, k=5.0)
 
 
 def check_switching(switching: str) -> None:

@@ -2,9 +2,8 @@
 :class:`~nacjax.controllers.RealtimeStep` of a loop on a robot's clock without XLA.
 
 A jitted step costs its dispatch on every call, and after the loop has slept a
-period that cost grows (on the 2-core development machine one tick of the servo
-arm's controller: 136-181 µs back to back, 315-459 µs after a 1 ms sleep;
-``benchmarks/results``). :class:`NativeStep` computes the same tick in C++
+period that cost grows (measured in ``docs/realtime.md``). :class:`NativeStep`
+computes the same tick in C++
 (``native_step.cc``, built on first use by :mod:`nacjax._native`), called through
 ``ctypes`` on NumPy buffers held for the whole run: the command, the law's Euler
 step, saturation and the fault guard of a controller built by

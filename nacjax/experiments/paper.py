@@ -15,6 +15,7 @@ from typing import ClassVar
 import numpy as np
 
 from nacjax import plants, references
+from nacjax.controllers.adaptive import PAPER_KS, PAPER_LAMBDA
 from nacjax.experiments.common import ConfigError, check_positive, traced
 from nacjax.experiments.scenario import Scenario, variant
 from nacjax.experiments.sections import (
@@ -26,9 +27,6 @@ from nacjax.experiments.sections import (
     ScheduleSection,
     UpdateSection,
 )
-
-PAPER_LAMBDA = (3.0, 6.0, 3.0, 20.0, 10.0, 10.0, 10.0)
-PAPER_KS = (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01)
 
 # The scenarios on the ideal plant (eq. 1, the command on the spring at once):
 # baxter-exp1-ideal, baxter-exp2-ideal and the tuned ones

@@ -149,16 +149,24 @@ def load_mjmodel(path: str | Path, keep: str | None = "payload") -> mujoco.MjMod
     return m
 
 
-def _is_position_servo(a) -> bool:
-    """A joint actuator ``kp (u − θ) − kv θ̇`` (``position``, or ``general`` alike)."""
+def _servo_form(trntype, gaintype, biastype, gainprm, biasprm) -> bool:
+    """Whether an actuator's fields are a joint's ``kp (u − θ) − kv θ̇`` (``position``, or
+    ``general`` alike), for a model's spec and its compiled arrays alike."""
     return (
-        a.trntype == mujoco.mjtTrn.mjTRN_JOINT
-        and a.gaintype == mujoco.mjtGain.mjGAIN_FIXED
-        and a.biastype == mujoco.mjtBias.mjBIAS_AFFINE
+        trntype == mujoco.mjtTrn.mjTRN_JOINT
+        and gaintype == mujoco.mjtGain.mjGAIN_FIXED
+        and biastype == mujoco.mjtBias.mjBIAS_AFFINE
+        and biasprm[0] == 0
+        and biasprm[1] == -gainprm[0]
+        and biasprm[2] <= 0
+    )
+
+
+def _is_position_servo(a) -> bool:
+    """A joint actuator of the spec that is a position servo with a positive ``kp``."""
+    return (
+        _servo_form(a.trntype, a.gaintype, a.biastype, a.gainprm, a.biasprm)
         and a.gainprm[0] > 0
-        and a.biasprm[0] == 0
-        and a.biasprm[1] == -a.gainprm[0]
-        and a.biasprm[2] <= 0
         and a.gear[0] == 1
         and a.dyntype == mujoco.mjtDyn.mjDYN_NONE
     )
@@ -240,15 +248,13 @@ def check_flexible_joint_model(m: mujoco.MjModel, path: str | Path = "<model>") 
     joints = []
     for i in range(m.nu):
         name = m.actuator(i).name or f"actuator {i}"
-        is_position = (
-            m.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT
-            and m.actuator_gaintype[i] == mujoco.mjtGain.mjGAIN_FIXED
-            and m.actuator_biastype[i] == mujoco.mjtBias.mjBIAS_AFFINE
-            and m.actuator_biasprm[i, 0] == 0
-            and m.actuator_biasprm[i, 1] == -m.actuator_gainprm[i, 0]
-            and m.actuator_biasprm[i, 2] <= 0
-        )
-        if not is_position:
+        if not _servo_form(
+            m.actuator_trntype[i],
+            m.actuator_gaintype[i],
+            m.actuator_biastype[i],
+            m.actuator_gainprm[i],
+            m.actuator_biasprm[i],
+        ):
             raise ModelError(
                 f"{path}: {name} is not a <position> actuator on a joint (kp (u - q) - kv "
                 "qdot: gainprm = kp, biasprm = 0 -kp -kv)"
