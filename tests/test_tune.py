@@ -45,6 +45,7 @@ class FastOnly(ex.PendulumFriction):
 
 
 def _check(config, params, mode="forward", n=3, step=1e-2, directions=None):
+    """``(value, grad, check, health)``; ``step`` a tuple: one check per step."""
     batch = trajectories(config, [1, 2])
     inputs, schedule = batch_inputs(batch)
     one = jax.tree_util.tree_map(lambda x: x[0], (inputs, schedule))
@@ -54,7 +55,11 @@ def _check(config, params, mode="forward", n=3, step=1e-2, directions=None):
     f = _xla.jit(value_and_grad(loss, mode))
     (value, health), grad = f(z, inputs, schedule)
     value_of = lambda x: f(x, inputs, schedule)[0][0]  # noqa: E731
-    check = gradient_check(value_of, z, grad, n, step, seed=0, directions=directions)
+    checks = [
+        gradient_check(value_of, z, grad, n, h, seed=0, directions=directions)
+        for h in np.atleast_1d(step)
+    ]
+    check = checks if isinstance(step, tuple) else checks[0]
     return float(value), np.asarray(grad), check, health
 
 
@@ -171,16 +176,18 @@ def test_a_huge_gradient_still_moves_adam_along_its_direction():
 def test_gradient_through_the_slow_updates_matches_finite_differences():
     config = ex.get_config("pendulum-friction", WITH_UPDATES)
     params = ["controller.lam", "law.P", "update.learning_rate"]
-    # 50 Adam steps per update make the metric rough at the 1e-3 scale of log(value): a
-    # small step, whose float32 noise (about 6e-4 in the slope) is the floor of the
-    # check; so along each field, not along random mixtures whose slope may be tiny
-    value, grad, check, _ = _check(config, params, step=1e-4, directions=np.eye(3))
-    rel = [
-        abs(d["autodiff"] - d["finite_difference"]) / abs(d["finite_difference"])
-        for d in check["directions"]
-    ]
-    assert rel[0] <= 1e-2 and rel[1] <= 1e-2, check
-    assert rel[2] <= 0.1, check  # a slope of about 0.017: the noise floor is 4 %
+    # 50 Adam steps per update make the metric rough at the 1e-3 scale of log(value): so
+    # small steps, along each field (not along random mixtures whose slope may be tiny),
+    # and the central differences at three steps, whose spread is the reference's own
+    # uncertainty (along P it is several per cent, and its float32 rounding differs
+    # between CPUs): autodiff lies within that spread, widened by 1 % (10 % for the
+    # learning rate, whose slope of about 0.017 is at the float32 noise floor)
+    value, grad, checks, _ = _check(config, params, step=(5e-5, 1e-4, 2e-4), directions=np.eye(3))
+    for i, widen in enumerate((1e-2, 1e-2, 0.1)):
+        fds = [c["directions"][i]["finite_difference"] for c in checks]
+        ad = checks[0]["directions"][i]["autodiff"]
+        lo, hi = min(fds) - widen * max(map(abs, fds)), max(fds) + widen * max(map(abs, fds))
+        assert lo <= ad <= hi, (params[i], ad, fds)
     # the learning rate acts only through the updates' Adam steps: its gradient is not 0
     # (it is exactly 0 when every update is rejected)
     assert grad[-1] != 0
