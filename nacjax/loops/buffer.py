@@ -7,6 +7,7 @@ control rate while data collection is on, and the chronological training samples
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 from flax import struct
 
 from nacjax.acceleration import spline_acceleration_jax
@@ -30,6 +31,11 @@ class Buffer:
         return self.q.shape[0]
 
 
+def _slot(buf: Buffer):
+    """The slot the next sample goes to (the oldest once the buffer is full)."""
+    return buf.count % buf.capacity
+
+
 def buffer_init(capacity: int, n: int) -> Buffer:
     if capacity < 8:
         raise ValueError(f"buffer capacity must be >= 8 samples, got {capacity}")
@@ -39,7 +45,7 @@ def buffer_init(capacity: int, n: int) -> Buffer:
 
 def buffer_push(buf: Buffer, theta_m, q, qd, active) -> Buffer:
     """Write one sample where ``active`` (traced bool); otherwise return ``buf`` unchanged."""
-    i = buf.count % buf.capacity
+    i = _slot(buf)
 
     def put(a, x):
         return a.at[i].set(jnp.where(active, x, a[i]))
@@ -49,6 +55,30 @@ def buffer_push(buf: Buffer, theta_m, q, qd, active) -> Buffer:
         q=put(buf.q, q),
         qd=put(buf.qd, qd),
         count=buf.count + jnp.where(active, 1, 0).astype(jnp.int32),
+    )
+
+
+def host_buffer(capacity: int, n: int) -> Buffer:
+    """An empty :class:`Buffer` of NumPy arrays, for a loop on the host (a robot's clock),
+    filled in place by :func:`host_buffer_push`."""
+    if capacity < 8:
+        raise ValueError(f"buffer capacity must be >= 8 samples, got {capacity}")
+    z = [np.zeros((capacity, n), np.float32) for _ in range(3)]
+    return Buffer(theta_m=z[0], q=z[1], qd=z[2], count=np.int32(0))
+
+
+def host_buffer_push(buf: Buffer, theta_m, q, qd) -> Buffer:
+    """:func:`buffer_push` of one sample on a :func:`host_buffer`: the arrays written in
+    place (no copy per tick), the count advanced."""
+    i = int(_slot(buf))
+    buf.theta_m[i], buf.q[i], buf.qd[i] = theta_m, q, qd
+    return buf.replace(count=np.int32(buf.count + 1))
+
+
+def buffer_copy(buf: Buffer) -> Buffer:
+    """A copy of a :func:`host_buffer` that later pushes leave as it is."""
+    return Buffer(
+        theta_m=buf.theta_m.copy(), q=buf.q.copy(), qd=buf.qd.copy(), count=np.int32(buf.count)
     )
 
 

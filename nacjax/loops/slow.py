@@ -40,6 +40,8 @@ from nacjax.loops.slow_update import (
 )
 from nacjax.plants import Plant
 
+NEVER = 2**30  # a tick no run reaches
+
 
 @struct.dataclass
 class SlowSchedule:
@@ -173,10 +175,10 @@ class ScheduleTicks(NamedTuple):
 
 def schedule_ticks(schedule: SlowSchedule, dt: float) -> ScheduleTicks:
     """The schedule's times as ticks of ``dt``: events at the first tick at or after
-    their time (far future or ``inf``: tick 2**30), period and latency rounded."""
+    their time (far future or ``inf``: tick :data:`NEVER`), period and latency rounded."""
 
     def to_tick(time):
-        return jnp.ceil(jnp.minimum(time / dt, 2.0**30) - 1e-6).astype(jnp.int32)
+        return jnp.ceil(jnp.minimum(time / dt, float(NEVER)) - 1e-6).astype(jnp.int32)
 
     return ScheduleTicks(
         collect=to_tick(schedule.collect_on_time),
@@ -214,10 +216,23 @@ class UpdateLog:
     regressor_norm: jnp.ndarray
 
 
+def updates_key(rollout_key):
+    """The root of a rollout's slow-update keys (folded from its key, so one key per
+    rollout seeds both the sensor noise and the updates' minibatches)."""
+    return jax.random.fold_in(rollout_key, 1)
+
+
+def next_update_key(key):
+    """``(key, update_key)``: the key carried on and the key of the update at this
+    block's end (one split per block, whether an update is due or not)."""
+    keys = jax.random.split(key)
+    return keys[0], keys[1]
+
+
 class SlowState(NamedTuple):
     """The regressor weights of the slow loop: ``active`` are in use; ``pending``,
     the last update's result, replace them from tick ``apply_tick`` on (an update's
-    latency; 2**30: nothing pending)."""
+    latency; :data:`NEVER`: nothing pending)."""
 
     active: dict
     pending: dict
@@ -265,8 +280,8 @@ def make_slow_rollout(
         return SlowCarry(
             fast=initial_carry(plant, controller, inputs),
             buffer=buffer_init(slow_cfg.buffer_capacity, plant.n_joints),
-            slow=SlowState(active=reg, pending=reg, apply_tick=jnp.int32(2**30)),
-            key=jax.random.fold_in(inputs.key, 1),
+            slow=SlowState(active=reg, pending=reg, apply_tick=jnp.int32(NEVER)),
+            key=updates_key(inputs.key),
         )
 
     def fast_block(lc: SlowCarry, inputs: RolloutInputs, ticks: ScheduleTicks, b):
@@ -312,8 +327,7 @@ def make_slow_rollout(
         end = (b + 1) * bt
         # an update at the very end could never act: not run
         due = jax.vmap(update_due, in_axes=(0, None))(ticks, end) & (end < loop.n_ticks)
-        keys = jax.vmap(jax.random.split)(lc.key)
-        key, k_up = keys[:, 0], keys[:, 1]
+        key, k_up = jax.vmap(next_update_key)(lc.key)
         new_reg, info = jax.lax.cond(
             jnp.any(due),
             lambda: jax.vmap(do_update)(lc, k_up, schedule),

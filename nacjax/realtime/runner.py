@@ -27,7 +27,15 @@ import jax.numpy as jnp
 import numpy as np
 
 from nacjax.controllers.native import realtime_step
-from nacjax.loops.slow import ScheduleTicks, schedule_ticks
+from nacjax.loops.buffer import buffer_copy, host_buffer, host_buffer_push
+from nacjax.loops.slow import (
+    NEVER,
+    ScheduleTicks,
+    SlowState,
+    next_update_key,
+    schedule_ticks,
+    updates_key,
+)
 from nacjax.realtime import scheduling, wire
 from nacjax.realtime.logfile import LogWriter
 
@@ -46,29 +54,12 @@ def references(reference, n_ticks: int, dt: float):
 
 
 def _update_keys(inputs, n_blocks: int) -> list:
-    """The key of each block's update, as the offline slow loop draws them."""
-    key, out = jax.random.fold_in(inputs.key, 1), []
+    """The key of each block's update, by the offline slow loop's rule."""
+    key, out = updates_key(inputs.key), []
     for _ in range(n_blocks):
-        keys = jax.random.split(key)
-        key = keys[0]
-        out.append(np.asarray(keys[1]))
+        key, k_up = next_update_key(key)
+        out.append(np.asarray(k_up))
     return out
-
-
-class _Buffer:
-    """The slow loop's ring buffer (:mod:`nacjax.loops.buffer`) on the host."""
-
-    def __init__(self, capacity: int, n: int):
-        self.theta_m, self.q, self.qd = (np.zeros((capacity, n), np.float32) for _ in range(3))
-        self.count = 0
-
-    def push(self, theta_m, q, qd) -> None:
-        i = self.count % len(self.q)
-        self.theta_m[i], self.q[i], self.qd[i] = theta_m, q, qd
-        self.count += 1
-
-    def snapshot(self):
-        return self.theta_m.copy(), self.q.copy(), self.qd.copy(), np.int32(self.count)
 
 
 class ControlLoop:
@@ -120,8 +111,10 @@ class ControlLoop:
         choosing); what the loop allocates is freed by reference counting."""
         n, dt, rt, worker = self.n, self.dt, self.step, self.worker
         rq, rqd, rqdd = self.refs
-        buf = _Buffer(self.slow_cfg.buffer_capacity, n) if self.learning else None
-        active, pending, apply_at, updates = self.active, None, None, []
+        buf = host_buffer(self.slow_cfg.buffer_capacity, n) if self.learning else None
+        # the slow loop's weights: ``pending`` is ``(tree, flat vector)`` once an update's
+        # result is back, ``None`` before; ``apply_tick`` NEVER while none is under way
+        slow, updates = SlowState(active=self.active, pending=None, apply_tick=NEVER), []
         columns = {"tick": 1, "late_s": 1, "latency_s": 1, "theta_m": n, "q": n, "qd": n}
         log = LogWriter(
             log_path, {**columns, "updating": 1, "swapped": 1}, meta={"dt": dt, "n_joints": n}
@@ -140,10 +133,10 @@ class ControlLoop:
                 got = time.monotonic()
                 k, before = robot.tick, k  # the robot's tick: later than k + 1 if we fell behind
                 skipped += k - before - 1
-                swapped = pending is not None and pending[1] is not None and k >= apply_at
+                swapped = slow.pending is not None and k >= slow.apply_tick
                 if swapped:
-                    rt.set_regressor(pending[1])
-                    active, pending = pending[0], None
+                    rt.set_regressor(slow.pending[1])
+                    slow = SlowState(active=slow.pending[0], pending=None, apply_tick=NEVER)
                 adapt = k * dt >= self.adapt_on - 1e-9
                 theta_m = np.asarray(rt(q, qd, rq[k], rqd[k], rqdd[k], adapt=adapt))
                 robot.write(theta_m)
@@ -163,20 +156,21 @@ class ControlLoop:
                     continue
                 since = k - int(self.ticks.collect)
                 if since >= 0 and since % self.slow_cfg.buffer_stride == 0:
-                    buf.push(theta_m, q, qd)
+                    buf = host_buffer_push(buf, theta_m, q, qd)
                 due = [e for e in range(before + 2, k + 2) if e in self.due]  # ends passed
                 if due:
                     a = np.asarray(rt.host_state().a_hat)
                     key = self.keys[self.due[due[-1]]]
-                    started = worker.submit(active, a, buf.snapshot(), key)
+                    started = worker.submit(slow.active, a, buffer_copy(buf), key)
                     updates.append({"start_s": due[-1] * dt, "started": started})
                     if started:  # (else the last update is still running: this one skipped)
-                        pending, apply_at = [None, None], due[-1] + int(self.ticks.latency)
+                        apply_at = due[-1] + int(self.ticks.latency)
+                        slow = slow._replace(pending=None, apply_tick=apply_at)
                         updates[-1]["apply_tick"] = apply_at
                 result = worker.poll()
                 if result is not None:
                     reg, info, seconds = result
-                    pending = [reg, rt.flat_regressor(reg)]
+                    slow = slow._replace(pending=(reg, rt.flat_regressor(reg)))
                     updates[-1].update(
                         seconds=seconds,
                         mse_before=float(info.mse_before),

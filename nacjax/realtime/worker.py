@@ -78,11 +78,11 @@ class SlowWorker:
         self._conn.recv()
 
     def submit(self, reg, a, buffer, key) -> bool:
-        """Start an update (``buffer``: ``(theta_m, q, qd, count)`` as NumPy); ``False``
-        (nothing started) while the last one still runs."""
+        """Start an update (``buffer``: a :func:`~nacjax.loops.buffer.host_buffer`);
+        ``False`` (nothing started) while the last one still runs."""
         if self.busy_since is not None:
             return False
-        self._conn.send((reg, a, *buffer, key))
+        self._conn.send((reg, a, buffer.theta_m, buffer.q, buffer.qd, buffer.count, key))
         self.busy_since = time.monotonic()
         return True
 
