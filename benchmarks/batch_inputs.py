@@ -35,7 +35,7 @@ from nacjax.experiments.program import _plant, batch_inputs
 def per_rollout(configs):
     """The path batch_inputs took before: every config built on the default device,
     stacked on the host."""
-    plant, reset_fn = _plant(static_key(configs[0]), type(configs[0]))
+    plant, reset_fn = _plant(configs[0], static_key(configs[0]))
     pairs = [c.traced_inputs(plant) for c in configs]
     stack = lambda trees: jax.tree_util.tree_map(  # noqa: E731
         lambda *xs: jnp.asarray(np.stack(xs)), *trees

@@ -1,7 +1,8 @@
 """The traced fields' one declaration (``traced(default, at=LEAF, tune=...)`` in the
-sections) walked field by field: every traced field reaches the program's inputs;
-one declared with its leaf is found there, set through ``--set``, batched by a sweep
-and, where tunable, read and written by tuning at that leaf."""
+sections) walked field by field: a field declared with its leaf is found there, set
+through ``--set``'s strings and batched as a sweep batches it, and, where tunable, read
+and written by tuning at that leaf (that every traced field reaches the inputs at all:
+tests/test_experiments.py)."""
 
 from __future__ import annotations
 
@@ -63,27 +64,6 @@ def walked(request):
     changed = [_other_value(cfg, p) for p in paths]
     inputs, schedule = batch_inputs([cfg] + [c for c, _ in changed])
     return cfg, paths, changed, (inputs, schedule)
-
-
-def test_every_traced_field_reaches_the_inputs(walked):
-    """Changing any traced field changes what the program gets; ``online_learning``
-    acts through the first update's time, so where the scenario has none it is checked
-    with one."""
-    cfg, paths, _, batch = walked
-    import jax
-
-    for i, path in enumerate(paths, start=1):
-        if path == "schedule.online_learning" and math.isinf(cfg.schedule.first_update_s):
-            first = with_overrides(cfg, {"schedule.first_update_s": cfg.schedule.block_s})
-            off = with_overrides(first, {"schedule.online_learning": False})
-            _, pair = batch_inputs([first, off])
-            assert np.asarray(pair.first_update_time).tolist() == [cfg.schedule.block_s, np.inf]
-            continue
-        differs = [
-            not np.array_equal(np.asarray(x)[0], np.asarray(x)[i])
-            for x in jax.tree_util.tree_leaves(batch)
-        ]
-        assert any(differs), f"{cfg.name}: {path} changes nothing the program gets"
 
 
 def test_a_declared_leaf_holds_the_value_set_and_batched(walked):

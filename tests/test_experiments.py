@@ -353,8 +353,8 @@ def test_every_traced_field_reaches_the_inputs_and_shares_the_program(name):
 
 
 def test_a_rate_changed_with_the_buffer_rate_builds_its_program_inputs():
-    """The plant of a program is made from the config's whole static key: a config of
-    its plant and run fields alone (50 Hz with the default 100 Hz buffer) is not valid."""
+    """The plant of a program is made from a whole config: one of its plant and run
+    fields alone (50 Hz with the default 100 Hz buffer) would not be valid."""
     from nacjax.experiments.program import batch_inputs
 
     cfg = ex.get_config(

@@ -190,11 +190,6 @@ def static_key(config) -> tuple:
     return tuple((p, get(config, p)) for p in paths(config) if p not in skip)
 
 
-def from_static_key(cls, key: tuple):
-    """A config of ``cls`` with the static fields of ``key`` (traced ones at defaults)."""
-    return with_overrides(cls(), dict(key))
-
-
 def config_dict(config) -> dict:
     """``{section: {field: value}}`` (tuples as lists), as ``config.json`` holds it."""
     return {

@@ -14,7 +14,6 @@ a program's trace and compile time).
 from __future__ import annotations
 
 import dataclasses
-import functools
 
 import jax
 import jax.numpy as jnp
@@ -22,7 +21,7 @@ import numpy as np
 
 from nacjax import _xla
 from nacjax.experiments.common import ConfigError
-from nacjax.experiments.fields import from_static_key, static_key
+from nacjax.experiments.fields import static_key
 from nacjax.loops.fast import make_rollout
 from nacjax.loops.slow import make_slow_rollout
 from nacjax.plants import reset
@@ -41,21 +40,29 @@ def _plant_key(key: tuple) -> tuple:
     return tuple(item for item in key if item[0].startswith(("plant.", "run.")))
 
 
-_PLANTS: dict = {}  # (plant key, class) -> (plant, reset_fn), the 16 made last
+def _cached(cache: dict, key, make):
+    """``cache[key]``, made by ``make()`` the first time; the 16 made last are kept."""
+    if key not in cache:
+        cache[key] = make()
+        while len(cache) > 16:
+            cache.pop(next(iter(cache)))
+    return cache[key]
 
 
-def _plant(key: tuple, cls):
-    """``(plant, reset_fn)`` of a static key: the plant and its jitted, vmapped reset
-    ``q0 -> PlantState``, one per plant (its key's plant and run fields), made from the
-    first whole key that needs it (a config of the plant fields alone need not be valid:
-    ``run.control_hz`` changed with ``schedule.buffer_hz``)."""
-    pk = (_plant_key(key), cls)
-    if pk not in _PLANTS:
-        plant = from_static_key(cls, key).make_plant()
-        _PLANTS[pk] = (plant, _xla.jit(jax.vmap(lambda q0: reset(plant, q0))))
-        while len(_PLANTS) > 16:
-            _PLANTS.pop(next(iter(_PLANTS)))
-    return _PLANTS[pk]
+_PLANTS: dict = {}  # (plant key, class) -> (plant, reset_fn)
+_PROGRAMS: dict = {}  # (static key, class, log, progress) -> (plant, controller, fn)
+
+
+def _plant(config, key: tuple):
+    """``(plant, reset_fn)`` of ``config`` (``key``: its static key): the plant and its
+    jitted, vmapped reset ``q0 -> PlantState``, one per plant (its plant and run
+    fields), made from the first config that needs it."""
+
+    def make():
+        plant = config.make_plant()
+        return plant, _xla.jit(jax.vmap(lambda q0: reset(plant, q0)))
+
+    return _cached(_PLANTS, (_plant_key(key), type(config)), make)
 
 
 def _holds_mjx(plant, controller) -> bool:
@@ -64,10 +71,9 @@ def _holds_mjx(plant, controller) -> bool:
     return plant.physics != "c" or getattr(controller.network, "uses_mjx", False)
 
 
-@functools.lru_cache(maxsize=16)
-def _program(key: tuple, cls, log: str, progress: bool):
-    config = from_static_key(cls, key)  # traced fields at defaults: only statics matter
-    plant, _ = _plant(key, cls)
+def _make_program(config, key: tuple, log: str, progress: bool):
+    """The program of ``config``'s static fields (its traced ones do not shape it)."""
+    plant, _ = _plant(config, key)
     controller = config.make_controller(plant)
     # a model with nothing to learn (the exact model) runs the fast loop alone: its
     # systems I and II are one rollout
@@ -92,11 +98,17 @@ def _program(key: tuple, cls, log: str, progress: bool):
 def program(config, log: str = "full", progress: bool = False):
     """``(plant, controller, fn)``; ``fn(batched_inputs, batched_schedule)`` -> ``(carry, logs, updates)``.
 
+    One program per static key: configs that differ in traced fields alone share it.
     ``log='blocks'`` (learning scenarios): per-block error sums instead of the
     per-tick log (see :class:`nacjax.loops.slow.BlockLog`). ``progress``: the
     program prints the simulated time reached as it runs (learning scenarios).
     """
-    return _program(static_key(config), type(config), log, progress)
+    key = static_key(config)
+    return _cached(
+        _PROGRAMS,
+        (key, type(config), log, progress),
+        lambda: _make_program(config, key, log, progress),
+    )
 
 
 def batch_inputs(configs: list):
@@ -107,12 +119,13 @@ def batch_inputs(configs: list):
     arrays built on the device cost a dispatch and a copy back each), and the batch is
     gathered from those rows: one transfer per leaf.
     """
-    if len(group_by_static(configs)) != 1:
+    groups = group_by_static(configs)
+    if len(groups) != 1:
         raise ConfigError("batch_inputs needs configs with the same static fields")
-    plant, reset_fn = _plant(static_key(configs[0]), type(configs[0]))
+    plant, reset_fn = _plant(configs[0], next(iter(groups)))
     distinct: dict = {}
     rows = np.asarray([distinct.setdefault(c, len(distinct)) for c in configs])
-    with jax.default_device(jax.devices("cpu")[0]):
+    with jax.default_device(jax.local_devices(backend="cpu")[0]):
         pairs = [c.traced_inputs(plant) for c in distinct]
 
     def gather(*leaves):
