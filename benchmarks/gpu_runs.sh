@@ -1,8 +1,21 @@
 #!/usr/bin/env bash
 # The GPU measurements of the performance and tuning work, in one call on one machine:
 #
-#   benchmarks/gpu_runs.sh OUT [profile] [tune] [tune-exp2] [baselines]
+#   benchmarks/gpu_runs.sh OUT [inputs] [rollouts] [baselines] [experiments] [sweep]
+#                              [profile] [tune] [tune-exp2] [baselines-quick]
 #
+# Default: inputs rollouts baselines (one call of under 10 minutes); then
+# 'experiments sweep' in a second call.
+#
+# inputs:    building a batch's traced inputs at 1024, 4096 and 16384 rollouts, today's
+#            batch_inputs against the per-rollout path at 1024 (benchmarks/batch_inputs.py)
+# rollouts:  nacjax bench's learning rollouts (5 s, --quick) at batches 4096 and 16384
+# baselines: the threaded MuJoCo C + NumPy baseline at batches 32, 64 and 128 on every
+#            core (its best batch is the fastest of these; 1024 did not end in 120 s)
+# experiments: baxter-exp1 and baxter-exp2 rerun with run.physics=mjx against the
+#            committed CPU results (scripts/reproduce.py: largest difference per number)
+# sweep:     the ratio sweep on the calibrated Baxter (benchmarks/grids/baxter-exp2-ratio.json,
+#            240 points, the accelerator's default chunk), timed
 # profile:   where the closed loop's time goes at batches 1024, 4096 and 16384
 #            (benchmarks/closed_loop_profile.py, 5 s rollouts)
 # tune:      one gradient of baxter-exp1's metric over Λ, K_s and P (15 numbers) for
@@ -11,20 +24,38 @@
 #            and 17 s) tuned over P, the slow update's learning rate and prox through the
 #            updates, 16 training and 16 held-out trajectories, then a grid of about as many
 #            rollouts (27 points)
-# baselines: the threaded MuJoCo C + NumPy baseline at batches 64, 256 and 1024 on
-#            every core (nacjax bench --quick --sections baselines)
+# baselines-quick: the threaded baseline at batches 64, 256 and 1024 (the earlier part)
 #
 # Each part runs under its own time limit, so one that hangs leaves the others' files.
 set -uo pipefail
-out=${1:?usage: benchmarks/gpu_runs.sh OUT [profile] [tune] [tune-exp2] [baselines]}
+out=${1:?usage: benchmarks/gpu_runs.sh OUT [parts...]}
 shift
-parts=${*:-profile tune tune-exp2 baselines}
+parts=${*:-inputs rollouts baselines}
 mkdir -p "$out"
 export PYTHONUNBUFFERED=1
 python3 -c "import jax, mujoco; print('jax', jax.__version__, 'mujoco', mujoco.__version__, jax.devices())"
 for part in $parts; do
   echo "== $part $(date -u +%H:%M:%S)"
   case $part in
+    inputs)
+      timeout 200 python3 benchmarks/batch_inputs.py --batches 1024 4096 16384 --repeats 3 \
+        --baseline-max 1024 --out "$out/batch_inputs.json" ;;
+    rollouts)
+      timeout 300 python3 -m nacjax bench --quick --sections rollouts --batches 4096 16384 \
+        --repeats 2 --out "$out/rollouts" ;;
+    baselines)
+      for b in 32 64 128; do
+        timeout 60 python3 -m nacjax bench --quick --sections baselines --baseline-batch "$b" \
+          --repeats 1 --out "$out/baselines-$b"
+      done ;;
+    experiments)
+      timeout 300 python3 scripts/reproduce.py --only baxter-exp1 baxter-exp2 \
+        --set run.physics=mjx --out "$out/experiments-mjx" ;;
+    sweep)
+      t=$SECONDS
+      timeout 280 python3 -m nacjax sweep --scenario baxter-exp2 \
+        --grid benchmarks/grids/baxter-exp2-ratio.json --out "$out/sweep" --no-progress
+      echo "sweep wall $((SECONDS - t)) s" ;;
     profile)
       timeout 320 python3 benchmarks/closed_loop_profile.py --batches 1024 4096 16384 --quick \
         --repeats 2 --out "$out" ;;
@@ -38,7 +69,7 @@ for part in $parts; do
         --params P learning_rate prox "${sets[@]/#/--set=}" --iterations 20 --truncate-s 0.1 \
         --train 16 --heldout 16 --tune "$out/tune-exp2" --factors 0.3 1 3 \
         --out "$out/tune-vs-grid-exp2.json" ;;
-    baselines)
+    baselines-quick)
       for b in 64 256 1024; do
         timeout 200 python3 -m nacjax bench --quick --sections baselines --baseline-batch "$b" \
           --repeats 1 --out "$out/baselines-$b"

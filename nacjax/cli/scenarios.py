@@ -86,7 +86,11 @@ def sweep_arguments(p) -> None:
     )
     p.add_argument("--grid", required=True, help="JSON file: field name -> list of values")
     F.add_out(p, "runs/sweep-SCENARIO")
-    p.add_argument("--chunk", type=int, default=64, help="grid points per batch (default 64)")
+    p.add_argument(
+        "--chunk",
+        type=int,
+        help="grid points per batch (default 64 per CPU device, 1024 per accelerator)",
+    )
     F.add_scenario_inputs(p, gains=False)
     p.add_argument("--heatmap", nargs=2, metavar=("X", "Y"), help="grid axes of the heat map")
     p.add_argument("--distributed", action="store_true", help="run under jax.distributed")

@@ -146,11 +146,17 @@ def _gather_rows(rows_by_chunk: dict[int, list], pid: int, nproc: int):
     return merged
 
 
+# grid points per batch and device, when not given: (accelerator, CPU). On a CPU a
+# larger batch gains nothing and a chunk is what --resume keeps; an accelerator runs
+# a thousand rollouts in about the time of one
+CHUNK = (1024, 64)
+
+
 def run_sweep(
     scenario: str,
     grid,
     out,
-    chunk: int = 64,
+    chunk: int | None = None,
     base_overrides: dict | None = None,
     resume: bool = False,
     progress: bool = True,
@@ -165,10 +171,11 @@ def run_sweep(
     ``model``, ``network``: the scenario on an MJCF of your own with its network (as
     ``nacjax experiment --model --network``). The output folder follows
     :mod:`nacjax.runs`' rules: ``resume`` finishes the same sweep where it stopped (its
-    saved chunks), ``force`` replaces another."""
+    saved chunks), ``force`` replaces another. ``chunk``: grid points per batch (default
+    :data:`CHUNK` per device: 64 on a CPU, 1024 on an accelerator)."""
     t0 = time.perf_counter()
     grid = load_grid(grid, scenario)
-    if not (isinstance(chunk, int) and chunk >= 1):
+    if not (chunk is None or isinstance(chunk, int) and chunk >= 1):
         raise SweepError(f"chunk must be an integer >= 1, got {chunk!r}")
     base = get_config(scenario, base_overrides, model=model, network=network)
     points = grid_points(grid)
@@ -183,6 +190,8 @@ def run_sweep(
     for cfg in {c.controller.network: c for c in configs}.values():
         cfg.network_and_params()
     n_dev, sharding = _mesh()
+    if chunk is None:
+        chunk = CHUNK[jax.default_backend() == "cpu"] * n_dev
     size = int(math.ceil(chunk / n_dev) * n_dev)  # every device gets the same share
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
