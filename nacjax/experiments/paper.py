@@ -217,9 +217,13 @@ class BaxterPlantSection(PlantSection):
     alternative fits ``'rethink-viscous'``, ``'rethink-latency'``) or ``'ideal'`` (eq. 1; the only one for a ``model`` of your own); a payload of
     ``payload_kg`` at the gripper from ``payload_s``."""
 
+    has_drive: ClassVar[bool] = True
     drive: str = "rethink"
     payload_kg: float = traced(0.0, at="inputs.variation.payload_mass")
     payload_s: float = traced(math.inf, at="inputs.variation.payload_time")
+
+    def payload(self) -> tuple[float, float]:
+        return self.payload_kg, self.payload_s
 
     def __post_init__(self):
         super().__post_init__()
@@ -249,6 +253,9 @@ class RandomSinusoidSection(ReferenceSection):
     # reference seeds the tables also report over, beside ``seed`` (their median and
     # range), so that a reader sees what does not rest on one trajectory; () for none
     more_seeds: tuple[int, ...] = (102, 103, 104, 105, 106)
+
+    def other_seeds(self) -> tuple[int, ...]:
+        return tuple(int(s) for s in self.more_seeds)
 
     def __post_init__(self):
         check_positive(self, "fill", "freq_min_hz", "freq_max_hz")

@@ -68,8 +68,8 @@ def _update_rows(updates, i, control_hz):
 
 def _seed_configs(config) -> list:
     """``config`` and the same protocol on each of its ``reference.more_seeds``."""
-    more = getattr(config.reference, "more_seeds", ())
-    return [config] + [with_overrides(config, {"reference.seed": int(s)}) for s in more]
+    more = config.reference.other_seeds()
+    return [config] + [with_overrides(config, {"reference.seed": s}) for s in more]
 
 
 class TwoSystems(NamedTuple):
@@ -151,8 +151,8 @@ def _learned_feedforward(config, configs, plant, carry) -> dict | None:
     if learner is None or config.controller.network == networks.EXACT:
         return None
     start, end = config.windows()[-1]
-    payload = getattr(config.plant, "payload_kg", 0.0)
-    if getattr(config.plant, "payload_s", np.inf) > start:
+    payload, on_s = config.plant.payload()
+    if on_s > start:
         payload = 0.0
     net, _ = config.network_and_params(plant)
     final = networks.NetworkParams(regressor=learner.active, a=carry.fast.ctrl.a_hat)

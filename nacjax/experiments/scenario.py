@@ -144,7 +144,7 @@ class Scenario:
             pd_lam = np.median(self.controller.k1) / k2
             caps["k2"] = 0.5 * sampled.largest_feedback_gain(loops, dt, pd_lam)
         overrides = {"plant.model": str(path)}
-        if hasattr(self.plant, "drive"):
+        if self.plant.has_drive:
             overrides["plant.drive"] = "ideal"
         if self.controller.form == "paper" and rate_check.lightly_damped(own):
             overrides["controller.form"] = "desired"

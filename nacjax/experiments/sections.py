@@ -75,12 +75,25 @@ class PlantSection:
     def __post_init__(self):
         check_positive(self, "noise_q", "noise_qd", allow_zero=True)
 
+    # the optional parts a plant section may have, declared here for every section
+    # (a subclass with them says so) rather than probed by name
+    has_drive: ClassVar[bool] = False  # a ``drive`` field: the command path's model
+
+    def payload(self) -> tuple[float, float]:
+        """``(mass kg, from s)`` of the payload the protocol's numbers are told of
+        (none here)."""
+        return 0.0, math.inf
+
 
 @dataclasses.dataclass(frozen=True)
 class ReferenceSection:
     """The reference trajectory; each scenario's subclass of this has its fields."""
 
     section: ClassVar[str] = "reference"
+
+    def other_seeds(self) -> tuple[int, ...]:
+        """The seeds of the references a protocol also runs (none here)."""
+        return ()
 
 
 @dataclasses.dataclass(frozen=True)
