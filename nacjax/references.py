@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
@@ -29,6 +30,15 @@ class Sinusoids:
         qd = jnp.sum(self.amplitude * w * jnp.cos(arg), axis=-1)
         qdd = -jnp.sum(self.amplitude * w * w * jnp.sin(arg), axis=-1)
         return Reference(q=q, qd=qd, qdd=qdd)
+
+
+def at_times(reference, t) -> Reference:
+    """``reference`` at each time of ``t`` ``(T,)``: a :class:`Reference` of ``(T, n)``
+    arrays, traceable. One time after another (``lax.map``), never ``vmap`` over ``t``:
+    XLA:CPU (jaxlib 0.10.2) compiles ``jit(vmap)`` of a multi-harmonic reference over
+    more than a few thousand times wrongly (``docs/traps.md``,
+    ``tests/test_references.py``)."""
+    return jax.lax.map(reference, jnp.asarray(t, jnp.float32))
 
 
 def sinusoids(amplitude, frequency, phase=None, offset=None) -> Sinusoids:

@@ -13,10 +13,9 @@ import math
 from typing import ClassVar
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
-from nacjax import controllers, networks, plants
+from nacjax import controllers, networks, plants, references
 from nacjax.adaptation import AdaptationConfig, adaptation_gains, sampled
 from nacjax.experiments import rate_check
 from nacjax.experiments.common import ConfigError, check_multiple, load_network, per_joint
@@ -175,7 +174,7 @@ class Scenario:
             raise
         ref = self.make_reference(plant)
         t = np.arange(0.0, self.run.duration_s, 1.0 / self.run.metric_hz)
-        q = np.asarray(jax.vmap(lambda x: ref(x).q)(jnp.asarray(t, jnp.float32)))
+        q = np.asarray(references.at_times(ref, t).q)
         lo, hi = np.asarray(plant.joint_range).T
         outside = np.flatnonzero(((q < lo - 1e-6) | (q > hi + 1e-6)).any(0))
         if outside.size:

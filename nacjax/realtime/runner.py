@@ -38,18 +38,16 @@ from nacjax.loops.slow import (
 )
 from nacjax.realtime import scheduling, wire
 from nacjax.realtime.logfile import LogWriter
+from nacjax.references import at_times
 
 SPIN_S = 5e-4  # the end of each period a spinning loop spends awake, s
 
 
 def references(reference, n_ticks: int, dt: float):
     """``(q, qd, qdd)`` of ``reference`` at every tick ``k Δt``, each ``(n_ticks, n)``,
-    evaluated tick by tick as the offline loop does (``lax.map``: a ``vmap`` over more
-    than 4681 ticks of a multi-harmonic reference gives wrong values on XLA:CPU, jax
-    0.10.2)."""
+    evaluated tick by tick as the offline loop does (:func:`nacjax.references.at_times`)."""
     k = jnp.arange(n_ticks, dtype=jnp.int32)
-    at = jax.jit(lambda ks: jax.lax.map(lambda k: reference(k.astype(jnp.float32) * dt), ks))
-    ref = at(k)
+    ref = jax.jit(lambda ks: at_times(reference, ks.astype(jnp.float32) * dt))(k)
     return tuple(np.asarray(x, np.float32) for x in (ref.q, ref.qd, ref.qdd))
 
 
