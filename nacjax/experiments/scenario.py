@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from typing import ClassVar
 
 import jax
@@ -350,10 +351,16 @@ class Scenario:
         return np.asarray(t)[::k], np.asarray(e, dtype=np.float64)[::k]
 
 
-def variant(base: type[Scenario], name: str, overrides: dict, doc: str) -> type[Scenario]:
+def variant(
+    base: type[Scenario], name: str, overrides: dict, doc: str, module: str | None = None
+) -> type[Scenario]:
     """Scenario ``name``: ``base`` with the section defaults of ``overrides`` (field path
     -> value, as ``--set`` takes them), described by ``doc``. Its ``base`` and
-    ``overrides`` stay on the class, so a variant is its base and a few values."""
+    ``overrides`` stay on the class, so a variant is its base and a few values.
+    ``module``: where the class is bound to its name (default: the caller's), so a
+    config of it pickles (the real-time runner's processes take one)."""
+    if module is None:
+        module = sys._getframe(1).f_globals["__name__"]
     sections = {}
     for path, value in overrides.items():
         section, _, field = path.partition(".")
@@ -361,7 +368,7 @@ def variant(base: type[Scenario], name: str, overrides: dict, doc: str) -> type[
         sections[section] = dataclasses.replace(current, **{field: value})
     namespace = {
         "__doc__": doc,
-        "__module__": base.__module__,
+        "__module__": module,
         "__annotations__": {s: type(v) for s, v in sections.items()},
         "name": name,
         "base": base.name,

@@ -38,10 +38,10 @@ def systems_of(config) -> dict[str, dict]:
     return {"PD": {"controller.kind": "pd"}, "adaptive": {"controller.kind": "adaptive"}}
 
 
-def _robot(name, overrides, model, network, log, priority):
+def _robot(config, log, priority):
     ctx = mp.get_context("spawn")
     parent, child = ctx.Pipe()
-    spec = sim_robot.RobotSpec(name, overrides, str(log), model, network, priority=priority)
+    spec = sim_robot.robot_spec(config, log, priority=priority)
     proc = ctx.Process(target=sim_robot.serve, args=(spec, 0, child), daemon=True)
     proc.start()
     deadline = time.monotonic() + 600
@@ -52,10 +52,7 @@ def _robot(name, overrides, model, network, log, priority):
 
 
 def run_system(
-    name,
-    overrides,
-    model,
-    network,
+    config,
     out: Path,
     label: str,
     say,
@@ -64,23 +61,22 @@ def run_system(
     step="auto",
     priority=scheduling.PRIORITY,
 ) -> dict:
-    """One system against a fresh simulated robot (or the robot at ``address``, a
+    """One system (``config``, resolved) against a fresh simulated robot (or the robot at ``address``, a
     ``(host, port)`` speaking :mod:`~nacjax.realtime.wire`); its logs in ``out``.
     ``spin``: the loop stays awake through the end of each period and the state's
     arrival (:data:`~nacjax.realtime.runner.SPIN_S`); else it sleeps. ``step``: the
     control step's backend (:class:`~nacjax.realtime.runner.ControlLoop`); ``priority``:
     the loop's and the simulated robot's ``SCHED_FIFO`` priority (0: none;
     :mod:`~nacjax.realtime.scheduling`)."""
-    config = get_config(name, overrides, model, network)
     n = config.make_plant().n_joints
     say(f"{label}: starting the robot and compiling …")
     proc = None
     if address is None:
         log = out / f"robot-{label}.log"
-        proc, port = _robot(name, overrides, model, network, log, priority)
+        proc, port = _robot(config, log, priority)
         address = ("127.0.0.1", port)
     learning = config.slow_loop and config.schedule.online_learning
-    worker = SlowWorker(name, overrides, model, network) if learning else None
+    worker = SlowWorker(config) if learning else None
     robot = wire.UdpRobot(address, n, spin=spin)
     try:
         spin_s = runner.SPIN_S if spin else 0.0
@@ -192,10 +188,7 @@ def run_realtime(
     for label, extra in chosen.items():
         cfg = with_overrides(config, extra)
         loop = run_system(
-            name,
-            {**(overrides or {}), **extra},
-            model,
-            network,
+            cfg,
             run.out,
             label,
             run.say,

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import gc
+import pickle
 import socket
 import struct
 import sys
@@ -37,8 +38,8 @@ class RobotSpec:
     """What the simulated robot simulates and how it keeps time.
 
     Attributes:
-      scenario: the scenario whose plant it is (with ``overrides``, ``model``, ``network``
-        as ``nacjax experiment`` takes them).
+      scenario: the resolved scenario config whose plant it is, pickled (read in the
+        robot's process after it took its core: :meth:`config`).
       log: its log file (:mod:`~nacjax.realtime.logfile`).
       budget: the fraction of a tick it waits for the command of that tick.
       watchdog_s: no command for this long and it holds its position.
@@ -46,15 +47,17 @@ class RobotSpec:
       priority: its ``SCHED_FIFO`` priority on the clock (0: the default scheduler).
     """
 
-    scenario: str
-    overrides: dict
+    scenario: bytes
     log: str
-    model: str | None = None
-    network: str | None = None
     budget: float = 0.8
     watchdog_s: float = 0.2
     linger_s: float = 1.0
     priority: int = scheduling.PRIORITY
+
+
+def robot_spec(config, log, **kw) -> RobotSpec:
+    """The :class:`RobotSpec` of a resolved scenario config."""
+    return RobotSpec(pickle.dumps(config), str(log), **kw)
 
 
 def _plant_program(spec: RobotSpec):
@@ -67,9 +70,7 @@ def _plant_program(spec: RobotSpec):
         jax.config.update("jax_cpu_enable_async_dispatch", False)
     except (AttributeError, KeyError, ValueError):
         pass
-    from nacjax.experiments import get_config
-
-    config = get_config(spec.scenario, spec.overrides, spec.model, spec.network)
+    config = pickle.loads(spec.scenario)
     plant = config.make_plant()
     inputs, _ = config.traced_inputs(plant)
     variation = inputs.variation
@@ -199,17 +200,10 @@ def main(argv=None) -> int:
     ap.add_argument("--watchdog-s", type=float, default=0.2, dest="watchdog_s")
     ap.add_argument("--priority", type=int, default=scheduling.PRIORITY, help="SCHED_FIFO; 0: none")
     args = ap.parse_args(argv)
-    from nacjax.experiments import parse_set
+    from nacjax.experiments import get_config, parse_set
 
-    spec = RobotSpec(
-        args.scenario,
-        parse_set(args.set),
-        args.log,
-        args.model,
-        args.network,
-        watchdog_s=args.watchdog_s,
-        priority=args.priority,
-    )
+    config = get_config(args.scenario, parse_set(args.set), args.model, args.network)
+    spec = robot_spec(config, args.log, watchdog_s=args.watchdog_s, priority=args.priority)
     missed = serve(spec, args.port)
     print(f"robot: {missed} commands missed; log in {args.log}", file=sys.stderr)
     return 0

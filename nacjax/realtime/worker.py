@@ -12,22 +12,22 @@ took.
 from __future__ import annotations
 
 import multiprocessing as mp
+import pickle
 import time
 
 from nacjax.realtime import scheduling
 
 
-def _serve(scenario, overrides, model, network, conn) -> None:
+def _serve(blob: bytes, conn) -> None:
     scheduling.place("worker")  # before JAX starts its threads: they inherit it
     import jax
     import numpy as np
 
     import nacjax
-    from nacjax.experiments import get_config
     from nacjax.loops.buffer import Buffer
     from nacjax.loops.slow_update import slow_update
 
-    config = get_config(scenario, overrides, model, network)
+    config = pickle.loads(blob)  # (the config's modules import JAX: after the placing)
     plant = config.make_plant()
     controller = config.make_controller(plant)
     _, schedule = config.traced_inputs(plant)
@@ -57,14 +57,13 @@ def _serve(scenario, overrides, model, network, conn) -> None:
 
 
 class SlowWorker:
-    """The worker process: :meth:`submit` an update, :meth:`poll` for its result."""
+    """The worker process of a resolved scenario config: :meth:`submit` an update,
+    :meth:`poll` for its result."""
 
-    def __init__(self, scenario: str, overrides: dict, model=None, network=None):
+    def __init__(self, config):
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(
-            target=_serve, args=(scenario, overrides, model, network, child), daemon=True
-        )
+        self._proc = ctx.Process(target=_serve, args=(pickle.dumps(config), child), daemon=True)
         self._proc.start()
         self.busy_since: float | None = None
 
