@@ -83,7 +83,7 @@ def main(argv=None) -> int:
         metrics = _done(args.out / name, config)
         if metrics is None:
             print(f"{name}: {duration / 60:g} simulated minutes", flush=True)
-            metrics = run_experiment("baxter-soak", args.out / name, overrides)
+            metrics = run_experiment("baxter-soak", args.out / name, overrides).metrics
         else:
             print(f"{name}: already in {args.out / name}", flush=True)
         runs[name] = metrics

@@ -197,7 +197,7 @@ def test_paper_defaults_are_the_papers_where_not_listed_as_deviations():
 
 
 def test_pendulum_friction_short_run(tmp_path, capsys):
-    m = ex.run_experiment("pendulum-friction", tmp_path, SHORT_PENDULUM, progress=True)
+    m = ex.run_experiment("pendulum-friction", tmp_path, SHORT_PENDULUM, progress=True).metrics
     # progress while it runs: the simulated time reached, up to the end
     assert "6 / 6 s simulated (100 %)" in capsys.readouterr().err
     for f in ("config.json", "metrics.json", "table.md", "tracking_error.png"):
@@ -219,7 +219,7 @@ def test_pendulum_friction_short_run(tmp_path, capsys):
 def test_baxter_exp2_short_run_has_the_issue_shape(tmp_path):
     m = ex.run_experiment(
         "baxter-exp2", tmp_path, {**SHORT_EXP2, "more_seeds": "[102]"}, progress=False
-    )
+    ).metrics
     saved = json.loads((tmp_path / "metrics.json").read_text())
     more = saved["more_seeds"]  # the same pair on another reference, in the same batch
     assert more["seeds"] == [102]
@@ -267,8 +267,12 @@ def test_baxter_exp1_short_run_through_the_cli(tmp_path, capsys):
 
 
 def test_the_same_experiment_twice_is_bit_identical(tmp_path):
-    a = ex.run_experiment("pendulum-friction", tmp_path / "a", SHORT_PENDULUM, progress=True)
-    b = ex.run_experiment("pendulum-friction", tmp_path / "b", SHORT_PENDULUM, progress=True)
+    a = ex.run_experiment(
+        "pendulum-friction", tmp_path / "a", SHORT_PENDULUM, progress=True
+    ).metrics
+    b = ex.run_experiment(
+        "pendulum-friction", tmp_path / "b", SHORT_PENDULUM, progress=True
+    ).metrics
     a.pop("wall_s"), b.pop("wall_s")
     assert a == b
 

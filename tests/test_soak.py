@@ -27,7 +27,7 @@ SHORT_SOAK = {
 @pytest.fixture(scope="module")
 def soak(tmp_path_factory):
     out = tmp_path_factory.mktemp("soak")
-    return out, ex.run_experiment("baxter-soak", out, SHORT_SOAK, progress=False)
+    return out, ex.run_experiment("baxter-soak", out, SHORT_SOAK, progress=False).metrics
 
 
 def test_short_soak_stays_bounded(soak):

@@ -55,7 +55,7 @@ def experiment(args) -> int:
             print(f"{p} = {get(config, p)!r}" + ("  (traced)" if p in traced else ""))
         return 0
     out = args.out or Path("runs") / args.name
-    metrics = run_experiment(
+    result = run_experiment(
         args.name,
         out,
         _overrides(args),
@@ -65,14 +65,10 @@ def experiment(args) -> int:
         force=args.force,
     )
     print((out / "table.md").read_text())
-    for w in metrics.get("warnings", []):
+    for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
-    parts = {**metrics.get("systems", {}), **metrics.get("controllers", {})}
-    bad = [k for k, v in parts.items() if v.get("diverged")] + (
-        [args.name] if metrics.get("diverged") else []
-    )
-    if bad:
-        print(f"warning: diverged: {', '.join(bad)}", file=sys.stderr)
+    if result.diverged:
+        print(f"warning: diverged: {', '.join(result.diverged)}", file=sys.stderr)
     print(f"results in {out}/")
     return 0
 

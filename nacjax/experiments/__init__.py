@@ -4,7 +4,7 @@
 ``baxter-soak`` (an hour of exp2 on the ideal plant with changing payloads).
 
 from nacjax import experiments
-metrics = experiments.run_experiment("baxter-exp2", "results/baxter-exp2")
+metrics = experiments.run_experiment("baxter-exp2", "results/baxter-exp2").metrics
 cfg = experiments.get_config("baxter-exp2", {"plant.payload_kg": 1.0})
 cfg.plant.payload_kg, cfg.controller.lam
 """

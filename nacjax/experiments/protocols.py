@@ -20,6 +20,7 @@ from nacjax.experiments import tables
 from nacjax.experiments.common import diverged, index_tree
 from nacjax.experiments.fields import with_overrides
 from nacjax.experiments.program import batch_inputs, program, run_configs
+from nacjax.experiments.results import ProtocolResult
 from nacjax.feedforward import feedforward_error
 from nacjax.metrics import (
     at_window_ends,
@@ -174,12 +175,27 @@ def _system_warnings(systems, joints) -> list[str]:
     return out
 
 
+def _two_systems_result(metrics, lines, plant) -> ProtocolResult:
+    """The record of a two-systems protocol: its warnings, and the systems that diverged
+    at the scenario's reference or at one of the other seeds."""
+    systems, more = metrics["systems"], metrics.get("more_seeds")
+    gone = [s for s in ("I", "II") if systems[s]["diverged"]]
+    if more:
+        gone += [
+            f"{s}, reference seed {seed}"
+            for s in ("I", "II")
+            for seed, d in zip(more["seeds"], more[s]["diverged"], strict=True)
+            if d
+        ]
+    warnings = tuple(_system_warnings(systems, plant.joint_names))
+    return ProtocolResult(metrics, lines, warnings, tuple(gone))
+
+
 def pendulum_friction(config, out: Path, progress):
     from nacjax.plotting import error_figure
 
     plant, t, e, windows, systems, wall, more = run_two_systems(config, progress)
     metrics = {"windows": windows, "systems": systems, "more_seeds": more, "wall_s": wall}
-    metrics["warnings"] = _system_warnings(systems, plant.joint_names)
     lines = [f"# {config.name}", ""]
     lines += tables.window_table(
         "Mean absolute tracking error (rad) per window, systems I (online learning) and II (none):",
@@ -208,7 +224,7 @@ def pendulum_friction(config, out: Path, progress):
         },
         log_y=True,
     )
-    return metrics, lines
+    return _two_systems_result(metrics, lines, plant)
 
 
 def baxter_exp2(config, out: Path, progress):
@@ -218,7 +234,6 @@ def baxter_exp2(config, out: Path, progress):
     metrics = {"joints": list(plant.joint_names), "windows": windows, "systems": systems}
     metrics["more_seeds"] = more
     metrics["wall_s"] = wall
-    metrics["warnings"] = _system_warnings(systems, plant.joint_names)
     lines = [f"# {config.name}", ""]
     lines += tables.window_table(
         f"Frobenius norm of the {plant.n_joints}-joint tracking error (rad) per window:",
@@ -238,7 +253,7 @@ def baxter_exp2(config, out: Path, progress):
         "absolute tracking error",
         events={"payload": config.plant.payload_s, "adapt": config.law.adapt_on_s},
     )
-    return metrics, lines
+    return _two_systems_result(metrics, lines, plant)
 
 
 def _feedforward(config, seeds, plant) -> dict | None:
@@ -320,7 +335,6 @@ def baxter_exp1(config, out: Path, progress):
     net, _ = config.network_and_params()
     feature = getattr(getattr(net, "config", None), "position_feature", True)
     warnings += tables.worse_than_pd_warnings(imp, plant.joint_names, feature)
-    metrics["warnings"] = warnings
     lines = tables.exp1_lines(
         config.name, plant.joint_names, controllers, imp, len(ts), config.run.metric_hz
     )
@@ -337,7 +351,8 @@ def baxter_exp1(config, out: Path, progress):
         f"{_arm(config, plant, 'Baxter')}: unseen sinusoid, PD baseline against the adaptive "
         "controller",
     )
-    return metrics, lines
+    gone = tuple(k for k, c in controllers.items() if c["diverged"])
+    return ProtocolResult(metrics, lines, tuple(warnings), gone)
 
 
 def baxter_soak(config, out: Path, progress):
@@ -384,4 +399,4 @@ def baxter_soak(config, out: Path, progress):
         f"updates {metrics['updates']['accepted']}/{metrics['updates']['run']} accepted.",
     ]
     soak_figure(out / "soak.png", {metrics["law"]: metrics}, config.name)
-    return metrics, lines
+    return ProtocolResult(metrics, lines, diverged=(config.name,) if metrics["diverged"] else ())

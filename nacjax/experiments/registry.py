@@ -31,8 +31,9 @@ from nacjax.experiments.tuned import (
 
 @dataclasses.dataclass(frozen=True)
 class Registration:
-    """``config``: the scenario class; ``protocol(config, out, progress) -> (metrics,
-    lines)``; ``deviations``: field(s) -> why the default is not the paper's."""
+    """``config``: the scenario class; ``protocol(config, out, progress) ->``
+    :class:`~nacjax.experiments.results.ProtocolResult`; ``deviations``: field(s) -> why
+    the default is not the paper's."""
 
     config: type[Scenario]
     protocol: Callable

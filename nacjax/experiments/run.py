@@ -76,8 +76,9 @@ def run_experiment(
 ):
     """Run scenario ``name`` (on ``model`` with ``network``, with field ``overrides``)
     and write its results to ``out`` (a folder with finished results only with
-    ``force``). Returns the metrics; ``metrics['warnings']`` (where present) says
-    what makes the numbers mean less than they seem."""
+    ``force``). Returns the :class:`~nacjax.experiments.results.ProtocolResult` as
+    written: ``.metrics`` (``metrics.json``), ``.warnings`` (what makes the numbers
+    mean less than they seem, also under ``metrics['warnings']``), ``.diverged``."""
     config = get_config(name, overrides, model=model, network=network)
     config.preflight()
     settings = {"scenario": name, "config": config_dict(config)}
@@ -91,10 +92,5 @@ def run_experiment(
     )
     applicable = {"deviations_from_paper": deviations(name, config)}
     run.write_json("config.json", {**settings, **applicable, **runs.provenance()})
-    metrics, lines = REGISTRY[name].protocol(config, run.out, progress)
-    warnings = config.warnings() + metrics.pop("warnings", [])
-    if warnings:
-        metrics["warnings"] = warnings
-        lines += ["", *(f"Warning: {w}" for w in warnings)]
-    run.write_text("table.md", "\n".join(lines) + "\n")
-    return run.finish("metrics.json", metrics, stamp=False)
+    result = REGISTRY[name].protocol(config, run.out, progress)
+    return result.warned_first(config.warnings()).write(run)

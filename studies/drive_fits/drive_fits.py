@@ -31,7 +31,7 @@ def main(argv=None):
             {"plant.drive": drive},
             progress=False,
             force=True,
-        )
+        ).metrics
         imp = m1["improvement_percent"]["l2"]
         spread = m1["more_seeds"]["l2_improvement_spread"]
         rows1.append(
@@ -45,7 +45,7 @@ def main(argv=None):
             {"plant.drive": drive},
             progress=False,
             force=True,
-        )
+        ).metrics
         s, more = m2["systems"], m2["more_seeds"]
         cells = []
         for w in (3, 4):

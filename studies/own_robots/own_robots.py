@@ -56,7 +56,7 @@ def exp1(arm: Path, network: Path, out: Path, form: str) -> dict:
                 model=arm,
                 network=network,
                 force=True,
-            )
+            ).metrics
             break
         except experiments.ConfigError as err:
             row["refused"] = str(err)
@@ -97,7 +97,7 @@ def diagnose(arm: Path, out: Path) -> dict:
             model=arm,
             network=network,
             force=True,
-        )
+        ).metrics
         rows[name] = m["improvement_percent"]
     return rows
 
