@@ -373,3 +373,11 @@ def test_every_registered_scenario_passes_its_own_checks(name):
     """What the project ships runs: no scenario is refused by the checks made before
     compiling (the sampled-loop check among them, which applies to arms of one's own)."""
     ex.get_config(name).preflight()
+
+
+def test_a_run_too_short_for_any_window_is_one_message(tmp_path):
+    """pendulum-friction's windows start at 2 s: a 1 s run is refused by name before
+    anything runs (it ended in an IndexError inside the protocol)."""
+    with pytest.raises(ex.ConfigError, match="holds none of the windows"):
+        ex.run_experiment("pendulum-friction", tmp_path / "short", {"duration_s": 1.0})
+    assert not (tmp_path / "short" / "metrics.json").exists()

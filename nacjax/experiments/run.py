@@ -12,6 +12,7 @@ from pathlib import Path
 
 from nacjax import runs
 from nacjax.experiments import rate_check
+from nacjax.experiments.common import ConfigError
 from nacjax.experiments.fields import config_dict, get, paths, with_overrides
 from nacjax.experiments.registry import REGISTRY
 
@@ -81,6 +82,11 @@ def run_experiment(
     mean less than they seem, also under ``metrics['warnings']``), ``.diverged``."""
     config = get_config(name, overrides, model=model, network=network)
     config.preflight()
+    if not config.windows():
+        raise ConfigError(
+            f"{name}: run.duration_s = {config.run.duration_s:g} s holds none of the windows "
+            "its tables report: make the run longer"
+        )
     settings = {"scenario": name, "config": config_dict(config)}
     run = runs.start(
         Path("runs") / name if out is None else out,

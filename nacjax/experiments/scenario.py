@@ -112,6 +112,11 @@ class Scenario:
     def initial_position(self, plant, reference):
         return reference(0.0).q
 
+    def windows(self) -> list[list[float]]:
+        """The ``[start, end]`` (s) of the windows the protocol's tables report (here the
+        whole run; the two-systems scenarios cut it into their windows)."""
+        return [[0.0, self.run.duration_s]]
+
     def events(self) -> dict[str, float]:
         """``{path: time}`` of the scenario's events (s), for the warning when one falls
         after the end; subclasses add their own (a payload, a friction change)."""
