@@ -199,3 +199,21 @@ def test_the_worse_than_pd_warning_names_the_part_that_holds_it_back():
     net = tables.worse_than_pd_warnings({"l2": [-10, 5], "exact_l2": [20, 30]}, joints, False)
     assert "the network or its law" in net[0] and "--position-feature" in net[0]
     assert tables.worse_than_pd_warnings({"l2": [1, 2], "exact_l2": [-1, 2]}, joints, True) == []
+    # the hint names a rate that works, and not the form already in use
+    hint = tables.worse_than_pd_warnings({"l2": [-1]}, ("j1",), True, "desired", [200.0])[0]
+    assert "--set run.control_hz=200" in hint and "controller.form=paper" in hint
+    assert "form=desired" not in hint
+    none = tables.worse_than_pd_warnings({"l2": [-1]}, ("j1",), True, "paper", [])[0]
+    assert "controller.form=desired" in none and "lower gains" in none
+
+
+def test_the_rate_a_hint_names_is_one_the_scenario_takes():
+    """A 2 ms model at 100 Hz: 250 Hz is a whole number of timesteps per tick but not a
+    multiple of the 100 Hz buffer, so it is not offered; 200 Hz is."""
+    from nacjax.experiments import rate_check
+
+    cfg = ex.get_config("baxter-exp1", {"plant.drive": "ideal"})
+    plant = cfg.make_plant()
+    assert rate_check.accepted_rate(cfg, plant, 200.0)
+    assert not rate_check.accepted_rate(cfg, plant, 250.0)
+    assert all(rate_check.accepted_rate(cfg, plant, r) for r in rate_check.faster_rates(cfg, plant))

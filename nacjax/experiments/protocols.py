@@ -16,7 +16,7 @@ import jax
 import numpy as np
 
 from nacjax import networks
-from nacjax.experiments import tables
+from nacjax.experiments import rate_check, tables
 from nacjax.experiments.common import diverged, index_tree
 from nacjax.experiments.fields import with_overrides
 from nacjax.experiments.program import batch_inputs, program, run_configs
@@ -334,7 +334,11 @@ def baxter_exp1(config, out: Path, progress):
         )
     net, _ = config.network_and_params()
     feature = getattr(getattr(net, "config", None), "position_feature", True)
-    warnings += tables.worse_than_pd_warnings(imp, plant.joint_names, feature)
+    if any(x < 0 for x in imp["l2"]):
+        rates = rate_check.faster_rates(config, plant)
+        warnings += tables.worse_than_pd_warnings(
+            imp, plant.joint_names, feature, config.controller.form, rates
+        )
     lines = tables.exp1_lines(
         config.name, plant.joint_names, controllers, imp, len(ts), config.run.metric_hz
     )

@@ -83,10 +83,38 @@ def problems(joints, dt: float, controller, law) -> list[tuple[int, str]]:
     return out
 
 
+def accepted_rate(config, plant, rate: float) -> bool:
+    """Whether ``run.control_hz = rate`` is a rate the scenario takes: a whole number of
+    the model's timesteps per tick, and every check of the config (the buffer's and the
+    metrics' rates, the blocks and the run's length in whole ticks)."""
+    from nacjax.experiments.fields import with_overrides
+
+    steps = 1.0 / (rate * plant.timestep)
+    if round(steps) < 1 or abs(steps - round(steps)) > 1e-6:
+        return False
+    try:
+        with_overrides(config, {"run.control_hz": rate}).metric_stride()
+    except ConfigError:
+        return False
+    return True
+
+
+def faster_rates(config, plant) -> list[float]:
+    """The faster control rates (``RATE_FACTORS`` × ``run.control_hz``) the scenario
+    takes and, on a plant without a drive (the sampled loop's model has none), at which
+    the sampled loop of every joint is stable; slowest first."""
+    hz = config.run.control_hz
+    rates = [hz * f for f in RATE_FACTORS if accepted_rate(config, plant, hz * f)]
+    if plant.drive is not None:
+        return rates
+    joints = joint_loops(plant)
+    return [r for r in rates if not problems(joints, 1.0 / r, config.controller, config.law)]
+
+
 def check(config, plant) -> None:
     """Raise :class:`ConfigError` before compiling where the loop cannot be stable at
-    ``run.control_hz``, naming the joints, the causes and the slowest faster rate (a
-    multiple of the model's timestep) at which it would be."""
+    ``run.control_hz``, naming the joints, the causes and the slowest faster rate the
+    scenario takes at which it would be (:func:`faster_rates`)."""
     if plant.drive is not None or not config.plant.model:
         return
     joints = joint_loops(plant)
@@ -95,15 +123,7 @@ def check(config, plant) -> None:
     if not found:
         return
 
-    def runs_at(rate):  # a whole number of physics steps per tick
-        steps = 1.0 / (rate * plant.timestep)
-        return round(steps) >= 1 and abs(steps - round(steps)) < 1e-6
-
-    faster = [
-        hz * f
-        for f in RATE_FACTORS
-        if runs_at(hz * f) and not problems(joints, 1.0 / (hz * f), config.controller, config.law)
-    ]
+    faster = faster_rates(config, plant)
     where = (
         f"At {faster[0]:g} Hz it would be (--set run.control_hz={faster[0]:g})"
         if faster

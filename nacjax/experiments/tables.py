@@ -53,10 +53,15 @@ def saturation_warnings(frac, labels) -> list[str]:
     ]
 
 
-def worse_than_pd_warnings(imp, joints, position_feature: bool) -> list[str]:
+def worse_than_pd_warnings(
+    imp, joints, position_feature: bool, form: str = "paper", rates=()
+) -> list[str]:
     """A warning naming the joints where the adaptive controller is worse than PD and,
     where the exact model ran beside it (``imp['exact_l2']``), which part holds it back:
-    the form and rate (the exact model loses there too) or the network and its law."""
+    the form and rate (the exact model loses there too) or the network and its law.
+    ``form``: the form in use (the other one is suggested); ``rates``: faster control
+    rates the scenario takes and the sampled loop carries
+    (:func:`~nacjax.experiments.rate_check.faster_rates`), the slowest suggested."""
     worse = [j for j, x in zip(joints, imp["l2"], strict=True) if x < 0]
     if not worse:
         return []
@@ -66,10 +71,15 @@ def worse_than_pd_warnings(imp, joints, position_feature: bool) -> list[str]:
         + ("" if position_feature else ", --position-feature")
         + "), or a smaller law.P if â drifts (--set law.adapt_on_s=inf tells the law apart)"
     )
-    form = (
-        "the desired-compensation form (--set controller.form=desired) or a faster rate "
-        "(--set run.control_hz=…, a multiple of the model's timestep)"
+    other = "paper" if form == "desired" else "desired"
+    named = "the paper's form" if other == "paper" else "the desired-compensation form"
+    rate = (
+        f"a faster rate (--set run.control_hz={rates[0]:g})"
+        if len(rates)
+        else "lower gains (no faster rate the model's timestep and the scenario's rates allow "
+        "carries these)"
     )
+    form = f"{named} (--set controller.form={other}) or {rate}"
     exact = imp.get("exact_l2")
     if exact is None:
         return [f"{head}: try {form}, {network}"]
