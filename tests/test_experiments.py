@@ -381,3 +381,15 @@ def test_a_run_too_short_for_any_window_is_one_message(tmp_path):
     with pytest.raises(ex.ConfigError, match="holds none of the windows"):
         ex.run_experiment("pendulum-friction", tmp_path / "short", {"duration_s": 1.0})
     assert not (tmp_path / "short" / "metrics.json").exists()
+
+
+def test_the_cli_says_each_warning_once_and_the_table_names_what_diverged(tmp_path, capsys):
+    """A divergence bound below any error: both systems count as diverged; the table
+    says so, stderr says it once, and the table printed holds no warning stderr repeats."""
+    sets = [f"{k}={v}" for k, v in {**SHORT_PENDULUM, "divergence_bound": 1e-6}.items()]
+    argv = ["experiment", "pendulum-friction", "--out", str(tmp_path), "--quiet"]
+    assert cli_main(argv + [x for s in sets for x in ("--set", s)]) == 0
+    out, err = capsys.readouterr()
+    assert "Diverged (left run.divergence_bound): I, II" in (tmp_path / "table.md").read_text()
+    assert err.count("warning: diverged: I, II") == 1
+    assert "Warning:" not in out and "Diverged" not in out

@@ -64,7 +64,7 @@ def experiment(args) -> int:
         network=args.network,
         force=args.force,
     )
-    print((out / "table.md").read_text())
+    print("\n".join(result.table))  # table.md less what follows on stderr, said once
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
     if result.diverged:

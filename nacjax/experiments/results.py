@@ -31,10 +31,12 @@ class ProtocolResult:
 
     def write(self, run) -> ProtocolResult:
         """``table.md`` and then ``metrics.json`` (the file that says the run finished)
-        into ``run``'s folder, the warnings at the end of both. Returns the result as
-        written."""
+        into ``run``'s folder, the diverged runs and the warnings at the end of the table,
+        the warnings at the end of the metrics. Returns the result as written."""
         metrics = dict(self.metrics)
         lines = list(self.table)
+        if self.diverged:
+            lines += ["", f"Diverged (left run.divergence_bound): {', '.join(self.diverged)}"]
         if self.warnings:
             metrics["warnings"] = list(self.warnings)
             lines += ["", *(f"Warning: {w}" for w in self.warnings)]
