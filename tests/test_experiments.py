@@ -263,7 +263,29 @@ def test_baxter_exp1_short_run_through_the_cli(tmp_path, capsys):
     spread = more["l2_improvement_spread"]
     np.testing.assert_allclose(spread["median"][:7], np.median(imp, 0))
     np.testing.assert_allclose(spread["median"][7], np.median(imp.mean(1)))
+    assert more["diverged"] == {"pd": [False] * 5, "adaptive": [False] * 5}
     assert "ℓ2 improvement" in capsys.readouterr().out
+
+
+def test_exp1_checks_every_reference_it_reports():
+    """Another reference seed where a controller diverged is named in the warnings and
+    the table, and left out of the spread; one where the adaptive controller loses to PD
+    is named with its joints."""
+    from nacjax.experiments import protocols, tables
+
+    more = {
+        "seeds": [102, 103, 104],
+        "l2_improvement_percent": [[50.0, 40.0], [-20.0, 30.0], [-300.0, -500.0]],
+        "l2_improvement_spread": tables.spread([[50.0, 40.0, 45.0], [-20.0, 30.0, 5.0]]),
+        "diverged": {"pd": [False, False, False], "adaptive": [False, False, True]},
+    }
+    warnings = protocols._exp1_seed_warnings(more, ("s0", "s1"))
+    assert any("reference seed 104 adaptive diverged" in w for w in warnings)
+    assert any("worse than PD at other references: seed 103 on s0" in w for w in warnings)
+    assert not any("seed 104 on" in w for w in warnings)  # named as diverged, not as worse
+    lines = "\n".join(tables.exp1_more_seeds_lines(more, ("s0", "s1")))
+    assert "over reference seeds 102, 103:" in lines
+    assert "Diverged at reference seeds 104 (not in the spread)" in lines
 
 
 def test_the_same_experiment_twice_is_bit_identical(tmp_path):

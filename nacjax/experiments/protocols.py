@@ -134,10 +134,14 @@ def run_two_systems(config, progress=True) -> TwoSystems:
         more = {"seeds": [int(c.reference.seed) for c in seeds[1:]]}
         for k, label in enumerate(("I", "II")):
             frob = [window_frobenius(ts, es[i], windows) for i in range(2 + k, len(es), 2)]
-            more[label] = {"frobenius": frob, "frobenius_spread": tables.spread(frob)}
-            more[label]["diverged"] = [
-                diverged(es[i], config.run.divergence_bound) for i in range(2 + k, len(es), 2)
-            ]
+            gone = [diverged(es[i], config.run.divergence_bound) for i in range(2 + k, len(es), 2)]
+            # a reference where the system diverged is named, not averaged into the spread
+            kept = [f for f, g in zip(frob, gone, strict=True) if not g]
+            more[label] = {
+                "frobenius": frob,
+                "frobenius_spread": tables.spread(kept) if kept else None,
+                "diverged": gone,
+            }
             if ff is not None:
                 more[label]["feedforward_error"] = ff["error"][2 + k :: 2]
     return TwoSystems(plant, t, e[:2], windows, systems, wall, more)
@@ -268,6 +272,45 @@ def _feedforward(config, seeds, plant) -> dict | None:
     return {"seeds": [int(s.reference.seed) for s in seeds], **ff}
 
 
+def _exp1_diverged(gone: dict, seeds) -> tuple[str, ...]:
+    """``'adaptive'`` where a controller diverged at the scenario's reference,
+    ``'adaptive, reference seed 103'`` at another."""
+    out = []
+    for i, c in enumerate(seeds):
+        where = "" if i == 0 else f", reference seed {int(c.reference.seed)}"
+        out += [f"{k}{where}" for k, g in gone.items() if g[i]]
+    return tuple(out)
+
+
+def _exp1_seed_warnings(more, joints) -> list[str]:
+    """What the other references show that the scenario's does not: a controller that
+    diverged there, joints where the adaptive controller is worse than PD there."""
+    if not more:
+        return []
+    out = []
+    lost = {s: g for s, *g in zip(more["seeds"], *more["diverged"].values(), strict=True)}
+    names = list(more["diverged"])
+    for seed, flags in lost.items():
+        if any(flags):
+            which = ", ".join(n for n, f in zip(names, flags, strict=True) if f)
+            out.append(
+                f"at reference seed {seed} {which} diverged (left run.divergence_bound): "
+                "that reference is left out of the spread"
+            )
+    worse = {
+        seed: [j for j, x in zip(joints, imp, strict=True) if x < 0]
+        for seed, imp in zip(more["seeds"], more["l2_improvement_percent"], strict=True)
+        if not any(lost[seed])
+    }
+    worse = {seed: js for seed, js in worse.items() if js}
+    if worse:
+        out.append(
+            "the adaptive controller is worse than PD at other references: "
+            + "; ".join(f"seed {seed} on {', '.join(js)}" for seed, js in worse.items())
+        )
+    return out
+
+
 def baxter_exp1(config, out: Path, progress):
     from nacjax.plotting import tracking_figure
 
@@ -283,11 +326,13 @@ def baxter_exp1(config, out: Path, progress):
         runs[kind] = (logs, wall)
     t = np.asarray(runs["pd"][0].t[0])
     controllers, norms = {}, {}
+    gone = {}  # kind -> diverged at each reference (the scenario's first)
     for kind, (logs, wall) in runs.items():
         e = np.asarray(logs.e)
         samples = [config.samples(t, e[i]) for i in range(len(seeds))]
         ts, es = samples[0]
         norms[kind] = [per_joint_norms(x[1]) for x in samples]
+        gone[kind] = [diverged(x[1], config.run.divergence_bound) for x in samples]
         controllers[kind] = {
             **norms[kind][0],
             "diverged": diverged(es, config.run.divergence_bound),
@@ -316,12 +361,15 @@ def baxter_exp1(config, out: Path, progress):
             for i in range(1, len(seeds))
         ]
         rows = [[*x, float(np.nanmean(x))] for x in per_seed]  # joints, then the mean
+        # a reference where a controller diverged is named, not averaged into the spread
+        kept = [r for i, r in enumerate(rows, 1) if not any(g[i] for g in gone.values())]
         metrics["more_seeds"] = {
             "seeds": [int(c.reference.seed) for c in seeds[1:]],
             "pd_l2": [n["l2"] for n in norms["pd"][1:]],
             "adaptive_l2": [n["l2"] for n in norms["adaptive"][1:]],
             "l2_improvement_percent": per_seed,
-            "l2_improvement_spread": tables.spread(rows),
+            "l2_improvement_spread": tables.spread(kept) if kept else None,
+            "diverged": {k: g[1:] for k, g in gone.items()},
         }
     metrics["feedforward"] = _feedforward(config, seeds, plant)
     labels = [{"pd": "PD", "exact": "exact model"}.get(k, k) for k in runs]
@@ -334,6 +382,7 @@ def baxter_exp1(config, out: Path, progress):
         )
     net, _ = config.network_and_params()
     feature = getattr(getattr(net, "config", None), "position_feature", True)
+    warnings += _exp1_seed_warnings(metrics["more_seeds"], plant.joint_names)
     if any(x < 0 for x in imp["l2"]):
         rates = rate_check.faster_rates(config, plant)
         warnings += tables.worse_than_pd_warnings(
@@ -355,8 +404,7 @@ def baxter_exp1(config, out: Path, progress):
         f"{_arm(config, plant, 'Baxter')}: unseen sinusoid, PD baseline against the adaptive "
         "controller",
     )
-    gone = tuple(k for k, c in controllers.items() if c["diverged"])
-    return ProtocolResult(metrics, lines, tuple(warnings), gone)
+    return ProtocolResult(metrics, lines, tuple(warnings), _exp1_diverged(gone, seeds))
 
 
 def baxter_soak(config, out: Path, progress):

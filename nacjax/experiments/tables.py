@@ -169,9 +169,14 @@ def more_seeds_table(windows, more) -> list[str]:
         "| system | " + " | ".join(f"[{a:g},{b:g}] s" for a, b in windows) + " |",
         "|---|" + "---|" * len(windows),
     ]
-    return lines + [
-        f"| {s} | {spread_cells(more[s]['frobenius_spread'], 2)} |" for s in ("I", "II")
-    ]
+    for s in ("I", "II"):
+        lost = [str(x) for x, g in zip(more["seeds"], more[s]["diverged"], strict=True) if g]
+        cells = more[s]["frobenius_spread"]
+        row = spread_cells(cells, 2) if cells else " | ".join("—" for _ in windows)
+        lines.append(f"| {s} | {row} |")
+        if lost:
+            lines[-1] = f"| {s} (diverged at {', '.join(lost)}: not in the spread) | {row} |"
+    return lines
 
 
 def feedforward_table(ff, joint_names) -> list[str]:
@@ -231,13 +236,25 @@ def exp1_more_seeds_lines(more, joints) -> list[str]:
     if not more:
         return []
     names = [*joints, "mean"]
-    return [
-        "",
-        "ℓ2 improvement % over reference seeds "
-        + ", ".join(str(s) for s in more["seeds"])
-        + ": median (min…max):",
-        "",
-        "| " + " | ".join(names) + " |",
-        "|" + "---|" * len(names),
-        "| " + spread_cells(more["l2_improvement_spread"], 0) + " |",
-    ]
+    gone = more.get("diverged", {}).values()
+    lost = [s for s, *g in zip(more["seeds"], *gone, strict=True) if any(g)]
+    kept = [s for s in more["seeds"] if s not in lost]
+    lines = [""]
+    if kept:
+        lines += [
+            "ℓ2 improvement % over reference seeds "
+            + ", ".join(str(s) for s in kept)
+            + ": median (min…max):",
+            "",
+            "| " + " | ".join(names) + " |",
+            "|" + "---|" * len(names),
+            "| " + spread_cells(more["l2_improvement_spread"], 0) + " |",
+        ]
+    if lost:
+        lines += [
+            "",
+            "Diverged at reference seeds "
+            + ", ".join(str(s) for s in lost)
+            + " (not in the spread).",
+        ]
+    return lines
