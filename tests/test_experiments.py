@@ -405,13 +405,27 @@ def test_a_run_too_short_for_any_window_is_one_message(tmp_path):
     assert not (tmp_path / "short" / "metrics.json").exists()
 
 
-def test_the_cli_says_each_warning_once_and_the_table_names_what_diverged(tmp_path, capsys):
-    """A divergence bound below any error: both systems count as diverged; the table
-    says so, stderr says it once, and the table printed holds no warning stderr repeats."""
-    sets = [f"{k}={v}" for k, v in {**SHORT_PENDULUM, "divergence_bound": 1e-6}.items()]
-    argv = ["experiment", "pendulum-friction", "--out", str(tmp_path), "--quiet"]
-    assert cli_main(argv + [x for s in sets for x in ("--set", s)]) == 0
+def test_the_cli_says_each_warning_once_and_the_table_names_what_diverged(
+    tmp_path, capsys, monkeypatch
+):
+    """The record's writer puts the diverged runs and the warnings at the end of
+    table.md and the warnings in metrics.json; the command prints the table without
+    them and says each once on stderr."""
+    from nacjax import experiments, runs
+    from nacjax.experiments.results import ProtocolResult
+
+    run = runs.start(
+        tmp_path / "r", {"s": 1}, what="experiment", finished="metrics.json", progress=False
+    )
+    result = ProtocolResult({"x": 1.0}, ["# t", "", "| a |"], ("w1",), ("I", "II")).write(run)
+    table = (tmp_path / "r" / "table.md").read_text()
+    assert "Diverged (left run.divergence_bound): I, II" in table and "Warning: w1" in table
+    assert json.loads((tmp_path / "r" / "metrics.json").read_text()) == {
+        "x": 1.0,
+        "warnings": ["w1"],
+    }
+    monkeypatch.setattr(experiments, "run_experiment", lambda *a, **k: result)
+    assert cli_main(["experiment", "pendulum-friction", "--out", str(tmp_path), "--quiet"]) == 0
     out, err = capsys.readouterr()
-    assert "Diverged (left run.divergence_bound): I, II" in (tmp_path / "table.md").read_text()
-    assert err.count("warning: diverged: I, II") == 1
-    assert "Warning:" not in out and "Diverged" not in out
+    assert "| a |" in out and "Warning:" not in out and "Diverged" not in out
+    assert err.count("warning: w1") == 1 and err.count("warning: diverged: I, II") == 1
