@@ -178,11 +178,11 @@ def test_gradient_through_the_slow_updates_matches_finite_differences():
     params = ["controller.lam", "law.P", "update.learning_rate"]
     # 50 Adam steps per update make the metric rough at the 1e-3 scale of log(value): so
     # small steps, along each field (not along random mixtures whose slope may be tiny),
-    # and the central differences at three steps, whose spread is the reference's own
+    # and the central differences at two steps, whose spread is the reference's own
     # uncertainty (along P it is several per cent, and its float32 rounding differs
     # between CPUs): autodiff lies within that spread, widened by 1 % (10 % for the
     # learning rate, whose slope of about 0.017 is at the float32 noise floor)
-    value, grad, checks, _ = _check(config, params, step=(5e-5, 1e-4, 2e-4), directions=np.eye(3))
+    value, grad, checks, _ = _check(config, params, step=(5e-5, 2e-4), directions=np.eye(3))
     for i, widen in enumerate((1e-2, 1e-2, 0.1)):
         fds = [c["directions"][i]["finite_difference"] for c in checks]
         ad = checks[0]["directions"][i]["autodiff"]
