@@ -335,7 +335,7 @@ def baxter_exp1(config, out: Path, progress):
         gone[kind] = [diverged(x[1], config.run.divergence_bound) for x in samples]
         controllers[kind] = {
             **norms[kind][0],
-            "diverged": diverged(es, config.run.divergence_bound),
+            "diverged": gone[kind][0],
             "saturated_fraction": float(tables.saturated_fraction(logs)[0]),
             "wall_s": wall,
         }

@@ -79,16 +79,16 @@ def worse_than_pd_warnings(
         else "lower gains (no faster rate the model's timestep and the scenario's rates allow "
         "carries these)"
     )
-    form = f"{named} (--set controller.form={other}) or {rate}"
+    form_or_rate = f"{named} (--set controller.form={other}) or {rate}"
     exact = imp.get("exact_l2")
     if exact is None:
-        return [f"{head}: try {form}, {network}"]
+        return [f"{head}: try {form_or_rate}, {network}"]
     lost = [j for j, x in zip(joints, exact, strict=True) if x < 0]
     if lost:
         return [
             f"{head}; the exact model in the network's place loses to PD too on "
             f"{', '.join(lost)}: the form and the control rate hold it back, not the "
-            f"network; try {form}"
+            f"network; try {form_or_rate}"
         ]
     return [
         f"{head}, where the exact model in its place beats PD: the network or its law "
@@ -173,9 +173,8 @@ def more_seeds_table(windows, more) -> list[str]:
         lost = [str(x) for x, g in zip(more["seeds"], more[s]["diverged"], strict=True) if g]
         cells = more[s]["frobenius_spread"]
         row = spread_cells(cells, 2) if cells else " | ".join("—" for _ in windows)
-        lines.append(f"| {s} | {row} |")
-        if lost:
-            lines[-1] = f"| {s} (diverged at {', '.join(lost)}: not in the spread) | {row} |"
+        label = f"{s} (diverged at {', '.join(lost)}: not in the spread)" if lost else s
+        lines.append(f"| {label} | {row} |")
     return lines
 
 

@@ -36,9 +36,13 @@ def _slot(buf: Buffer):
     return buf.count % buf.capacity
 
 
-def buffer_init(capacity: int, n: int) -> Buffer:
+def _check_capacity(capacity: int) -> None:
     if capacity < 8:
         raise ValueError(f"buffer capacity must be >= 8 samples, got {capacity}")
+
+
+def buffer_init(capacity: int, n: int) -> Buffer:
+    _check_capacity(capacity)
     z = jnp.zeros((capacity, n), jnp.float32)
     return Buffer(theta_m=z, q=z, qd=z, count=jnp.int32(0))
 
@@ -61,8 +65,7 @@ def buffer_push(buf: Buffer, theta_m, q, qd, active) -> Buffer:
 def host_buffer(capacity: int, n: int) -> Buffer:
     """An empty :class:`Buffer` of NumPy arrays, for a loop on the host (a robot's clock),
     filled in place by :func:`host_buffer_push`."""
-    if capacity < 8:
-        raise ValueError(f"buffer capacity must be >= 8 samples, got {capacity}")
+    _check_capacity(capacity)
     z = [np.zeros((capacity, n), np.float32) for _ in range(3)]
     return Buffer(theta_m=z[0], q=z[1], qd=z[2], count=np.int32(0))
 

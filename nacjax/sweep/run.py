@@ -146,10 +146,10 @@ def _gather_rows(rows_by_chunk: dict[int, list], pid: int, nproc: int):
     return merged
 
 
-# grid points per batch and device, when not given: (accelerator, CPU). On a CPU a
-# larger batch gains nothing and a chunk is what --resume keeps; an accelerator runs
-# a thousand rollouts in about the time of one
-CHUNK = (1024, 64)
+# grid points per batch and device, when not given, by backend (others: the
+# accelerator's). On a CPU a larger batch gains nothing and a chunk is what --resume
+# keeps; an accelerator runs a thousand rollouts in about the time of one
+CHUNK = {"cpu": 64, "accelerator": 1024}
 
 
 def run_sweep(
@@ -191,7 +191,7 @@ def run_sweep(
         cfg.network_and_params()
     n_dev, sharding = _mesh()
     if chunk is None:
-        chunk = CHUNK[jax.default_backend() == "cpu"] * n_dev
+        chunk = CHUNK.get(jax.default_backend(), CHUNK["accelerator"]) * n_dev
     size = int(math.ceil(chunk / n_dev) * n_dev)  # every device gets the same share
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
