@@ -30,9 +30,11 @@ def mujoco_c_rollout(
     friction_after=None,
     switch_time=np.inf,
     stiffness_scale=1.0,
+    model=None,
 ):
-    """Roll MuJoCo C out under ``commands (T, n)``; return q, qd after each tick (float64)."""
-    m = mujoco.MjModel.from_xml_path(str(path))
+    """Roll MuJoCo C out under ``commands (T, n)``; return q, qd after each tick (float64).
+    ``model``: an ``MjModel`` to step in place of the file's."""
+    m = mujoco.MjModel.from_xml_path(str(path)) if model is None else model
     d = mujoco.MjData(m)
     if qpos0 is not None:
         d.qpos[:] = qpos0

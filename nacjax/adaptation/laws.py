@@ -214,6 +214,88 @@ def normalised(gamma) -> AdaptationLaw:
     return AdaptationLaw(init, update)
 
 
+def prediction_error(signals, a_hat):
+    """``ε = W â − y``: the regressor at the measured motion predicting the command that
+    produced it (``signals.W``, ``signals.y``; :func:`~nacjax.controllers.neural_adaptive`
+    computes them for a law that asks)."""
+    return signals.W @ a_hat - signals.y
+
+
+def composite(P, weight) -> AdaptationLaw:
+    """Composite adaptation (Slotine & Li 1989): ``â̇ ← â̇ − κ P Wᵀ ε``, the tracking
+    error's gradient plus the prediction error's (:func:`prediction_error`), so that
+    ``â`` also learns from how well it predicts the command the plant needed.
+
+    Args:
+      P: the adaptation gain of :func:`gradient_law`.
+      weight: ``κ`` (>= 0; 0: the law unchanged), 1/rad² in the command's units.
+    """
+    w = _concrete(weight)
+    if w is not None and (not np.isfinite(w) or w < 0):
+        raise ValueError(f"composite weight must be finite and >= 0, got {w}")
+
+    def init(a0):
+        return EmptyState()
+
+    def update(a_dot, state, a_hat, signals, dt):
+        eps = prediction_error(signals, a_hat)
+        return a_dot - weight * apply_gain(P, signals.W.T @ eps), state
+
+    return AdaptationLaw(init, update)
+
+
+class CovarianceState(NamedTuple):
+    """The covariance law's gain ``P`` ``(N, N)`` and the anchor ``a0``."""
+
+    P: jnp.ndarray
+    a0: jnp.ndarray
+
+
+def covariance_law(P0, R, Q, forget) -> AdaptationLaw:
+    """Neural-Fly's composite law on a fixed basis (O'Connell et al. 2022, eq. 7-8, in
+    this library's sign of ``s``), a Kalman-Bucy filter of ``â`` from the prediction
+    error with the tracking term beside it::
+
+        â̇ = −λ (â − a0) − P Wᵀ R⁻¹ (W â − y) − P Yᵀ s
+        Ṗ = −2λ P + Q − P Wᵀ R⁻¹ W P
+
+    (``λ``: ``forget``, the pull toward the initial estimate, toward zero there;
+    Euler steps at the control rate, ``P`` kept symmetric). With ``λ = Q = 0`` and no
+    tracking term it is continuous-time recursive least squares.
+
+    Args:
+      P0: ``P(0)``: a scalar, diagonal or matrix, positive definite.
+      R: the prediction error's weight (rad², > 0).
+      Q: the process noise (a scalar times the identity, >= 0).
+      forget: ``λ`` (1/s, >= 0).
+    """
+    check_gain_matrix(P0)
+    for name, v, lo in (("R", R, "> 0"), ("Q", Q, ">= 0"), ("forget", forget, ">= 0")):
+        c = _concrete(v)
+        if c is not None and (not np.isfinite(c) or (c <= 0 if lo == "> 0" else c < 0)):
+            raise ValueError(f"covariance law needs {name} {lo}, got {c}")
+
+    def init(a0):
+        a0 = jnp.asarray(a0)
+        n = a0.shape[0]
+        p0 = jnp.asarray(P0, jnp.float32)
+        if p0.ndim < 2:
+            p0 = jnp.eye(n, dtype=jnp.float32) * p0
+        return CovarianceState(P=p0, a0=a0)
+
+    def update(a_dot, state, a_hat, signals, dt):
+        del a_dot
+        P, W = state.P, signals.W
+        eps = prediction_error(signals, a_hat)
+        a_dot = -forget * (a_hat - state.a0) - P @ (W.T @ eps / R + signals.Y.T @ signals.s)
+        PW = P @ W.T
+        P_dot = -2.0 * forget * P + Q * jnp.eye(P.shape[0], dtype=P.dtype) - PW @ PW.T / R
+        P = P + dt * P_dot
+        return a_dot, CovarianceState(P=0.5 * (P + P.T), a0=state.a0)
+
+    return AdaptationLaw(init, update)
+
+
 def chain(*laws: AdaptationLaw) -> AdaptationLaw:
     """Compose laws left to right, as ``optax.chain``."""
 

@@ -8,6 +8,8 @@ of a residual error of order ``φ``.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax.numpy as jnp
 from flax import struct
 
@@ -95,12 +97,42 @@ def adaptive_command(
     s = edot + gains.lam * e
     qd_r = ref.qd - gains.lam * e
     qdd_r = ref.qdd - gains.lam * edot
-    if form == "desired":
-        Y = network.regressor(regressor_params, ref.qd, ref.q, ref.qd, ref.qdd)
-    else:
-        Y = network.regressor(regressor_params, qd_r, q, qd, qdd_r)
-    cmd = Y @ a_hat - gains.ks * s - switching_term(gains, s, switching)
+    at = (ref.qd, ref.q, ref.qd, ref.qdd) if form == "desired" else (qd_r, q, qd, qdd_r)
+    Y = network.regressor(regressor_params, *at)
+    cmd = Y @ a_hat + known_part(network, regressor_params, *at)
+    cmd = cmd - gains.ks * s - switching_term(gains, s, switching)
     return cmd, Signals(e=e, edot=edot, s=s, qd_r=qd_r, qdd_r=qdd_r, Y=Y, command=cmd)
+
+
+def known_part(network, regressor_params, qd1, q, qd2, qdd):
+    """The part of the command a network knows without ``â`` (``network.known``; 0 for
+    a network without one: the command is ``Y â`` alone)."""
+    known = getattr(network, "known", None)
+    if known is None:
+        return jnp.zeros_like(q)
+    return known(regressor_params, qd1, q, qd2, qdd)
+
+
+class Prediction(NamedTuple):
+    """What a predicting law remembers: the last measured velocity, the filtered
+    acceleration and the filtered applied command."""
+
+    qd: jnp.ndarray
+    qdd: jnp.ndarray
+    command: jnp.ndarray
+
+
+def predict(network, regressor_params, memory: Prediction, q, qd, applied, cutoff_hz, dt):
+    """``(W, y, memory)``: the regressor at the measured motion and the command it
+    should predict there. The acceleration is the backward difference of the measured
+    velocity (over the tick the last command was applied), first-order filtered at
+    ``cutoff_hz``; the applied command is filtered alike, so both lag the same."""
+    alpha = -jnp.expm1(-2.0 * jnp.pi * cutoff_hz * dt)
+    qdd = memory.qdd + alpha * ((qd - memory.qd) / dt - memory.qdd)
+    command = memory.command + alpha * (applied - memory.command)
+    W = network.regressor(regressor_params, qd, q, qd, qdd)
+    y = command - known_part(network, regressor_params, qd, q, qd, qdd)
+    return W, y, Prediction(qd=qd, qdd=qdd, command=command)
 
 
 def neural_adaptive(
@@ -111,7 +143,11 @@ def neural_adaptive(
     form: str = "paper",
 ) -> Controller:
     """The neural adaptive controller (eq. 6) with its adaptation law (eq. 7 and the
-    modifications of ``law``, default none) as a :class:`Controller`.
+    modifications of ``law``, default none) as a :class:`Controller`. A network with a
+    known part (``network.known``: Slotine-Li's, :mod:`nacjax.networks.rigid_body`) adds
+    it to ``Y â``. A law that learns from its prediction error (``law.predicts``) gets
+    ``W`` and ``y`` each tick (:func:`predict`; the filter's state in
+    ``ControllerState.memory``).
 
     ``form='paper'`` evaluates the regressor at ``(θ̇_r, θ, θ̇, θ̈_r)`` (eq. 6);
     ``'desired'`` along the reference ``(θ̇_d, θ_d, θ̇_d, θ̈_d)`` (desired compensation),
@@ -129,16 +165,32 @@ def neural_adaptive(
 
     def init(a0, q0):
         a0 = jnp.asarray(a0, jnp.float32)
+        q0 = jnp.asarray(q0, jnp.float32)
+        memory = Prediction(jnp.zeros_like(q0), jnp.zeros_like(q0), q0) if law.predicts else ()
         return ControllerState(
             a_hat=a0,
             adapt_state=build_law(law, adaptation_gains()).init(a0),
-            last_command=jnp.asarray(q0, jnp.float32),
+            last_command=q0,
+            memory=memory,
         )
 
     def step(gains, regressor_params, state, q, qd, ref, adapt_active=True):
         cmd, signals = adaptive_command(
             network, gains.adaptive, regressor_params, state.a_hat, q, qd, ref, switching, form
         )
+        memory = state.memory
+        if law.predicts:
+            W, y, memory = predict(
+                network,
+                regressor_params,
+                memory,
+                q,
+                qd,
+                state.last_command,
+                gains.adaptation.accel_hz,
+                dt,
+            )
+            signals = signals.replace(W=W, y=y)
         a_hat, law_state, a_dot = adapt(
             build_law(law, gains.adaptation),
             state.adapt_state,
@@ -147,9 +199,10 @@ def neural_adaptive(
             dt,
             adapt_active,
         )
-        return cmd, ControllerState(a_hat, law_state, cmd), StepInfo.unguarded(signals, a_dot)
+        new = ControllerState(a_hat, law_state, cmd, memory)
+        return cmd, new, StepInfo.unguarded(signals, a_dot)
 
-    structure = Structure("adaptive", switching, form, tuple(law.modifications))
+    structure = Structure("adaptive", switching, form, tuple(law.modifications), base=law.base)
     return Controller(
         init=init, step=step, dt=dt, network=network, adaptive=True, structure=structure
     )

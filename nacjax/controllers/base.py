@@ -38,6 +38,10 @@ class Signals:
       qd_r, qdd_r: ``θ̇_r = θ̇_d − Λe``, ``θ̈_r = θ̈_d − Λė``.
       Y: the regressor ``(n, N)`` at ``(θ̇_r, θ, θ̇, θ̈_r)`` (PD: zeros ``(n, 0)``).
       command: the command before saturation, ``(n,)``.
+      W, y: for a law that learns from its prediction error (``AdaptationConfig.predicts``):
+        the regressor at the measured motion ``(θ̇, θ, θ̇, θ̈)`` ``(n, N)`` and the command
+        it should predict there ``(n,)`` (the applied one, less the network's known
+        part), both from the filtered acceleration; ``None`` otherwise.
     """
 
     e: jnp.ndarray
@@ -47,6 +51,8 @@ class Signals:
     qdd_r: jnp.ndarray
     Y: jnp.ndarray
     command: jnp.ndarray
+    W: jnp.ndarray | None = None
+    y: jnp.ndarray | None = None
 
 
 def as_gain(
@@ -77,11 +83,14 @@ def as_gain(
 
 
 class ControllerState(NamedTuple):
-    """``a_hat`` ``(N,)``, the adaptation law's state, and the last command ``(n,)``."""
+    """``a_hat`` ``(N,)``, the adaptation law's state, the last command ``(n,)`` and what
+    a controller remembers of earlier ticks (``memory``: ``()`` for none; the filtered
+    acceleration of a law that predicts)."""
 
     a_hat: jnp.ndarray
     adapt_state: Any
     last_command: jnp.ndarray
+    memory: Any = ()
 
 
 @struct.dataclass
@@ -115,6 +124,7 @@ class Structure:
       kind: ``'pd'`` or ``'adaptive'``.
       switching, form: the adaptive controller's (``adaptive.SWITCHING``, ``FORMS``).
       modifications: its law's modifications, in their order (``AdaptationConfig``).
+      base: the law they follow (``AdaptationConfig.base``).
       wrappers: the wrappers around it, innermost first (``'saturated'``,
         ``'fault_guard'``).
     """
@@ -124,6 +134,7 @@ class Structure:
     form: str = "paper"
     modifications: tuple[str, ...] = ()
     wrappers: tuple[str, ...] = ()
+    base: str = "gradient"
 
     def wrapped(self, name: str) -> Structure:
         return dataclasses.replace(self, wrappers=(*self.wrappers, name))

@@ -197,6 +197,12 @@ class NativeStep:
             raise NotNative("the controller was not built by make_controller")
         if structure.wrappers not in WRAPPINGS:
             raise NotNative(f"wrappers {structure.wrappers} in this order have no C++ version")
+        unknown = [m for m in structure.modifications if m not in MODIFICATIONS]
+        if structure.base != "gradient" or unknown:
+            raise NotNative(
+                f"the law ({structure.base}, {', '.join(unknown) or 'no other modification'}) "
+                "has no C++ version"
+            )
         self._adapt = None if adapt is None else bool(adapt)
         self._treedef = jax.tree_util.tree_structure(state)
         a_hat, last = (np.asarray(x, np.float32) for x in (state.a_hat, state.last_command))

@@ -17,7 +17,7 @@ import jax
 import numpy as np
 
 from nacjax import controllers, networks, plants, references
-from nacjax.adaptation import AdaptationConfig, adaptation_gains, sampled
+from nacjax.adaptation import adaptation_gains, sampled
 from nacjax.experiments import rate_check
 from nacjax.experiments.common import ConfigError, check_multiple, load_network, per_joint
 from nacjax.experiments.fields import with_overrides
@@ -264,6 +264,11 @@ class Scenario:
             return None, None
         if c.network == networks.EXACT:
             return networks.exact_model(self.make_plant() if plant is None else plant)
+        if c.network == networks.RIGID_BODY:
+            try:
+                return networks.rigid_body_model(self.make_plant() if plant is None else plant)
+            except ValueError as err:
+                raise ConfigError(f"{self.name}: controller.network: {err}") from None
         if not c.network:
             raise ConfigError(
                 f"{self.name}: the adaptive controller needs controller.network (--network: "
@@ -285,7 +290,7 @@ class Scenario:
             net,
             kind=self.controller.kind,
             switching=self.controller.switching,
-            adaptation=AdaptationConfig(self.law.modification_tuple()),
+            adaptation=self.law.config(),
             plant=plant,
             form=self.controller.form,
         )
@@ -303,6 +308,11 @@ class Scenario:
                 dead_zone=law.dead_zone,
                 radius=law.radius,
                 gamma=law.gamma,
+                composite=law.composite,
+                R=law.R,
+                Q=law.Q,
+                forget=law.forget,
+                accel_hz=law.accel_hz,
             ),
         )
 

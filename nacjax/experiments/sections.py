@@ -131,30 +131,46 @@ class ControllerSection:
 
 @dataclasses.dataclass(frozen=True)
 class LawSection:
-    """The adaptation law of â and its gains: ``modifications`` (comma-separated
-    names of ``nacjax.adaptation.MODIFICATIONS``; empty is the paper's gradient law),
-    ``P``, ``sigma``, ``dead_zone`` (its width in ‖s‖, rad/s), ``radius``
-    (projection), ``gamma`` (normalisation: the rate at most ``P / gamma``),
-    ``adapt_on_s`` (â adapts from then)."""
+    """The adaptation law of â and its gains: ``base`` (``'gradient'``: the paper's
+    eq. 7; ``'covariance'``: Neural-Fly's composite law with its gain ``P`` a state),
+    ``modifications`` (comma-separated names of ``nacjax.adaptation.MODIFICATIONS``;
+    ``composite`` adds the prediction error's gradient, Slotine & Li 1989), ``P`` (the
+    gain, or the covariance law's ``P(0)``), ``sigma``, ``dead_zone`` (its width in
+    ‖s‖, rad/s), ``radius`` (projection), ``gamma`` (normalisation: the rate at most
+    ``P / gamma``), ``composite`` (the prediction error's weight), ``R``, ``Q``,
+    ``forget`` (the covariance law's), ``accel_hz`` (the filter of the prediction's
+    acceleration), ``adapt_on_s`` (â adapts from then)."""
 
     section: ClassVar[str] = "law"
 
+    base: str = "gradient"
     modifications: str = ""
     P: float = traced(0.05, at="inputs.gains.adaptation.P", tune=True)
     sigma: float = traced(0.0, at="inputs.gains.adaptation.sigma", tune=True)
     dead_zone: float = traced(0.0, at="inputs.gains.adaptation.dead_zone")
     radius: float = traced(1e3, at="inputs.gains.adaptation.radius")
     gamma: float = traced(1.0, at="inputs.gains.adaptation.gamma")
+    composite: float = traced(1.0, at="inputs.gains.adaptation.composite", tune=True)
+    R: float = traced(1e-4, at="inputs.gains.adaptation.R", tune=True)
+    Q: float = traced(0.0, at="inputs.gains.adaptation.Q", tune=True)
+    forget: float = traced(0.0, at="inputs.gains.adaptation.forget", tune=True)
+    accel_hz: float = traced(10.0, at="inputs.gains.adaptation.accel_hz")
     adapt_on_s: float = traced(0.0, at="inputs.adapt_on_time")
 
     def __post_init__(self):
-        check_positive(self, "P", "radius")
-        check_positive(self, "sigma", "dead_zone", "gamma", allow_zero=True)
+        check_positive(self, "P", "radius", "R", "accel_hz")
+        check_positive(
+            self, "sigma", "dead_zone", "gamma", "composite", "Q", "forget", allow_zero=True
+        )
         check_positive(self, "adapt_on_s", allow_zero=True, allow_inf=True)
         try:
-            AdaptationConfig(self.modification_tuple())
+            self.config()
         except ValueError as err:
-            raise ConfigError(f"law.modifications: {err}") from None
+            raise ConfigError(f"law: {err}") from None
+
+    def config(self) -> AdaptationConfig:
+        """The law's static shape: its base and modifications."""
+        return AdaptationConfig(self.modification_tuple(), self.base)
 
     def modification_tuple(self) -> tuple[str, ...]:
         return tuple(m.strip() for m in self.modifications.split(",") if m.strip())

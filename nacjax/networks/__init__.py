@@ -1,4 +1,5 @@
-"""Regressor networks: ``θ_m = Y(θ̇₁, θ, θ̇₂, θ̈) a``."""
+"""Regressor networks: ``θ_m = Y(θ̇₁, θ, θ̇₂, θ̈) a`` (plus a known part, for a network
+that has one: ``known(params, θ̇₁, θ, θ̇₂, θ̈)``, :mod:`nacjax.networks.rigid_body`)."""
 
 from nacjax.networks.exact import EXACT, ExactModel, exact_model
 from nacjax.networks.regressor import (
@@ -9,11 +10,14 @@ from nacjax.networks.regressor import (
     RegressorNetwork,
     count_parameters,
 )
+from nacjax.networks.rigid_body import RIGID_BODY, RigidBodyRegressor, rigid_body_model
 from nacjax.networks.true_regressor import pendulum_true_regressor
 
 __all__ = [
     "ACTIVATIONS",
     "EXACT",
+    "RIGID_BODY",
+    "RigidBodyRegressor",
     "ExactModel",
     "exact_model",
     "InputStats",
@@ -22,4 +26,5 @@ __all__ = [
     "RegressorNetwork",
     "count_parameters",
     "pendulum_true_regressor",
+    "rigid_body_model",
 ]

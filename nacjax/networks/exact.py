@@ -21,7 +21,9 @@ The inertia, Coriolis and gravity terms are MJX's (``kinematics``, ``crb``, ``rn
 ``mul_m``), so the same call signature as :class:`~nacjax.networks.RegressorNetwork`
 runs any MuJoCo plant, under ``jit``, ``vmap`` and ``grad``. The model is the plant's
 nominal one unless it is told a payload (``payload_kg``); a payload the plant gets at
-run time is not in it otherwise.
+run time is not in it otherwise, nor is a reality gap unless it is told one (``gap``:
+then it is the gapped arm's, the drive's feedforward still the nominal arm's, as the
+plant's is).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ import numpy as np
 
 from nacjax._mjx import mjx, without_body_inertia
 from nacjax.networks.regressor import NetworkParams
+from nacjax.plants import inertial
 from nacjax.plants.friction import friction_torque
 
 EXACT = "exact"  # what ``controller.network`` names it
@@ -43,8 +46,10 @@ class ExactModel:
     uses_mjx = True  # its program compiles with the MJX settings of nacjax.jit
     learnable = False  # no weights: the slow loop has nothing to update
 
-    def __init__(self, plant, payload_kg: float = 0.0):
+    def __init__(self, plant, payload_kg: float = 0.0, gap=None):
         m = plant.model
+        if gap is not None:
+            m = m.replace(**inertial.gapped_fields(m, gap))
         if payload_kg and plant.payload_body < 0:
             raise ValueError(f"payload_kg > 0 but {plant.path} has no payload body")
         if plant.payload_body >= 0:  # the payload as the plant attaches it: a solid sphere
@@ -66,8 +71,15 @@ class ExactModel:
         # where the model routes it through the actuators) lower what the servo must give
         self._passive = bool(m.flg_gravcomp) or bool(np.any(np.asarray(m.jnt_stiffness) > 0))
         self.drive = plant.drive
-        # the drive's feedforward knows the arm, not its payload (plants.step.drive_bias)
+        # the drive's feedforward knows the arm, not its payload (plants.step.drive_bias),
+        # and the nominal arm where the plant has a gap
         self._carried = plant.payload_body if payload_kg else None
+        self._feedforward = None
+        if gap is not None:
+            params = inertial.body_parameters(plant.model)
+            if plant.payload_body >= 0:
+                params = params.at[plant.payload_body].set(0.0)
+            self._feedforward = params
         self.n_joints = plant.n_joints
         self._timestep = plant.timestep
 
@@ -114,8 +126,14 @@ class ExactModel:
             return cmd
         d = self.drive
         lead = d.servo_tau + d.latency_steps * self._timestep
-        d_arm = d_q if self._carried is None else without_body_inertia(d_q, self._carried)
-        return cmd - d.gravity_ff * self._bias(d_arm, qd2) / self._stiffness + lead * qd1
+        if self._feedforward is not None:
+            m = self._model
+            d_v = mjx.com_vel(m, d_q.replace(qvel=d_q.qvel.at[self._dofs].set(qd2)))
+            bias = inertial.bias_with(m, d_v, self._feedforward)[self._dofs]
+        else:
+            d_arm = d_q if self._carried is None else without_body_inertia(d_q, self._carried)
+            bias = self._bias(d_arm, qd2)
+        return cmd - d.gravity_ff * bias / self._stiffness + lead * qd1
 
     def regressor(self, regressor_params, qd1, q, qd2, qdd):
         del regressor_params
@@ -125,9 +143,9 @@ class ExactModel:
         return self.regressor(params.regressor, qd1, q, qd2, qdd) @ params.a
 
 
-def exact_model(plant, payload_kg: float = 0.0) -> tuple[ExactModel, NetworkParams]:
+def exact_model(plant, payload_kg: float = 0.0, gap=None) -> tuple[ExactModel, NetworkParams]:
     """``(network, params)`` of ``plant``'s exact command with ``payload_kg`` at its
-    payload body (the controller's model is told the payload; 0: the nominal arm),
-    ``â = 1``."""
-    model = ExactModel(plant, payload_kg)
+    payload body (the controller's model is told the payload; 0: the nominal arm) and
+    the reality gap ``gap`` (``None``: the nominal arm), ``â = 1``."""
+    model = ExactModel(plant, payload_kg, gap)
     return model, NetworkParams(regressor={}, a=jnp.ones((1,), jnp.float32))

@@ -26,7 +26,8 @@ identified values go); friction torque enters as
 ``qfrc_applied``, computed from the velocity at the start of each substep as in
 the MJX step.
 
-What this path does not do: gradients (no derivative of a callback: tuning and
+What this path does not do: a reality gap (:class:`~nacjax.plants.inertial.BodyGap`,
+refused with a message); gradients (no derivative of a callback: tuning and
 identification differentiate the MJX step). The series-elastic drive
 (:mod:`nacjax.plants.drive`, which needs MuJoCo's bias force inside every substep)
 runs in the compiled tick only; where the tick is the host call, a plant or variation
@@ -95,6 +96,14 @@ def check_drive(drive, what: str):
         )
 
 
+def check_gap(variation):
+    """Refuse a reality gap (the C path writes the payload's inertia, not every body's)."""
+    if variation.gap is not None:
+        raise ValueError(
+            "physics 'c' does not run a reality gap (a variation with gap): use physics 'mjx'"
+        )
+
+
 def _words(x) -> jnp.ndarray:
     return jax.lax.bitcast_convert_type(jnp.asarray(x, jnp.float32), jnp.uint32)
 
@@ -156,6 +165,7 @@ def step(plant, variation, data: CData, drive_state, t, theta_m):
 
     drive = variation.drive
     check_drive(drive, "the variation")
+    check_gap(variation)
     f = select(
         t >= variation.friction_switch_time, variation.friction_before, variation.friction_after
     )

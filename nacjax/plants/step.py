@@ -4,7 +4,8 @@
 ``plant.n_substeps`` MJX steps. The stages, in a straight line:
 
 1. ``model_at``: write the variation's fields for the current time into the model
-   (spring stiffness, payload mass and inertia once attached);
+   (spring stiffness, the reality gap's inertial parameters, payload mass and inertia
+   once attached);
 2. per substep: without a drive (``variation.drive is None``, eq. 1) ``ctrl = θ_m``;
    with one (:mod:`nacjax.plants.drive`) the drive turns ``θ_m`` into the motor
    position on the spring (``ctrl``) and adds its torques, its gravity feedforward
@@ -28,7 +29,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from nacjax._mjx import mjx, without_body_inertia
-from nacjax.plants import mujoco_c
+from nacjax.plants import inertial, mujoco_c
 from nacjax.plants.drive import DriveState, drive_init, drive_substep, end_of_tick
 from nacjax.plants.friction import friction_torque, select
 from nacjax.plants.model import Plant
@@ -90,6 +91,8 @@ def model_at(plant: Plant, variation: Variation, t) -> mjx.Model:
         "actuator_gainprm": m.actuator_gainprm.at[:, 0].set(kp),
         "actuator_biasprm": m.actuator_biasprm.at[:, 1].set(-kp),
     }
+    if variation.gap is not None:
+        m = m.replace(**inertial.gapped_fields(m, variation.gap))
     if plant.payload_body >= 0:
         mass = payload_at(variation, t)
         inertia = 0.4 * mass * jnp.square(plant.payload_radius)  # solid sphere
@@ -126,7 +129,8 @@ def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> Plan
             )
             data = data.replace(ctrl=motor, qfrc_applied=tau_f + torque)
             stepped = mjx.step(m, data)
-            return (stepped.replace(qfrc_bias=drive_bias(plant, m, stepped, data.qvel)), ds), None
+            bias = drive_bias(plant, m, stepped, data.qvel, variation.gap is not None)
+            return (stepped.replace(qfrc_bias=bias), ds), None
         return (mjx.step(m, data), ds), None
 
     (data, ds), _ = jax.lax.scan(
@@ -135,16 +139,25 @@ def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> Plan
     return PlantState(data=data, tick=state.tick + plant.n_substeps, drive=end_of_tick(ds, theta_m))
 
 
-def drive_bias(plant: Plant, m: mjx.Model, stepped: mjx.Data, qvel) -> jnp.ndarray:
+def drive_bias(
+    plant: Plant, m: mjx.Model, stepped: mjx.Data, qvel, gapped: bool = False
+) -> jnp.ndarray:
     """The bias force the drive's feedforward knows, after a step: the arm's own at the
     state the step started from (velocity ``qvel``), its payload's share left out (the
     robot's model does not know what it carries).
 
     MuJoCo's recursive Newton-Euler pass again on the step's kinematics, the payload
     body's inertia zeroed; where the payload is massless, ``qfrc_bias`` itself. With a
-    drive, the MJX data of a state holds this in ``qfrc_bias``, as
+    reality gap (``gapped``) the pass takes the nominal arm's inertias
+    (:func:`~nacjax.plants.inertial.bias_with`): the robot's model is the nominal one.
+    With a drive, the MJX data of a state holds this in ``qfrc_bias``, as
     :class:`~nacjax.plants.mujoco_c.CData` does in ``bias``.
     """
+    if gapped:
+        params = inertial.body_parameters(plant.model)
+        if plant.payload_body >= 0:
+            params = params.at[plant.payload_body].set(0.0)
+        return inertial.bias_with(m, stepped.replace(qvel=qvel), params)
     if plant.payload_body < 0:
         return stepped.qfrc_bias
     body = plant.payload_body
@@ -156,6 +169,7 @@ def mass_matrix(plant: Plant, variation: Variation, state: PlantState) -> jnp.nd
     """The joint-space inertia ``M(θ)`` ``(n, n)`` of the state (MJX: the one its last
     substep computed)."""
     if plant.physics == "c":
+        mujoco_c.check_gap(variation)
         return mujoco_c.mass_matrix(plant, variation, state.data, state.time(plant))
     return mjx.full_m(plant.model, state.data)
 

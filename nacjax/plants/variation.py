@@ -1,4 +1,5 @@
-"""Per-rollout plant variations: payload, friction, stiffness, sensor noise.
+"""Per-rollout plant variations: payload, friction, stiffness, sensor noise, and a
+reality gap in the arm's inertial parameters.
 
 A :class:`Variation` is traced data: every leaf can carry a leading batch axis, so
 one compiled program runs many variants under ``jax.vmap``. Events (payload
@@ -20,6 +21,7 @@ from flax import struct
 
 from nacjax.plants.drive import Drive
 from nacjax.plants.friction import FrictionParams, no_friction
+from nacjax.plants.inertial import BodyGap
 from nacjax.plants.model import Plant
 
 
@@ -39,6 +41,10 @@ class Variation:
       noise_std_qd: standard deviation of the velocity measurement noise, rad/s.
       drive: the command path between ``θ_m`` and the spring (:mod:`nacjax.plants.drive`;
         ``None``: none, eq. 1).
+      gap: factors on every body's mass, centre of mass and inertia
+        (:class:`~nacjax.plants.inertial.BodyGap`, the reality gap; ``None``: the model's
+        own, and a program without the gap's stages). The drive's gravity feedforward
+        keeps the nominal arm.
     """
 
     payload_mass: jnp.ndarray
@@ -50,6 +56,7 @@ class Variation:
     noise_std_q: jnp.ndarray
     noise_std_qd: jnp.ndarray
     drive: Drive | None
+    gap: BodyGap | None = None
 
 
 def _scalar(name: str, value, minimum: float = -math.inf, strict: bool = False) -> jnp.ndarray:
@@ -104,6 +111,7 @@ def nominal(
     noise_std_q: float = 0.0,
     noise_std_qd: float = 0.0,
     drive: Drive | None = None,
+    gap: BodyGap | None = None,
 ) -> Variation:
     """One validated :class:`Variation` (defaults: the model as loaded, no noise).
 
@@ -121,6 +129,7 @@ def nominal(
       noise_std_q: rad, >= 0.
       noise_std_qd: rad/s, >= 0.
       drive: the command path (default: the plant's, ``plant.drive``).
+      gap: the reality gap (:func:`~nacjax.plants.inertial.draw_gap`; default none).
     """
     n = plant.n_joints
     mass, when = _payload(payload_mass, payload_time)
@@ -152,7 +161,24 @@ def nominal(
         noise_std_q=_scalar("noise_std_q", noise_std_q, 0.0),
         noise_std_qd=_scalar("noise_std_qd", noise_std_qd, 0.0),
         drive=plant.drive if drive is None else _check_drive(drive, n, plant.n_substeps),
+        gap=_check_gap(gap, plant),
     )
+
+
+def _check_gap(gap: BodyGap | None, plant: Plant) -> BodyGap | None:
+    if gap is None:
+        return None
+    if not isinstance(gap, BodyGap):
+        raise ValueError(
+            f"gap must be a BodyGap (nacjax.plants.inertial), got {type(gap).__name__}"
+        )
+    nb = int(np.shape(plant.model.body_mass)[0])
+    shapes = (np.shape(gap.mass), np.shape(gap.com), np.shape(gap.inertia))
+    if shapes != ((nb,), (nb, 3), (nb,)):
+        raise ValueError(f"gap must have shapes ({nb},), ({nb}, 3), ({nb},); got {shapes}")
+    if not all(np.all(np.asarray(x) > 0) for x in (gap.mass, gap.inertia)):
+        raise ValueError("gap factors on mass and inertia must be > 0")
+    return gap
 
 
 def _check_drive(d: Drive, n: int, n_substeps: int) -> Drive:

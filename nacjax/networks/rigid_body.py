@@ -1,0 +1,141 @@
+"""Slotine-Li's regressor: the arm's inertial parameters, adapted through the command.
+
+For a flexible-joint plant commanded by motor position (:mod:`nacjax.networks.exact`),
+the command that makes the link follow ``(θ̇_r, θ̈_r)`` at ``(θ, θ̇)`` is
+
+    θ_m = θ + K⁻¹ (Y_r(θ, θ̇, θ̇_r, θ̈_r) π + D θ̇_r − P(θ) − f(θ̇_r) − g b₀(θ, θ̇)) + (τ + L dt) θ̇_r
+
+with ``Y_r π = M(θ) θ̈_r + C(θ, θ̇) θ̇_r + G(θ)`` linear in the inertial parameters ``π``
+(10 per moving body, :mod:`nacjax.plants.inertial`) and the rest known: the joints'
+damping and the servo's ``K_d`` (``D``), the springs of the joints (``P``), the drive's
+friction ``f``, its gravity feedforward ``g b₀`` (the nominal arm's bias force, as the
+drive computes it) and the servo's lead (Slotine & Li 1987, in the paper's command
+channel). :class:`RigidBodyRegressor` is that as a network for
+:func:`~nacjax.controllers.neural_adaptive`: ``regressor`` is ``K⁻¹ Y_r`` (columns scaled,
+below) and ``known`` the rest, so eq. 6 with it is Slotine-Li's controller and eq. 7
+its law, ``â̇ = −P Y_rᵀ s``.
+
+``C(θ, θ̇) θ̇_r`` is the Christoffel form, symmetric in its two velocities, so
+
+    Y_r = Y(θ, 0, θ̈_r) + ¼ [Y(θ, θ̇ + θ̇_r, 0) − Y(θ, θ̇ − θ̇_r, 0)]
+
+with ``Y(θ, v, a) π = M a + C(θ, v) v + G`` MuJoCo's inverse dynamics (not
+``Y(θ, θ̇_r, θ̈_r)``, whose Coriolis term is ``C(θ, θ̇_r) θ̇_r``: the Lyapunov argument
+needs ``Ṁ − 2C`` skew, which holds for the Christoffel ``C(θ, θ̇)``).
+
+The parameters are adapted in units of their nominal size: ``â = π / scale``, the
+columns of ``Y_r`` multiplied by ``scale`` (each parameter's nominal magnitude, at
+least 0.1 kg, 0.01 kg·m or 0.001 kg·m²), so one scalar ``P`` means a like rate for a
+mass and an inertia, and ``â = 1`` (0 for a massless payload) is the nominal arm.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from nacjax._mjx import mjx
+from nacjax.networks.regressor import NetworkParams
+from nacjax.plants import inertial
+from nacjax.plants.friction import friction_torque
+
+RIGID_BODY = "rigid-body"  # what ``controller.network`` names it
+# the smallest scale of a mass, a first moment and an inertia entry
+_FLOORS = (0.1, 0.01, 0.001)
+
+
+class RigidBodyRegressor:
+    """``Y = K⁻¹ Y_r(θ, θ̇₂, θ̇₁, θ̈) diag(scale)`` ``(n, 10 B)`` and the known part of
+    the command, over the ``B`` moving bodies of ``plant`` (its payload among them)."""
+
+    uses_mjx = True  # its program compiles with the MJX settings of nacjax.jit
+    learnable = False  # no internal weights: the slow loop has nothing to update
+
+    def __init__(self, plant):
+        m = plant.model
+        if bool(m.flg_gravcomp) or bool(np.any(np.asarray(m.body_gravcomp) > 0)):
+            raise ValueError(
+                f"{plant.path}: gravity compensation depends on the inertial parameters; "
+                "the rigid-body regressor needs a model without gravcomp"
+            )
+        self._model = m
+        self.bodies = inertial.moving_bodies(m)
+        trn = np.asarray(m.actuator_trnid)[:, 0]
+        self._dofs = np.asarray(m.jnt_dofadr)[trn]
+        self._stiffness = plant.stiffness
+        damping = np.asarray(m.dof_damping)[self._dofs] + np.asarray(plant.servo_damping)
+        self._damping = jnp.asarray(damping, jnp.float32)
+        self._armature = jnp.asarray(np.asarray(m.dof_armature)[self._dofs], jnp.float32)
+        self._springs = bool(np.any(np.asarray(m.jnt_stiffness) > 0))
+        self.drive = plant.drive
+        self._timestep = plant.timestep
+        self.n_joints = plant.n_joints
+        nominal = np.asarray(inertial.body_parameters(m))[self.bodies]
+        floors = np.repeat(np.asarray(_FLOORS), (1, 3, 6))
+        self.scale = np.maximum(np.abs(nominal), floors).astype(np.float32)  # (B, 10)
+        self.a_nominal = (nominal / self.scale).reshape(-1).astype(np.float32)
+        self.n_features = self.a_nominal.size
+
+    def _at(self, q):
+        m = self._model
+        d = mjx.make_data(m)
+        d = d.replace(qpos=d.qpos.at[self._dofs].set(q))
+        return mjx.com_pos(m, mjx.kinematics(m, d))
+
+    def _vector(self, x):
+        return jnp.zeros(self._model.nv, jnp.float32).at[self._dofs].set(x)
+
+    def _params(self, a):
+        """``π`` ``(nbody, 10)`` of the scaled parameters ``a`` ``(10 B,)``."""
+        nb = int(np.shape(self._model.body_mass)[0])
+        pi = jnp.reshape(a, self.scale.shape) * self.scale
+        return jnp.zeros((nb, inertial.N_PER_BODY), jnp.float32).at[self.bodies].set(pi)
+
+    def slotine_li_torque(self, a, q, qd, qd_r, qdd_r):
+        """``Y_r(θ, θ̇, θ̇_r, θ̈_r) π`` ``(n,)`` for the scaled parameters ``a``: linear in ``a``."""
+        m, d = self._model, self._at(q)
+        pi = self._params(a)
+        zero = jnp.zeros(m.nv, jnp.float32)
+        v, w = self._vector(qd), self._vector(qd_r)
+
+        def rbt(vel, acc):
+            return inertial.rigid_body_torque(m, d, pi, vel, acc)[self._dofs]
+
+        return rbt(zero, self._vector(qdd_r)) + 0.25 * (rbt(v + w, zero) - rbt(v - w, zero))
+
+    def regressor(self, regressor_params, qd1, q, qd2, qdd):
+        """``K⁻¹ Y_r(θ = q, θ̇ = qd2, θ̇_r = qd1, θ̈_r = qdd)`` with scaled columns, ``(n, N)``."""
+        del regressor_params
+        a0 = jnp.zeros(self.n_features, jnp.float32)
+        Y = jax.jacrev(lambda a: self.slotine_li_torque(a, q, qd2, qd1, qdd))(a0)
+        return Y / self._stiffness[:, None]
+
+    def known(self, regressor_params, qd1, q, qd2, qdd):
+        """The command's part that the inertial parameters do not enter, ``(n,)``."""
+        del regressor_params
+        tau = self._damping * qd1 + self._armature * qdd
+        m = self._model
+        if self._springs:
+            d = mjx.passive(m, self._at(q))
+            tau = tau - d.qfrc_passive[self._dofs]
+        cmd = q
+        if self.drive is not None:
+            dr = self.drive
+            tau = tau - friction_torque(dr.losses, qd1)
+            # the drive's feedforward: the nominal arm (its payload massless in the model)
+            d = mjx.com_vel(m, self._at(q).replace(qvel=self._vector(qd2)))
+            tau = tau - dr.gravity_ff * mjx.rne(m, d).qfrc_bias[self._dofs]
+            cmd = cmd + (dr.servo_tau + dr.latency_steps * self._timestep) * qd1
+        return cmd + tau / self._stiffness
+
+    def apply(self, params: NetworkParams, qd1, q, qd2, qdd):
+        Y = self.regressor(params.regressor, qd1, q, qd2, qdd)
+        return Y @ params.a + self.known(params.regressor, qd1, q, qd2, qdd)
+
+
+def rigid_body_model(plant) -> tuple[RigidBodyRegressor, NetworkParams]:
+    """``(network, params)`` of Slotine-Li's regressor on ``plant``, ``â`` the nominal
+    arm's parameters."""
+    net = RigidBodyRegressor(plant)
+    return net, NetworkParams(regressor={}, a=jnp.asarray(net.a_nominal))

@@ -1,0 +1,154 @@
+"""The inertial parameters, the Slotine-Li regressor and the reality gap, against
+MuJoCo C: its inverse dynamics (``mj_rne``), its mass matrix (``mj_fullM``, whose
+finite differences give the Christoffel symbols) and its stepping of a perturbed model."""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from reference import mujoco_c_rollout, sinusoid_commands
+
+import nacjax
+from nacjax import networks, plants
+from nacjax._mjx import mjx
+from nacjax.plants import inertial
+
+
+def _mj_model(plant, gap=None):
+    """The plant's MuJoCo C model (static bodies fused, as the plant's), under ``gap``."""
+    m = plants.load_mjmodel(plant.path)
+    if gap is not None:
+        for name, value in inertial.gapped_fields(plant.model, gap).items():
+            getattr(m, name)[:] = np.asarray(value, np.float64)
+    return m
+
+
+def _mj_rne(m, q, v, a):
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:] = q, v
+    mujoco.mj_forward(m, d)
+    d.qacc[:] = a
+    out = np.zeros(m.nv)
+    mujoco.mj_rne(m, d, 1, out)
+    return out
+
+
+def _full_m(m, q):
+    d = mujoco.MjData(m)
+    d.qpos[:] = q
+    mujoco.mj_forward(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    return M
+
+
+def _christoffel(m, q, v, w, h=1e-6):
+    """``Γ(v, w)_i = Σ_jk ½ (∂_k M_ij + ∂_j M_ik − ∂_i M_jk) v_j w_k`` from central
+    differences of MuJoCo C's mass matrix (float64)."""
+    n = m.nv
+    dM = np.stack(
+        [(_full_m(m, q + h * e) - _full_m(m, q - h * e)) / (2 * h) for e in np.eye(n)]
+    )  # dM[k] = ∂M/∂q_k
+    gamma = 0.5 * (
+        np.einsum("kij->ijk", dM) + np.einsum("jik->ijk", dM) - np.einsum("ijk->ijk", dM)
+    )
+    return np.einsum("ijk,j,k->i", gamma, v, w)
+
+
+@pytest.fixture(scope="module")
+def arm():
+    plant = plants.baxter()
+    net, params = networks.rigid_body_model(plant)
+    at = jax.jit(
+        lambda q: mjx.com_pos(
+            plant.model, mjx.kinematics(plant.model, mjx.make_data(plant.model).replace(qpos=q))
+        )
+    )
+    torque = jax.jit(lambda d, pi, v, a: inertial.rigid_body_torque(plant.model, d, pi, v, a))
+    y_r = jax.jit(lambda q, qd, qd_r, qdd_r: net.regressor({}, qd_r, q, qd, qdd_r))
+    return plant, net, params, at, torque, y_r
+
+
+def _states(seed, n=7):
+    return np.random.default_rng(seed).normal(size=(3, n))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_torque_is_mujoco_inverse_dynamics(arm, seed):
+    """``Y(θ, θ̇, θ̈) π`` for the nominal arm and for a perturbed one (every body's
+    mass, centre of mass and inertia changed) is MuJoCo C's ``mj_rne`` of that arm."""
+    plant, _, _, at, torque, _ = arm
+    q, v, a = _states(seed)
+    d = at(jnp.asarray(q, jnp.float32))
+    f = jnp.float32
+    for gap in (None, inertial.draw_gap(plant.model, 0.3, seed + 5)):
+        m = _mj_model(plant, gap)
+        tau = torque(d, inertial.body_parameters(m), jnp.asarray(v, f), jnp.asarray(a, f))
+        ref = _mj_rne(m, q, v, a)
+        assert np.abs(np.asarray(tau) - ref).max() < 1e-5 * max(1.0, np.abs(ref).max())
+
+
+def test_regressor_is_linear_and_slotine_li(arm):
+    """``K Y_r â`` is ``M θ̈_r + C(θ, θ̇) θ̇_r + G`` of MuJoCo C with the Christoffel
+    ``C`` (finite differences of ``mj_fullM``), not MuJoCo's ``C(θ, θ̇_r) θ̇_r``; and
+    ``Ṁ − 2C`` is skew-symmetric."""
+    plant, net, params, _, _, y_r = arm
+    m = _mj_model(plant)
+    q, qd, qdd_r = _states(3)
+    qd_r = np.random.default_rng(4).normal(size=7)
+    K = np.asarray(plant.stiffness, np.float64)
+    f = jnp.float32
+    Y = np.asarray(y_r(*(jnp.asarray(x, f) for x in (q, qd, qd_r, qdd_r))), np.float64)
+    got = K * (Y @ np.asarray(params.a, np.float64))
+    g = _mj_rne(m, q, np.zeros(7), np.zeros(7))
+    M = _full_m(m, q)
+    want = M @ qdd_r + _christoffel(m, q, qd, qd_r) + g
+    scale = np.abs(want).max()
+    assert np.abs(got - want).max() < 2e-4 * scale
+    # MuJoCo's own Coriolis term at the reference velocity differs (the trap)
+    wrong = _mj_rne(m, q, qd_r, qdd_r)
+    assert np.abs(wrong - want).max() > 100 * np.abs(got - want).max()
+    # the regressor is linear in â: twice the parameters, twice the torque
+    assert np.allclose(K * (Y @ (2 * np.asarray(params.a))), 2 * got, rtol=1e-5, atol=1e-6)
+    # skew symmetry of Ṁ − 2C(θ, θ̇), C's columns Γ(θ̇, e_k)
+    C = np.stack([_christoffel(m, q, qd, e) for e in np.eye(7)], axis=1)
+    h = 1e-6
+    Mdot = (_full_m(m, q + h * qd) - _full_m(m, q - h * qd)) / (2 * h)
+    N = Mdot - 2 * C
+    assert np.abs(N + N.T).max() < 1e-6 * np.abs(N).max()
+
+
+def test_gap_steps_as_mujoco_c_on_the_perturbed_arm(baxter):
+    """A variation with a reality gap steps as MuJoCo C on a model with the gap's
+    masses, centres of mass and inertias; without the gap the arm moves otherwise."""
+    gap = inertial.draw_gap(baxter.model, 0.2, 7, keep=(baxter.payload_body,))
+    n_ticks = 100
+    cmd = sinusoid_commands(
+        7, n_ticks, baxter.control_dt, amplitude=0.4, seed=3, ranges=np.asarray(baxter.joint_range)
+    )
+    run = nacjax.jit(lambda v, s, u: plants.rollout(baxter, v, s, u))
+    state = plants.reset(baxter, cmd[0])
+    _, meas = run(plants.nominal(baxter, gap=gap), state, jnp.asarray(cmd))
+    m = _mj_model(baxter, gap)
+    q_ref, _ = mujoco_c_rollout(baxter.path, cmd, baxter.n_substeps, qpos0=cmd[0], model=m)
+    q_nom, _ = mujoco_c_rollout(baxter.path, cmd, baxter.n_substeps, qpos0=cmd[0])
+    err = np.abs(np.asarray(meas.q) - q_ref).max()
+    assert err < 1e-5
+    assert np.abs(q_nom - q_ref).max() > 100 * err
+
+
+def test_gap_draw_is_fixed_and_spares_the_payload(baxter):
+    a = inertial.draw_gap(baxter.model, 0.2, 11, keep=(baxter.payload_body,))
+    b = inertial.draw_gap(baxter.model, 0.2, 11, keep=(baxter.payload_body,))
+    assert all(
+        np.array_equal(x, y)
+        for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b))
+    )
+    moving = inertial.moving_bodies(baxter.model)
+    arm = [i for i in moving if i != baxter.payload_body]
+    mass = np.asarray(a.mass)
+    assert np.all(np.abs(mass[arm] - 1) <= 0.2) and np.std(mass[arm]) > 0.02
+    assert mass[baxter.payload_body] == 1.0 and mass[0] == 1.0
+    with pytest.raises(ValueError, match="gap size"):
+        inertial.draw_gap(baxter.model, 1.5, 0)
