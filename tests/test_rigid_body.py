@@ -143,7 +143,7 @@ def test_gap_draw_is_fixed_and_spares_the_payload(baxter):
     b = inertial.draw_gap(baxter.model, 0.2, 11, keep=(baxter.payload_body,))
     assert all(
         np.array_equal(x, y)
-        for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b))
+        for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True)
     )
     moving = inertial.moving_bodies(baxter.model)
     arm = [i for i in moving if i != baxter.payload_body]

@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from nacjax._mjx import cinert_of, mjx, with_cinert
+from nacjax._mjx import mjx, with_cinert
 
 N_PER_BODY = 10
 # the upper triangle of a 3x3 inertia, in MuJoCo's order (xx, yy, zz, xy, xz, yz)
