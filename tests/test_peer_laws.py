@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from nacjax import adaptation, controllers
-from nacjax.controllers.adaptive import Prediction, predict
+from nacjax.controllers.adaptive import predict, prediction_memory
 
 
 def _signals(W, y, Y=None, s=None):
@@ -61,7 +61,7 @@ def test_covariance_law_is_recursive_least_squares():
     ls = np.linalg.solve(info, a0 / p0 + dt * np.einsum("tij,ti->j", W, y) / R)
     assert np.abs(a - ls).max() < 0.02 * np.abs(ls).max()
     assert np.abs(ls - a_true).max() > 3 * np.abs(a - ls).max()  # the noise moves the fit
-    P_inv = np.linalg.inv(np.asarray(state.P, np.float64))
+    P_inv = np.linalg.inv(np.asarray(adaptation.laws.covariance(state, p0), np.float64))
     assert np.abs(P_inv - info).max() < 0.02 * np.abs(info).max()
 
 
@@ -114,16 +114,17 @@ class _Linear:
 
 
 def test_prediction_takes_the_measured_acceleration_and_the_applied_command():
-    """On a motion ``θ = sin t`` sampled at dt, the filtered backward difference of ``θ̇``
-    tends to ``θ̈`` (lagging by the filter), and ``y`` to the applied command filtered
-    alike."""
+    """On a motion ``θ = sin t`` sampled at dt, ``W`` holds the filtered central
+    difference of ``θ̇`` of the tick before (``θ̈``, lagging by the filter) and that
+    tick's position and velocity filtered alike; ``y`` the applied command filtered."""
     dt, fc = 1e-3, 20.0
     t = np.arange(0, 2.0, dt)
-    mem = Prediction(jnp.asarray([np.cos(0.0)]), jnp.asarray([-np.sin(0.0)]), jnp.zeros(1))
-    for tk in t[1:]:
+    mem = prediction_memory(jnp.zeros(1))
+    for tk in t:
         q, qd = jnp.asarray([np.sin(tk)]), jnp.asarray([np.cos(tk)])
         W, y, mem = predict(_Linear(), {}, mem, q, qd, jnp.asarray([2.0]), fc, dt)
-    lag = 1.0 / (2 * np.pi * fc)
-    assert abs(float(W[0, 0]) - (-np.sin(t[-1] - lag - dt / 2))) < 2e-3
-    assert np.allclose(W[0, 1:], [np.cos(t[-1]), np.sin(t[-1])], atol=1e-6)
+    when = t[-1] - dt - 1.0 / (2 * np.pi * fc)  # the tick before, less the filter's lag
+    assert abs(float(W[0, 0]) + np.sin(when)) < 3e-3
+    assert abs(float(W[0, 1]) - np.cos(when)) < 3e-3
+    assert abs(float(W[0, 2]) - np.sin(when)) < 3e-3
     assert abs(float(y[0]) - 2.0) < 1e-6

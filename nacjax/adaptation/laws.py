@@ -245,10 +245,19 @@ def composite(P, weight) -> AdaptationLaw:
 
 
 class CovarianceState(NamedTuple):
-    """The covariance law's gain ``P`` ``(N, N)`` and the anchor ``a0``."""
+    """The covariance law's gain as its change from ``P(0)`` (``P = P0 + dP``, so that
+    ``P(0)`` is the traced gain of each step, not a value fixed when the state was
+    made) and the anchor ``a0``."""
 
-    P: jnp.ndarray
+    dP: jnp.ndarray
     a0: jnp.ndarray
+
+
+def _as_matrix(P, n):
+    P = jnp.asarray(P, jnp.float32)
+    if P.ndim == 2:
+        return P
+    return jnp.eye(n, dtype=jnp.float32) * P
 
 
 def covariance_law(P0, R, Q, forget) -> AdaptationLaw:
@@ -278,22 +287,28 @@ def covariance_law(P0, R, Q, forget) -> AdaptationLaw:
     def init(a0):
         a0 = jnp.asarray(a0)
         n = a0.shape[0]
-        p0 = jnp.asarray(P0, jnp.float32)
-        if p0.ndim < 2:
-            p0 = jnp.eye(n, dtype=jnp.float32) * p0
-        return CovarianceState(P=p0, a0=a0)
+        return CovarianceState(dP=jnp.zeros((n, n), jnp.float32), a0=a0)
 
     def update(a_dot, state, a_hat, signals, dt):
         del a_dot
-        P, W = state.P, signals.W
+        n = a_hat.shape[0]
+        P, W = _as_matrix(P0, n) + state.dP, signals.W
         eps = prediction_error(signals, a_hat)
         a_dot = -forget * (a_hat - state.a0) - P @ (W.T @ eps / R + signals.Y.T @ signals.s)
         PW = P @ W.T
-        P_dot = -2.0 * forget * P + Q * jnp.eye(P.shape[0], dtype=P.dtype) - PW @ PW.T / R
-        P = P + dt * P_dot
-        return a_dot, CovarianceState(P=0.5 * (P + P.T), a0=state.a0)
+        P_dot = -2.0 * forget * P + Q * jnp.eye(n, dtype=P.dtype) - PW @ PW.T / R
+        dP = state.dP + dt * P_dot
+        return a_dot, CovarianceState(dP=0.5 * (dP + dP.T), a0=state.a0)
 
     return AdaptationLaw(init, update)
+
+
+def covariance(law_state, P0) -> jnp.ndarray:
+    """The covariance law's ``P`` of its state (``law_state``: its own, the chain's first)."""
+    st = (
+        law_state[0] if isinstance(law_state, tuple) and not hasattr(law_state, "dP") else law_state
+    )
+    return _as_matrix(P0, st.dP.shape[0]) + st.dP
 
 
 def chain(*laws: AdaptationLaw) -> AdaptationLaw:

@@ -10,7 +10,13 @@ import sys
 
 from nacjax.stopping import stop_at_once
 
-RESUMABLE = ("collect", "train", "sweep")  # the commands that take --resume
+RESUMABLE = (
+    "collect",
+    "train",
+    "sweep",
+    "experiment",
+    "compare",
+)  # the commands that take --resume
 
 
 def build_parser() -> argparse.ArgumentParser:

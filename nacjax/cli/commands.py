@@ -64,6 +64,17 @@ def commands() -> list[Command]:
             scenarios.sweep,
         ),
         Command(
+            "compare",
+            "the paper's controller beside its peers over conditions and references",
+            "Run every method (the paper's controller in its forms, Slotine-Li, Neural-Fly, "
+            "DMRAC-style retraining, the exact model, PD) over every condition (payloads, "
+            "friction, springs, a reality gap) on training and held-out references, each "
+            "method's rate on the same grid, one compiled program per method; writes "
+            "table.md, metrics.json and a figure per condition. --list names them.",
+            scenarios.compare_arguments,
+            scenarios.compare,
+        ),
+        Command(
             "realtime",
             "run a scenario's protocol against a simulated robot on the wall clock",
             "The control loop at the scenario's rate on absolute deadlines, against a simulated "

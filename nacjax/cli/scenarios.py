@@ -40,7 +40,10 @@ def experiment_arguments(p) -> None:
         help="print every config field (path = value; traced ones batch in a sweep) and exit",
     )
     p.add_argument("--quiet", action="store_true", help="no progress messages")
-    F.add_run_control(p, progress=False)
+    F.add_run_control(p, resume=RESUME, progress=False)
+
+
+RESUME = "finish an interrupted run in --out, keeping the parts it saved (compare: its methods)"
 
 
 def experiment(args) -> int:
@@ -63,6 +66,7 @@ def experiment(args) -> int:
         model=args.model,
         network=args.network,
         force=args.force,
+        resume=args.resume,
     )
     print("\n".join(result.table))  # table.md less what follows on stderr, said once
     for w in result.warnings:
@@ -71,6 +75,33 @@ def experiment(args) -> int:
         print(f"warning: diverged: {', '.join(result.diverged)}", file=sys.stderr)
     print(f"results in {out}/")
     return 0
+
+
+def compare_arguments(p) -> None:
+    p.add_argument("--scenario", default="baxter-compare", help="default baxter-compare")
+    p.add_argument("--methods", help="comma-separated methods (default: all; --list names them)")
+    p.add_argument("--conditions", help="comma-separated conditions (default: all)")
+    p.add_argument("--list", action="store_true", help="print the methods and conditions, exit")
+    F.add_out(p, "runs/SCENARIO")
+    F.add_scenario_inputs(p, gains=False)
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    F.add_run_control(p, resume=RESUME, progress=False)
+
+
+def compare(args) -> int:
+    from nacjax.experiments import compare as cmp
+
+    if args.list:
+        for m in cmp.METHODS.values():
+            print(f"method {m.name}: {m.about}" + (f" (grid over {m.rate})" if m.rate else ""))
+        for name, fields in cmp.CONDITIONS.items():
+            print(f"condition {name}: {fields or 'the arm as modelled'}")
+        return 0
+    for flag, field in ((args.methods, "compare.methods"), (args.conditions, "compare.conditions")):
+        if flag:
+            args.set = [*(args.set or []), f"{field}={flag}"]
+    args.name, args.fields, args.gains = args.scenario, False, None
+    return experiment(args)
 
 
 def sweep_arguments(p) -> None:

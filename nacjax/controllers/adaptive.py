@@ -114,25 +114,44 @@ def known_part(network, regressor_params, qd1, q, qd2, qdd):
 
 
 class Prediction(NamedTuple):
-    """What a predicting law remembers: the last measured velocity, the filtered
-    acceleration and the filtered applied command."""
+    """What a predicting law remembers: the last two measured velocities and the last
+    position (``qd1``: the tick before, ``qd2``: two before; ``q1``), and the filtered
+    ``(θ, θ̇, θ̈, θ_m)`` of the tick before."""
 
+    q1: jnp.ndarray
+    qd1: jnp.ndarray
+    qd2: jnp.ndarray
+    q: jnp.ndarray
     qd: jnp.ndarray
     qdd: jnp.ndarray
     command: jnp.ndarray
 
 
+def prediction_memory(q0) -> Prediction:
+    """The memory at rest at ``q0``, the command ``q0``."""
+    z = jnp.zeros_like(q0)
+    return Prediction(q0, z, z, q0, z, z, q0)
+
+
 def predict(network, regressor_params, memory: Prediction, q, qd, applied, cutoff_hz, dt):
-    """``(W, y, memory)``: the regressor at the measured motion and the command it
-    should predict there. The acceleration is the backward difference of the measured
-    velocity (over the tick the last command was applied), first-order filtered at
-    ``cutoff_hz``; the applied command is filtered alike, so both lag the same."""
+    """``(W, y, memory)``: the regressor at the measured motion of the tick before and
+    the command applied then (``applied``), as the offline data pairs them: the
+    acceleration there the central difference of the measured velocities around it;
+    position, velocity, acceleration and command all first-order filtered at
+    ``cutoff_hz``, so that they lag alike."""
     alpha = -jnp.expm1(-2.0 * jnp.pi * cutoff_hz * dt)
-    qdd = memory.qdd + alpha * ((qd - memory.qd) / dt - memory.qdd)
-    command = memory.command + alpha * (applied - memory.command)
-    W = network.regressor(regressor_params, qd, q, qd, qdd)
-    y = command - known_part(network, regressor_params, qd, q, qd, qdd)
-    return W, y, Prediction(qd=qd, qdd=qdd, command=command)
+
+    def low_pass(old, new):
+        return old + alpha * (new - old)
+
+    m = memory
+    f_q = low_pass(m.q, m.q1)
+    f_qd = low_pass(m.qd, m.qd1)
+    f_qdd = low_pass(m.qdd, (qd - m.qd2) / (2.0 * dt))
+    f_cmd = low_pass(m.command, applied)
+    W = network.regressor(regressor_params, f_qd, f_q, f_qd, f_qdd)
+    y = f_cmd - known_part(network, regressor_params, f_qd, f_q, f_qd, f_qdd)
+    return W, y, Prediction(q, qd, m.qd1, f_q, f_qd, f_qdd, f_cmd)
 
 
 def neural_adaptive(
@@ -166,7 +185,7 @@ def neural_adaptive(
     def init(a0, q0):
         a0 = jnp.asarray(a0, jnp.float32)
         q0 = jnp.asarray(q0, jnp.float32)
-        memory = Prediction(jnp.zeros_like(q0), jnp.zeros_like(q0), q0) if law.predicts else ()
+        memory = prediction_memory(q0) if law.predicts else ()
         return ControllerState(
             a_hat=a0,
             adapt_state=build_law(law, adaptation_gains()).init(a0),

@@ -22,11 +22,14 @@ from flax import struct
 
 @struct.dataclass
 class Reference:
-    """Desired joint trajectory at one instant: ``q``, ``qd``, ``qdd``, each ``(n,)``."""
+    """Desired joint trajectory at one instant: ``q``, ``qd``, ``qdd``, each ``(n,)``;
+    ``feedforward``: a learned command the PD baseline adds to its own (iterative
+    learning control, :mod:`nacjax.ilc`; ``None``: none)."""
 
     q: jnp.ndarray
     qd: jnp.ndarray
     qdd: jnp.ndarray
+    feedforward: jnp.ndarray | None = None
 
 
 @struct.dataclass

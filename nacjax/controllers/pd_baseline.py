@@ -33,9 +33,12 @@ def pd_gains(n: int, k1=0.2, k2=0.1) -> PDGains:
 
 
 def pd_command(gains: PDGains, q, qd, ref: Reference):
-    """``(θ_m, Signals)`` of the PD baseline."""
+    """``(θ_m, Signals)`` of the PD baseline (plus ``ref.feedforward`` where the
+    reference carries one)."""
     e, edot = q - ref.q, qd - ref.qd
     cmd = ref.q - gains.k1 * e - gains.k2 * edot
+    if ref.feedforward is not None:
+        cmd = cmd + ref.feedforward
     n = q.shape[0]
     return cmd, Signals(
         e=e, edot=edot, s=edot + e, qd_r=ref.qd, qdd_r=ref.qdd, Y=jnp.zeros((n, 0)), command=cmd

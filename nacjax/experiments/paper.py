@@ -27,6 +27,7 @@ from nacjax.experiments.sections import (
     ScheduleSection,
     UpdateSection,
 )
+from nacjax.plants import inertial
 
 # The scenarios on the ideal plant (eq. 1, the command on the spring at once):
 # baxter-exp1-ideal, baxter-exp2-ideal and the tuned ones
@@ -215,12 +216,32 @@ class PendulumFriction(Scenario):
 class BaxterPlantSection(PlantSection):
     """``drive``: ``'rethink'`` (the calibrated servo between command and spring; its
     alternative fits ``'rethink-viscous'``, ``'rethink-latency'``) or ``'ideal'`` (eq. 1; the only one for a ``model`` of your own); a payload of
-    ``payload_kg`` at the gripper from ``payload_s``."""
+    ``payload_kg`` at the gripper from ``payload_s``; the conditions a model does not
+    know: ``stiffness_scale`` (every spring's stiffness times this), the joint friction
+    (the drive's losses; without a drive, the model's joint damping as viscous friction)
+    times ``friction_scale`` from ``friction_switch_s``, and a
+    reality gap: every link's mass, centre of mass and inertia scaled by factors drawn
+    from ``U(1 − gap, 1 + gap)`` with ``gap_seed`` (:func:`nacjax.plants.inertial.draw_gap`;
+    the controller's models, the network's data and the drive's feedforward keep the
+    nominal arm). ``gap_stages``: the program carries the gap's stages at ``gap = 0``
+    too, so that conditions with and without a gap share one program; a gap runs on
+    MJX (``run.physics`` ``'auto'`` picks it)."""
 
     has_drive: ClassVar[bool] = True
     drive: str = "rethink"
     payload_kg: float = traced(0.0, at="inputs.variation.payload_mass")
     payload_s: float = traced(math.inf, at="inputs.variation.payload_time")
+    stiffness_scale: float = traced(1.0)
+    friction_scale: float = traced(1.0)
+    friction_switch_s: float = traced(math.inf, at="inputs.variation.friction_switch_time")
+    gap: float = traced(0.0)
+    gap_seed: int = traced(0)
+    gap_stages: bool = False
+
+    @property
+    def gapped(self) -> bool:
+        """Whether the variation carries a reality gap (and the program its stages)."""
+        return self.gap_stages or self.gap > 0
 
     def payload(self) -> tuple[float, float]:
         return self.payload_kg, self.payload_s
@@ -239,6 +260,12 @@ class BaxterPlantSection(PlantSection):
             )
         check_positive(self, "payload_kg", allow_zero=True)
         check_positive(self, "payload_s", allow_zero=True, allow_inf=True)
+        check_positive(self, "stiffness_scale", "friction_scale")
+        check_positive(self, "friction_switch_s", allow_zero=True, allow_inf=True)
+        if not 0.0 <= self.gap < 1.0:
+            raise ConfigError(f"plant.gap must be in [0, 1), got {self.gap}")
+        if self.gap_seed < 0 or float(self.gap_seed) != int(self.gap_seed):
+            raise ConfigError(f"plant.gap_seed must be an integer >= 0, got {self.gap_seed}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -299,19 +326,47 @@ class _Baxter(Scenario):
             fill=r.fill,
         )
 
-    def events(self):
-        ev = super().events()
-        return {**ev, "plant.payload_s": self.plant.payload_s} if self.plant.payload_kg else ev
-
     def variation(self, plant):
         p = self.plant
+        extra = {}
+        if p.friction_scale != 1.0:
+            # the joint friction times friction_scale from the switch: the drive's losses,
+            # or without a drive the model's joint damping, as viscous friction
+            more = p.friction_scale - 1.0
+            if plant.drive is not None:
+                losses = plant.drive.losses
+                after = losses.replace(
+                    viscous=losses.viscous * more,
+                    coulomb=losses.coulomb * more,
+                    static=losses.static * more,
+                )
+            else:
+                m = plant.model
+                dofs = np.asarray(m.jnt_dofadr)[np.asarray(m.actuator_trnid)[:, 0]]
+                damping = np.asarray(m.dof_damping)[dofs]
+                after = plants.viscous_coulomb(plant.n_joints, damping * more, 0.0)
+            extra = {"friction_after": after, "friction_switch_time": p.friction_switch_s}
+        gap = None
+        if p.gapped:
+            gap = inertial.draw_gap(plant.model, p.gap, p.gap_seed, keep=(plant.payload_body,))
         return plants.nominal(
             plant,
             payload_mass=p.payload_kg,
             payload_time=p.payload_s,
+            stiffness_scale=p.stiffness_scale,
             noise_std_q=p.noise_q,
             noise_std_qd=p.noise_qd,
+            gap=gap,
+            **extra,
         )
+
+    def events(self):
+        ev = super().events()
+        if self.plant.payload_kg:
+            ev["plant.payload_s"] = self.plant.payload_s
+        if self.plant.friction_scale != 1.0:
+            ev["plant.friction_switch_s"] = self.plant.friction_switch_s
+        return ev
 
 
 @dataclasses.dataclass(frozen=True)

@@ -75,9 +75,10 @@ def _make_program(config, key: tuple, log: str, progress: bool):
     """The program of ``config``'s static fields (its traced ones do not shape it)."""
     plant, _ = _plant(config, key)
     controller = config.make_controller(plant)
-    # a model with nothing to learn (the exact model) runs the fast loop alone: its
-    # systems I and II are one rollout
-    if config.slow_loop and getattr(controller.network, "learnable", True):
+    # a controller with nothing to learn (PD, the exact model, the rigid-body regressor)
+    # runs the fast loop alone: its systems I and II are one rollout
+    learns = controller.network is not None and getattr(controller.network, "learnable", True)
+    if config.slow_loop and learns:
         slow_cfg = dataclasses.replace(
             config.slow(), log=log, metric_stride=config.metric_stride(), progress=progress
         )

@@ -8,7 +8,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 
-from nacjax.experiments import protocols
+from nacjax.experiments import compare, protocols
 from nacjax.experiments.paper import (
     BAXTER_DEVIATIONS,
     IDEAL_BAXTER_DEVIATIONS,
@@ -58,3 +58,8 @@ register(BaxterExp2Ideal, protocols.baxter_exp2, IDEAL_BAXTER_DEVIATIONS)
 register(BaxterSoak, protocols.baxter_soak, SOAK_DEVIATIONS)
 register(BaxterExp1Tuned, protocols.baxter_exp1, EXP1_TUNED_DEVIATIONS)
 register(BaxterExp2Tuned, protocols.baxter_exp2, EXP2_TUNED_DEVIATIONS)
+register(
+    compare.BaxterCompare,
+    compare.baxter_compare,
+    {**BAXTER_DEVIATIONS, **compare.COMPARE_DEVIATIONS},
+)

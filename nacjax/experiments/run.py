@@ -74,10 +74,12 @@ def run_experiment(
     model: str | Path | None = None,
     network: str | Path | None = None,
     force: bool = False,
+    resume: bool = False,
 ):
     """Run scenario ``name`` (on ``model`` with ``network``, with field ``overrides``)
     and write its results to ``out`` (a folder with finished results only with
-    ``force``). Returns the :class:`~nacjax.experiments.results.ProtocolResult` as
+    ``force``; ``resume``: finish an interrupted run in ``out``, keeping the parts a
+    protocol saved as it went, as the comparison's methods). Returns the :class:`~nacjax.experiments.results.ProtocolResult` as
     written: ``.metrics`` (``metrics.json``), ``.warnings`` (what makes the numbers
     mean less than they seem, also under ``metrics['warnings']``), ``.diverged``."""
     config = get_config(name, overrides, model=model, network=network)
@@ -93,7 +95,9 @@ def run_experiment(
         settings,
         what="experiment",
         finished="metrics.json",
+        partial=("parts",),
         force=force,
+        resume=resume,
         progress=progress,
     )
     applicable = {"deviations_from_paper": deviations(name, config)}

@@ -44,13 +44,13 @@ from nacjax.loops.slow_update import SlowUpdateConfig
 from nacjax.plants import mujoco_c
 
 
-def physics_for(physics: str, plant) -> str:
+def physics_for(physics: str, plant, gapped: bool = False) -> str:
     """``run.physics`` resolved for ``plant``: ``'auto'`` is MuJoCo C (``'c'``) on a CPU
     (the faster path there) where it can step the plant (a drive needs the compiled
-    tick), else ``'mjx'``."""
+    tick; a reality gap, ``gapped``, MJX), else ``'mjx'``."""
     if physics != "auto":
         return physics
-    if jax.default_backend() != "cpu":
+    if jax.default_backend() != "cpu" or gapped:
         return "mjx"
     return "c" if plant.drive is None or mujoco_c.runs_drive() else "mjx"
 
@@ -211,7 +211,14 @@ class Scenario:
             plant = plants.load_plant(self.plant.model, control_dt=1.0 / self.run.control_hz)
         plant = identification.plant_with(plant, self._identified(plant))
         try:
-            return plants.with_physics(plant, physics_for(self.run.physics, plant))
+            gapped = getattr(self.plant, "gapped", False)
+            physics = physics_for(self.run.physics, plant, gapped)
+            if gapped and physics == "c":
+                raise ValueError(
+                    "the MuJoCo C path does not run a reality gap (plant.gap): "
+                    "--set run.physics=mjx (or auto)"
+                )
+            return plants.with_physics(plant, physics)
         except ValueError as err:
             raise ConfigError(f"{self.name}: run.physics: {err}") from None
 

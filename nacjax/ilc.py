@@ -1,0 +1,81 @@
+"""Iterative learning control: a feedforward learned over repetitions of one reference.
+
+The reference repeats; after each trial the learned command ``u`` (added to the PD
+baseline's, :class:`Learned`) is updated from the trial's tracking error
+``e = θ − θ_d`` ``(T, n)``:
+
+- **P-type with a Q-filter** (Arimoto et al. 1984; Bristow, Tharayil & Alleyne 2006):
+  ``u ← Q(u − L e(· + δ))``, ``δ`` ticks of lead for the loop's delay, ``Q`` a zero-phase
+  low-pass (:func:`zero_phase_lowpass`) that keeps the learning where the loop can
+  follow.
+- **Gradient ILC by time reversal** (model-free, Ye & Wang 2005 in its adjoint form):
+  ``u ← u − α Gᵀ e``, the trial's linearised map ``G`` transposed by time reversal: for a
+  causal time-invariant ``G``, ``Gᵀ = J G J`` (``J`` reverses time), so one extra trial
+  with the input ``u + ε J e`` gives ``Gᵀ e ≈ J (y' − y) / ε``
+  (:func:`gradient_step`).
+
+Each is a pure function of arrays; :mod:`nacjax.experiments.compare` runs the trials.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from nacjax.controllers.base import Reference
+
+
+@struct.dataclass
+class Learned:
+    """A reference with a learned command: ``base(t)`` with ``feedforward = u[k]`` at
+    the tick ``k = round(t / dt)`` (held past the end)."""
+
+    base: object
+    u: jnp.ndarray  # (T, n)
+    dt: float = struct.field(pytree_node=False)
+
+    def __call__(self, t) -> Reference:
+        k = jnp.clip(jnp.round(t / self.dt).astype(jnp.int32), 0, self.u.shape[0] - 1)
+        return self.base(t).replace(feedforward=self.u[k])
+
+
+def zero_phase_lowpass(x, cutoff_hz: float, dt: float) -> np.ndarray:
+    """``x`` ``(T, n)`` through a first-order low-pass forward, then backward (no phase
+    lag; the gain of a second-order filter, ``1 / (1 + (f / f_c)²)``). ``inf``: ``x``."""
+    x = np.asarray(x, np.float64)
+    if not np.isfinite(cutoff_hz):
+        return x
+    a = -np.expm1(-2.0 * np.pi * cutoff_hz * dt)
+
+    def once(z):
+        out = np.empty_like(z)
+        acc = z[0]
+        for k in range(z.shape[0]):
+            acc = acc + a * (z[k] - acc)
+            out[k] = acc
+        return out
+
+    return once(once(x)[::-1])[::-1]
+
+
+def p_type_update(u, e, gain, lead: int, cutoff_hz: float, dt: float) -> np.ndarray:
+    """``Q(u − L e(· + δ))``: ``gain`` ``L`` (scalar or ``(n,)``), ``lead`` ``δ`` ticks
+    (the error's last value held), ``cutoff_hz`` the Q-filter's."""
+    e = np.asarray(e, np.float64)
+    if lead:
+        e = np.concatenate([e[lead:], np.repeat(e[-1:], lead, axis=0)])
+    return zero_phase_lowpass(np.asarray(u, np.float64) - np.asarray(gain) * e, cutoff_hz, dt)
+
+
+def reversed_probe(u, e, eps: float) -> np.ndarray:
+    """The input of the extra trial: ``u + ε J e`` (``J``: time reversed)."""
+    return np.asarray(u, np.float64) + eps * np.asarray(e, np.float64)[::-1]
+
+
+def gradient_step(u, y, y_probe, eps: float, step) -> np.ndarray:
+    """``u − α Gᵀ e`` with ``Gᵀ e = J (y_probe − y) / ε`` from the probe trial's output
+    ``y_probe`` and the trial's ``y`` (the error, or the position: the difference is the
+    same), ``step`` ``α``."""
+    gte = (np.asarray(y_probe, np.float64) - np.asarray(y, np.float64))[::-1] / eps
+    return np.asarray(u, np.float64) - np.asarray(step) * gte

@@ -1,0 +1,71 @@
+"""The comparison of methods: a method of one's own added in one call, run beside PD
+over two conditions on a training and a held-out reference, with one ILC method, on
+a short horizon (the committed comparison is results/compare-baxter)."""
+
+import json
+
+import pytest
+
+from nacjax.experiments import compare, run_experiment
+
+
+@pytest.fixture
+def own_method():
+    method = compare.Method(
+        "paper-sigma",
+        "the paper's law with a leak toward the offline output layer",
+        {"law.modifications": "normalised,sigma", "law.sigma": 0.05},
+        rate="law.P",
+    )
+    compare.register_method(method)
+    yield method
+    compare.METHODS.pop(method.name)
+
+
+def test_own_method_runs_beside_pd_and_ilc(own_method, tmp_path):
+    out = tmp_path / "cmp"
+    result = run_experiment(
+        "baxter-compare",
+        out,
+        {
+            "run.duration_s": 2.0,
+            "run.window_s": 1.0,
+            "compare.methods": "pd,paper-sigma",
+            "compare.conditions": "nominal,gap",
+            "compare.ilc": "ilc-p",
+            "compare.train_seeds": [301],
+            "compare.heldout_seeds": [401],
+        },
+        progress=False,
+    )
+    m = json.loads((out / "metrics.json").read_text())
+    own = m["methods"]["paper-sigma"]
+    assert len(own["grid"]) == compare.GRID_POINTS and own["tuned"] in own["grid"]
+    assert own["default"] == pytest.approx(0.05)  # the scenario's P, the grid's middle
+    pd = m["methods"]["pd"]["conditions"]
+    # the reality gap moves the arm: PD's error differs between the conditions
+    assert pd["gap"]["default"]["frobenius"] != pd["nominal"]["default"]["frobenius"]
+    # the adaptive method beats PD on the held-out reference in both conditions
+    for cond in ("nominal", "gap"):
+        assert (
+            own["conditions"][cond]["tuned"]["frobenius"][0] < pd[cond]["default"]["frobenius"][0]
+        )
+    # ILC learns over its trials on the repeated reference
+    trials = m["ilc"]["ilc-p"]["conditions"]["nominal"]["tuned"]["per_trial"]
+    assert len(trials) == compare.ILC_TRIALS and trials[-1][0] < trials[0][0]
+    table = (out / "table.md").read_text()
+    assert "| paper-sigma |" in table and "| ilc-p | nominal |" in table
+    assert (out / "error-gap.png").exists()
+    assert not result.diverged
+
+
+def test_unknown_names_are_refused():
+    with pytest.raises(ValueError, match="compare.methods: unknown"):
+        run_experiment("baxter-compare", None, {"compare.methods": "pid"}, progress=False)
+    with pytest.raises(ValueError, match="must not share"):
+        run_experiment(
+            "baxter-compare",
+            None,
+            {"compare.train_seeds": [401], "compare.heldout_seeds": [401]},
+            progress=False,
+        )
