@@ -14,6 +14,7 @@ import pytest
 from nacjax.experiments import REGISTRY, batch_inputs, with_overrides
 from nacjax.experiments.common import ConfigError
 from nacjax.experiments.fields import get, leaves, parse_set, sections, traced_fields, tunable
+from nacjax.experiments.fields import paths as paths_of
 from nacjax.tuning import TUNABLE, param_space
 from nacjax.tuning.params import _access
 
@@ -60,6 +61,8 @@ def walked(request):
     """A scenario, and a sweep-style batch: the scenario first, then one config per
     traced field with that field changed."""
     cfg = request.param
+    if "plant.gap_stages" in paths_of(cfg):  # the gap's stages in every config of the batch
+        cfg = with_overrides(cfg, {"plant.gap_stages": True})
     paths = sorted(traced_fields(cfg))
     changed = [_other_value(cfg, p) for p in paths]
     inputs, schedule = batch_inputs([cfg] + [c for c, _ in changed])
@@ -107,3 +110,15 @@ def test_tuning_reads_and_writes_each_tunable_field_at_its_leaf(walked):
         want = np.asarray(get(other_cfg, path), np.float64)
         np.testing.assert_allclose(reported, np.broadcast_to(want, reported.shape), rtol=1e-6)
         assert np.shape(reported) in ((), (want.size,), _leaf(target, leaves(cfg)[path]).shape)
+
+
+def test_a_reality_gap_is_a_program_of_its_own_unless_its_stages_are_kept():
+    """A sweep over ``plant.gap`` from 0 groups its configs by whether they carry the gap
+    (two programs); with ``plant.gap_stages`` they share one."""
+    from nacjax.experiments.program import group_by_static
+
+    cfg = REGISTRY["baxter-exp1"].config()
+    configs = [with_overrides(cfg, {"plant.gap": g}) for g in (0.0, 0.1, 0.2)]
+    assert sorted(map(len, group_by_static(configs).values())) == [1, 2]
+    kept = [with_overrides(c, {"plant.gap_stages": True}) for c in configs]
+    assert len(group_by_static(kept)) == 1

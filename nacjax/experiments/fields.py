@@ -185,9 +185,11 @@ def traced_fields(config) -> frozenset[str]:
 
 def static_key(config) -> tuple:
     """The config's static fields as a hashable ``((path, value), ...)`` (configs with
-    equal keys share one compiled program)."""
+    equal keys share one compiled program), and what the config derives from traced
+    values that shapes the program (``config.static_extras()``: a reality gap or none)."""
     skip = traced_fields(config)
-    return tuple((p, get(config, p)) for p in paths(config) if p not in skip)
+    extras = getattr(config, "static_extras", tuple)()
+    return tuple((p, get(config, p)) for p in paths(config) if p not in skip) + tuple(extras)
 
 
 def config_dict(config) -> dict:

@@ -328,14 +328,28 @@ class _Baxter(Scenario):
 
     def variation(self, plant):
         p = self.plant
-        extra = {}
+        return plants.nominal(
+            plant,
+            payload_mass=p.payload_kg,
+            payload_time=p.payload_s,
+            noise_std_q=p.noise_q,
+            noise_std_qd=p.noise_qd,
+            **self.conditions(plant),
+        )
+
+    def conditions(self, plant) -> dict:
+        """The variation's fields of the conditions a model does not know (springs,
+        friction, reality gap), as keyword arguments of :func:`nacjax.plants.nominal`."""
+        p = self.plant
+        # the switch time always (a traced leaf); the friction after it where it changes
+        out = {"stiffness_scale": p.stiffness_scale, "friction_switch_time": p.friction_switch_s}
         if p.friction_scale != 1.0:
             # the joint friction times friction_scale from the switch: the drive's losses,
             # or without a drive the model's joint damping, as viscous friction
             more = p.friction_scale - 1.0
             if plant.drive is not None:
                 losses = plant.drive.losses
-                after = losses.replace(
+                out["friction_after"] = losses.replace(
                     viscous=losses.viscous * more,
                     coulomb=losses.coulomb * more,
                     static=losses.static * more,
@@ -344,21 +358,12 @@ class _Baxter(Scenario):
                 m = plant.model
                 dofs = np.asarray(m.jnt_dofadr)[np.asarray(m.actuator_trnid)[:, 0]]
                 damping = np.asarray(m.dof_damping)[dofs]
-                after = plants.viscous_coulomb(plant.n_joints, damping * more, 0.0)
-            extra = {"friction_after": after, "friction_switch_time": p.friction_switch_s}
-        gap = None
+                out["friction_after"] = plants.viscous_coulomb(plant.n_joints, damping * more)
         if p.gapped:
-            gap = inertial.draw_gap(plant.model, p.gap, p.gap_seed, keep=(plant.payload_body,))
-        return plants.nominal(
-            plant,
-            payload_mass=p.payload_kg,
-            payload_time=p.payload_s,
-            stiffness_scale=p.stiffness_scale,
-            noise_std_q=p.noise_q,
-            noise_std_qd=p.noise_qd,
-            gap=gap,
-            **extra,
-        )
+            out["gap"] = inertial.draw_gap(
+                plant.model, p.gap, p.gap_seed, keep=(plant.payload_body,)
+            )
+        return out
 
     def events(self):
         ev = super().events()
@@ -427,4 +432,27 @@ BaxterExp2Ideal = variant(
     "baxter-exp2-ideal",
     ON_THE_IDEAL_PLANT,
     "``baxter-exp2`` on the ideal plant (eq. 1) at 500 Hz with the ``baxter`` network.",
+)
+
+# The paper's method at another time-scale ratio: the regressor retrained every second on
+# a sliding 5 s buffer (DMRAC-style, Joshi & Chowdhary's deep model reference adaptive
+# control retrains its inner layers on a buffer as it goes)
+DMRAC = {
+    "schedule.first_update_s": 51.0,
+    "schedule.slow_period_s": 1.0,
+    "schedule.buffer_s": 5.0,
+    "update.steps": 20,
+}
+DMRAC_DEVIATIONS = {
+    "schedule.slow_period_s, schedule.buffer_s, update.steps": (
+        "1 s, 5 s and 20 Adam steps, not the paper's 25 s, 25 s and this project's 100: "
+        "the paper's method at a DMRAC-style time-scale ratio (a named preset of the ratio "
+        "sweep's axis)"
+    ),
+}
+BaxterExp2Dmrac = variant(
+    BaxterExp2,
+    "baxter-exp2-dmrac",
+    DMRAC,
+    "``baxter-exp2`` with the regressor retrained every 1 s on a 5 s buffer (DMRAC-style).",
 )

@@ -11,11 +11,13 @@ from collections.abc import Callable
 from nacjax.experiments import compare, protocols
 from nacjax.experiments.paper import (
     BAXTER_DEVIATIONS,
+    DMRAC_DEVIATIONS,
     IDEAL_BAXTER_DEVIATIONS,
     PENDULUM_DEVIATIONS,
     BaxterExp1,
     BaxterExp1Ideal,
     BaxterExp2,
+    BaxterExp2Dmrac,
     BaxterExp2Ideal,
     PendulumFriction,
 )
@@ -55,6 +57,7 @@ register(BaxterExp1, protocols.baxter_exp1, BAXTER_DEVIATIONS)
 register(BaxterExp2, protocols.baxter_exp2, BAXTER_DEVIATIONS)
 register(BaxterExp1Ideal, protocols.baxter_exp1, IDEAL_BAXTER_DEVIATIONS)
 register(BaxterExp2Ideal, protocols.baxter_exp2, IDEAL_BAXTER_DEVIATIONS)
+register(BaxterExp2Dmrac, protocols.baxter_exp2, {**BAXTER_DEVIATIONS, **DMRAC_DEVIATIONS})
 register(BaxterSoak, protocols.baxter_soak, SOAK_DEVIATIONS)
 register(BaxterExp1Tuned, protocols.baxter_exp1, EXP1_TUNED_DEVIATIONS)
 register(BaxterExp2Tuned, protocols.baxter_exp2, EXP2_TUNED_DEVIATIONS)

@@ -112,6 +112,13 @@ class Scenario:
     def initial_position(self, plant, reference):
         return reference(0.0).q
 
+    def static_extras(self) -> tuple:
+        """``((name, value), ...)``: what this config derives from traced fields that
+        changes the program's shape (here, whether the plant carries a reality gap), so
+        that configs differing in it do not share a program."""
+        gapped = getattr(self.plant, "gapped", None)
+        return () if gapped is None else (("plant.gapped", bool(gapped)),)
+
     def windows(self) -> list[list[float]]:
         """The ``[start, end]`` (s) of the windows the protocol's tables report (here the
         whole run; the two-systems scenarios cut it into their windows)."""

@@ -88,4 +88,5 @@ class BaxterSoak(BaxterExp2Ideal):
             payload_time=times,
             noise_std_q=self.plant.noise_q,
             noise_std_qd=self.plant.noise_qd,
+            **self.conditions(plant),
         )
