@@ -25,6 +25,7 @@
 #            updates, 16 training and 16 held-out trajectories, then a grid of about as many
 #            rollouts (27 points)
 # baselines-quick: the threaded baseline at batches 64, 256 and 1024 (the earlier part)
+# compare:   nacjax compare on the example servo arm at 1 kHz (every method and condition)
 #
 # Each part runs under its own time limit, so one that hangs leaves the others' files.
 set -uo pipefail
@@ -74,6 +75,9 @@ for part in $parts; do
         timeout 200 python3 -m nacjax bench --quick --sections baselines --baseline-batch "$b" \
           --repeats 1 --out "$out/baselines-$b"
       done ;;
+    compare)
+      timeout 580 python3 -m nacjax compare --model assets/servo_arm.xml --network servo-arm \
+        --set run.control_hz=1000 --out "$out/compare-servo-arm-1khz" ;;
     *) echo "unknown part $part" >&2 ;;
   esac
 done

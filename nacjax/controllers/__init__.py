@@ -30,9 +30,11 @@ from nacjax.controllers.guards import (
 )
 from nacjax.controllers.pd_baseline import PDGains, pd, pd_command, pd_gains
 from nacjax.controllers.realtime import RealtimeStep
+from nacjax.controllers.supervisor import FAULT_SUPERVISOR, supervised
 
 __all__ = [
     "FAULT_BITS",
+    "FAULT_SUPERVISOR",
     "KINDS",
     "FORMS",
     "SWITCHING",
@@ -61,4 +63,5 @@ __all__ = [
     "pd_gains",
     "saturate",
     "saturated",
+    "supervised",
 ]

@@ -20,6 +20,7 @@ from nacjax.controllers.adaptive import AdaptiveGains, adaptive_gains, neural_ad
 from nacjax.controllers.base import Controller
 from nacjax.controllers.guards import CommandLimits, fault_guard, limits_from_plant, saturated
 from nacjax.controllers.pd_baseline import PDGains, pd, pd_gains
+from nacjax.controllers.supervisor import supervised
 
 KINDS = ("adaptive", "pd")
 
@@ -49,9 +50,12 @@ def make_controller(
     dt: float | None = None,
     plant=None,
     form: str = "paper",
+    supervisor: tuple[float, int] | None = None,
 ) -> Controller:
     """``fault_guard(saturated(pd(…) or neural_adaptive(…), limits))`` (``form``: where
-    the adaptive controller's regressor is evaluated, ``adaptive.FORMS``).
+    the adaptive controller's regressor is evaluated, ``adaptive.FORMS``); with
+    ``supervisor`` ``(error_bound rad, limit_ticks)`` the adaptive controller is
+    :func:`~nacjax.controllers.supervisor.supervised` inside the fault guard.
 
     With ``plant``, the control period defaults to the plant's and the command is
     saturated to its joint limits and velocity limits unless ``limits`` is given.
@@ -67,4 +71,7 @@ def make_controller(
         base = pd(dt)
     else:
         base = neural_adaptive(network, adaptation, switching, dt, form)
-    return fault_guard(base if limits is None else saturated(base, limits))
+    guarded = base if limits is None else saturated(base, limits)
+    if supervisor is not None and kind != "pd":
+        guarded = supervised(guarded, *supervisor)
+    return fault_guard(guarded)

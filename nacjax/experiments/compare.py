@@ -428,6 +428,18 @@ def _tables(config, results, conditions) -> list[str]:
         f"whole-run error over the conditions on training references "
         f"{', '.join(str(int(s)) for s in c.train_seeds)}.",
     ]
+    lines += [
+        "",
+        f"## Summary: the {last}, tuned rates (median over the held-out references, rad)",
+        "",
+        "| method | " + " | ".join(conditions) + " |",
+        "|---|" + "---|" * len(conditions),
+    ]
+    for name, r in results.items():
+        cells = [
+            f"{_final(r, c):.3f}" if np.isfinite(_final(r, c)) else "diverged" for c in conditions
+        ]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     for cond in conditions:
         pd = results.get("pd", {}).get("conditions", {}).get(cond, {}).get("default")
         lines += [
@@ -516,7 +528,7 @@ def _attribution_lines(config, results, conditions) -> list[str]:
         paper = finals["paper"]
         text = f"- **{cond}**: lowest {best} ({best_v:.3f} rad)"
         if len(ranked) > 1:
-            text += f", {100 * (ranked[1][0] / best_v - 1):.0f} % below the next ({ranked[1][1]})"
+            text += f", the next ({ranked[1][1]}) {100 * (ranked[1][0] / best_v - 1):.0f} % above"
         text += f"; the paper's controller {paper:.3f} rad"
         if best != "paper" and np.isfinite(paper):
             text += f", {100 * (paper / best_v - 1):.0f} % above {best}"

@@ -16,6 +16,7 @@ import jax
 import numpy as np
 
 from nacjax import networks
+from nacjax.controllers.supervisor import takeover
 from nacjax.experiments import rate_check, tables
 from nacjax.experiments.common import diverged, index_tree
 from nacjax.experiments.fields import with_overrides
@@ -115,6 +116,7 @@ def run_two_systems(config, progress=True) -> TwoSystems:
             "a_norm_end": float(np.asarray(logs.a_norm)[i, -1]),
             "updates": _update_rows(updates, i, config.run.control_hz),
             "saturated_fraction": float(saturated[i]),
+            "supervisor_s": takeover(np.asarray(logs.fault[i]), t),
         }
         if torque is not None:
             systems[label]["torque_limited_fraction"] = torque[i].tolist()
@@ -173,6 +175,13 @@ def _system_warnings(systems, joints) -> list[str]:
     labels = ("system I", "system II")
     frac = [systems[s]["saturated_fraction"] for s in ("I", "II")]
     out = tables.saturation_warnings(frac, labels)
+    for s, label in zip(("I", "II"), labels, strict=True):
+        when = systems[s].get("supervisor_s")
+        if when is not None:
+            out.append(
+                f"{label}: the supervisor handed over to PD at t = {when:.2f} s; its numbers "
+                "from then are PD's, with â reset"
+            )
     if "torque_limited_fraction" in systems["I"]:
         torque = [systems[s]["torque_limited_fraction"] for s in ("I", "II")]
         out += tables.torque_warnings(torque, labels, joints)
@@ -311,6 +320,21 @@ def _exp1_seed_warnings(more, joints) -> list[str]:
     return out
 
 
+def _supervisor_warnings(config, runs, seeds, t) -> list[str]:
+    """Where the supervisor took a controller over, at any reference (exp1's runs)."""
+    c = config.controller
+    if not c.supervisor:
+        return []
+    ids = [int(x.reference.seed) for x in seeds]
+    out = []
+    for kind, (logs, _) in runs.items():
+        if kind != "pd":
+            out += tables.supervisor_warnings(
+                kind, logs.fault, t, ids, c.supervisor_bound, c.supervisor_limit_s
+            )
+    return out
+
+
 def baxter_exp1(config, out: Path, progress):
     from nacjax.plotting import tracking_figure
 
@@ -383,6 +407,7 @@ def baxter_exp1(config, out: Path, progress):
     net, _ = config.network_and_params()
     feature = getattr(getattr(net, "config", None), "position_feature", True)
     warnings += _exp1_seed_warnings(metrics["more_seeds"], plant.joint_names)
+    warnings += _supervisor_warnings(config, runs, seeds, t)
     if any(x < 0 for x in imp["l2"]):
         rates = rate_check.faster_rates(config, plant)
         warnings += tables.worse_than_pd_warnings(

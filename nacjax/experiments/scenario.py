@@ -142,8 +142,9 @@ class Scenario:
         the scenario's ``Λ`` (:mod:`nacjax.experiments.rate_check`: a light link on a stiff
         spring at 100 Hz cannot take the paper's K₂ = 0.1; a servo's damping raises the
         bound). An arm with a lightly damped joint mode runs the desired-compensation
-        form (:data:`~nacjax.experiments.rate_check.LIGHT_DAMPING`). ``--set`` after this
-        sets any of them."""
+        form (:data:`~nacjax.experiments.rate_check.LIGHT_DAMPING`), and the supervisor is
+        on (``controller.supervisor``: PD takes over before the adaptive controller runs
+        away). ``--set`` after this sets any of them."""
         dt = 1.0 / self.run.control_hz
         own = plants.load_plant(path, control_dt=dt)
         n = own.n_joints
@@ -155,7 +156,7 @@ class Scenario:
         if k2 > 0:
             pd_lam = np.median(self.controller.k1) / k2
             caps["k2"] = 0.5 * sampled.largest_feedback_gain(loops, dt, pd_lam)
-        overrides = {"plant.model": str(path)}
+        overrides = {"plant.model": str(path), "controller.supervisor": True}
         if self.plant.has_drive:
             overrides["plant.drive"] = "ideal"
         if self.controller.form == "paper" and rate_check.lightly_damped(own):
@@ -307,7 +308,15 @@ class Scenario:
             adaptation=self.law.config(),
             plant=plant,
             form=self.controller.form,
+            supervisor=self.supervisor(),
         )
+
+    def supervisor(self) -> tuple[float, int] | None:
+        """``(error_bound, limit_ticks)`` of the supervisor, or ``None`` (off)."""
+        c = self.controller
+        if not c.supervisor:
+            return None
+        return c.supervisor_bound, max(1, round(c.supervisor_limit_s * self.run.control_hz))
 
     def gains(self, n: int) -> controllers.Gains:
         c, law = self.controller, self.law

@@ -103,7 +103,11 @@ class ControllerSection:
     network's place, :mod:`nacjax.networks.exact`), ``form`` (``'paper'``: the regressor
     at the measured state, eq. 6; ``'desired'``: along the reference), ``switching``,
     ``lam`` (Λ), ``ks`` (K_s), ``k`` and ``phi`` (switching gain and boundary layer);
-    ``k1``, ``k2`` for PD. Per-joint gains take 1 value (every joint) or one per joint."""
+    ``k1``, ``k2`` for PD. Per-joint gains take 1 value (every joint) or one per joint.
+    ``supervisor``: the adaptive controller hands over to PD (and resets ``â``) once
+    ``|e|`` passes ``supervisor_bound`` rad on a joint or its command sits at a limit for
+    ``supervisor_limit_s`` (:mod:`nacjax.controllers.supervisor`; on by default for an
+    arm of one's own)."""
 
     section: ClassVar[str] = "controller"
 
@@ -117,9 +121,12 @@ class ControllerSection:
     phi: float = traced(0.05, at="inputs.gains.adaptive.phi", tune=True)
     k1: tuple[float, ...] = traced((0.2,), at="inputs.gains.pd.k1", tune=True)
     k2: tuple[float, ...] = traced((0.1,), at="inputs.gains.pd.k2", tune=True)
+    supervisor: bool = False
+    supervisor_bound: float = 0.5
+    supervisor_limit_s: float = 1.0
 
     def __post_init__(self):
-        check_positive(self, "lam", "phi")
+        check_positive(self, "lam", "phi", "supervisor_bound", "supervisor_limit_s")
         check_positive(self, "ks", "k", "k1", "k2", allow_zero=True)
         if self.kind not in controllers.KINDS:
             raise ConfigError(f"controller.kind must be one of {controllers.KINDS}")

@@ -42,6 +42,23 @@ def torque_warnings(frac, labels, joints) -> list[str]:
     return out
 
 
+def supervisor_warnings(label: str, fault, t, seeds, bound: float, limit_s: float) -> list[str]:
+    """A line for each reference (``seeds``; ``fault`` ``(B, T)`` at times ``t``) at which
+    the supervisor took ``label`` over."""
+    from nacjax.controllers.supervisor import takeover
+
+    out = []
+    for seed, f in zip(seeds, np.asarray(fault), strict=True):
+        when = takeover(f, t)
+        if when is not None:
+            out.append(
+                f"{label}: the supervisor handed over to PD at t = {when:.2f} s (reference seed "
+                f"{seed}): |e| passed {bound:g} rad on a joint or the command sat at a limit "
+                f"for {limit_s:g} s; its numbers from then are PD's, with â reset"
+            )
+    return out
+
+
 def saturation_warnings(frac, labels) -> list[str]:
     """A warning for each rollout whose command sat at a limit on most ticks."""
     return [
