@@ -27,8 +27,8 @@ FAULT_SUPERVISOR = 16
 
 
 class SupervisorState(NamedTuple):
-    """``tripped`` (bool), ``at_limit`` (ticks in a row at a limit), ``a0`` (the
-    estimate ``â`` is reset to)."""
+    """``tripped`` (1 once tripped), ``at_limit`` (ticks in a row at a limit), ``a0``
+    (the estimate ``â`` is reset to); float32 all, as a real-time step keeps its state."""
 
     tripped: jnp.ndarray
     at_limit: jnp.ndarray
@@ -50,16 +50,17 @@ def supervised(controller: Controller, error_bound: float, limit_ticks: int) -> 
 
     def init(a0, q0):
         inner = controller.init(a0, q0)
-        sup = SupervisorState(jnp.bool_(False), jnp.int32(0), jnp.asarray(a0, jnp.float32))
+        zero = jnp.float32(0.0)
+        sup = SupervisorState(zero, zero, jnp.asarray(a0, jnp.float32))
         return inner._replace(memory=(inner.memory, sup))
 
     def step(gains, regressor_params, state, q, qd, ref, adapt_active=True):
         inner_memory, sup = state.memory
         inner = state._replace(memory=inner_memory)
         cmd, new, info = controller.step(gains, regressor_params, inner, q, qd, ref, adapt_active)
-        at_limit = jnp.where(jnp.any(info.saturated), sup.at_limit + 1, 0)
+        at_limit = jnp.where(jnp.any(info.saturated), sup.at_limit + 1.0, 0.0)
         away = jnp.any(jnp.abs(q - ref.q) > error_bound)
-        tripped = sup.tripped | away | (at_limit >= limit_ticks)
+        tripped = (sup.tripped > 0) | away | (at_limit >= limit_ticks)
         fallback, _ = pd_command(gains.pd, q, qd, ref)
         if limits is not None:
             fallback, _ = saturate(limits, fallback, state.last_command)
@@ -67,7 +68,7 @@ def supervised(controller: Controller, error_bound: float, limit_ticks: int) -> 
         new = new._replace(
             a_hat=jnp.where(tripped, sup.a0, new.a_hat),
             last_command=theta_m,
-            memory=(new.memory, SupervisorState(tripped, at_limit, sup.a0)),
+            memory=(new.memory, SupervisorState(tripped.astype(jnp.float32), at_limit, sup.a0)),
         )
         info = info.replace(
             a_dot=jnp.where(tripped, 0.0, info.a_dot),

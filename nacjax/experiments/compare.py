@@ -280,7 +280,8 @@ def _grid(config, method: Method) -> list[float]:
 
 
 def _configs(config, method, values, conditions, seeds):
-    base = with_overrides(config, method.overrides)
+    # each method judged on its own: no supervisor (an arm of one's own has it on)
+    base = with_overrides(config, {"controller.supervisor": False, **method.overrides})
     if method.default is not None and method.rate:
         base = with_overrides(base, {method.rate: method.default})
     out, keys = [], []
