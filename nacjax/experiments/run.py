@@ -47,7 +47,8 @@ def deviations(name: str, config) -> dict:
     for key, why in REGISTRY[name].deviations.items():
         fields = [f.strip() for f in key.split(",")]
         if all(f not in known or get(config, f) == get(base, f) for f in fields):
-            out[key] = why
+            # on an arm of one's own, what was measured was measured on the scenario's arm
+            out[key] = f"(as on {name}'s own arm) {why}" if config.plant.model else why
     if config.plant.model:
         out["plant.model"] = (
             f"{config.plant.model}, an arm of one's own in place of the paper's Baxter: its "

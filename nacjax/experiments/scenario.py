@@ -135,9 +135,9 @@ class Scenario:
     # ---- a model of your own, and the checks before anything compiles ----------------
     def on_model(self, path):
         """This scenario on an MJCF of your own: ``plant.model = path``, the ideal drive
-        where the scenario has a drive, and gains for its joints. A per-joint gain given
-        for another joint count (the paper's seven for Baxter) becomes its median over
-        those joints; then the velocity gains (PD's ``k2``, the adaptive ``ks``) are
+        where the scenario has a drive, and gains for its joints. A per-joint gain (the
+        paper's seven for Baxter) becomes its median on every joint, whatever this arm's
+        joint count; then the velocity gains (PD's ``k2``, the adaptive ``ks``) are
         capped per joint at half the gain at which the sampled loop goes unstable with
         the scenario's ``Λ`` (:mod:`nacjax.experiments.rate_check`: a light link on a stiff
         spring at 100 Hz cannot take the paper's K₂ = 0.1; a servo's damping raises the
@@ -150,7 +150,7 @@ class Scenario:
         n = own.n_joints
         loops = plants.joint_loops(own)
         lam = np.asarray(self.controller.lam, np.float64)
-        lam = np.median(lam) if lam.size not in (1, n) else lam
+        lam = np.median(lam)  # as the gains below: the median on every joint
         caps = {"ks": 0.5 * sampled.largest_feedback_gain(loops, dt, lam)}
         k2 = np.median(self.controller.k2)
         if k2 > 0:
@@ -162,8 +162,10 @@ class Scenario:
         if self.controller.form == "paper" and rate_check.lightly_damped(own):
             overrides["controller.form"] = "desired"
         for f in ("lam", "ks", "k1", "k2"):
+            # per-joint values are the scenario arm's joints': their median on every joint
+            # of this one, whatever its joint count (Baxter's seven are not a 7-DOF arm's)
             v = np.asarray(getattr(self.controller, f), np.float64)
-            v = np.full(n, np.median(v)) if v.size not in (1, n) else np.broadcast_to(v, (n,))
+            v = np.full(n, np.median(v))
             if f in caps:
                 v = np.minimum(v, caps[f])
             overrides[f"controller.{f}"] = tuple(float(x) for x in v)
