@@ -80,8 +80,10 @@ def random_sinusoids(
     rng = np.random.default_rng(key_seed)
     jr = np.asarray(joint_range, np.float64)
     n = jr.shape[0]
-    half = np.where(np.isfinite(jr).all(1), (jr[:, 1] - jr[:, 0]) / 2, np.pi / 2)
-    centre = np.where(np.isfinite(jr).all(1), jr.mean(1), 0.0)
+    bounded = np.isfinite(jr).all(1)  # a continuous joint: ±π/2 about 0
+    safe = np.where(bounded[:, None], jr, 0.0)
+    half = np.where(bounded, (safe[:, 1] - safe[:, 0]) / 2, np.pi / 2)
+    centre = np.where(bounded, safe.mean(1), 0.0)
     w = rng.uniform(0.5, 1.0, (n, n_harmonics))
     amp = fill * half[:, None] * w / w.sum(1, keepdims=True)
     freq = rng.uniform(*freq_range, (n, n_harmonics))

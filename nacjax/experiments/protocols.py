@@ -400,6 +400,7 @@ def baxter_exp1(config, out: Path, progress):
     warnings = tables.saturation_warnings(
         [controllers[k]["saturated_fraction"] for k in runs], labels
     )
+    warnings += tables.torque_limit_note(plant)
     if "torque_limited_fraction" in controllers["pd"]:
         warnings += tables.torque_warnings(
             [controllers[k]["torque_limited_fraction"] for k in runs], labels, plant.joint_names

@@ -3,6 +3,8 @@ baseline, Markdown rows, and the warnings a run's saturation calls for."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 SATURATED_WARNING = 0.5  # of the ticks
@@ -29,17 +31,32 @@ def torque_limited_fraction(logs, plant) -> np.ndarray | None:
 
 
 def torque_warnings(frac, labels, joints) -> list[str]:
-    """A warning for each rollout whose servo torque was at a limit on many ticks."""
+    """A warning for each rollout whose servo torque was at a limit on many ticks, naming
+    every joint that was."""
     out = []
     for label, f in zip(labels, frac, strict=True):
-        j = int(np.argmax(f))
-        if f[j] > TORQUE_WARNING:
+        hit = [j for j in np.argsort(f)[::-1] if f[j] > TORQUE_WARNING]
+        if hit:
+            which = ", ".join(f"{joints[j]} {100 * f[j]:.0f} %" for j in hit)
             out.append(
-                f"{label}: the servo torque of {joints[j]} was at its limit on "
-                f"{100 * f[j]:.0f} % of the ticks; the arm cannot follow this reference as "
-                "fast as it asks (a slower reference: reference.*)"
+                f"{label}: the servo torque was at its limit on many ticks ({which}); the "
+                "arm cannot follow this reference as fast as it asks (a slower reference: "
+                "reference.*)"
             )
     return out
+
+
+def torque_limit_note(plant) -> list[str]:
+    """A line where a rigid arm's servos have no force range: its torque limits are not
+    known, so no run can say when it would meet them."""
+    if plant.kind != "servo" or plant.drive is not None:
+        return []
+    if np.isfinite(np.asarray(plant.torque_range, np.float64)).any():
+        return []
+    return [
+        f"{Path(plant.path).name} gives no forcerange for its actuators: its servos' torque "
+        "limits are unknown, and nothing here says when the real arm would meet them"
+    ]
 
 
 def supervisor_warnings(label: str, fault, t, seeds, bound: float, limit_s: float) -> list[str]:

@@ -301,6 +301,14 @@ def train(
             if entry["validation_mse"] < best[1]:
                 best = (trainable, entry["validation_mse"], epoch + 1)
         history.append(entry)
+        if cfg.patience:  # the early-stopping state where the bar shows it
+            left = cfg.patience - (epoch + 1 - best[2])
+            bar.set_postfix(
+                epoch=epoch + 1,
+                best=best[2],
+                stops_in=f"{left} epochs",
+                val=f"{entry['validation_mse']:.3e}",
+            )
         if state_path is not None:
             tree = (trainable, opt_state, best[0]) if cfg.patience else (trainable, opt_state)
             _save_state(state_path, tag, tree, key, epoch + 1, history)
@@ -308,6 +316,19 @@ def train(
     epochs_run = len(history)
     if cfg.patience:
         trainable = best[0]
+        if progress:
+            print(
+                f"train: stopped after {epochs_run} epochs; the weights of epoch {best[2]} "
+                "(the best validation error) are kept",
+                file=sys.stderr,
+            )
+        if best[2] == 1 and epochs_run > 1:
+            print(
+                "train: warning: the validation error was lowest after the first epoch: "
+                "later epochs fit the training trajectories but not the held-out ones (more "
+                "--n-traj, a lower learning rate, or more L2)",
+                file=sys.stderr,
+            )
     train_s = time.perf_counter() - t0
     params = _with(params, trainable)
     report = {
@@ -332,6 +353,11 @@ def train(
             else {}
         ),
         "resumed_from_epoch": first,
+        "warnings": (
+            ["the validation error was lowest after the first epoch; its weights are kept"]
+            if cfg.patience and best[2] == 1 and epochs_run > 1
+            else []
+        ),
         "test": evaluate(network, params, x_te, y_te),
         "device": jax.devices()[0].device_kind,
     }
