@@ -32,7 +32,7 @@ def _scenario_names(learning_only: bool = False) -> list[str]:
 
 def experiment_arguments(p) -> None:
     p.add_argument("name", choices=_scenario_names())
-    F.add_out(p, "runs/NAME")
+    F.add_out(p, "runs/NAME, or runs/MODEL-NAME with --model")
     F.add_scenario_inputs(p)
     p.add_argument(
         "--fields",
@@ -57,7 +57,9 @@ def experiment(args) -> int:
         for p in paths(config):
             print(f"{p} = {get(config, p)!r}" + ("  (traced)" if p in traced else ""))
         return 0
-    out = args.out or Path("runs") / args.name
+    # an arm of one's own has its own default folder (runs/ARM-SCENARIO)
+    default = f"{Path(args.model).stem}-{args.name}" if args.model else args.name
+    out = args.out or Path("runs") / default
     result = run_experiment(
         args.name,
         out,
