@@ -192,3 +192,37 @@ def _collect_in_parts(plant, run, commands, variation, parts_dir: Path, chunk: i
     if reused:
         print(f"collect: {reused} of {len(starts)} chunks were already saved", file=sys.stderr)
     return np.concatenate(qs), np.concatenate(qds)
+
+
+def self_contacts(path, q, stride: int = 10) -> dict:
+    """How many of the recorded states ``q`` ``(n_traj, T, n)`` (every ``stride``-th)
+    have the arm touching itself: a contact between two bodies other than the world,
+    by MuJoCo C's collision detection on the geoms of the model of ``path`` (a plant's
+    file; every geom, whatever the file's contact settings): states the real arm cannot
+    reach as recorded."""
+    import mujoco
+
+    from nacjax.plants import load_mjmodel
+
+    m = load_mjmodel(path)
+    # the geometry, whatever the file's contact settings (the shipped arms turn contacts
+    # off): every geom collides, parent and child bodies excepted as MuJoCo does
+    m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    m.geom_contype[:] = 1
+    m.geom_conaffinity[:] = 1
+    d = mujoco.MjData(m)
+    trn = np.asarray(m.actuator_trnid)[:, 0]
+    adr = np.asarray(m.jnt_qposadr)[trn]
+    states = np.asarray(q).reshape(-1, np.shape(q)[-1])[::stride]
+    touching = 0
+    for x in states:
+        d.qpos[adr] = x
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        bodies = m.geom_bodyid[d.contact.geom[: d.ncon]] if d.ncon else np.zeros((0, 2), int)
+        touching += bool(np.any((bodies[:, 0] > 0) & (bodies[:, 1] > 0)))
+    return {
+        "checked": int(len(states)),
+        "touching": int(touching),
+        "fraction": touching / max(1, len(states)),
+    }

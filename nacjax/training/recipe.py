@@ -17,7 +17,7 @@ import numpy as np
 
 from nacjax import checkpoint, plants, references, runs
 from nacjax.networks import NetworkConfig, RegressorNetwork
-from nacjax.training.dataset import Dataset, DatasetError, collect
+from nacjax.training.dataset import Dataset, DatasetError, collect, self_contacts
 from nacjax.training.excitation import (
     MultisineExcitation,
     SinusoidExcitation,
@@ -248,7 +248,17 @@ def train_plant(
         "network_config": dataclasses.asdict(ncfg),
         **result.report,
         "feedforward": held_out_feedforward(p, net, result.params),
+        "self_contacts": self_contacts(p.path, ds.q),
     }
+    touching = report["self_contacts"]
+    if touching["touching"]:
+        print(
+            f"train: warning: in {100 * touching['fraction']:.1f} % of the training states "
+            f"the arm touches itself ({touching['touching']} of {touching['checked']} checked); "
+            "the plant has no contact forces, so the network learned commands the real arm "
+            "cannot follow there (a smaller excitation, --fill)",
+            file=sys.stderr,
+        )
     if progress:
         ratio = report["feedforward"]["ratio_max"]
         print(
