@@ -208,8 +208,9 @@ def self_contacts(path, q, stride: int = 10) -> dict:
     # the geometry, whatever the file's contact settings (the shipped arms turn contacts
     # off): every geom collides, parent and child bodies excepted as MuJoCo does
     m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-    m.geom_contype[:] = 1
-    m.geom_conaffinity[:] = 1
+    for field in ("geom_contype", "geom_conaffinity", "body_contype", "body_conaffinity"):
+        if hasattr(m, field):  # the bodies' (the broad phase's) where the version has them
+            getattr(m, field)[:] = 1
     d = mujoco.MjData(m)
     trn = np.asarray(m.actuator_trnid)[:, 0]
     adr = np.asarray(m.jnt_qposadr)[trn]
