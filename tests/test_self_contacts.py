@@ -1,6 +1,6 @@
 """The count of training states in which the arm touches itself: a three-link arm folded
 back onto its first link touches it (MuJoCo C's collision detection), straight or
-slightly bent it does not, whatever the file's contact settings."""
+slightly bent it does not, though the file turns contacts off for the simulation."""
 
 import numpy as np
 
@@ -11,13 +11,13 @@ FOLD = """<mujoco>
   <worldbody>
     <body name="l1">
       <joint name="j1" type="hinge" axis="0 0 1" range="-3 3"/>
-      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1" contype="0"/>
+      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/>
       <body name="l2" pos="0.3 0 0">
         <joint name="j2" type="hinge" axis="0 0 1" range="-3 3"/>
-        <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1" contype="0"/>
+        <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/>
         <body name="l3" pos="0.3 0 0">
           <joint name="j3" type="hinge" axis="0 0 1" range="-3 3"/>
-          <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1" contype="0"/>
+          <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/>
         </body>
       </body>
     </body>

@@ -197,20 +197,17 @@ def _collect_in_parts(plant, run, commands, variation, parts_dir: Path, chunk: i
 def self_contacts(path, q, stride: int = 10) -> dict:
     """How many of the recorded states ``q`` ``(n_traj, T, n)`` (every ``stride``-th)
     have the arm touching itself: a contact between two bodies other than the world,
-    by MuJoCo C's collision detection on the geoms of the model of ``path`` (a plant's
-    file; every geom, whatever the file's contact settings): states the real arm cannot
-    reach as recorded."""
+    by MuJoCo C's collision detection on the collision geoms of the model of ``path`` (a
+    plant's file; its geoms' contype and conaffinity, even where its option turns
+    contacts off): states the real arm cannot reach as recorded."""
     import mujoco
 
     from nacjax.plants import load_mjmodel
 
     m = load_mjmodel(path)
-    # the geometry, whatever the file's contact settings (the shipped arms turn contacts
-    # off): every geom collides, parent and child bodies excepted as MuJoCo does
+    # the file's collision geoms (contype/conaffinity), even where its option turns
+    # contacts off for the simulation
     m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-    for field in ("geom_contype", "geom_conaffinity", "body_contype", "body_conaffinity"):
-        if hasattr(m, field):  # the bodies' (the broad phase's) where the version has them
-            getattr(m, field)[:] = 1
     d = mujoco.MjData(m)
     trn = np.asarray(m.actuator_trnid)[:, 0]
     adr = np.asarray(m.jnt_qposadr)[trn]
