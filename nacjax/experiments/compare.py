@@ -169,7 +169,7 @@ ILC_METHODS = {
 }
 
 
-# payloads at the gripper from 10 s, the joint friction (the drive's losses) doubled at
+# payloads at the gripper from 10 s, the joint friction (damping and losses) doubled at
 # 10 s, every spring 15 % softer, the reality gap
 CONDITIONS: dict[str, dict] = {
     "nominal": {},

@@ -218,8 +218,8 @@ class BaxterPlantSection(PlantSection):
     alternative fits ``'rethink-viscous'``, ``'rethink-latency'``) or ``'ideal'`` (eq. 1; the only one for a ``model`` of your own); a payload of
     ``payload_kg`` at the gripper from ``payload_s``; the conditions a model does not
     know: ``stiffness_scale`` (every spring's stiffness times this), the joint friction
-    (the drive's losses; without a drive, the model's joint damping as viscous friction)
-    times ``friction_scale`` from ``friction_switch_s``, and a
+    (the model's joint damping and the drive's losses) times ``friction_scale`` from
+    ``friction_switch_s``, and a
     reality gap: every link's mass, centre of mass and inertia scaled by factors drawn
     from ``U(1 − gap, 1 + gap)`` with ``gap_seed`` (:func:`nacjax.plants.inertial.draw_gap`;
     the controller's models, the network's data and the drive's feedforward keep the
@@ -344,20 +344,20 @@ class _Baxter(Scenario):
         # the switch time always (a traced leaf); the friction after it where it changes
         out = {"stiffness_scale": p.stiffness_scale, "friction_switch_time": p.friction_switch_s}
         if p.friction_scale != 1.0:
-            # the joint friction times friction_scale from the switch: the drive's losses,
-            # or without a drive the model's joint damping, as viscous friction
+            # the joint's friction times friction_scale from the switch: the model's joint
+            # damping (viscous) and the drive's losses, the extra as friction after it
             more = p.friction_scale - 1.0
+            m = plant.model
+            dofs = np.asarray(m.jnt_dofadr)[np.asarray(m.actuator_trnid)[:, 0]]
+            damping = np.asarray(m.dof_damping, np.float32)[dofs]
             if plant.drive is not None:
                 losses = plant.drive.losses
                 out["friction_after"] = losses.replace(
-                    viscous=losses.viscous * more,
+                    viscous=(losses.viscous + damping) * more,
                     coulomb=losses.coulomb * more,
                     static=losses.static * more,
                 )
             else:
-                m = plant.model
-                dofs = np.asarray(m.jnt_dofadr)[np.asarray(m.actuator_trnid)[:, 0]]
-                damping = np.asarray(m.dof_damping)[dofs]
                 out["friction_after"] = plants.viscous_coulomb(plant.n_joints, damping * more)
         if p.gapped:
             out["gap"] = inertial.draw_gap(
