@@ -357,7 +357,13 @@ def test_every_traced_field_reaches_the_inputs_and_shares_the_program(name):
 
     from nacjax.experiments.fields import get, static_key, traced_fields
 
-    base = ex.get_config(name)
+    from nacjax.experiments.fields import paths
+
+    # a reality gap in every config (whether it is carried shapes the program; at size 0
+    # its seed draws nothing)
+    gapped = "plant.gap_stages" in paths(ex.get_config(name))
+    keep = {"plant.gap_stages": True, "plant.gap": 0.1} if gapped else {}
+    base = ex.get_config(name, keep)
     plant = base.make_plant()
     leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves(base.traced_inputs(plant))]
     fields = sorted(traced_fields(base))
@@ -369,7 +375,7 @@ def test_every_traced_field_reaches_the_inputs_and_shares_the_program(name):
         "run.seed",
     } <= set(fields)
     for field in fields:
-        other = ex.get_config(name, {field: _nudged(field, get(base, field))})
+        other = ex.get_config(name, {**keep, field: _nudged(field, get(base, field))})
         assert static_key(other) == static_key(base), field
         new = [np.asarray(x) for x in jax.tree_util.tree_leaves(other.traced_inputs(plant))]
         assert len(new) == len(leaves)
