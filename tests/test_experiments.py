@@ -355,9 +355,7 @@ def test_every_traced_field_reaches_the_inputs_and_shares_the_program(name):
     traced field that never reached them would be silently ignored by a sweep)."""
     import jax
 
-    from nacjax.experiments.fields import get, static_key, traced_fields
-
-    from nacjax.experiments.fields import paths
+    from nacjax.experiments.fields import get, paths, static_key, traced_fields
 
     # a reality gap in every config (whether it is carried shapes the program; at size 0
     # its seed draws nothing)
