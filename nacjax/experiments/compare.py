@@ -406,6 +406,12 @@ def run_method(config, method: Method, conditions, progress=True) -> dict:
     return result
 
 
+def _edge(value, grid) -> str:
+    """`` (grid's edge)`` where the chosen value is the grid's smallest or largest: the
+    best may lie beyond it."""
+    return " (grid's edge)" if grid and value in (min(grid), max(grid)) else ""
+
+
 def _cell(xs, gone, digits=3):
     kept = [x for x, g in zip(xs, gone, strict=True) if not g]
     if not kept:
@@ -461,7 +467,9 @@ def _tables(config, results, conditions) -> list[str]:
                     if not g
                 ]
                 vs = f"{np.median(ratios):.0f}" if ratios else "diverged"
-            rate = f"{r['rate']} = {r['tuned']:.3g}" if r["rate"] else ""
+            rate = (
+                f"{r['rate']} = {r['tuned']:.3g}{_edge(r['tuned'], r['grid'])}" if r["rate"] else ""
+            )
             lines.append(
                 f"| {name} | {_cell(d['frobenius'], d['diverged'])} | "
                 f"{_cell(d['last_window'], d['diverged'])} | "
@@ -731,6 +739,7 @@ def _ilc_lines(config, results, conditions) -> list[str]:
             first = np.median(d["per_trial"][0])
             cells = [_cell(x["per_trial"][-1], x["diverged"]) for x in (d, t)]
             lines.append(
-                f"| {name} | {cond} | {first:.3f} | {cells[0]} | {cells[1]} | {r['tuned']:.3g} |"
+                f"| {name} | {cond} | {first:.3f} | {cells[0]} | {cells[1]} | "
+                f"{r['tuned']:.3g}{_edge(r['tuned'], r['gain_grid'])} |"
             )
     return lines
