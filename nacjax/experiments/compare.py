@@ -353,6 +353,8 @@ def run_method(config, method: Method, conditions, progress=True) -> dict:
     del logs
 
     def score(v, split):
+        # the median over the runs that did not diverge (a diverged run is marked inf and
+        # _median drops it): a rate that diverges on a minority of runs can still win
         return (
             _median(
                 [
