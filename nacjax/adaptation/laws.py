@@ -303,12 +303,9 @@ def covariance_law(P0, R, Q, forget) -> AdaptationLaw:
     return AdaptationLaw(init, update)
 
 
-def covariance(law_state, P0) -> jnp.ndarray:
-    """The covariance law's ``P`` of its state (``law_state``: its own, the chain's first)."""
-    st = (
-        law_state[0] if isinstance(law_state, tuple) and not hasattr(law_state, "dP") else law_state
-    )
-    return _as_matrix(P0, st.dP.shape[0]) + st.dP
+def covariance(state: CovarianceState, P0) -> jnp.ndarray:
+    """The covariance law's ``P`` in its ``state``, with ``P(0) = P0``."""
+    return _as_matrix(P0, state.dP.shape[0]) + state.dP
 
 
 def chain(*laws: AdaptationLaw) -> AdaptationLaw:

@@ -74,12 +74,7 @@ class ExactModel:
         # the drive's feedforward knows the arm, not its payload (plants.step.drive_bias),
         # and the nominal arm where the plant has a gap
         self._carried = plant.payload_body if payload_kg else None
-        self._feedforward = None
-        if gap is not None:
-            params = inertial.body_parameters(plant.model)
-            if plant.payload_body >= 0:
-                params = params.at[plant.payload_body].set(0.0)
-            self._feedforward = params
+        self._feedforward = None if gap is None else inertial.feedforward_parameters(plant)
         self.n_joints = plant.n_joints
         self._timestep = plant.timestep
 

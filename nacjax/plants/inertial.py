@@ -62,6 +62,15 @@ def body_parameters(model) -> jnp.ndarray:
     return jnp.concatenate([mass[:, None], mass[:, None] * c, inertia[:, _TRIU[0], _TRIU[1]]], -1)
 
 
+def feedforward_parameters(plant) -> jnp.ndarray:
+    """``π`` ``(nbody, 10)`` of the arm a drive's feedforward knows: the plant's nominal
+    model, its payload massless (the robot's model does not know what it carries)."""
+    params = body_parameters(plant.model)
+    if plant.payload_body >= 0:
+        params = params.at[plant.payload_body].set(0.0)
+    return params
+
+
 def _sym(six):
     xx, yy, zz, xy, xz, yz = (six[..., i] for i in range(6))
     return jnp.stack(

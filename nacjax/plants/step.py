@@ -117,6 +117,8 @@ def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> Plan
 
     kp = plant.stiffness * variation.stiffness_scale
     drive = variation.drive
+    # under a reality gap the feedforward's inertias are the nominal arm's, once a tick
+    nominal = None if variation.gap is None else inertial.feedforward_parameters(plant)
 
     def substep(carry, j):
         data, ds = carry
@@ -129,7 +131,7 @@ def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> Plan
             )
             data = data.replace(ctrl=motor, qfrc_applied=tau_f + torque)
             stepped = mjx.step(m, data)
-            bias = drive_bias(plant, m, stepped, data.qvel, variation.gap is not None)
+            bias = drive_bias(plant, m, stepped, data.qvel, nominal)
             return (stepped.replace(qfrc_bias=bias), ds), None
         return (mjx.step(m, data), ds), None
 
@@ -139,25 +141,21 @@ def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> Plan
     return PlantState(data=data, tick=state.tick + plant.n_substeps, drive=end_of_tick(ds, theta_m))
 
 
-def drive_bias(
-    plant: Plant, m: mjx.Model, stepped: mjx.Data, qvel, gapped: bool = False
-) -> jnp.ndarray:
+def drive_bias(plant: Plant, m: mjx.Model, stepped: mjx.Data, qvel, nominal=None) -> jnp.ndarray:
     """The bias force the drive's feedforward knows, after a step: the arm's own at the
     state the step started from (velocity ``qvel``), its payload's share left out (the
     robot's model does not know what it carries).
 
     MuJoCo's recursive Newton-Euler pass again on the step's kinematics, the payload
     body's inertia zeroed; where the payload is massless, ``qfrc_bias`` itself. With a
-    reality gap (``gapped``) the pass takes the nominal arm's inertias
-    (:func:`~nacjax.plants.inertial.bias_with`): the robot's model is the nominal one.
+    reality gap the pass takes ``nominal``, the nominal arm's inertias
+    (:func:`~nacjax.plants.inertial.feedforward_parameters`): the robot's model is the
+    nominal one.
     With a drive, the MJX data of a state holds this in ``qfrc_bias``, as
     :class:`~nacjax.plants.mujoco_c.CData` does in ``bias``.
     """
-    if gapped:
-        params = inertial.body_parameters(plant.model)
-        if plant.payload_body >= 0:
-            params = params.at[plant.payload_body].set(0.0)
-        return inertial.bias_with(m, stepped.replace(qvel=qvel), params)
+    if nominal is not None:
+        return inertial.bias_with(m, stepped.replace(qvel=qvel), nominal)
     if plant.payload_body < 0:
         return stepped.qfrc_bias
     body = plant.payload_body
