@@ -14,7 +14,9 @@ baseline's, :class:`Learned`) is updated from the trial's tracking error
   with the input ``u + ε J e`` gives ``Gᵀ e ≈ J (y' − y) / ε``
   (:func:`gradient_step`).
 
-Each is a pure function of arrays; :mod:`nacjax.experiments.compare` runs the trials.
+Each is a pure function of arrays with time on the first axis (``(T, n)``, or ``(T, B,
+n)`` for a batch of rollouts, their gains ``(B, 1)``); :mod:`nacjax.experiments.compare`
+runs the trials.
 """
 
 from __future__ import annotations
@@ -73,9 +75,24 @@ def reversed_probe(u, e, eps: float) -> np.ndarray:
     return np.asarray(u, np.float64) + eps * np.asarray(e, np.float64)[::-1]
 
 
+def adjoint(y, y_probe, eps: float) -> np.ndarray:
+    """``Gᵀ e = J (y_probe − y) / ε`` from the probe trial's output ``y_probe`` and the
+    trial's ``y`` (the error, or the position: the difference is the same)."""
+    return (np.asarray(y_probe, np.float64) - np.asarray(y, np.float64))[::-1] / eps
+
+
 def gradient_step(u, y, y_probe, eps: float, step) -> np.ndarray:
-    """``u − α Gᵀ e`` with ``Gᵀ e = J (y_probe − y) / ε`` from the probe trial's output
-    ``y_probe`` and the trial's ``y`` (the error, or the position: the difference is the
-    same), ``step`` ``α``."""
-    gte = (np.asarray(y_probe, np.float64) - np.asarray(y, np.float64))[::-1] / eps
-    return np.asarray(u, np.float64) - np.asarray(step) * gte
+    """``u − α Gᵀ e`` (:func:`adjoint`), ``step`` ``α``."""
+    return np.asarray(u, np.float64) - np.asarray(step) * adjoint(y, y_probe, eps)
+
+
+def normalised_gradient_step(u, e, e_probe, eps: float, gain) -> np.ndarray:
+    """``u − γ ‖e‖² / ‖Gᵀe‖² Gᵀe``: the gradient step scaled per rollout by its own
+    error, the norms over time and joints (``gain`` ``γ``)."""
+    e = np.asarray(e, np.float64)
+    gte = adjoint(e, e_probe, eps)
+    axes = (0, e.ndim - 1)
+    scale = np.sum(e * e, axis=axes, keepdims=True) / np.maximum(
+        np.sum(gte * gte, axis=axes, keepdims=True), 1e-30
+    )
+    return np.asarray(u, np.float64) - np.asarray(gain) * scale * gte

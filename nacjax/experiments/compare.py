@@ -624,12 +624,16 @@ def baxter_compare(config, out: Path, progress):
     return ProtocolResult(metrics, lines, (), tuple(gone))
 
 
-def _ilc_update(method, u, e, e_probe, gain, dt):
+def _ilc_update(method, U, E, E_probe, gains, dt):
+    """The learned commands ``U`` ``(B, T, n)`` after a trial's errors ``E`` (and the
+    probe trial's, for gradient ILC), every rollout at once."""
+    time_first = [None if x is None else np.swapaxes(x, 0, 1) for x in (U, E, E_probe)]
+    u, e, e_probe = time_first
     if method.kind == "p-type":
-        return ilc.p_type_update(u, e, gain, ILC_LEAD, ILC_Q_HZ, dt)
-    gte = (e_probe - e)[::-1] / ILC_EPS
-    scale = np.sum(e * e) / max(float(np.sum(gte * gte)), 1e-30)
-    return u - gain * scale * gte
+        new = ilc.p_type_update(u, e, gains, ILC_LEAD, ILC_Q_HZ, dt)
+    else:
+        new = ilc.normalised_gradient_step(u, e, e_probe, ILC_EPS, gains)
+    return np.swapaxes(new, 0, 1)
 
 
 def run_ilc(config, method: ILCMethod, conditions, progress=True) -> dict:
@@ -655,6 +659,7 @@ def run_ilc(config, method: ILCMethod, conditions, progress=True) -> dict:
     base = inputs.reference
     t0 = time.perf_counter()
     U = np.zeros((len(configs), n_ticks, n))
+    rollout_gains = np.asarray([g for g, _, _ in keys])[:, None]  # (B, 1)
 
     def run(U):
         ref = ilc.Learned(base, jnp.asarray(U, jnp.float32), dt)
@@ -664,7 +669,7 @@ def run_ilc(config, method: ILCMethod, conditions, progress=True) -> dict:
     history = []
     for it in range(ILC_TRIALS):
         E = run(U)
-        history.append([float(np.sqrt(np.sum(E[i] ** 2))) for i in range(len(configs))])
+        history.append(np.sqrt(np.sum(E**2, axis=(1, 2))).tolist())
         if progress:
             print(
                 f"{method.name}: trial {it + 1}/{ILC_TRIALS}, median error "
@@ -675,15 +680,9 @@ def run_ilc(config, method: ILCMethod, conditions, progress=True) -> dict:
             break
         probe = None
         if method.kind == "gradient":
-            probe = run(
-                np.stack([ilc.reversed_probe(U[i], E[i], ILC_EPS) for i in range(len(configs))])
-            )
-        U = np.stack(
-            [
-                _ilc_update(method, U[i], E[i], None if probe is None else probe[i], keys[i][0], dt)
-                for i in range(len(configs))
-            ]
-        )
+            reversed_e = ilc.reversed_probe(np.swapaxes(U, 0, 1), np.swapaxes(E, 0, 1), ILC_EPS)
+            probe = run(np.swapaxes(reversed_e, 0, 1))
+        U = _ilc_update(method, U, E, probe, rollout_gains, dt)
     wall = time.perf_counter() - t0
     history = np.asarray(history)  # (trials, rollouts)
     gone = np.asarray([[not np.isfinite(x) or x > 1e3 for x in row] for row in history])
