@@ -18,6 +18,7 @@ import dataclasses
 from typing import NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 
 from nacjax.controllers.base import Controller
 from nacjax.controllers.guards import saturate
@@ -85,7 +86,5 @@ def supervised(controller: Controller, error_bound: float, limit_ticks: int) -> 
 def takeover(fault, t) -> float | None:
     """The time (s) of the first tick the supervisor's bit is set in a log's ``fault``
     ``(T,)`` at times ``t``; ``None``: it never took over."""
-    import numpy as np
-
     hit = np.flatnonzero(np.asarray(fault).astype(np.int64) & FAULT_SUPERVISOR)
     return float(np.asarray(t)[hit[0]]) if hit.size else None

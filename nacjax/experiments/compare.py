@@ -38,7 +38,7 @@ import numpy as np
 
 from nacjax import ilc, networks, storage
 from nacjax.experiments.common import ConfigError, diverged
-from nacjax.experiments.fields import with_overrides
+from nacjax.experiments.fields import get, with_overrides
 from nacjax.experiments.paper import BaxterPlantSection, RandomSinusoidSection, _Baxter
 from nacjax.experiments.program import batch_inputs, program
 from nacjax.experiments.results import ProtocolResult
@@ -272,8 +272,6 @@ COMPARE_DEVIATIONS = {
 def _grid(config, method: Method) -> list[float]:
     if method.rate is None:
         return [math.nan]
-    from nacjax.experiments.fields import get
-
     base = method.default if method.default is not None else float(get(config, method.rate))
     k = np.arange(GRID_POINTS) - (GRID_POINTS - 1) / 2
     return [float(base * GRID_SPAN ** (x / (GRID_POINTS - 1))) for x in k]
