@@ -66,7 +66,8 @@ def sinusoids(amplitude, frequency, phase=None, offset=None) -> Sinusoids:
             raise ValueError(f"reference {name} must be finite")
     if np.any(freq < 0):
         raise ValueError("reference frequency must be >= 0")
-    return Sinusoids(jnp.asarray(amp), jnp.asarray(freq), jnp.asarray(ph), jnp.asarray(off))
+    f = np.float32
+    return Sinusoids(amp.astype(f), freq.astype(f), ph.astype(f), off.astype(f))
 
 
 def random_sinusoids(

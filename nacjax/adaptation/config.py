@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 
 import jax.numpy as jnp
+import numpy as np
 from flax import struct
 
 from nacjax.adaptation.laws import (
@@ -106,9 +107,9 @@ def adaptation_gains(
     covariance_law(P, R, Q, forget)
     if not (float(accel_hz) > 0):
         raise ValueError(f"accel_hz must be > 0, got {accel_hz}")
-    f = jnp.float32
+    f = np.float32
     return AdaptationGains(
-        P=jnp.asarray(P, f),
+        P=np.asarray(P, np.float32),
         sigma=f(sigma),
         dead_zone=f(dead_zone),
         radius=f(radius),

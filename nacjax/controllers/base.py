@@ -82,7 +82,7 @@ def as_gain(
         if np.any(bad):
             rel = ">= 0" if allow_zero else "> 0"
             raise ValueError(f"gain {name} must be {rel} on every joint, got {arr}")
-    return jnp.asarray(arr)
+    return arr  # NumPy: a batch's inputs are built on the host and sent once
 
 
 class ControllerState(NamedTuple):

@@ -62,6 +62,14 @@ class RolloutInputs:
     initial: PlantState | None = None
 
 
+def _float32(x):
+    """``x`` as float32: a NumPy array where it is concrete (a batch's inputs are built
+    on the host and sent once), a JAX one where it is traced."""
+    if isinstance(x, jax.core.Tracer):
+        return jnp.asarray(x, jnp.float32)
+    return np.asarray(x, np.float32)
+
+
 def make_inputs(
     plant: Plant,
     reference: Sinusoids,
@@ -80,16 +88,16 @@ def make_inputs(
     from nacjax.plants import nominal
 
     n = plant.n_joints
-    net = NetworkParams(regressor={}, a=jnp.zeros(1)) if net is None else net
+    net = NetworkParams(regressor={}, a=np.zeros(1, np.float32)) if net is None else net
     return RolloutInputs(
         gains=default_gains(n) if gains is None else gains,
         variation=nominal(plant) if variation is None else variation,
         reference=reference,
         net=net,
-        adapt_on_time=jnp.float32(adapt_on_time),
-        q0=reference(0.0).q if q0 is None else jnp.asarray(q0, jnp.float32),
+        adapt_on_time=_float32(adapt_on_time),
+        q0=_float32(reference(0.0).q if q0 is None else q0),
         key=jax.random.PRNGKey(seed),
-        a_true=jnp.zeros_like(net.a) if a_true is None else jnp.asarray(a_true, jnp.float32),
+        a_true=_float32(np.zeros(np.shape(net.a)) if a_true is None else a_true),
     )
 
 

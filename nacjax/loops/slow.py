@@ -24,6 +24,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 from flax import struct
 
@@ -77,7 +78,7 @@ def slow_schedule(
         raise ValueError(f"update period must be > 0 and latency >= 0, got {vals[2]}, {vals[3]}")
     if vals[1] < vals[0]:
         raise ValueError(f"first_update_time {vals[1]} s is before collect_on_time {vals[0]} s")
-    f = jnp.float32
+    f = np.float32
     return SlowSchedule(
         f(vals[0]), f(vals[1]), f(vals[2]), f(vals[3]), slow_update_gains(learning_rate, prox, l2)
     )

@@ -15,6 +15,7 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 from flax import struct
 
@@ -104,7 +105,7 @@ def slow_update_gains(learning_rate=1e-3, prox=1e-3, l2=0.0) -> SlowUpdateGains:
             f"slow update needs learning_rate > 0, prox >= 0, l2 >= 0; got "
             f"{learning_rate}, {prox}, {l2}"
         )
-    f = jnp.float32
+    f = np.float32
     return SlowUpdateGains(f(learning_rate), f(prox), f(l2))
 
 

@@ -85,9 +85,7 @@ def stribeck(
         raise ValueError(f"friction static ({fs}) must be >= coulomb ({fc})")
     vs = _per_joint("stribeck_velocity", stribeck_velocity, n, positive=True)
     ve = _per_joint("smoothing_velocity", smoothing_velocity, n, positive=True)
-    return FrictionParams(
-        jnp.asarray(b), jnp.asarray(fc), jnp.asarray(fs), jnp.asarray(vs), jnp.asarray(ve)
-    )
+    return FrictionParams(b, fc, fs, vs, ve)
 
 
 def viscous_coulomb(n: int, viscous=0.0, coulomb=0.0, smoothing_velocity=0.05) -> FrictionParams:

@@ -140,9 +140,9 @@ class BodyGap:
 def no_gap(model) -> BodyGap:
     nb = int(np.asarray(model.body_mass).shape[0])
     return BodyGap(
-        mass=jnp.ones(nb, jnp.float32),
-        com=jnp.ones((nb, 3), jnp.float32),
-        inertia=jnp.ones(nb, jnp.float32),
+        mass=np.ones(nb, np.float32),
+        com=np.ones((nb, 3), np.float32),
+        inertia=np.ones(nb, np.float32),
     )
 
 
@@ -164,7 +164,7 @@ def draw_gap(model, size: float, seed: int, keep=()) -> BodyGap:
     mass[fixed], com[fixed], inertia[fixed] = 1.0, 1.0, 1.0
     f = np.float32
     return BodyGap(
-        mass=jnp.asarray(mass, f), com=jnp.asarray(com, f), inertia=jnp.asarray(inertia, f)
+        mass=mass.astype(f), com=com.astype(f), inertia=inertia.astype(f)
     )
 
 

@@ -68,7 +68,7 @@ def _scalar(name: str, value, minimum: float = -math.inf, strict: bool = False) 
     if math.isnan(v) or bad:
         rel = ">" if strict else ">="
         raise ValueError(f"{name} must be {rel} {minimum}, got {v}")
-    return jnp.float32(v)
+    return np.float32(v)
 
 
 def _payload(mass, time) -> tuple[jnp.ndarray, jnp.ndarray]:
@@ -89,7 +89,7 @@ def _payload(mass, time) -> tuple[jnp.ndarray, jnp.ndarray]:
         raise ValueError(f"payload_mass must be >= 0, got {m.tolist()}")
     if np.isnan(t).any() or (np.diff(t) <= 0).any():
         raise ValueError(f"payload_time must be strictly increasing, got {t.tolist()}")
-    return jnp.asarray(m, jnp.float32), jnp.asarray(t, jnp.float32)
+    return m.astype(np.float32), t.astype(np.float32)
 
 
 def payload_at(variation: Variation, t) -> jnp.ndarray:
@@ -133,7 +133,7 @@ def nominal(
     """
     n = plant.n_joints
     mass, when = _payload(payload_mass, payload_time)
-    if float(jnp.max(mass)) > 0 and plant.payload_body < 0:
+    if float(np.max(mass)) > 0 and plant.payload_body < 0:
         raise ValueError(f"payload_mass > 0 but {plant.path} has no payload body")
     scale = np.asarray(stiffness_scale, dtype=np.float32)
     if scale.ndim == 0:
@@ -157,7 +157,7 @@ def nominal(
         friction_before=before,
         friction_after=after,
         friction_switch_time=_scalar("friction_switch_time", friction_switch_time),
-        stiffness_scale=jnp.asarray(scale),
+        stiffness_scale=np.asarray(scale, np.float32),
         noise_std_q=_scalar("noise_std_q", noise_std_q, 0.0),
         noise_std_qd=_scalar("noise_std_qd", noise_std_qd, 0.0),
         drive=plant.drive if drive is None else _check_drive(drive, n, plant.n_substeps),
