@@ -220,6 +220,32 @@ def tune_figure(path: Path, report: dict) -> Path:
     return _save(fig, path)
 
 
+def closed_loop_figure(path: Path, report: dict) -> Path:
+    """Closed-loop training: the training rollouts' error per iteration and the
+    held-out error where it was measured (``report`` is its ``report.json``)."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    hist = report["history"]
+    ax.plot(
+        [h["iteration"] for h in hist],
+        [h["train"] for h in hist],
+        "o-",
+        ms=3,
+        lw=1.0,
+        label="training rollouts (mean, before the step)",
+    )
+    held = [(0, report["heldout_start"])] + [
+        (h["iteration"], h["heldout"]) for h in hist if "heldout" in h
+    ]
+    ax.plot(*zip(*held, strict=True), "ks-", ms=4, lw=0.8, label="held-out rollouts (mean)")
+    ax.axvline(report["best_iteration"], color="g", lw=0.8, ls=":", label="kept")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("Frobenius norm of the error (rad)")
+    ax.set_title(f"closed-loop training on {report['scenario']}", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
 def identify_figure(path: Path, t, measured, before, after, joints, report: dict) -> Path:
     """``nacjax identify``: each joint's measured position against the segments
     simulated with the starting and the fitted parameters."""

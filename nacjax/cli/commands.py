@@ -96,6 +96,17 @@ def commands() -> list[Command]:
             scenarios.tune,
         ),
         Command(
+            "train-closed-loop",
+            "train the regressor through the closed loop, for tracking",
+            "From the scenario's network, Adam on the regressor's weights minimising the mean "
+            "Frobenius norm of the tracking error of short closed-loop rollouts (the "
+            "adaptation law running) over an ensemble of references, payloads, friction, "
+            "spring stiffness and reality-gap draws; held-out rollouts keep the best weights "
+            "and stop the run. Writes network/ (use it with --network), report.json and loss.png.",
+            scenarios.closed_loop_arguments,
+            scenarios.closed_loop,
+        ),
+        Command(
             "identify",
             "fit plant parameters to a logged run by gradients through the plant",
             "Levenberg-Marquardt on the plant parameters named (and each segment's initial "

@@ -201,6 +201,54 @@ def tune(args) -> int:
     return 0
 
 
+_CLOSED_LOOP_FLAGS = {
+    "iterations": "--iterations",
+    "learning_rate": "--lr",
+    "n_train": "--train",
+    "n_heldout": "--heldout",
+    "duration_s": "--duration-s",
+    "truncate_s": "--truncate-s",
+    "eval_every": "--eval-every",
+    "patience": "--patience",
+    "grad_check": "--grad-check",
+    "gap": "--gap",
+    "seed": "--seed",
+}
+
+
+def closed_loop_arguments(p) -> None:
+    from nacjax.training.closed_loop import ClosedLoopConfig
+
+    p.add_argument(
+        "--scenario",
+        default="baxter-exp1",
+        choices=_scenario_names(),
+        help="the closed loop trained through (default baxter-exp1; its network is the start)",
+    )
+    F.config_flags(p, ClosedLoopConfig, _CLOSED_LOOP_FLAGS)
+    F.add_out(p, "runs/closed-loop-SCENARIO")
+    F.add_scenario_inputs(p, gains=False)
+    F.add_run_control(p, resume="continue an interrupted run in --out")
+
+
+def closed_loop(args) -> int:
+    from nacjax.experiments import get_config
+    from nacjax.training.closed_loop import ClosedLoopConfig, train_closed_loop
+
+    config = get_config(args.scenario, _overrides(args), args.model, args.network)
+    out = args.out or Path("runs") / f"closed-loop-{args.scenario}"
+    cl = ClosedLoopConfig(**F.config_values(args, ClosedLoopConfig))
+    r = train_closed_loop(
+        config, out, cl, progress=not args.no_progress, resume=args.resume, force=args.force
+    )
+    print(
+        f"held-out error {r['heldout_start']:.4f} -> {r['heldout_best']:.4f} rad "
+        f"({100 * r['heldout_improvement']:.1f} % lower, iteration {r['best_iteration']})"
+    )
+    print(f"results in {out}/ (run them: nacjax experiment {args.scenario} --network {out})")
+    return 0
+
+
 def realtime_arguments(p) -> None:
     p.add_argument(
         "--scenario", default="baxter-exp2", choices=_scenario_names(), help="default baxter-exp2"
