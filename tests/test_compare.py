@@ -69,3 +69,12 @@ def test_unknown_names_are_refused():
             {"compare.train_seeds": [401], "compare.heldout_seeds": [401]},
             progress=False,
         )
+
+
+def test_a_method_trained_from_another_arms_network_is_left_out():
+    from nacjax.experiments import get_config, with_overrides
+
+    method = compare.METHODS["paper-closed-loop"]
+    config = get_config("baxter-compare")
+    assert method.applies(config)
+    assert not method.applies(with_overrides(config, {"controller.network": "servo-arm"}))

@@ -85,3 +85,29 @@ def test_position_feature_network_matches_the_inverse_model_better():
     assert np.all(rms["baxter-position"] < rms["baxter"])
     assert np.mean(rms["baxter-position"]) < 0.33 * np.mean(rms["baxter"])
     assert np.mean(rms["baxter-position"]) < 0.2 * np.mean(dynamics)
+
+
+def test_closed_loop_network_is_the_regression_network_with_other_weights():
+    """``baxter-rethink-closed-loop`` (``nacjax train-closed-loop``) starts from
+    ``baxter-rethink`` and trains only the regressor's weights: the same shape, input
+    statistics and output layer, other weights."""
+    net, params, cfg = checkpoint.shipped("baxter-rethink-closed-loop")
+    start_net, start, _ = checkpoint.shipped("baxter-rethink")
+    assert net.config == start_net.config
+    np.testing.assert_array_equal(np.asarray(params.a), np.asarray(start.a))
+    for x, y in zip(
+        jax.tree_util.tree_leaves(params.regressor["stats"]),
+        jax.tree_util.tree_leaves(start.regressor["stats"]),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    moved = [
+        float(np.max(np.abs(np.asarray(x) - np.asarray(y))))
+        for x, y in zip(
+            jax.tree_util.tree_leaves(params.regressor["weights"]),
+            jax.tree_util.tree_leaves(start.regressor["weights"]),
+            strict=True,
+        )
+    ]
+    assert min(moved) > 0
+    assert cfg["closed_loop"]["n_train"] >= 1

@@ -63,6 +63,9 @@ class Method:
       rate: the field its tuning grid varies (``None``: nothing to tune, as PD's gains,
         which are the paper's for every method).
       default: the rate's hand-set value (``None``: the scenario's, after the overrides).
+      network_for: the comparison's own network this method's was trained from (its
+        ``controller.network`` then names a network of that arm); on another, the
+        method is left out, and the table says so. ``None``: every arm.
     """
 
     name: str
@@ -70,6 +73,11 @@ class Method:
     overrides: dict
     rate: str | None = None
     default: float | None = None
+    network_for: str | None = None
+
+    def applies(self, config) -> bool:
+        """Whether this method runs on ``config``'s arm."""
+        return self.network_for is None or config.controller.network == self.network_for
 
 
 METHODS: dict[str, Method] = {}
@@ -96,6 +104,14 @@ for _m in (
         "the paper's controller, Y along the reference (desired compensation)",
         {"controller.form": "desired"},
         "law.P",
+    ),
+    Method(
+        "paper-closed-loop",
+        "the paper's controller with its regressor trained through the closed loop "
+        "(nacjax train-closed-loop)",
+        {"controller.network": "baxter-rethink-closed-loop"},
+        "law.P",
+        network_for="baxter-rethink",
     ),
     Method(
         "dmrac",
@@ -504,6 +520,7 @@ PARTS = (
     ("form", "paper-desired", "the regressor along the reference"),
     ("rate", "paper-online", "online backpropagation every 20 s"),
     ("rate", "dmrac", "retraining every 1 s"),
+    ("training", "paper-closed-loop", "the regressor trained through the closed loop"),
 )
 
 
@@ -570,7 +587,8 @@ def _figure(path: Path, results, cond: str):
 
 def baxter_compare(config, out: Path, progress):
     """Every method over every condition (:data:`METHODS`, :data:`CONDITIONS`)."""
-    methods = config.compare.method_list()
+    methods = [m for m in config.compare.method_list() if m.applies(config)]
+    left_out = [m for m in config.compare.method_list() if not m.applies(config)]
     conditions = config.compare.condition_list()
     parts = out / "parts"  # each method's result as it finishes: --resume keeps them
 
@@ -590,6 +608,12 @@ def baxter_compare(config, out: Path, progress):
         for m in methods
     }
     lines = _tables(config, results, conditions)
+    for m in left_out:
+        lines += [
+            "",
+            f"Left out: {m.name} (its network is trained from {m.network_for}; this arm's "
+            f"is {config.controller.network}).",
+        ]
     lines += _attribution_lines(config, results, conditions)
     learned = {
         m.name: part(m.name, lambda m=m: run_ilc(config, m, conditions, progress))

@@ -163,9 +163,7 @@ def draw_gap(model, size: float, seed: int, keep=()) -> BodyGap:
     fixed[[k for k in keep if k >= 0]] = True
     mass[fixed], com[fixed], inertia[fixed] = 1.0, 1.0, 1.0
     f = np.float32
-    return BodyGap(
-        mass=mass.astype(f), com=com.astype(f), inertia=inertia.astype(f)
-    )
+    return BodyGap(mass=mass.astype(f), com=com.astype(f), inertia=inertia.astype(f))
 
 
 def gapped_fields(model, gap: BodyGap) -> dict:

@@ -31,6 +31,7 @@ Writes ``OUT/network`` (the best weights so far, a checkpoint any ``--network`` 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import time
 from pathlib import Path
@@ -82,14 +83,14 @@ class ClosedLoopConfig:
       seed: the training seeds start at :data:`TRAIN_SEED` + ``seed``.
     """
 
-    iterations: int = 40
+    iterations: int = 150
     learning_rate: float = 3e-5
-    n_train: int = 8
-    n_heldout: int = 8
+    n_train: int = 32
+    n_heldout: int = 16
     duration_s: float = 4.0
     truncate_s: float = 0.0
     eval_every: int = 5
-    patience: int = 3
+    patience: int = 4
     grad_check: int = 3
     fd_step: float = 1e-3
     payload_kg: tuple[float, float] = (0.0, 1.5)
@@ -247,6 +248,9 @@ def train_closed_loop(
         force=force,
         progress=progress,
     )
+    if resume and (run.out / "report.json").exists():
+        run.say(f"{run.out} holds this run finished; nothing left to do")
+        return json.loads((run.out / "report.json").read_text())
     run.say(
         f"closed-loop training of {config.controller.network} on {config.name}: "
         f"{cl.n_train} training and {cl.n_heldout} held-out rollouts of {cl.duration_s:g} s; "
@@ -294,8 +298,14 @@ def train_closed_loop(
     )
     since_best = sum(1 for h in evals if h["iteration"] > best[1])
     seconds = [h["seconds"] for h in history]
+    stopped = None
     for it in range(first, cl.iterations):
         if cl.patience and since_best >= cl.patience:
+            stopped = it
+            run.say(
+                f"  stopped after iteration {it}: {cl.patience} held-out evaluations "
+                f"without a new best (patience)"
+            )
             break
         t = time.perf_counter()
         (value, health), grad = pb.step(z, *pb.train) if it else ((value0, health0), grad0)
@@ -347,6 +357,7 @@ def train_closed_loop(
         "heldout_start": held0["mean"],
         "heldout_best": best[0],
         "best_iteration": best[1],
+        "stopped_after": stopped,
         "heldout_improvement": 1.0 - best[0] / held0["mean"],
         "history": history,
         "grad_check": check,
