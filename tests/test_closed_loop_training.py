@@ -42,9 +42,9 @@ def test_kept_network_gives_the_reported_heldout_error(trained):
     gap through MJX) with the saved network give the error the report kept."""
     out, report = trained
     assert (out / "network" / "config.json").exists()
-    assert json.loads((out / "report.json").read_text())["best_iteration"] == report[
-        "best_iteration"
-    ]
+    assert (
+        json.loads((out / "report.json").read_text())["best_iteration"] == report["best_iteration"]
+    )
     base = with_overrides(
         get_config("baxter-exp1", network=str(out)), {"run.duration_s": SMALL.duration_s}
     )
