@@ -2,7 +2,8 @@
 # The GPU measurements of the performance and tuning work, in one call on one machine:
 #
 #   benchmarks/gpu_runs.sh OUT [inputs] [rollouts] [baselines] [experiments] [sweep]
-#                              [profile] [tune] [tune-exp2] [baselines-quick]
+#                              [profile] [tune] [tune-exp2] [baselines-quick] [compare]
+#                              [closed-loop]
 #
 # Default: inputs rollouts baselines (one call of under 10 minutes); then
 # 'experiments sweep' in a second call.
@@ -26,6 +27,8 @@
 #            rollouts (27 points)
 # baselines-quick: the threaded baseline at batches 64, 256 and 1024 (the earlier part)
 # compare:   nacjax compare on the example servo arm at 1 kHz (every method and condition)
+# closed-loop: nacjax train-closed-loop's cost: 10 iterations of the defaults (32 + 16
+#            rollouts of 4 s), compile and seconds an iteration in report.json
 #
 # Each part runs under its own time limit, so one that hangs leaves the others' files.
 set -uo pipefail
@@ -78,6 +81,11 @@ for part in $parts; do
     compare)
       timeout 580 python3 -m nacjax compare --model assets/servo_arm.xml --network servo-arm \
         --set run.control_hz=1000 --out "$out/compare-servo-arm-1khz" ;;
+    closed-loop)
+      timeout 400 python3 -m nacjax train-closed-loop --iterations 10 --patience 0 \
+        --out "$out/closed-loop" --no-progress
+      python3 -c "import json, sys; r = json.load(open(sys.argv[1])); print('closed-loop: compile', r['compile_s'], 's, per iteration', r['s_per_iteration'], 's')" \
+        "$out/closed-loop/report.json" ;;
     *) echo "unknown part $part" >&2 ;;
   esac
 done
