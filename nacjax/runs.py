@@ -105,12 +105,7 @@ def start(
     left = [n for n in partial if (out / n).exists() and _nonempty(out / n)]
     old = _read(record)
     if old is not None and old != settings and (resume or done or left):
-        a, b = flatten(old), flatten(settings)
-        diff = "; ".join(
-            f"{k}: {a.get(k)!r} -> {b.get(k)!r}"
-            for k in sorted(set(a) | set(b))
-            if a.get(k) != b.get(k)
-        )
+        diff = _differences(flatten(old), flatten(settings))
         if resume:
             raise OutputExistsError(
                 f"--resume with settings other than those of the run in {out}: {diff} "
@@ -131,6 +126,18 @@ def start(
         )
     write_text_atomic(record, json.dumps(settings, indent=1, sort_keys=True) + "\n")
     return Run(out, what, progress)
+
+
+SHOWN_DIFFERENCES = 6  # fields a refusal names; the rest are counted
+
+
+def _differences(a: dict, b: dict) -> str:
+    """``'field: old -> new; …'`` of the fields that differ, the first
+    :data:`SHOWN_DIFFERENCES` of them (the count of the others after)."""
+    keys = [k for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+    shown = "; ".join(f"{k}: {a.get(k)!r} -> {b.get(k)!r}" for k in keys[:SHOWN_DIFFERENCES])
+    more = len(keys) - SHOWN_DIFFERENCES
+    return shown + (f"; and {more} more (run.json holds them all)" if more > 0 else "")
 
 
 def _nonempty(p: Path) -> bool:

@@ -76,3 +76,15 @@ def test_importing_nacjax_and_its_command_line_does_not_start_jax():
     code = "import nacjax; nacjax.plants.pendulum; print('ok')"  # submodules on first use
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.stdout.strip() == "ok", r.stderr
+
+
+def test_a_refusal_names_a_few_differences_and_counts_the_rest(tmp_path):
+    old = {f"field_{i:02d}": i for i in range(20)}
+    new = {f"field_{i:02d}": i + 1 for i in range(20)}
+    runs.start(tmp_path, old, what="run", finished="done.json")
+    (tmp_path / "done.json").write_text("{}")
+    with pytest.raises(runs.OutputExistsError) as err:
+        runs.start(tmp_path, new, what="run", finished="done.json")
+    text = str(err.value)
+    assert "field_00: 0 -> 1" in text and "field_05: 5 -> 6" in text
+    assert "field_06" not in text and "and 14 more" in text
