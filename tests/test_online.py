@@ -492,3 +492,54 @@ def test_bad_schedule_is_rejected():
         slow_schedule(collect_on_time=10.0, first_update_time=5.0)
     with pytest.raises(ValueError, match="period must be > 0"):
         slow_schedule(period=0.0)
+
+
+def test_velocity_slope_is_the_finite_difference_and_gates_the_update(pendulum_net):
+    """``velocity_slope`` against central differences of the network's command in
+    its measured-velocity slot; with ``slope_tolerance`` an update is kept only when
+    the change it makes to that slope (``info.slope_change``) is within the tolerance
+    (the MSE rule off, so that the slope alone decides)."""
+    from nacjax.loops.slow_update import velocity_slope
+
+    net, params, _ = pendulum_net
+    buf = loops.buffer_init(200, 1)
+    t = np.arange(200) * 0.01
+    q = 0.3 * np.sin(2 * np.pi * 0.5 * t)
+    qd = 0.3 * np.pi * np.cos(2 * np.pi * 0.5 * t)
+    for i in range(200):
+        buf = loops.buffer_push(
+            buf, jnp.asarray([1.1 * q[i]]), jnp.asarray([q[i]]), jnp.asarray([qd[i]]), True
+        )
+    x, _, usable = loops.buffer_samples(buf, 0.01, 5)
+    w = usable.astype(jnp.float32)
+    slope = float(
+        velocity_slope(net, params.regressor["weights"], params.regressor["stats"], params.a, x, w)[
+            0
+        ]
+    )
+    h = 1e-2
+    p = params.regressor
+
+    def command(xi, qd2):
+        return float((net.regressor(p, xi[0], xi[1], qd2, xi[3]) @ params.a)[0])
+
+    xs = np.asarray(x)[np.asarray(usable)]
+    fd = np.mean([(command(xi, xi[2] + h) - command(xi, xi[2] - h)) / (2 * h) for xi in xs])
+    np.testing.assert_allclose(slope, fd, rtol=2e-2, atol=1e-5)
+
+    def update(tol):
+        cfg = loops.SlowUpdateConfig(
+            steps=20, batch_size=32, require_improvement=False, slope_tolerance=tol
+        )
+        gains = loops.slow_update_gains(learning_rate=3e-3)
+        return jax.jit(
+            lambda b: loops.slow_update(
+                net, cfg, params.regressor, params.a, b, 0.01, jax.random.PRNGKey(0), gains
+            )
+        )(buf)[1]
+
+    free = update(1e3)
+    change = float(free.slope_change)
+    assert bool(free.accepted) and change > 0
+    assert not bool(update(0.5 * change).accepted)
+    assert bool(update(2.0 * change).accepted)

@@ -63,6 +63,7 @@ def _update_rows(updates, i, control_hz):
                 "mse_after": float(u.mse_after[j]),
                 "accepted": bool(u.accepted[j]),
                 "samples": int(u.samples[j]),
+                "slope_change": float(u.slope_change[j]),
             }
         )
     return rows

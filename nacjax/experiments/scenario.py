@@ -269,6 +269,7 @@ class Scenario:
                 batch_size=self.update.batch_size,
                 holdout=self.update.holdout,
                 chunk=chunk,
+                slope_tolerance=self.update.slope_tolerance,
             ),
         )
 

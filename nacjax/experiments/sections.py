@@ -219,7 +219,10 @@ class UpdateSection:
     ``batch_size`` with ``learning_rate``; ``prox`` pulls the weights towards those
     before the update, ``l2`` towards zero. ``holdout``: every ``holdout``-th second
     of the buffer is held out of training, and an update that does not lower the
-    error there is rejected (0: the whole buffer judges, no worse is enough)."""
+    error there is rejected (0: the whole buffer judges, no worse is enough).
+    ``slope_tolerance``: an update that changes the command's gain on the measured
+    velocity through the network by more than this on a joint is rejected too (0: no
+    such check; :class:`~nacjax.loops.slow_update.SlowUpdateConfig`)."""
 
     section: ClassVar[str] = "update"
 
@@ -229,9 +232,12 @@ class UpdateSection:
     prox: float = traced(1e-3, at="schedule.update.prox", tune=True)
     l2: float = traced(0.0, at="schedule.update.l2")
     holdout: int = 0
+    slope_tolerance: float = 0.0
 
     def __post_init__(self):
         check_positive(self, "learning_rate")
+        if not self.slope_tolerance >= 0:
+            raise ConfigError(f"update.slope_tolerance must be >= 0, got {self.slope_tolerance}")
         check_positive(self, "prox", "l2", allow_zero=True)
         if self.steps < 0 or self.batch_size < 1:
             raise ConfigError("update.steps must be >= 0 and update.batch_size >= 1")

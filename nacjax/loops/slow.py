@@ -212,6 +212,7 @@ class UpdateLog:
     accepted: jnp.ndarray
     samples: jnp.ndarray
     weight_change: jnp.ndarray
+    slope_change: jnp.ndarray
     tick: jnp.ndarray
     time: jnp.ndarray
     regressor_norm: jnp.ndarray
@@ -350,6 +351,7 @@ def make_slow_rollout(
             accepted=info.accepted & due,
             samples=only_due(info.samples),
             weight_change=only_due(info.weight_change),
+            slope_change=only_due(info.slope_change),
             tick=jnp.broadcast_to(end, due.shape),  # exact; time = tick * dt
             time=jnp.broadcast_to(end.astype(jnp.float32) * dt, due.shape),
             # the regressor in use at the block's end (its internal weights)

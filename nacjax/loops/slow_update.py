@@ -37,6 +37,10 @@ class SlowUpdateConfig:
       holdout: hold out every ``holdout``-th stretch of ``chunk`` consecutive samples
         from training; they alone decide acceptance (0: none held out).
       chunk: samples per stretch (100: 1 s of the paper's 100 Hz data).
+      slope_tolerance: reject an update that changes the command's slope through the
+        network's measured-velocity slot, ``∂(Y a)/∂θ̇₂`` (a feedback gain in the
+        paper's form, which the buffer's MSE never sees), by more than this on any
+        joint (the mean of the diagonal over the judged samples); ``0``: no check.
     """
 
     steps: int = 50
@@ -45,10 +49,15 @@ class SlowUpdateConfig:
     require_improvement: bool = True
     holdout: int = 0
     chunk: int = 100
+    slope_tolerance: float = 0.0
 
     def __post_init__(self):
         if self.steps < 0 or self.batch_size < 1 or self.edge < 0:
             raise ValueError("SlowUpdateConfig needs steps >= 0, batch_size >= 1, edge >= 0")
+        if not self.slope_tolerance >= 0:
+            raise ValueError(
+                f"SlowUpdateConfig.slope_tolerance must be >= 0, got {self.slope_tolerance}"
+            )
         if self.holdout < 0 or self.holdout == 1 or self.chunk < 1:
             raise ValueError(
                 "SlowUpdateConfig needs holdout = 0 (none) or >= 2 (every holdout-th stretch "
@@ -67,6 +76,8 @@ class UpdateInfo:
       accepted: the new weights are finite (and fit better, if required).
       samples: usable samples the update trained on.
       weight_change: global norm of the change of the weights (0 if rejected).
+      slope_change: the candidate's largest change of the velocity slope (see
+        ``SlowUpdateConfig.slope_tolerance``; 0 where it is not checked).
     """
 
     mse_before: jnp.ndarray
@@ -74,12 +85,13 @@ class UpdateInfo:
     accepted: jnp.ndarray
     samples: jnp.ndarray
     weight_change: jnp.ndarray
+    slope_change: jnp.ndarray
 
     @classmethod
     def none(cls) -> UpdateInfo:
         """The record of a block with no update."""
         zero = jnp.float32(0.0)
-        return cls(zero, zero, jnp.bool_(False), jnp.int32(0), zero)
+        return cls(zero, zero, jnp.bool_(False), jnp.int32(0), zero, zero)
 
 
 @struct.dataclass
@@ -118,6 +130,22 @@ def buffer_mse(network, weights, stats, a, x, y, sample_weights):
     pred = jax.vmap(lambda xi: network.sample_regressor(p, xi[1], xi[0], xi[3]) @ a)(x)
     err = jnp.sum(jnp.square(pred - y), axis=-1)
     return jnp.sum(sample_weights * err) / jnp.maximum(jnp.sum(sample_weights), 1.0) / y.shape[-1]
+
+
+def velocity_slope(network, weights, stats, a, x, sample_weights):
+    """Per joint, the weighted mean over samples of ``∂(Y(θ̇₁, θ, θ̇₂, θ̈) a)_i/∂θ̇₂,ᵢ``
+    at the recorded samples ``x`` ``(C, 4, n)``: the command's gain on the measured
+    velocity through the network (the paper's form feeds ``θ̇₂ = θ̇``)."""
+    p = {"weights": weights, "stats": stats}
+
+    def command(xi, qd2):
+        return network.regressor(p, xi[0], xi[1], qd2, xi[3]) @ a
+
+    def diag(xi):
+        return jnp.diagonal(jax.jacfwd(command, argnums=1)(xi, xi[2]))
+
+    d = jax.vmap(diag)(x)
+    return jnp.sum(sample_weights[:, None] * d, axis=0) / jnp.maximum(jnp.sum(sample_weights), 1.0)
 
 
 def _sum_sq(tree):
@@ -188,6 +216,12 @@ def slow_update(
     mse_new = mse_on(w1, all_idx, mask)
     if cfg.require_improvement:
         ok = ok & ((mse_new < mse_before) if cfg.holdout else (mse_new <= mse_before))
+    slope_change = jnp.float32(0.0)
+    if cfg.slope_tolerance:
+        before = velocity_slope(network, w0, stats, a, x, mask)
+        after = velocity_slope(network, w1, stats, a, x, mask)
+        slope_change = jnp.max(jnp.abs(after - before))
+        ok = ok & (slope_change <= cfg.slope_tolerance)
     w_new = tree_where(ok, w1, w0)
     info = UpdateInfo(
         mse_before=mse_before,
@@ -195,5 +229,6 @@ def slow_update(
         accepted=ok,
         samples=jnp.sum(train),
         weight_change=safe_norm(jax.tree_util.tree_map(jnp.subtract, w_new, w0)),
+        slope_change=slope_change,
     )
     return {"weights": w_new, "stats": stats}, info
