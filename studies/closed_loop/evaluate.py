@@ -35,8 +35,8 @@ CONDITIONS = {
 }
 
 
-def run(network: str, condition: str, out: Path, duration_s: float | None = None) -> dict:
-    extra = [] if duration_s is None else [f"run.duration_s={duration_s:g}"]
+def run(network: str, condition: str, out: Path, duration_s: float | None = None, sets=()) -> dict:
+    extra = ([] if duration_s is None else [f"run.duration_s={duration_s:g}"]) + list(sets)
     sets = [x for s in [*CONDITIONS[condition], *extra] for x in ("--set", s)]
     cmd = [sys.executable, "-m", "nacjax", "experiment", "baxter-exp1", "--network", network]
     cmd += [*sets, "--out", str(out), "--force"]
@@ -99,6 +99,13 @@ def main(argv=None) -> int:
         "--duration-s", type=float, help="each run this long (default: the scenario's 25 s)"
     )
     ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="an override for every run (e.g. law.P=0.5)",
+    )
+    ap.add_argument(
         "--work", type=Path, help="where the experiments' folders go (default: a temporary one)"
     )
     args = ap.parse_args(argv)
@@ -108,7 +115,7 @@ def main(argv=None) -> int:
     for cond in args.conditions:
         results[cond] = {}
         for i, net in enumerate(args.networks):
-            r = run(net, cond, work / f"{cond}-{i}", args.duration_s)
+            r = run(net, cond, work / f"{cond}-{i}", args.duration_s, args.set)
             results[cond][net] = r
             print(f"{cond} {net}: mean ℓ2 {np.mean(r['mean_adaptive_l2']):.4f} rad", flush=True)
     from nacjax.runs import provenance
