@@ -67,3 +67,16 @@ def test_refuses_bad_settings():
         ClosedLoopConfig(gap=1.5)
     with pytest.raises(ClosedLoopError, match="n_train"):
         ClosedLoopConfig(n_train=0)
+
+
+def test_per_joint_loss_is_one_at_the_start(tmp_path):
+    """The per-joint loss divides each joint's error by the starting weights' error on
+    the same rollout: 1 for the starting weights (to float32 rounding: the scale comes
+    from another compiled program), on the training and the held-out rollouts alike."""
+    cl = ClosedLoopConfig(
+        iterations=1, n_train=2, n_heldout=2, duration_s=0.5, grad_check=0, loss="per-joint"
+    )
+    report = train_closed_loop(get_config("baxter-exp1"), tmp_path, cl, progress=False)
+    assert report["history"][0]["train"] == pytest.approx(1.0, abs=1e-5)
+    assert report["heldout_start"] == pytest.approx(1.0, abs=1e-5)
+    assert report["heldout_unit"] != "rad"

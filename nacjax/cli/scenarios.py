@@ -213,6 +213,7 @@ _CLOSED_LOOP_FLAGS = {
     "grad_check": "--grad-check",
     "gap": "--gap",
     "seed": "--seed",
+    "loss": "--loss",
 }
 
 
@@ -225,7 +226,9 @@ def closed_loop_arguments(p) -> None:
         choices=_scenario_names(),
         help="the closed loop trained through (default baxter-exp1; its network is the start)",
     )
-    F.config_flags(p, ClosedLoopConfig, _CLOSED_LOOP_FLAGS)
+    from nacjax.training.closed_loop import LOSSES
+
+    F.config_flags(p, ClosedLoopConfig, _CLOSED_LOOP_FLAGS, choices={"loss": LOSSES})
     F.add_out(p, "runs/closed-loop-SCENARIO")
     F.add_scenario_inputs(p, gains=False)
     F.add_run_control(p, resume="continue an interrupted run in --out")
@@ -242,7 +245,7 @@ def closed_loop(args) -> int:
         config, out, cl, progress=not args.no_progress, resume=args.resume, force=args.force
     )
     print(
-        f"held-out error {r['heldout_start']:.4f} -> {r['heldout_best']:.4f} rad "
+        f"held-out error {r['heldout_start']:.4f} -> {r['heldout_best']:.4f} {r['heldout_unit']} "
         f"({100 * r['heldout_improvement']:.1f} % lower, iteration {r['best_iteration']})"
     )
     print(f"results in {out}/ (run them: nacjax experiment {args.scenario} --network {out})")

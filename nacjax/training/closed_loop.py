@@ -54,6 +54,9 @@ TRAIN_SEED = 1000  # training rollouts draw seeds from here on
 HELDOUT_SEED = 20_000  # held-out ones from here on (never trained on)
 
 
+LOSSES = ("frobenius", "per-joint")
+
+
 class ClosedLoopError(ValueError):
     """A closed-loop training run that cannot start or cannot go on."""
 
@@ -81,6 +84,10 @@ class ClosedLoopConfig:
       gap: reality-gap size (link masses, centres of mass, inertias within ``±gap``;
         a draw per rollout seed).
       seed: the training seeds start at :data:`TRAIN_SEED` + ``seed``.
+      loss: ``'frobenius'``: the mean over rollouts of the Frobenius norm over all joints
+        (a joint may get worse where others gain more); ``'per-joint'``: the mean over
+        rollouts and joints of each joint's ℓ2 error relative to the starting network's
+        on the same rollout, so every joint counts alike.
     """
 
     iterations: int = 150
@@ -98,8 +105,11 @@ class ClosedLoopConfig:
     stiffness_scale: tuple[float, float] = (0.85, 1.0)
     gap: float = 0.2
     seed: int = 0
+    loss: str = "frobenius"
 
     def __post_init__(self):
+        if self.loss not in LOSSES:
+            raise ClosedLoopError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         for name in ("iterations", "n_train", "n_heldout", "eval_every"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
@@ -193,10 +203,18 @@ class _Problem:
             raise ClosedLoopError(f"truncate_s = {truncate_s} s is shorter than one control tick")
         _, grad_errors = closed_loop_errors(config, "reverse", ticks)
         _, true_errors = closed_loop_errors(config, "forward")
+        if cl.loss == "per-joint":
+            # each joint's error on each training rollout with the starting weights
+            start = _xla.jit(lambda i, s: grad_errors(_with_weights(i, weights), s))
+            scale = jnp.maximum(start(*self.train).per_joint, 1e-6)
+        else:
+            scale = None
 
         def loss(z, inputs, schedule):
             health = grad_errors(_with_weights(inputs, self.unravel(z)), schedule)
-            return jnp.mean(health.frobenius), health
+            if scale is None:
+                return jnp.mean(health.frobenius), health
+            return jnp.mean(health.per_joint / scale), health
 
         def held_out(z, inputs, schedule):
             return true_errors(_with_weights(inputs, self.unravel(z)), schedule)
@@ -204,6 +222,13 @@ class _Problem:
         self.step = _xla.jit(jax.value_and_grad(loss, has_aux=True))
         self.evaluate = _xla.jit(held_out)
         self.truncate_s = truncate_s
+        # per-joint: the held-out rollouts judged as the training ones, each joint
+        # relative to the starting weights' error on it
+        self.held_scale = (
+            None
+            if scale is None
+            else np.maximum(np.asarray(self.evaluate(self.z0, *self.held).per_joint), 1e-6)
+        )
 
     def value(self, z) -> float:
         return float(self.step(z, *self.train)[0][0])
@@ -211,9 +236,12 @@ class _Problem:
     def held_out(self, z) -> dict:
         h = self.evaluate(z, *self.held)
         fro = np.asarray(h.frobenius, np.float64)
+        per_joint = np.asarray(h.per_joint, np.float64)
+        judged = fro if self.held_scale is None else np.mean(per_joint / self.held_scale, axis=1)
         return {
-            "mean": float(np.mean(fro)),
-            "per_rollout": fro.tolist(),
+            "mean": float(np.mean(judged)),
+            "frobenius": float(np.mean(fro)),
+            "per_joint": np.mean(per_joint, axis=0).tolist(),
             "finite": bool(np.all(np.asarray(h.finite))),
         }
 
@@ -298,6 +326,7 @@ def train_closed_loop(
     )
     since_best = sum(1 for h in evals if h["iteration"] > best[1])
     seconds = [h["seconds"] for h in history]
+    unit = "rad" if cl.loss == "frobenius" else "(relative to the start)"
     stopped = None
     for it in range(first, cl.iterations):
         if cl.patience and since_best >= cl.patience:
@@ -343,7 +372,7 @@ def train_closed_loop(
         )
         held = f", held-out {entry['heldout']:.4f}" if "heldout" in entry else ""
         run.say(
-            f"  iteration {it + 1}/{cl.iterations}: train {value:.4f} rad{held} "
+            f"  iteration {it + 1}/{cl.iterations}: train {value:.4f} {unit}{held} "
             f"(best {best[0]:.4f} at {best[1]}), {entry['seconds']:.1f} s"
         )
     if best[1] == 0:
@@ -355,6 +384,7 @@ def train_closed_loop(
         "scenario": config.name,
         "network_start": config.controller.network,
         "heldout_start": held0["mean"],
+        "heldout_unit": unit,
         "heldout_best": best[0],
         "best_iteration": best[1],
         "stopped_after": stopped,
@@ -365,8 +395,13 @@ def train_closed_loop(
         "notes": notes,
         "compile_s": compile_s,
         "s_per_iteration": float(np.median(seconds)) if seconds else float("nan"),
-        "loss_definition": "mean over rollouts of the Frobenius norm of the tracking error "
-        "(rad) at the metric rate over each rollout",
+        "loss_definition": (
+            "mean over rollouts of the Frobenius norm of the tracking error (rad) at the "
+            "metric rate over each rollout"
+            if cl.loss == "frobenius"
+            else "mean over rollouts and joints of each joint's l2 error relative to the "
+            "starting network's on that rollout (1: no change)"
+        ),
         "closed_loop": dataclasses.asdict(cl),
         "config": config_dict(config),
     }
@@ -376,7 +411,7 @@ def train_closed_loop(
     report = run.finish("report.json", report)
     (run.out / "state.npz").unlink(missing_ok=True)
     run.say(
-        f"held-out error {held0['mean']:.4f} -> {best[0]:.4f} rad "
+        f"held-out error {held0['mean']:.4f} -> {best[0]:.4f} {unit} "
         f"(iteration {best[1]}); network: {run.out / 'network'}"
     )
     return report

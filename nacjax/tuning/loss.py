@@ -36,11 +36,14 @@ MODES = ("forward", "reverse")
 
 
 class Health(NamedTuple):
-    """Per rollout: ``frobenius`` (the metric), ``max_abs_error`` (rad), ``finite``."""
+    """Per rollout: ``frobenius`` (the metric), ``max_abs_error`` (rad), ``finite``, and
+    ``per_joint`` ``(n,)``: each joint's ℓ2 error at the metric rate (its square summed
+    over joints is ``frobenius²``)."""
 
     frobenius: jnp.ndarray
     max_abs_error: jnp.ndarray
     finite: jnp.ndarray
+    per_joint: jnp.ndarray
 
 
 def differentiable(config):
@@ -111,6 +114,7 @@ def closed_loop_errors(
                 frobenius=jnp.sqrt(jnp.sum(blocks.e_sq, axis=(1, 2))),
                 max_abs_error=jnp.max(blocks.e_abs_max, axis=(1, 2)),
                 finite=jnp.all(blocks.finite, axis=1),
+                per_joint=jnp.sqrt(jnp.sum(blocks.e_sq, axis=1)),
             )
 
     else:
@@ -125,6 +129,7 @@ def closed_loop_errors(
                 max_abs_error=jnp.max(jnp.abs(log.e), axis=(1, 2)),
                 finite=jnp.all(jnp.isfinite(log.e), axis=(1, 2))
                 & jnp.all(jnp.isfinite(log.theta_m), axis=(1, 2)),
+                per_joint=jnp.sqrt(jnp.sum(jnp.square(e), axis=1)),
             )
 
     return plant, errors
