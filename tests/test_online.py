@@ -408,20 +408,27 @@ def test_slow_update_never_touches_a(pendulum, pendulum_net, pendulum_program):
     )
 
 
+def _sine_buffer(n: int, command=lambda q, i: 1.1 * q):
+    """A 1-joint buffer of ``n`` samples at 100 Hz along ``q = 0.3 sin(π t)``, each
+    sample's command ``command(q, i)``."""
+    buf = loops.buffer_init(n, 1)
+    t = np.arange(n) * 0.01
+    q = 0.3 * np.sin(2 * np.pi * 0.5 * t)
+    qd = 0.3 * np.pi * np.cos(2 * np.pi * 0.5 * t)
+    for i in range(n):
+        buf = loops.buffer_push(
+            buf, jnp.asarray([command(q[i], i)]), jnp.asarray([q[i]]), jnp.asarray([qd[i]]), True
+        )
+    return buf
+
+
 def test_an_update_that_fits_worse_is_rejected(pendulum, pendulum_net):
     """With ``require_improvement`` an update whose weights fit the buffer worse
     (here: a learning rate of 1, which wrecks the fit) is not applied."""
     net, params, _ = pendulum_net
     cfg = loops.SlowUpdateConfig(steps=5, batch_size=32)
     gains = loops.slow_update_gains(learning_rate=1.0)
-    buf = loops.buffer_init(64, 1)
-    t = np.arange(64) * 0.01
-    q = 0.3 * np.sin(2 * np.pi * 0.5 * t)
-    qd = 0.3 * np.pi * np.cos(2 * np.pi * 0.5 * t)
-    for i in range(64):
-        buf = loops.buffer_push(
-            buf, jnp.asarray([q[i] * 1.1]), jnp.asarray([q[i]]), jnp.asarray([qd[i]]), True
-        )
+    buf = _sine_buffer(64)
     new, info = jax.jit(
         lambda b: loops.slow_update(
             net, cfg, params.regressor, params.a, b, 0.01, jax.random.PRNGKey(0), gains
@@ -440,16 +447,13 @@ def _held_out_update(net, params, heldout_target, train_target):
     ``heldout_target(i)`` (``None``: the training target there too)."""
     cfg = loops.SlowUpdateConfig(steps=20, batch_size=32, holdout=4, chunk=20)
     gains = loops.slow_update_gains(learning_rate=3e-3)
-    buf = loops.buffer_init(200, 1)
-    t = np.arange(200) * 0.01
-    q = 0.3 * np.sin(2 * np.pi * 0.5 * t)
-    qd = 0.3 * np.pi * np.cos(2 * np.pi * 0.5 * t)
     held = (np.arange(200) // 20) % 4 == 3
-    for i in range(200):
-        y = train_target(q[i]) if heldout_target is None or not held[i] else heldout_target(i)
-        buf = loops.buffer_push(
-            buf, jnp.asarray([y]), jnp.asarray([q[i]]), jnp.asarray([qd[i]]), True
-        )
+    buf = _sine_buffer(
+        200,
+        lambda q, i: (
+            train_target(q) if heldout_target is None or not held[i] else heldout_target(i)
+        ),
+    )
     new, info = jax.jit(
         lambda b: loops.slow_update(
             net, cfg, params.regressor, params.a, b, 0.01, jax.random.PRNGKey(0), gains
@@ -502,14 +506,7 @@ def test_velocity_slope_is_the_finite_difference_and_gates_the_update(pendulum_n
     from nacjax.loops.slow_update import velocity_slope
 
     net, params, _ = pendulum_net
-    buf = loops.buffer_init(200, 1)
-    t = np.arange(200) * 0.01
-    q = 0.3 * np.sin(2 * np.pi * 0.5 * t)
-    qd = 0.3 * np.pi * np.cos(2 * np.pi * 0.5 * t)
-    for i in range(200):
-        buf = loops.buffer_push(
-            buf, jnp.asarray([1.1 * q[i]]), jnp.asarray([q[i]]), jnp.asarray([qd[i]]), True
-        )
+    buf = _sine_buffer(200)
     x, _, usable = loops.buffer_samples(buf, 0.01, 5)
     w = usable.astype(jnp.float32)
     slope = float(

@@ -218,7 +218,7 @@ _CLOSED_LOOP_FLAGS = {
 
 
 def closed_loop_arguments(p) -> None:
-    from nacjax.training.closed_loop import ClosedLoopConfig
+    from nacjax.training.closed_loop import LOSSES, ClosedLoopConfig
 
     p.add_argument(
         "--scenario",
@@ -226,8 +226,6 @@ def closed_loop_arguments(p) -> None:
         choices=_scenario_names(),
         help="the closed loop trained through (default baxter-exp1; its network is the start)",
     )
-    from nacjax.training.closed_loop import LOSSES
-
     F.config_flags(p, ClosedLoopConfig, _CLOSED_LOOP_FLAGS, choices={"loss": LOSSES})
     F.add_out(p, "runs/closed-loop-SCENARIO")
     F.add_scenario_inputs(p, gains=False)

@@ -587,8 +587,9 @@ def _figure(path: Path, results, cond: str):
 
 def baxter_compare(config, out: Path, progress):
     """Every method over every condition (:data:`METHODS`, :data:`CONDITIONS`)."""
-    methods = [m for m in config.compare.method_list() if m.applies(config)]
-    left_out = [m for m in config.compare.method_list() if not m.applies(config)]
+    named = config.compare.method_list()
+    methods = [m for m in named if m.applies(config)]
+    left_out = [m for m in named if not m.applies(config)]
     conditions = config.compare.condition_list()
     parts = out / "parts"  # each method's result as it finishes: --resume keeps them
 

@@ -182,7 +182,7 @@ def _base(config, cl: ClosedLoopConfig):
 
 def _with_weights(inputs, weights):
     """``inputs`` (a batch) with every rollout's regressor weights set to ``weights``."""
-    batch = jax.tree_util.tree_leaves(inputs.q0)[0].shape[0]
+    batch = np.shape(inputs.q0)[0]
     tiled = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch, *x.shape)), weights)
     regressor = {**inputs.net.regressor, "weights": tiled}
     return inputs.replace(net=inputs.net.replace(regressor=regressor))
@@ -193,42 +193,50 @@ class _Problem:
     held-out error (the plant as configured), over a flat vector of the weights."""
 
     def __init__(self, config, cl: ClosedLoopConfig, weights, truncate_s: float):
+        self.config, self.loss = config, cl.loss
         self.z0, self.unravel = ravel_pytree(weights)
         seeds = range(TRAIN_SEED + cl.seed, TRAIN_SEED + cl.seed + cl.n_train)
         self.train = batch_inputs(ensemble(config, seeds, cl))
         held = range(HELDOUT_SEED + cl.seed, HELDOUT_SEED + cl.seed + cl.n_heldout)
         self.held = batch_inputs(ensemble(config, held, cl))
-        ticks = round(truncate_s * config.run.control_hz)
-        if truncate_s and ticks < 1:
-            raise ClosedLoopError(f"truncate_s = {truncate_s} s is shorter than one control tick")
-        _, grad_errors = closed_loop_errors(config, "reverse", ticks)
         _, true_errors = closed_loop_errors(config, "forward")
-        if cl.loss == "per-joint":
-            # each joint's error on each training rollout with the starting weights
-            start = _xla.jit(lambda i, s: grad_errors(_with_weights(i, weights), s))
-            scale = jnp.maximum(start(*self.train).per_joint, 1e-6)
-        else:
-            scale = None
-
-        def loss(z, inputs, schedule):
-            health = grad_errors(_with_weights(inputs, self.unravel(z)), schedule)
-            if scale is None:
-                return jnp.mean(health.frobenius), health
-            return jnp.mean(health.per_joint / scale), health
 
         def held_out(z, inputs, schedule):
             return true_errors(_with_weights(inputs, self.unravel(z)), schedule)
 
-        self.step = _xla.jit(jax.value_and_grad(loss, has_aux=True))
         self.evaluate = _xla.jit(held_out)
-        self.truncate_s = truncate_s
         # per-joint: the held-out rollouts judged as the training ones, each joint
         # relative to the starting weights' error on it
         self.held_scale = (
             None
-            if scale is None
+            if cl.loss == "frobenius"
             else np.maximum(np.asarray(self.evaluate(self.z0, *self.held).per_joint), 1e-6)
         )
+        self.truncate(truncate_s)
+
+    def truncate(self, truncate_s: float) -> None:
+        """The gradient step with the carried state's derivatives cut every
+        ``truncate_s`` (0: never); the held-out program is kept."""
+        ticks = round(truncate_s * self.config.run.control_hz)
+        if truncate_s and ticks < 1:
+            raise ClosedLoopError(f"truncate_s = {truncate_s} s is shorter than one control tick")
+        _, grad_errors = closed_loop_errors(self.config, "reverse", ticks)
+
+        def loss(z, scale, inputs, schedule):
+            health = grad_errors(_with_weights(inputs, self.unravel(z)), schedule)
+            if self.loss == "frobenius":
+                return jnp.mean(health.frobenius), health
+            return jnp.mean(health.per_joint / scale), health
+
+        step = _xla.jit(jax.value_and_grad(loss, has_aux=True))
+        scale = None
+        if self.loss == "per-joint":
+            # each joint's error on each training rollout with the starting weights,
+            # from the same compiled step
+            ones = jnp.ones(np.shape(self.train[0].q0))  # (rollouts, joints)
+            scale = jnp.maximum(step(self.z0, ones, *self.train)[0][1].per_joint, 1e-6)
+        self.step = lambda z, inputs, schedule: step(z, scale, inputs, schedule)
+        self.truncate_s = truncate_s
 
     def value(self, z) -> float:
         return float(self.step(z, *self.train)[0][0])
@@ -300,7 +308,7 @@ def train_closed_loop(
                 f"every {FALLBACK_TRUNCATE_S:g} s instead"
             )
             run.say(f"  {notes[-1]}")
-            pb = _Problem(config, cl, params.regressor["weights"], FALLBACK_TRUNCATE_S)
+            pb.truncate(FALLBACK_TRUNCATE_S)
             (value0, health0), grad0 = pb.step(pb.z0, *pb.train)
             check = {**_check(pb, cl, grad0), "truncated_s": FALLBACK_TRUNCATE_S}
 
