@@ -3,8 +3,9 @@ runs), today's :func:`nacjax.experiments.program.batch_inputs` against the per-r
 path it replaced (``traced_inputs`` per config on the default device, stacked leaf by
 leaf), in the same run, on the bench's workload.
 
-Two batches per size: ``same`` (the bench's: every rollout one config) and
-``seeds`` (every rollout its own ``run.seed``, so every config is built). Each row
+Three batches per size: ``same`` (the bench's: every rollout one config), ``seeds``
+(every rollout its own ``run.seed``: its own noise key) and ``references`` (every
+rollout its own ``reference.seed``: its own reference and initial state). Each row
 checks that both paths give the same arrays, bit for bit. Medians over ``--repeats``
 (after one warm-up call that compiles the plant's reset).
 
@@ -73,11 +74,10 @@ def main(argv=None) -> int:
     jax.block_until_ready(batch_inputs([cfg] * 2))  # compiles the reset
     rows = []
     for b in args.batches:
-        for kind in ("same", "seeds"):
+        for kind in ("same", "seeds", "references"):
+            field = {"seeds": "run.seed", "references": "reference.seed"}.get(kind)
             configs = (
-                [cfg] * b
-                if kind == "same"
-                else [with_overrides(cfg, {"run.seed": i}) for i in range(b)]
+                [cfg] * b if field is None else [with_overrides(cfg, {field: i}) for i in range(b)]
             )
             med, lo, hi, new = seconds(batch_inputs, configs, args.repeats)
             row = {"batch": b, "configs": kind, "batch_inputs_s": [med, lo, hi]}

@@ -382,6 +382,38 @@ def test_every_traced_field_reaches_the_inputs_and_shares_the_program(name):
         ), f"{name}: traced field {field} does not reach the rollout inputs"
 
 
+@pytest.mark.parametrize("name", ["pendulum-friction", "baxter-exp2", "baxter-soak"])
+def test_a_batch_built_part_by_part_is_every_rollout_built_alone(name):
+    """``batch_inputs`` builds each part once per distinct value of the sections it
+    reads: the batch equals every config's own ``traced_inputs`` stacked, bit for bit,
+    for configs that each change one traced field (and repeat, and share seeds)."""
+    import jax
+
+    from nacjax.experiments.fields import get, paths, traced_fields
+    from nacjax.experiments.program import batch_inputs
+
+    gapped = "plant.gap_stages" in paths(ex.get_config(name))
+    keep = {"plant.gap_stages": True, "plant.gap": 0.1} if gapped else {}
+    base = ex.get_config(name, keep)
+    changed = [
+        ex.get_config(name, {**keep, f: _nudged(f, get(base, f))})
+        for f in sorted(traced_fields(base))
+    ]
+    configs = [base, *changed, base, changed[0], ex.get_config(name, {**keep, "run.seed": -3})]
+    inputs, schedule = batch_inputs(configs)
+    plant = base.make_plant()
+    alone = [c.traced_inputs(plant) for c in configs]
+    for part, got in (("inputs", inputs.replace(initial=None)), ("schedule", schedule)):
+        want = jax.tree_util.tree_map(
+            lambda *xs: np.stack(xs), *[a[part == "schedule"] for a in alone]
+        )
+        flat_got, tree_got = jax.tree_util.tree_flatten(got)
+        flat_want, tree_want = jax.tree_util.tree_flatten(want)
+        assert tree_got == tree_want
+        for a, b in zip(flat_got, flat_want, strict=True):
+            assert np.asarray(a).dtype == b.dtype and np.array_equal(np.asarray(a), b), part
+
+
 def test_a_rate_changed_with_the_buffer_rate_builds_its_program_inputs():
     """The plant of a program is made from a whole config: one of its plant and run
     fields alone (50 Hz with the default 100 Hz buffer) would not be valid."""

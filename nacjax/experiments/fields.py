@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import typing
-from functools import cache
+from functools import cache, lru_cache
 
 import numpy as np
 
@@ -187,9 +187,21 @@ def static_key(config) -> tuple:
     """The config's static fields as a hashable ``((path, value), ...)`` (configs with
     equal keys share one compiled program), and what the config derives from traced
     values that shapes the program (``config.static_extras()``: a reality gap or none)."""
-    skip = traced_fields(config)
     extras = getattr(config, "static_extras", tuple)()
-    return tuple((p, get(config, p)) for p in paths(config) if p not in skip) + tuple(extras)
+    items = (_static_items(s, sec) for s, sec in sections(config).items())
+    return tuple(item for part in items for item in part) + tuple(extras)
+
+
+@lru_cache(maxsize=4096)
+def _static_items(name: str, section) -> tuple:
+    """``((path, value), ...)`` of a section's static fields; one per distinct section
+    (a batch of thousands of configs shares a few section values)."""
+    traced = _traced_in(type(section))
+    return tuple(
+        (f"{name}.{f.name}", getattr(section, f.name))
+        for f in dataclasses.fields(section)
+        if f.name not in traced
+    )
 
 
 def config_dict(config) -> dict:

@@ -116,25 +116,83 @@ def batch_inputs(configs: list):
     """Stacked ``(RolloutInputs, SlowSchedule)`` of configs that share one program,
     with the plant's state at time 0 (``RolloutInputs.initial``) computed.
 
-    Each distinct config is built once, on the host (on a GPU, thousands of small
-    arrays built on the device cost a dispatch and a copy back each), and the batch is
-    gathered from those rows: one transfer per leaf.
+    Each part of the inputs (:attr:`Scenario.input_reads`: the reference, the
+    variation, the gains, the schedule) is built once per distinct value of the
+    sections it reads, on the host (on a GPU, thousands of small arrays built on the
+    device cost a dispatch and a copy back each); each part's distinct rows are sent
+    once and gathered into the batch on the device. The network's weights (static
+    fields: one value for the batch) are sent once and broadcast there; the noise keys
+    of every ``run.seed`` come from one vectorised call.
     """
     groups = group_by_static(configs)
     if len(groups) != 1:
         raise ConfigError("batch_inputs needs configs with the same static fields")
-    plant, reset_fn = _plant(configs[0], next(iter(groups)))
-    distinct: dict = {}
-    rows = np.asarray([distinct.setdefault(c, len(distinct)) for c in configs])
+    first, n = configs[0], len(configs)
+    plant, reset_fn = _plant(first, next(iter(groups)))
     with jax.default_device(jax.local_devices(backend="cpu")[0]):
-        pairs = [c.traced_inputs(plant) for c in distinct]
+        template, _ = first.traced_inputs(plant)
+        parts = {
+            part: _distinct_rows(configs, sections, lambda c, p=part: c.input_part(p, plant))
+            for part, sections in first.input_reads.items()
+        }
+        keys = _distinct_rows(configs, ("run",), lambda c: c.run.seed)
+        keys = (np.asarray(_seed_keys(keys[0])), keys[1])
+    (ref, q0), variation, (gains, adapt_on) = (
+        _gather(*parts[p], n) for p in ("reference", "variation", "gains")
+    )
+    inputs = template.replace(
+        gains=gains,
+        variation=variation,
+        reference=ref,
+        net=jax.tree_util.tree_map(lambda x: _broadcast(x, n), template.net),
+        adapt_on_time=adapt_on.astype(jnp.float32),
+        q0=q0.astype(jnp.float32),
+        key=_gather(*keys, n),
+        a_true=_broadcast(template.a_true, n),
+    )
+    return inputs.replace(initial=reset_fn(inputs.q0)), _gather(*parts["schedule"], n)
 
-    def gather(*leaves):
-        stacked = np.stack(leaves)
-        return jnp.asarray(stacked if len(distinct) == len(configs) else stacked[rows])
 
-    inputs, schedule = (jax.tree_util.tree_map(gather, *part) for part in zip(*pairs, strict=True))
-    return inputs.replace(initial=reset_fn(inputs.q0)), schedule
+def _distinct_rows(configs: list, sections: tuple, build):
+    """``(stacked, rows)``: ``build(config)`` of the first config of every distinct value
+    of ``sections``, stacked leaf by leaf (NumPy), and each config's row in it."""
+    first: dict = {}
+    rows = np.fromiter(
+        (
+            first.setdefault(tuple(getattr(c, s) for s in sections), (len(first), c))[0]
+            for c in configs
+        ),
+        dtype=np.int64,
+        count=len(configs),
+    )
+    values = [build(c) for _, c in first.values()]
+    return jax.tree_util.tree_map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *values), rows
+
+
+def _seed_keys(seeds: np.ndarray):
+    """``jax.random.PRNGKey(s)`` of every seed, one vectorised call where they fit int32."""
+    seeds = np.asarray(seeds)
+    info = np.iinfo(np.int32)
+    if seeds.min() >= info.min and seeds.max() <= info.max:
+        return jax.vmap(jax.random.PRNGKey)(jnp.asarray(seeds, jnp.int32))
+    return np.stack([np.asarray(jax.random.PRNGKey(int(s))) for s in seeds])
+
+
+def _gather(stacked, rows: np.ndarray, n: int):
+    """The batch of ``n`` rows of ``stacked`` (a tree of distinct rows): sent once, then
+    broadcast (one row) or gathered on the default device."""
+    if len(rows) == n and np.array_equal(rows, np.arange(n)):
+        return jax.tree_util.tree_map(jnp.asarray, stacked)
+    if not rows.any():
+        return jax.tree_util.tree_map(lambda x: _broadcast(x[0], n), stacked)
+    index = jnp.asarray(rows)
+    return jax.tree_util.tree_map(lambda x: jnp.asarray(x)[index], stacked)
+
+
+def _broadcast(x, n: int):
+    """``x`` sent once, with a leading axis of ``n`` copies made on the device."""
+    x = jnp.asarray(x)
+    return jnp.broadcast_to(x, (n, *x.shape))
 
 
 def run_configs(configs: list, progress: bool = False):

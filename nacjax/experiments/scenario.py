@@ -345,18 +345,48 @@ class Scenario:
     def traced_inputs(self, plant):
         """``(RolloutInputs, SlowSchedule)`` of this config (one rollout)."""
         _, params = self.network_and_params(plant)
-        ref = self.make_reference(plant)
+        (ref, q0), variation, (gains, adapt_on) = (
+            self.input_part(part, plant) for part in ("reference", "variation", "gains")
+        )
         inputs = make_inputs(
             plant,
             ref,
-            self.gains(plant.n_joints),
-            variation=self.identified_variation(plant),
+            gains,
+            variation=variation,
             net=params,
-            adapt_on_time=self.law.adapt_on_s,
-            q0=self.initial_position(plant, ref),
+            adapt_on_time=adapt_on,
+            q0=q0,
             seed=self.run.seed,
         )
-        return inputs, self.slow_schedule()
+        return inputs, self.input_part("schedule", plant)
+
+    # The sections whose traced fields each part of a rollout's traced inputs reads
+    # (static fields hold one value across a batch): ``batch_inputs`` builds a part
+    # once per distinct value of its sections, not once per rollout. A subclass whose
+    # part reads another section names it here.
+    input_reads: ClassVar[dict] = {
+        "reference": ("reference",),
+        "variation": ("plant",),
+        "gains": ("controller", "law"),
+        "schedule": ("schedule", "update"),
+    }
+
+    def input_part(self, part: str, plant):
+        """One part of this config's traced inputs (``input_reads`` names them):
+        ``reference``: the reference and the initial position; ``variation``;
+        ``gains``: the gains and the time adaptation starts; ``schedule``: the slow
+        loop's. The network's weights (static fields) and the noise key (``run.seed``)
+        are the rest."""
+        if part == "reference":
+            ref = self.make_reference(plant)
+            return ref, self.initial_position(plant, ref)
+        if part == "variation":
+            return self.identified_variation(plant)
+        if part == "gains":
+            return self.gains(plant.n_joints), self.law.adapt_on_s
+        if part == "schedule":
+            return self.slow_schedule()
+        raise ValueError(f"no input part {part!r}: {', '.join(self.input_reads)}")
 
     def slow_schedule(self) -> SlowSchedule:
         """When the slow loop collects and updates (no update without online learning)."""
