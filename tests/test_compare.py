@@ -78,3 +78,20 @@ def test_a_method_trained_from_another_arms_network_is_left_out():
     config = get_config("baxter-compare")
     assert method.applies(config)
     assert not method.applies(with_overrides(config, {"controller.network": "servo-arm"}))
+
+
+def test_a_rate_that_diverges_on_a_training_run_is_not_chosen():
+    """The rule the comparison tunes by: the lowest median error among the values with
+    no diverged training run, whatever the median of the others' runs says."""
+    from nacjax.experiments.compare import choose_rate
+
+    runs = {
+        0.1: [(2.0, False), (2.2, False), (2.1, False)],
+        0.3: [(1.5, False), (1.7, False), (1.6, False)],
+        1.0: [(0.9, False), (1.0, False), (80.0, True)],  # lowest median of the rest
+    }
+    chosen, scores, diverged = choose_rate([0.1, 0.3, 1.0], runs)
+    assert chosen == 0.3
+    assert scores[1.0] == pytest.approx(0.95) and diverged == {0.1: 0, 0.3: 0, 1.0: 1}
+    every = {v: [(1.0, True)] for v in (0.1, 0.3, 1.0)}
+    assert choose_rate([0.1, 0.3, 1.0], every)[0] == 0.3  # none eligible: the middle

@@ -8,8 +8,9 @@ frozen regressor, the exact model, PD), with the one rate its tuning grid varies
 mid-run, softer springs, a reality gap), so every condition and reference of one method
 and grid value run in one compiled program. Each method gets the same budget: its
 rate on a grid of :data:`GRID_POINTS` values (its default among them), chosen on
-training references by the median total error over conditions, then judged with the
-default and the chosen rate on held-out references.
+training references by the median total error over conditions among the rates that
+diverge on no training run, then judged with the default and the chosen rate on
+held-out references.
 
 A method of one's own is one :func:`register_method` call in one module::
 
@@ -340,6 +341,19 @@ def _median(xs):
     return float(np.median(xs)) if xs else math.nan
 
 
+def choose_rate(values: list, runs: dict) -> tuple:
+    """``(chosen, scores, diverged)``: the value of ``values`` with the lowest median
+    error over its training runs (``runs[v]``: ``(error, diverged)`` pairs) among those
+    with no diverged run (a value that diverges on some runs would otherwise win on the
+    median of the rest); the middle value where none is eligible. ``scores[v]``: the
+    median over the runs that did not diverge; ``diverged[v]``: how many did."""
+    scores = {v: _median([e for e, gone in runs[v] if not gone]) for v in values}
+    diverged = {v: sum(gone for _, gone in runs[v]) for v in values}
+    eligible = {v: x for v, x in scores.items() if not diverged[v] and np.isfinite(x)}
+    chosen = min(eligible, key=eligible.get) if eligible else values[len(values) // 2]
+    return chosen, scores, diverged
+
+
 def run_method(config, method: Method, conditions, progress=True) -> dict:
     """One method's grid over conditions and training and held-out references, in one
     batch: the chosen rate and, with the default and the chosen rate, each condition's
@@ -366,25 +380,14 @@ def run_method(config, method: Method, conditions, progress=True) -> dict:
     ticks = len(np.asarray(logs.t[0]))
     del logs
 
-    def score(v, split):
-        # the median over the runs that did not diverge (a diverged run is marked inf and
-        # _median drops it): a rate that diverges on a minority of runs can still win
-        return (
-            _median(
-                [
-                    r["frobenius"] if not r["diverged"] else math.inf
-                    for (vv, _, s), r in zip(keys, rows, strict=True)
-                    if vv == v and s in split
-                ]
-            )
-            if any(vv == v for vv, _, _ in keys)
-            else math.nan
-        )
-
     train = set(c.train_seeds)
-    scores = {v: score(v, train) for v in values}
-    finite = {v: x for v, x in scores.items() if np.isfinite(x)}
-    chosen = min(finite, key=finite.get) if finite else values[len(values) // 2]
+    runs = {
+        v: [r for (vv, _, s), r in zip(keys, rows, strict=True) if vv == v and s in train]
+        for v in values
+    }
+    chosen, scores, gone = choose_rate(
+        values, {v: [(r["frobenius"], bool(r["diverged"])) for r in runs[v]] for v in values}
+    )
     default = values[len(values) // 2]
     held = set(c.heldout_seeds)
     result = {
@@ -392,6 +395,7 @@ def run_method(config, method: Method, conditions, progress=True) -> dict:
         "rate": method.rate,
         "grid": values if method.rate else [],
         "train_score": [scores[v] for v in values] if method.rate else [],
+        "train_diverged": [gone[v] for v in values] if method.rate else [],
         "default": default if method.rate else None,
         "tuned": chosen if method.rate else None,
         "compile_s": t1 - t0,
@@ -449,7 +453,8 @@ def _tables(config, results, conditions) -> list[str]:
         f"the whole {whole} run and its {last}. Tuned: the method's rate chosen from "
         f"{GRID_POINTS} values (the default, the middle one, among them) by the median "
         f"whole-run error over the conditions on training references "
-        f"{', '.join(str(int(s)) for s in c.train_seeds)}.",
+        f"{', '.join(str(int(s)) for s in c.train_seeds)}, among the values that diverge "
+        "on none of them.",
     ]
     lines += [
         "",
@@ -710,19 +715,17 @@ def run_ilc(config, method: ILCMethod, conditions, progress=True) -> dict:
     history = np.asarray(history)  # (trials, rollouts)
     gone = np.asarray([[not np.isfinite(x) or x > 1e3 for x in row] for row in history])
 
-    def final(g, split):
-        vals = [history[-1, i] for i, (gg, _, s) in enumerate(keys) if gg == g and s in split]
-        return _median([v if np.isfinite(v) else math.inf for v in vals])
-
     train, held = set(c.train_seeds), set(c.heldout_seeds)
-    scores = {g: final(g, train) for g in gains}
-    finite = {g: x for g, x in scores.items() if np.isfinite(x)}
-    chosen = min(finite, key=finite.get) if finite else gains[len(gains) // 2]
+    runs = {g: [i for i, (gg, _, s) in enumerate(keys) if gg == g and s in train] for g in gains}
+    chosen, scores, failed = choose_rate(
+        gains, {g: [(history[-1, i], bool(gone[:, i].any())) for i in runs[g]] for g in gains}
+    )
     default = gains[len(gains) // 2]
     result = {
         "about": method.about,
         "gain_grid": gains,
         "train_score": list(scores.values()),
+        "train_diverged": list(failed.values()),
         "default": default,
         "tuned": chosen,
         "trial_s": trial_s,
