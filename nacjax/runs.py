@@ -77,6 +77,28 @@ class Run:
         return report
 
 
+def _with_defaults(old: dict, settings: dict, defaults: dict) -> tuple[dict, list[str]]:
+    """``old`` with the settings it lacks that are at their default in ``settings``, and
+    their dotted names."""
+    flat_old, flat_new = flatten(old), flatten(settings)
+    flat_defaults = json.loads(json.dumps(flatten(defaults), default=str))
+    added = [
+        k
+        for k, v in flat_new.items()
+        if k not in flat_old and k in flat_defaults and flat_defaults[k] == v
+    ]
+    if not added:
+        return old, []
+    out = json.loads(json.dumps(old))
+    for k in added:
+        *path, leaf = k.split(".")
+        node = out
+        for part in path:
+            node = node.setdefault(part, {})
+        node[leaf] = flat_new[k]
+    return out, added
+
+
 def start(
     out: str | Path,
     settings: dict,
@@ -87,11 +109,15 @@ def start(
     resume: bool = False,
     force: bool = False,
     progress: bool = True,
+    defaults: dict | None = None,
 ) -> Run:
     """Claim ``out`` for a run with ``settings`` (JSON-able) under the module's rules.
 
     ``finished``: the file whose presence means the run completed; ``partial``: the
-    files or folders an interrupted run leaves (for ``--resume``)."""
+    files or folders an interrupted run leaves (for ``--resume``). ``defaults``: the
+    settings' default values (same layout); a setting the recorded run does not have
+    (added since it ran) is taken as its default, so a run recorded before it existed
+    still resumes where the setting is at its default."""
     out = Path(out)
     if resume and force:
         raise OutputExistsError("give --resume or --force, not both")
@@ -104,6 +130,13 @@ def start(
     done = (out / finished).exists()
     left = [n for n in partial if (out / n).exists() and _nonempty(out / n)]
     old = _read(record)
+    if old is not None:
+        old, added = _with_defaults(old, settings, defaults or {})
+        if added and (resume or done or left):
+            print(
+                f"{out} was recorded before {', '.join(added)}: taken at the default",
+                file=sys.stderr,
+            )
     if old is not None and old != settings and (resume or done or left):
         diff = _differences(flatten(old), flatten(settings))
         if resume:

@@ -88,3 +88,21 @@ def test_a_refusal_names_a_few_differences_and_counts_the_rest(tmp_path):
     text = str(err.value)
     assert "field_00: 0 -> 1" in text and "field_05: 5 -> 6" in text
     assert "field_06" not in text and "and 14 more" in text
+
+
+def test_a_run_recorded_before_a_setting_existed_resumes_at_its_default(tmp_path, capsys):
+    """A setting added since a run was recorded is taken as its default; set otherwise,
+    the run is another configuration and is refused."""
+    out = tmp_path / "run"
+    _start(out, {"config": {"update": {"steps": 3}}})
+    (out / "parts").mkdir()
+    (out / "parts" / "chunk-0").write_text("{}")
+    now = {"config": {"update": {"steps": 3, "slope_tolerance": 0.0}}}
+    defaults = {"config": {"update": {"steps": 1, "slope_tolerance": 0.0}}}
+    _start(out, now, resume=True, defaults=defaults)
+    assert "before config.update.slope_tolerance" in capsys.readouterr().err
+    assert json.loads((out / "run.json").read_text()) == now
+    (out / "run.json").write_text(json.dumps({"config": {"update": {"steps": 3}}}))
+    other = {"config": {"update": {"steps": 3, "slope_tolerance": 0.1}}}
+    with pytest.raises(runs.OutputExistsError, match="slope_tolerance: None -> 0.1"):
+        _start(out, other, resume=True, defaults=defaults)

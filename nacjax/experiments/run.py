@@ -100,6 +100,7 @@ def run_experiment(
         force=force,
         resume=resume,
         progress=progress,
+        defaults={"config": config_dict(get_config(name, model=model, network=network))},
     )
     applicable = {"deviations_from_paper": deviations(name, config)}
     run.write_json("config.json", {**settings, **applicable, **runs.provenance()})
