@@ -34,3 +34,30 @@ def test_a_folded_arm_touches_itself(tmp_path):
     q = np.array([[[0.0, 0.0, 0.0], [0.0, 2.6, 2.6], [0.0, 0.5, 0.0], [0.0, -2.6, -2.6]]])
     out = self_contacts(path, q, stride=1)
     assert out == {"checked": 4, "touching": 2, "fraction": 0.5}
+
+
+def test_states_the_arm_cannot_reach_are_left_out_of_training(tmp_path):
+    """``self_contact_mask`` marks the folded states of a recording; training with it
+    as ``drop`` counts only the others (training and test samples together)."""
+    from nacjax import networks, training
+    from nacjax.training.dataset import Dataset, self_contact_mask
+
+    path = tmp_path / "fold.xml"
+    path.write_text(FOLD)
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-0.5, 0.5, (4, 60, 3)).astype(np.float32)
+    q[1, 10:25, 1:] = 2.6  # folded back onto the first link for 15 states
+    q[3, :5, 1:] = -2.6
+    mask = self_contact_mask(path, q)
+    assert mask.shape == (4, 60) and mask.sum() == 20
+    assert mask[1, 10:25].all() and mask[3, :5].all()
+    ds = Dataset(q, q, np.zeros_like(q), np.zeros_like(q), dt=0.01, config={})
+    net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=3, n_features=8))
+    cfg = training.TrainConfig(epochs=1, batch_size=16, test_fraction=0.25)
+    full = training.train(net, ds, cfg, progress=False).report
+    kept = training.train(net, ds, cfg, progress=False, drop=mask).report
+    test_traj = full["test_trajectories"]
+    dropped_train = sum(int(mask[i].sum()) for i in range(4) if i not in test_traj)
+    dropped_test = sum(int(mask[i].sum()) for i in test_traj)
+    assert kept["train_samples"] == full["train_samples"] - dropped_train
+    assert kept["test_samples"] == full["test_samples"] - dropped_test

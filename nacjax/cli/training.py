@@ -83,6 +83,12 @@ def train_arguments(p) -> None:
         help="make θ the first column of Y (the layers model only the dynamics part; "
         "default on for a model of your own, off for a shipped plant)",
     )
+    p.add_argument(
+        "--drop-self-contacts",
+        action="store_true",
+        help="leave out of training the recorded states in which the arm touches itself "
+        "(the plant has no contact forces; the real arm cannot be there)",
+    )
     F.add_run_control(p, resume="continue an interrupted run in --out")
 
 
@@ -118,6 +124,7 @@ def train(args) -> int:
         progress=not args.no_progress,
         resume=args.resume,
         force=args.force,
+        drop_self_contacts=args.drop_self_contacts,
     )
     test = report["test"]
     per_joint = ", ".join(f"{x:.3f}" for x in test["normalised_error_per_joint"])

@@ -196,10 +196,22 @@ def _collect_in_parts(plant, run, commands, variation, parts_dir: Path, chunk: i
 
 def self_contacts(path, q, stride: int = 10) -> dict:
     """How many of the recorded states ``q`` ``(n_traj, T, n)`` (every ``stride``-th)
-    have the arm touching itself: a contact between two bodies other than the world,
-    by MuJoCo C's collision detection on the collision geoms of the model of ``path`` (a
-    plant's file; its geoms' contype and conaffinity, even where its option turns
-    contacts off): states the real arm cannot reach as recorded."""
+    have the arm touching itself (:func:`self_contact_mask`): states the real arm
+    cannot reach as recorded."""
+    states = np.asarray(q).reshape(-1, np.shape(q)[-1])[::stride]
+    touching = int(self_contact_mask(path, states[None]).sum())
+    return {
+        "checked": int(len(states)),
+        "touching": touching,
+        "fraction": touching / max(1, len(states)),
+    }
+
+
+def self_contact_mask(path, q) -> np.ndarray:
+    """``(n_traj, T)``: whether the arm touches itself in each state of ``q``
+    ``(n_traj, T, n)``: a contact between two bodies other than the world, by MuJoCo
+    C's collision detection on the collision geoms of the model of ``path`` (a plant's
+    file; its geoms' contype and conaffinity, even where its option turns contacts off)."""
     import mujoco
 
     from nacjax.plants import load_mjmodel
@@ -211,16 +223,14 @@ def self_contacts(path, q, stride: int = 10) -> dict:
     d = mujoco.MjData(m)
     trn = np.asarray(m.actuator_trnid)[:, 0]
     adr = np.asarray(m.jnt_qposadr)[trn]
-    states = np.asarray(q).reshape(-1, np.shape(q)[-1])[::stride]
-    touching = 0
-    for x in states:
+    q = np.asarray(q)
+    states = q.reshape(-1, q.shape[-1])
+    touching = np.zeros(len(states), bool)
+    for k, x in enumerate(states):
         d.qpos[adr] = x
         mujoco.mj_kinematics(m, d)
         mujoco.mj_collision(m, d)
-        bodies = m.geom_bodyid[d.contact.geom[: d.ncon]] if d.ncon else np.zeros((0, 2), int)
-        touching += bool(np.any((bodies[:, 0] > 0) & (bodies[:, 1] > 0)))
-    return {
-        "checked": int(len(states)),
-        "touching": int(touching),
-        "fraction": touching / max(1, len(states)),
-    }
+        if d.ncon:
+            bodies = m.geom_bodyid[d.contact.geom[: d.ncon]]
+            touching[k] = bool(np.any((bodies[:, 0] > 0) & (bodies[:, 1] > 0)))
+    return touching.reshape(q.shape[:-1])

@@ -17,7 +17,13 @@ import numpy as np
 
 from nacjax import checkpoint, plants, references, runs
 from nacjax.networks import NetworkConfig, RegressorNetwork
-from nacjax.training.dataset import Dataset, DatasetError, collect, self_contacts
+from nacjax.training.dataset import (
+    Dataset,
+    DatasetError,
+    collect,
+    self_contact_mask,
+    self_contacts,
+)
 from nacjax.training.excitation import (
     MultisineExcitation,
     SinusoidExcitation,
@@ -198,6 +204,7 @@ def train_plant(
     resume: bool = False,
     position_feature: bool = False,
     force: bool = False,
+    drop_self_contacts: bool = False,
 ) -> dict:
     """Collect data (or load ``data``), train, save ``dataset.npz``, ``network/``, ``report.json``.
 
@@ -210,7 +217,9 @@ def train_plant(
     the report). The output folder follows :mod:`nacjax.runs`' rules.
 
     ``plant`` and ``model`` may both be left out with ``data``: the plant is the one
-    the data set was collected on.
+    the data set was collected on. ``drop_self_contacts``: states in which the arm
+    touches itself (the plant has no contact forces, the real arm cannot be there) are
+    left out of training, validation and test.
     """
     out = Path(out)
     if plant is None and model is None and data is not None:
@@ -226,6 +235,7 @@ def train_plant(
         "n_samples": n_samples,
         "train_config": dataclasses.asdict(tcfg),
         "network_config": dataclasses.asdict(ncfg),
+        **({"drop_self_contacts": True} if drop_self_contacts else {}),
     }
     run = _claim(out, settings, "report.json", "training", resume, force)
     if resume and (out / "report.json").exists():
@@ -240,7 +250,8 @@ def train_plant(
         raise ValueError(f"data set has {ds.n_joints} joints, {p.path} has {p.n_joints}")
     collect_s = time.perf_counter() - t0
     net = RegressorNetwork(ncfg)
-    result = train(net, ds, tcfg, progress=progress, state_path=out / STATE)
+    drop = self_contact_mask(p.path, ds.q) if drop_self_contacts else None
+    result = train(net, ds, tcfg, progress=progress, state_path=out / STATE, drop=drop)
     report = {
         "plant": p.path,
         "collect_seconds": collect_s,
@@ -251,12 +262,20 @@ def train_plant(
         "self_contacts": self_contacts(p.path, ds.q),
     }
     touching = report["self_contacts"]
-    if touching["touching"]:
+    if drop is not None:
+        touching["dropped"] = int(drop.sum())
+        print(
+            f"train: {touching['dropped']} of {drop.size} states, in which the arm touches "
+            "itself, were left out",
+            file=sys.stderr,
+        )
+    elif touching["touching"]:
         print(
             f"train: warning: in {100 * touching['fraction']:.1f} % of the training states "
             f"the arm touches itself ({touching['touching']} of {touching['checked']} checked); "
             "the plant has no contact forces, so the network learned commands the real arm "
-            "cannot follow there (a smaller excitation, --fill)",
+            "cannot follow there (--drop-self-contacts leaves those states out; a smaller "
+            "excitation, --fill, visits fewer)",
             file=sys.stderr,
         )
     if progress:

@@ -99,13 +99,15 @@ def _split_slices(slices, fraction: float, seed: int):
     return [slices[k] for k in sorted(order[n:])], [slices[k] for k in sorted(order[:n])]
 
 
-def samples(ds: Dataset, slices):
-    """Inputs ``(M, 4, n)`` as ``(θ̇, θ, θ̇, θ̈)`` and targets ``(M, n)``."""
+def samples(ds: Dataset, slices, drop=None):
+    """Inputs ``(M, 4, n)`` as ``(θ̇, θ, θ̇, θ̈)`` and targets ``(M, n)``; ``drop``: an
+    ``(n_traj, T)`` mask of the states left out."""
+    keep = [slice(None) if drop is None else ~np.asarray(drop[i, a:b], bool) for i, a, b in slices]
     x = [
-        np.stack([ds.qd[i, a:b], ds.q[i, a:b], ds.qd[i, a:b], ds.qdd[i, a:b]], axis=1)
-        for i, a, b in slices
+        np.stack([ds.qd[i, a:b], ds.q[i, a:b], ds.qd[i, a:b], ds.qdd[i, a:b]], axis=1)[k]
+        for (i, a, b), k in zip(slices, keep, strict=True)
     ]
-    y = [ds.theta_m[i, a:b] for i, a, b in slices]
+    y = [ds.theta_m[i, a:b][k] for (i, a, b), k in zip(slices, keep, strict=True)]
     return np.concatenate(x).astype(np.float32), np.concatenate(y).astype(np.float32)
 
 
@@ -197,8 +199,12 @@ def train(
     progress: bool = True,
     init: NetworkParams | None = None,
     state_path: str | Path | None = None,
+    drop=None,
 ) -> TrainResult:
     """Train ``network`` on ``ds``; returns the parameters, Adam state and a report.
+
+    ``drop``: an ``(n_traj, T)`` mask of states to leave out of every split (states the
+    real arm cannot reach, :func:`nacjax.training.dataset.self_contact_mask`).
 
     With ``state_path``, the weights, Adam state and PRNG key are saved there after
     every epoch (atomically); a state already there from the same data, network and
@@ -215,9 +221,13 @@ def train(
     val_sl = []
     if cfg.patience:
         train_sl, val_sl = _split_slices(train_sl, cfg.test_fraction, cfg.seed + 1)
-    x_tr, y_tr = samples(ds, train_sl)
-    x_te, y_te = samples(ds, test_sl)
-    xy_val = samples(ds, val_sl) if val_sl else None
+    if drop is not None and np.shape(drop) != ds.q.shape[:2]:
+        raise DatasetError(f"drop must be (n_traj, T) = {ds.q.shape[:2]}, got {np.shape(drop)}")
+    x_tr, y_tr = samples(ds, train_sl, drop)
+    x_te, y_te = samples(ds, test_sl, drop)
+    xy_val = samples(ds, val_sl, drop) if val_sl else None
+    if not len(x_te) or (xy_val is not None and not len(xy_val[0])):
+        raise DatasetError("no test or validation samples are left after dropping states")
     if len(x_tr) < cfg.batch_size:
         raise DatasetError(
             f"{len(x_tr)} training samples, fewer than one batch of {cfg.batch_size}"
@@ -257,6 +267,7 @@ def train(
             dataclasses.asdict(network.config),
             *(np.asarray(x) for x in (ds.theta_m, ds.q, ds.qd, ds.qdd)),
             *(np.asarray(x) for x in jax.tree_util.tree_leaves(params)),
+            *(() if drop is None else (np.asarray(drop, bool),)),
         )
         like = (trainable, opt_state, best[0]) if cfg.patience else (trainable, opt_state)
         saved = _load_state(state_path, tag, like)
