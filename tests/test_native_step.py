@@ -153,6 +153,36 @@ def test_faults_hold_the_last_command_as_the_fault_guard_does():
     assert _compare(ctrl, huge, params, ticks[5:8])[1] == bits["adaptation"]
 
 
+@pytest.mark.parametrize(
+    ("bound", "limit_ticks", "mods"), [(0.5, 100, ("sigma",)), (10.0, 2, ("normalised",))]
+)
+def test_the_supervisor_takes_over_natively_as_it_does_in_the_controllers_step(
+    bound, limit_ticks, mods
+):
+    """Tripped by the error bound (small errors for 6 ticks, then large) or by ticks in a
+    row at a limit: the same PD command, reset ``â``, fault bit and state as
+    ``supervised``, tick by tick, before and after it trips."""
+    n = 3
+    net, params = _network(n)
+    ctrl = controllers.make_controller(
+        net,
+        adaptation=adaptation.AdaptationConfig(mods),
+        limits=_limits(n),
+        dt=0.01,
+        supervisor=(bound, limit_ticks),
+    )
+    ticks = _ticks(n, 16, seed=5)
+    for k in range(6):  # small errors, nothing at a limit, at first
+        ticks[k] = [0.01 * x for x in ticks[k]]
+    state = ctrl.init(params.a, jnp.asarray(ticks[0][0]))
+    assert (
+        native.realtime_step(ctrl, _gains(n, params.a.size), params.regressor, state).backend
+        == "native"
+    )
+    _, faults = _compare(ctrl, _gains(n, params.a.size), params, ticks)
+    assert faults & controllers.FAULT_SUPERVISOR
+
+
 def test_what_it_cannot_compute_falls_back_to_xla_and_says_why():
     net, params = _network(2)
     ctrl = controllers.make_controller(net, limits=_limits(2), dt=0.01)

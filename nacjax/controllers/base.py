@@ -129,7 +129,8 @@ class Structure:
       modifications: its law's modifications, in their order (``AdaptationConfig``).
       base: the law they follow (``AdaptationConfig.base``).
       wrappers: the wrappers around it, innermost first (``'saturated'``,
-        ``'fault_guard'``).
+        ``'supervised'``, ``'fault_guard'``).
+      supervisor: ``(error_bound, limit_ticks)`` of the ``'supervised'`` wrapper.
     """
 
     kind: str
@@ -138,6 +139,7 @@ class Structure:
     modifications: tuple[str, ...] = ()
     wrappers: tuple[str, ...] = ()
     base: str = "gradient"
+    supervisor: tuple[float, int] | None = None
 
     def wrapped(self, name: str) -> Structure:
         return dataclasses.replace(self, wrappers=(*self.wrappers, name))

@@ -37,15 +37,18 @@ LAYERS = ("fc1", "fc2", "fc3", "conv1", "conv2")
 SPEC = (
     ("n", "kind", "form", "switching", "features", "width", "conv_width", "layer_features")
     + ("position_feature", "symmetric", "activation", "mod_count", "mod0", "mod1", "mod2")
-    + ("mod3", "p_kind", "limited", "guarded")
+    + ("mod3", "p_kind", "limited", "guarded", "supervised")
     + tuple(f"{layer}_{part}" for layer in LAYERS for part in ("kernel", "bias"))
     + ("mean", "std")  # ... offsets into the weights; into the constants:
     + ("lam", "ks", "k", "phi", "k1", "k2", "P", "sigma", "dead_zone", "radius", "gamma")
-    + ("dt", "lower", "upper", "max_step")
+    + ("dt", "lower", "upper", "max_step", "sup_bound", "sup_ticks")
 )
 BACKENDS = ("auto", "native", "xla")
 # the wrappers around the controller it computes, innermost first
-WRAPPINGS = ((), ("saturated",), ("fault_guard",), ("saturated", "fault_guard"))
+WRAPPINGS = tuple(
+    tuple(w for w, on in zip(("saturated", "supervised", "fault_guard"), bits, strict=True) if on)
+    for bits in np.ndindex(2, 2, 2)
+)
 
 
 class NotNative(ValueError):
@@ -178,6 +181,9 @@ def _constants(gains, controller, n: int, big_n: int, words: dict) -> np.ndarray
     put("lower", -inf if limits is None else limits.lower, (n,))
     put("upper", inf if limits is None else limits.upper, (n,))
     put("max_step", inf if limits is None else limits.max_step, (n,))
+    bound, ticks = controller.structure.supervisor or (np.inf, np.inf)
+    put("sup_bound", bound, ())
+    put("sup_ticks", ticks, ())
     return np.concatenate(parts)
 
 
@@ -210,6 +216,18 @@ class NativeStep:
         if any(np.shape(x) != a_hat.shape for x in anchors):
             raise NotNative("the law keeps a state other than its anchor a0")
         self._anchors = len(anchors)
+        self._supervised = "supervised" in structure.wrappers
+        watch = np.zeros(2, np.float32)  # the supervisor's tripped flag, ticks at a limit
+        if self._supervised:
+            inner, sup = state.memory
+            if jax.tree_util.tree_leaves(inner):
+                raise NotNative("the supervised controller keeps a memory of its own")
+            watch = np.asarray([sup.tripped, sup.at_limit], np.float32)
+            if anchors and not np.array_equal(np.asarray(anchors[0]), np.asarray(sup.a0)):
+                raise NotNative("the supervisor resets â to another a0 than the law's anchor")
+            anchors = anchors or [sup.a0]
+        elif jax.tree_util.tree_leaves(state.memory):
+            raise NotNative("the controller keeps a memory (a law that predicts)")
         n, big_n = last.size, a_hat.size
         self._n, self._big_n = n, big_n
         mods = [m for m in structure.modifications if m != "projection"]
@@ -223,6 +241,7 @@ class NativeStep:
             "mod_count": len(mods),
             "limited": int("saturated" in structure.wrappers),
             "guarded": int("fault_guard" in structure.wrappers),
+            "supervised": int("supervised" in structure.wrappers),
             **{f"mod{i}": MODIFICATIONS[m] for i, m in enumerate(mods)},
         }
         if structure.kind == "adaptive":
@@ -238,7 +257,7 @@ class NativeStep:
         self._tick = lib.nacjax_control_tick
         self._work = np.zeros(int(lib.nacjax_control_work(self._spec.ctypes.data)), np.float32)
         a0 = np.asarray(anchors[0], np.float32) if anchors else np.zeros(big_n, np.float32)
-        self._state = np.concatenate([a_hat, a0, last]).astype(np.float32)
+        self._state = np.concatenate([a_hat, a0, last, watch]).astype(np.float32)
         self._in = np.zeros(5 * n + 1, np.float32)
         self._out = np.zeros(2 * n + 1, np.float32)
         self._weights = (
@@ -297,8 +316,11 @@ class NativeStep:
 
     def host_state(self):
         """The controller state after the last tick (NumPy)."""
-        big_n, s = self._big_n, self._state.copy()
-        leaves = [s[:big_n]] + [s[big_n : 2 * big_n]] * self._anchors + [s[2 * big_n :]]
+        big_n, n, s = self._big_n, self._n, self._state.copy()
+        a0, last = s[big_n : 2 * big_n], s[2 * big_n : 2 * big_n + n]
+        leaves = [s[:big_n]] + [a0] * self._anchors + [last]
+        if self._supervised:  # SupervisorState(tripped, at_limit, a0)
+            leaves += [s[2 * big_n + n], s[2 * big_n + n + 1], a0]
         return jax.tree_util.tree_unflatten(self._treedef, leaves)
 
     state = property(host_state)

@@ -1,12 +1,12 @@
 // One controller tick in C++: what Controller.step computes for a controller of
 // make_controller (the PD baseline or the neural adaptive controller with its law,
-// saturated, fault-guarded), for a real-time loop that cannot afford XLA's dispatch.
+// saturated, supervised, fault-guarded), for a real-time loop that cannot afford XLA's dispatch.
 //
 // nacjax.controllers.native is the Python side: it fills the spec (int32 words,
 // named by native_spec.h, generated from native.SPEC when this file is built), the
 // constants (float32: gains, law, limits), the regressor's weights (float32, the
 // flat vector of RealtimeStep.flat_regressor; the spec holds each leaf's offset)
-// and the state (â, a0, the last command), and calls nacjax_control_tick once a
+// and the state (â, a0, the last command, the supervisor's), and calls nacjax_control_tick once a
 // tick. The arithmetic is the Python code's, operation for operation, in float32:
 //   network   nacjax.networks.regressor (MIMO: fc1-fc3 on (θ, θ̇₂), then two 1×1
 //             convolutions per joint on (h, θ̇₁, θ̈); SISO: three dense layers; the
@@ -15,7 +15,7 @@
 //   command   nacjax.controllers.adaptive.adaptive_command / pd_baseline.pd_command
 //   law       nacjax.adaptation.laws: −P Yᵀ s, then the modifications in their order
 //             (projection last), one Euler step where adaptation is on
-//   guards    nacjax.controllers.guards.saturate and fault_guard
+//   guards    nacjax.controllers.guards.saturate, supervisor.supervised, fault_guard
 // tanh is a rational fit (x P(x²) / Q(x²) on |x| ≤ 9, ±1 beyond; a weighted least-
 // squares fit to float64's tanh, within 4e-7 of it in float32: tests/test_native_step.py)
 // so that the compiler vectorises it.
@@ -207,6 +207,17 @@ void regressor(const int32_t* s, const float* w, const float* qd1, const float* 
   }
 }
 
+// t clipped to [lower, upper] and to max_step from the last command sent
+// (guards.saturate; NaN in, NaN out)
+inline float clamp(float t, float last, float lower, float upper, float max_step) {
+  float lo = last - max_step, hi = last + max_step;
+  lo = std::isnan(lo) || std::isnan(lower) ? NAN : (lower > lo ? lower : lo);
+  hi = std::isnan(hi) || std::isnan(upper) ? NAN : (upper < hi ? upper : hi);
+  t = std::isnan(t) || std::isnan(lo) ? NAN : (t < lo ? lo : t);
+  t = std::isnan(t) || std::isnan(hi) ? NAN : (t > hi ? hi : t);
+  return t;
+}
+
 }  // namespace
 
 extern "C" {
@@ -225,7 +236,7 @@ int64_t nacjax_control_work(const int32_t* s) {
 }
 
 // One tick. in: q, q̇, θ_d, θ̇_d, θ̈_d (each n), adapt (1: on); state: â (N), a0 (N),
-// last command (n), updated in place; out: θ_m (n), saturation flags (n), fault bits.
+// last command (n), the supervisor's tripped flag and ticks at a limit (2), updated in place; out: θ_m (n), saturation flags (n), fault bits.
 void nacjax_control_tick(const int32_t* s, const float* c, const float* w, float* state,
                          const float* in, float* out, float* work) {
   const int n = s[kN], N = s[kFeatures];
@@ -320,18 +331,35 @@ void nacjax_control_tick(const int32_t* s, const float* c, const float* w, float
   // saturation, from the last command sent
   const float *lower = c + s[kLower], *upper = c + s[kUpper], *max_step = c + s[kMaxStep];
   for (int j = 0; j < n; ++j) {
-    float t = cmd[j];
-    if (s[kLimited]) {
-      float lo = last[j] - max_step[j], hi = last[j] + max_step[j];
-      lo = std::isnan(lo) || std::isnan(lower[j]) ? NAN : (lower[j] > lo ? lower[j] : lo);
-      hi = std::isnan(hi) || std::isnan(upper[j]) ? NAN : (upper[j] < hi ? upper[j] : hi);
-      t = std::isnan(t) || std::isnan(lo) ? NAN : (t < lo ? lo : t);
-      t = std::isnan(t) || std::isnan(hi) ? NAN : (t > hi ? hi : t);
-    }
+    const float t = s[kLimited] ? clamp(cmd[j], last[j], lower[j], upper[j], max_step[j]) : cmd[j];
     theta[j] = t;
     sat[j] = (t != cmd[j]) ? 1.0f : 0.0f;
   }
   int bits = 0;
+  if (s[kSupervised]) {
+    // the supervisor (controllers.supervisor): once |e| on a joint passes the bound or
+    // the command has sat at a limit for that many ticks in a row, PD's command (clipped
+    // alike) and â back to a0, from that tick on
+    float* sup = state + 2 * N + n;  // tripped, ticks in a row at a limit
+    bool at = false, away = false;
+    for (int j = 0; j < n; ++j) {
+      at = at || sat[j] > 0.0f;
+      away = away || std::fabs(e[j]) > c[s[kSupBound]];
+    }
+    const float at_limit = at ? sup[1] + 1.0f : 0.0f;
+    const bool tripped = sup[0] > 0.0f || away || at_limit >= c[s[kSupTicks]];
+    if (tripped) {
+      const float *k1 = c + s[kK1], *k2 = c + s[kK2];
+      for (int j = 0; j < n; ++j) {
+        const float pd = rq[j] - k1[j] * e[j] - k2[j] * edot[j];
+        theta[j] = s[kLimited] ? clamp(pd, last[j], lower[j], upper[j], max_step[j]) : pd;
+      }
+      std::memcpy(a_new, a0, sizeof(float) * N);
+      bits |= 16;
+    }
+    sup[0] = tripped ? 1.0f : 0.0f;
+    sup[1] = at_limit;
+  }
   bool keep = true;
   if (s[kGuarded]) {
     const bool meas_ok = finite(q, 2 * n), ref_ok = finite(rq, 3 * n);
@@ -339,8 +367,8 @@ void nacjax_control_tick(const int32_t* s, const float* c, const float* w, float
     const bool a_ok = s[kKind] == 0 || finite(a_new, N);
     const bool inputs_ok = meas_ok && ref_ok, good = inputs_ok && cmd_ok;
     keep = good && a_ok;
-    bits = (meas_ok ? 0 : 1) | (ref_ok ? 0 : 2) | ((cmd_ok || !inputs_ok) ? 0 : 4) |
-           ((a_ok || !good) ? 0 : 8);
+    bits |= (meas_ok ? 0 : 1) | (ref_ok ? 0 : 2) | ((cmd_ok || !inputs_ok) ? 0 : 4) |
+            ((a_ok || !good) ? 0 : 8);
     if (!good) {
       for (int j = 0; j < n; ++j) {
         float hold = last[j];

@@ -78,9 +78,11 @@ def supervised(controller: Controller, error_bound: float, limit_ticks: int) -> 
         return theta_m, new, info
 
     s = controller.structure
-    return dataclasses.replace(
-        controller, init=init, step=step, structure=None if s is None else s.wrapped("supervised")
-    )
+    if s is not None:
+        s = dataclasses.replace(
+            s.wrapped("supervised"), supervisor=(float(error_bound), int(limit_ticks))
+        )
+    return dataclasses.replace(controller, init=init, step=step, structure=s)
 
 
 def takeover(fault, t) -> float | None:
