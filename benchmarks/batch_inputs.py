@@ -28,7 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from nacjax.bench.workloads import workload_config
-from nacjax.experiments import with_overrides
+from nacjax.experiments import get_config, with_overrides
 from nacjax.experiments.fields import static_key
 from nacjax.experiments.program import _plant, batch_inputs
 
@@ -68,11 +68,30 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--baseline-max", type=int, default=16384, help="largest batch timed the old way"
     )
+    ap.add_argument(
+        "--small",
+        type=int,
+        nargs="*",
+        default=[],
+        help="also time one call at each of these batch sizes of baxter-exp1, each size new "
+        "(what a batch size not seen before costs: the suite makes hundreds of such calls)",
+    )
     ap.add_argument("--out", type=Path)
     args = ap.parse_args(argv)
     cfg = workload_config("learning")
     jax.block_until_ready(batch_inputs([cfg] * 2))  # compiles the reset
     rows = []
+    if args.small:
+        exp1 = get_config("baxter-exp1")
+        jax.block_until_ready(batch_inputs([exp1]))  # compiles its reset
+        first = []
+        for b in args.small:
+            configs = [with_overrides(exp1, {"run.seed": i}) for i in range(b)]
+            t0 = time.perf_counter()
+            jax.block_until_ready(batch_inputs(configs))
+            first.append(time.perf_counter() - t0)
+        rows.append({"small_batches": args.small, "first_call_s": first})
+        print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
     for b in args.batches:
         for kind in ("same", "seeds", "references"):
             field = {"seeds": "run.seed", "references": "reference.seed"}.get(kind)

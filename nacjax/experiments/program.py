@@ -119,10 +119,10 @@ def batch_inputs(configs: list):
     Each part of the inputs (:attr:`Scenario.input_reads`: the reference, the
     variation, the gains, the schedule) is built once per distinct value of the
     sections it reads, on the host (on a GPU, thousands of small arrays built on the
-    device cost a dispatch and a copy back each); each part's distinct rows are sent
-    once and gathered into the batch on the device. The network's weights (static
-    fields: one value for the batch) are sent once and broadcast there; the noise keys
-    of every ``run.seed`` come from one vectorised call.
+    device cost a dispatch and a copy back each), and the batch gathered from those
+    rows; the network's weights (static fields: one value for the batch) are
+    broadcast, and the noise keys of every ``run.seed`` come from one vectorised call.
+    The batch is sent in one transfer (nothing compiled for a new batch size).
     """
     groups = group_by_static(configs)
     if len(groups) != 1:
@@ -132,25 +132,30 @@ def batch_inputs(configs: list):
     with jax.default_device(jax.local_devices(backend="cpu")[0]):
         template, _ = first.traced_inputs(plant)
         parts = {
-            part: _distinct_rows(configs, sections, lambda c, p=part: c.input_part(p, plant))
+            part: _rows(
+                *_distinct_rows(configs, sections, lambda c, p=part: c.input_part(p, plant))
+            )
             for part, sections in first.input_reads.items()
         }
-        keys = _distinct_rows(configs, ("run",), lambda c: c.run.seed)
-        keys = (np.asarray(_seed_keys(keys[0])), keys[1])
+        seeds, rows = _distinct_rows(configs, ("run",), lambda c: c.run.seed)
+        keys = _rows(np.asarray(_seed_keys(seeds)), rows)
     (ref, q0), variation, (gains, adapt_on) = (
-        _gather(*parts[p], n) for p in ("reference", "variation", "gains")
+        parts[p] for p in ("reference", "variation", "gains")
     )
+    one = jax.tree_util.tree_map(np.asarray, (template.net, template.a_true))
+    net, a_true = jax.tree_util.tree_map(lambda x: np.broadcast_to(x, (n, *x.shape)), one)
     inputs = template.replace(
         gains=gains,
         variation=variation,
         reference=ref,
-        net=jax.tree_util.tree_map(lambda x: _broadcast(x, n), template.net),
-        adapt_on_time=adapt_on.astype(jnp.float32),
-        q0=q0.astype(jnp.float32),
-        key=_gather(*keys, n),
-        a_true=_broadcast(template.a_true, n),
+        net=net,
+        adapt_on_time=np.asarray(adapt_on, np.float32),
+        q0=np.asarray(q0, np.float32),
+        key=keys,
+        a_true=a_true,
     )
-    return inputs.replace(initial=reset_fn(inputs.q0)), _gather(*parts["schedule"], n)
+    inputs, schedule = jax.device_put((inputs, parts["schedule"]))
+    return inputs.replace(initial=reset_fn(inputs.q0)), schedule
 
 
 def _distinct_rows(configs: list, sections: tuple, build):
@@ -166,7 +171,18 @@ def _distinct_rows(configs: list, sections: tuple, build):
         count=len(configs),
     )
     values = [build(c) for _, c in first.values()]
-    return jax.tree_util.tree_map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *values), rows
+    stacked = jax.tree_util.tree_map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *values)
+    return stacked, rows
+
+
+def _rows(stacked, rows: np.ndarray):
+    """The batch of ``stacked``'s rows ``rows`` (NumPy; one row: broadcast, not copied)."""
+    if np.array_equal(rows, np.arange(len(rows))):
+        return stacked
+    if not rows.any():
+        n = len(rows)
+        return jax.tree_util.tree_map(lambda x: np.broadcast_to(x[0], (n, *x.shape[1:])), stacked)
+    return jax.tree_util.tree_map(lambda x: x[rows], stacked)
 
 
 def _seed_keys(seeds: np.ndarray):
@@ -176,23 +192,6 @@ def _seed_keys(seeds: np.ndarray):
     if seeds.min() >= info.min and seeds.max() <= info.max:
         return jax.vmap(jax.random.PRNGKey)(jnp.asarray(seeds, jnp.int32))
     return np.stack([np.asarray(jax.random.PRNGKey(int(s))) for s in seeds])
-
-
-def _gather(stacked, rows: np.ndarray, n: int):
-    """The batch of ``n`` rows of ``stacked`` (a tree of distinct rows): sent once, then
-    broadcast (one row) or gathered on the default device."""
-    if len(rows) == n and np.array_equal(rows, np.arange(n)):
-        return jax.tree_util.tree_map(jnp.asarray, stacked)
-    if not rows.any():
-        return jax.tree_util.tree_map(lambda x: _broadcast(x[0], n), stacked)
-    index = jnp.asarray(rows)
-    return jax.tree_util.tree_map(lambda x: jnp.asarray(x)[index], stacked)
-
-
-def _broadcast(x, n: int):
-    """``x`` sent once, with a leading axis of ``n`` copies made on the device."""
-    x = jnp.asarray(x)
-    return jnp.broadcast_to(x, (n, *x.shape))
 
 
 def run_configs(configs: list, progress: bool = False):
