@@ -132,13 +132,13 @@ def batch_inputs(configs: list):
     with jax.default_device(jax.local_devices(backend="cpu")[0]):
         template, _ = first.traced_inputs(plant)
         parts = {
-            part: _rows(
+            part: _gather(
                 *_distinct_rows(configs, sections, lambda c, p=part: c.input_part(p, plant))
             )
             for part, sections in first.input_reads.items()
         }
         seeds, rows = _distinct_rows(configs, ("run",), lambda c: c.run.seed)
-        keys = _rows(np.asarray(_seed_keys(seeds)), rows)
+        keys = _gather(np.asarray(_seed_keys(seeds)), rows)
     (ref, q0), variation, (gains, adapt_on) = (
         parts[p] for p in ("reference", "variation", "gains")
     )
@@ -175,7 +175,7 @@ def _distinct_rows(configs: list, sections: tuple, build):
     return stacked, rows
 
 
-def _rows(stacked, rows: np.ndarray):
+def _gather(stacked, rows: np.ndarray):
     """The batch of ``stacked``'s rows ``rows`` (NumPy; one row: broadcast, not copied)."""
     if np.array_equal(rows, np.arange(len(rows))):
         return stacked

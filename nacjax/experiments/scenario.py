@@ -74,6 +74,17 @@ class Scenario:
     # flat names of earlier versions -> paths (``config.json`` files recorded then)
     renamed: ClassVar[dict] = {"controller": "controller.kind", "update_steps": "update.steps"}
 
+    # The sections whose traced fields each part of a rollout's traced inputs reads
+    # (static fields hold one value across a batch): ``batch_inputs`` builds a part
+    # once per distinct value of its sections, not once per rollout. A subclass whose
+    # part reads another section names it here.
+    input_reads: ClassVar[dict] = {
+        "reference": ("reference",),
+        "variation": ("plant",),
+        "gains": ("controller", "law"),
+        "schedule": ("schedule", "update"),
+    }
+
     run: RunSection = RunSection()
     plant: PlantSection = PlantSection()
     reference: ReferenceSection = ReferenceSection()
@@ -359,17 +370,6 @@ class Scenario:
             seed=self.run.seed,
         )
         return inputs, self.input_part("schedule", plant)
-
-    # The sections whose traced fields each part of a rollout's traced inputs reads
-    # (static fields hold one value across a batch): ``batch_inputs`` builds a part
-    # once per distinct value of its sections, not once per rollout. A subclass whose
-    # part reads another section names it here.
-    input_reads: ClassVar[dict] = {
-        "reference": ("reference",),
-        "variation": ("plant",),
-        "gains": ("controller", "law"),
-        "schedule": ("schedule", "update"),
-    }
 
     def input_part(self, part: str, plant):
         """One part of this config's traced inputs (``input_reads`` names them):
