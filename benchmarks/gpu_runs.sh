@@ -3,7 +3,7 @@
 #
 #   benchmarks/gpu_runs.sh OUT [inputs] [rollouts] [baselines] [experiments] [sweep]
 #                              [profile] [tune] [tune-exp2] [baselines-quick] [compare]
-#                              [closed-loop]
+#                              [compare-servo-100] [closed-loop]
 #
 # Default: inputs rollouts baselines (one call of under 10 minutes); then
 # 'experiments sweep' in a second call.
@@ -27,6 +27,8 @@
 #            rollouts (27 points)
 # baselines-quick: the threaded baseline at batches 64, 256 and 1024 (the earlier part)
 # compare:   nacjax compare on the example servo arm at 1 kHz (every method and condition)
+# compare-servo-100: the servo arm at 100 Hz, the committed parts kept: the rows that
+#            results/compare-servo-arm lacks (dmrac and the two ILCs), then every table
 # closed-loop: nacjax train-closed-loop's cost: 10 iterations of the defaults (32 + 16
 #            rollouts of 4 s), compile and seconds an iteration in report.json
 #
@@ -81,6 +83,11 @@ for part in $parts; do
     compare)
       timeout 580 python3 -m nacjax compare --model assets/servo_arm.xml --network servo-arm \
         --set run.control_hz=1000 --out "$out/compare-servo-arm-1khz" ;;
+    compare-servo-100)
+      mkdir -p "$out/compare-servo-arm"
+      cp -r results/compare-servo-arm/parts "$out/compare-servo-arm/"
+      timeout 580 python3 -m nacjax compare --model assets/servo_arm.xml --network servo-arm \
+        --out "$out/compare-servo-arm" --resume ;;
     closed-loop)
       timeout 400 python3 -m nacjax train-closed-loop --iterations 10 --patience 0 \
         --out "$out/closed-loop" --no-progress
