@@ -51,6 +51,7 @@ def test_states_the_arm_cannot_reach_are_left_out_of_training(tmp_path):
     mask = self_contact_mask(path, q)
     assert mask.shape == (4, 60) and mask.sum() == 20
     assert mask[1, 10:25].all() and mask[3, :5].all()
+    assert self_contacts(path, q, stride=3, mask=mask) == self_contacts(path, q, stride=3)
     ds = Dataset(q, q, np.zeros_like(q), np.zeros_like(q), dt=0.01, config={})
     net = networks.RegressorNetwork(networks.NetworkConfig(n_joints=3, n_features=8))
     cfg = training.TrainConfig(epochs=1, batch_size=16, test_fraction=0.25)

@@ -241,7 +241,7 @@ class NativeStep:
             "mod_count": len(mods),
             "limited": int("saturated" in structure.wrappers),
             "guarded": int("fault_guard" in structure.wrappers),
-            "supervised": int("supervised" in structure.wrappers),
+            "supervised": int(self._supervised),
             **{f"mod{i}": MODIFICATIONS[m] for i, m in enumerate(mods)},
         }
         if structure.kind == "adaptive":

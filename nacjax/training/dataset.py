@@ -194,12 +194,17 @@ def _collect_in_parts(plant, run, commands, variation, parts_dir: Path, chunk: i
     return np.concatenate(qs), np.concatenate(qds)
 
 
-def self_contacts(path, q, stride: int = 10) -> dict:
+def self_contacts(path, q, stride: int = 10, mask=None) -> dict:
     """How many of the recorded states ``q`` ``(n_traj, T, n)`` (every ``stride``-th)
     have the arm touching itself (:func:`self_contact_mask`): states the real arm
-    cannot reach as recorded."""
+    cannot reach as recorded. ``mask``: that function's result for ``q`` where it was
+    already computed (read, not computed again)."""
     states = np.asarray(q).reshape(-1, np.shape(q)[-1])[::stride]
-    touching = int(self_contact_mask(path, states[None]).sum())
+    if mask is None:
+        mask = self_contact_mask(path, states[None])
+    else:
+        mask = np.asarray(mask).reshape(-1)[::stride]
+    touching = int(mask.sum())
     return {
         "checked": int(len(states)),
         "touching": touching,

@@ -259,7 +259,7 @@ def train_plant(
         "network_config": dataclasses.asdict(ncfg),
         **result.report,
         "feedforward": held_out_feedforward(p, net, result.params),
-        "self_contacts": self_contacts(p.path, ds.q),
+        "self_contacts": self_contacts(p.path, ds.q, mask=drop),
     }
     touching = report["self_contacts"]
     if drop is not None:
