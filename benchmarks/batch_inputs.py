@@ -63,7 +63,7 @@ def same_arrays(a, b) -> bool:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--batches", type=int, nargs="+", default=[1024, 4096])
+    ap.add_argument("--batches", type=int, nargs="*", default=[1024, 4096])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument(
         "--baseline-max", type=int, default=16384, help="largest batch timed the old way"
@@ -76,13 +76,20 @@ def main(argv=None) -> int:
         help="also time one call at each of these batch sizes of baxter-exp1, each size new "
         "(what a batch size not seen before costs: the suite makes hundreds of such calls)",
     )
+    ap.add_argument(
+        "--physics",
+        choices=["auto", "c", "mjx"],
+        default="auto",
+        help="run.physics of every config (mjx: the reset is MJX's forward pass)",
+    )
     ap.add_argument("--out", type=Path)
     args = ap.parse_args(argv)
-    cfg = workload_config("learning")
+    physics = {"run.physics": args.physics}
+    cfg = with_overrides(workload_config("learning"), physics)
     jax.block_until_ready(batch_inputs([cfg] * 2))  # compiles the reset
     rows = []
     if args.small:
-        exp1 = get_config("baxter-exp1")
+        exp1 = get_config("baxter-exp1", physics)
         jax.block_until_ready(batch_inputs([exp1]))  # compiles its reset
         first = []
         for b in args.small:
@@ -90,7 +97,7 @@ def main(argv=None) -> int:
             t0 = time.perf_counter()
             jax.block_until_ready(batch_inputs(configs))
             first.append(time.perf_counter() - t0)
-        rows.append({"small_batches": args.small, "first_call_s": first})
+        rows.append({"small_batches": args.small, "physics": args.physics, "first_call_s": first})
         print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
     for b in args.batches:
         for kind in ("same", "seeds", "references"):

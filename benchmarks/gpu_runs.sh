@@ -56,7 +56,7 @@ for part in $parts; do
       done ;;
     experiments)
       timeout 300 python3 scripts/reproduce.py --only baxter-exp1 baxter-exp2 \
-        --set run.physics=mjx --out "$out/experiments-mjx" ;;
+        --set run.physics=mjx --out "$out/experiments-mjx" --keep "$out/experiments-mjx/metrics" ;;
     sweep)
       t=$SECONDS
       timeout 280 python3 -m nacjax sweep --scenario baxter-exp2 \

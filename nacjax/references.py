@@ -78,18 +78,51 @@ def random_sinusoids(
     Each joint is centred in its range and its amplitudes sum to ``fill`` times
     the half-range, so the trajectory stays inside the limits.
     """
-    rng = np.random.default_rng(key_seed)
+    batch = random_sinusoids_batch([key_seed], joint_range, n_harmonics, freq_range, fill)
+    return jax.tree_util.tree_map(lambda x: x[0], batch)
+
+
+def random_sinusoids_batch(
+    seeds, joint_range, n_harmonics: int = 2, freq_range=(0.05, 0.4), fill: float = 0.5
+) -> Sinusoids:
+    """:func:`random_sinusoids` of every seed of ``seeds``, stacked on a leading axis.
+
+    Each seed's numbers come from its own generator (``np.random.default_rng(seed)``,
+    weights, frequencies and phases in that order, as uniform draws make them); the
+    rest is one vectorised computation for the batch.
+    """
     jr = np.asarray(joint_range, np.float64)
-    n = jr.shape[0]
+    n, k = jr.shape[0], n_harmonics
+    u = np.stack([np.random.default_rng(s).random((3, n, k)) for s in seeds])
     bounded = np.isfinite(jr).all(1)  # a continuous joint: ±π/2 about 0
     safe = np.where(bounded[:, None], jr, 0.0)
     half = np.where(bounded, (safe[:, 1] - safe[:, 0]) / 2, np.pi / 2)
     centre = np.where(bounded, safe.mean(1), 0.0)
-    w = rng.uniform(0.5, 1.0, (n, n_harmonics))
-    amp = fill * half[:, None] * w / w.sum(1, keepdims=True)
-    freq = rng.uniform(*freq_range, (n, n_harmonics))
-    phase = rng.uniform(0, 2 * np.pi, (n, n_harmonics))
-    return sinusoids(amp, freq, phase, centre)
+    lo, hi = (float(f) for f in freq_range)
+    # Generator.uniform(low, high) is low + (high - low) * random(): the same numbers
+    w = 0.5 + (1.0 - 0.5) * u[:, 0]
+    amp = fill * half[:, None] * w / w.sum(-1, keepdims=True)
+    freq = lo + (hi - lo) * u[:, 1]
+    phase = 0.0 + (2 * np.pi - 0.0) * u[:, 2]
+    offset = np.broadcast_to(centre, (len(u), n))
+    for name, x in (("amplitude", amp), ("frequency", freq), ("offset", offset)):
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"reference {name} must be finite")
+    if np.any(freq < 0):
+        raise ValueError("reference frequency must be >= 0")
+    f = np.float32
+    return Sinusoids(amp.astype(f), freq.astype(f), phase.astype(f), offset.astype(f))
+
+
+def initial_position(reference) -> np.ndarray:
+    """``θ_d(0)`` on the host: a :class:`Sinusoids` (any leading axes) in NumPy float32,
+    without a device call; any other reference evaluated at ``t = 0``."""
+    if isinstance(reference, Sinusoids):
+        amp, phase, offset = (
+            np.asarray(x) for x in (reference.amplitude, reference.phase, reference.offset)
+        )
+        return offset + np.sum(amp * np.sin(phase), axis=-1)
+    return np.asarray(reference(0.0).q)
 
 
 def schroeder_multisine(

@@ -118,11 +118,13 @@ def compare(old: dict, new: dict) -> dict:
     """Largest relative difference over the numbers both hold (all of them, and the
     error norms alone), and what is missing."""
     a, b = _numbers(old), _numbers(new)
-    norms = [
-        abs(a[k] - b[k]) / max(abs(a[k]), abs(b[k]), 1e-30)
+    by_norm = {
+        k: abs(a[k] - b[k]) / max(abs(a[k]), abs(b[k]), 1e-30)
         for k in set(a) & set(b)
         if _is_error_norm(k) and math.isfinite(a[k]) and math.isfinite(b[k])
-    ]
+    }
+    norms = list(by_norm.values())
+    largest = sorted(by_norm, key=lambda k: -by_norm[k])[:5]
     worst, where, n = 0.0, None, 0
     for key in sorted(set(a) & set(b)):
         x, y = a[key], b[key]
@@ -137,6 +139,9 @@ def compare(old: dict, new: dict) -> dict:
         "headline": {"committed": headline(old), "now": headline(new)},
         "max_rel_diff_error_norms": max(norms, default=0.0),
         "median_rel_diff_error_norms": float(sorted(norms)[len(norms) // 2]) if norms else 0.0,
+        "largest_error_norm_diffs": [
+            {"key": k, "committed": a[k], "now": b[k], "rel": by_norm[k]} for k in largest
+        ],
         "max_rel_diff": worst,
         "where": where,
         "n_compared": n,
@@ -272,6 +277,13 @@ def main(argv=None):
                 f"{r['median_rel_diff_error_norms']:.3g} | {r['max_rel_diff']:.3g} | "
                 f"{r['where'] or '—'} | {r['n_compared']} | {r['wall_s']} |"
             )
+    lines += ["", "The largest relative differences of error norms, per folder:", ""]
+    for r in rows:
+        diffs = ", ".join(
+            f"`{d['key']}` {d['committed']:.4g} → {d['now']:.4g} ({100 * d['rel']:.2f} %)"
+            for d in r.get("largest_error_norm_diffs", [])
+        )
+        lines.append(f"- {r['folder']}: {diffs or '—'}")
     lines += ["", f"Not experiment folders (not rerun here): {', '.join(skipped) or 'none'}."]
     (args.out / "reproduce.md").write_text("\n".join(lines) + "\n")
 

@@ -414,6 +414,31 @@ def test_a_batch_built_part_by_part_is_every_rollout_built_alone(name):
             assert np.asarray(a).dtype == b.dtype and np.array_equal(np.asarray(a), b), part
 
 
+@pytest.mark.parametrize("name, physics", [("pendulum-friction", "mjx"), ("baxter-exp2", "c")])
+def test_a_batch_starts_where_the_plant_resets_each_rollout(name, physics):
+    """The state at time 0 is reset once per distinct initial position (padded to a
+    power of two) and taken into the batch: it equals the compiled reset of the whole
+    batch, every rollout at its own initial position, bit for bit."""
+    import jax
+
+    from nacjax import _xla
+    from nacjax.experiments.program import batch_inputs
+    from nacjax.plants import reset
+
+    base = ex.get_config(name, {"run.physics": physics})
+    # three distinct references (the pendulum's: initial errors), padded to four
+    field, scale = (
+        ("reference.seed", 1) if name == "baxter-exp2" else ("reference.initial_error", 0.01)
+    )
+    configs = [ex.with_overrides(base, {field: scale * s}) for s in [7, 8, 7, 9, 8, 7]]
+    inputs, _ = batch_inputs(configs)
+    plant = base.make_plant()
+    want = _xla.jit(jax.vmap(lambda q0: reset(plant, q0)))(inputs.q0)
+    for a, b in zip(*map(jax.tree_util.tree_leaves, (inputs.initial, want)), strict=True):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+    assert len({tuple(q) for q in np.asarray(inputs.q0)}) == 3
+
+
 def test_a_rate_changed_with_the_buffer_rate_builds_its_program_inputs():
     """The plant of a program is made from a whole config: one of its plant and run
     fields alone (50 Hz with the default 100 Hz buffer) would not be valid."""

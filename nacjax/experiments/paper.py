@@ -12,6 +12,7 @@ import itertools
 import math
 from typing import ClassVar
 
+import jax
 import numpy as np
 
 from nacjax import plants, references
@@ -181,7 +182,7 @@ class PendulumFriction(Scenario):
         return references.sinusoids([r.amplitude] * n, [r.frequency_hz] * n)
 
     def initial_position(self, plant, reference):
-        return reference(0.0).q + self.reference.initial_error
+        return references.initial_position(reference) + np.float32(self.reference.initial_error)
 
     def variation(self, plant):
         p, n = self.plant, plant.n_joints
@@ -318,9 +319,21 @@ class _Baxter(Scenario):
         return plants.baxter(control_dt=1.0 / self.run.control_hz, drive=self.plant.drive)
 
     def make_reference(self, plant):
-        r = self.reference
-        return references.random_sinusoids(
-            r.seed,
+        return jax.tree_util.tree_map(
+            lambda x: x[0], self._references([self.reference.seed], plant)
+        )
+
+    def input_parts(self, part, configs, plant):
+        """The references of a batch drawn at once (:func:`references.random_sinusoids_batch`)."""
+        if part != "reference":
+            return super().input_parts(part, configs, plant)
+        ref = self._references([c.reference.seed for c in configs], plant)
+        return ref, self.initial_position(plant, ref)
+
+    def _references(self, seeds, plant):
+        r = self.reference  # fill and frequencies are static: one value for the batch
+        return references.random_sinusoids_batch(
+            seeds,
             np.asarray(plant.joint_range),
             freq_range=(r.freq_min_hz, r.freq_max_hz),
             fill=r.fill,

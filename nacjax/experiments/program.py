@@ -8,7 +8,9 @@ The plant's state at time 0 (``plants.reset``: one MJX forward pass) is computed
 its own compiled function, one per plant, which :func:`batch_inputs` calls: the
 programs of one plant (PD and adaptive, with and without slow updates) then share
 it instead of each compiling a forward pass of its own (on Baxter about half of
-a program's trace and compile time).
+a program's trace and compile time), once per distinct initial position of a batch,
+padded to a power of two (not once per batch size: on 2 CPU cores Baxter's MJX reset
+takes 3.5-4.3 s to compile).
 """
 
 from __future__ import annotations
@@ -120,7 +122,8 @@ def batch_inputs(configs: list):
     variation, the gains, the schedule) is built once per distinct value of the
     sections it reads, on the host (on a GPU, thousands of small arrays built on the
     device cost a dispatch and a copy back each), and the batch gathered from those
-    rows; the network's weights (static fields: one value for the batch) are
+    rows (a scenario may build a part's rows at once: :meth:`Scenario.input_parts`,
+    Baxter's references); the network's weights (static fields: one value for the batch) are
     broadcast, and the noise keys of every ``run.seed`` come from one vectorised call.
     The batch is sent in one transfer (nothing compiled for a new batch size).
     """
@@ -131,13 +134,16 @@ def batch_inputs(configs: list):
     plant, reset_fn = _plant(first, next(iter(groups)))
     with jax.default_device(jax.local_devices(backend="cpu")[0]):
         template, _ = first.traced_inputs(plant)
-        parts = {
-            part: _gather(
-                *_distinct_rows(configs, sections, lambda c, p=part: c.input_part(p, plant))
+        distinct = {
+            part: _distinct_rows(
+                configs, sections, lambda cs, p=part: first.input_parts(p, cs, plant)
             )
             for part, sections in first.input_reads.items()
         }
-        seeds, rows = _distinct_rows(configs, ("run",), lambda c: c.run.seed)
+        parts = {part: _gather(*d) for part, d in distinct.items()}
+        seeds, rows = _distinct_rows(
+            configs, ("run",), lambda cs: np.asarray([c.run.seed for c in cs])
+        )
         keys = _gather(np.asarray(_seed_keys(seeds)), rows)
     (ref, q0), variation, (gains, adapt_on) = (
         parts[p] for p in ("reference", "variation", "gains")
@@ -155,12 +161,31 @@ def batch_inputs(configs: list):
         a_true=a_true,
     )
     inputs, schedule = jax.device_put((inputs, parts["schedule"]))
-    return inputs.replace(initial=reset_fn(inputs.q0)), schedule
+    (_, q0_distinct), rows = distinct["reference"]
+    return inputs.replace(initial=_initial(reset_fn, q0_distinct, rows)), schedule
+
+
+def _initial(reset_fn, q0, rows: np.ndarray):
+    """The plant's state at time 0 of every rollout: ``reset_fn`` of each distinct initial
+    position ``q0`` ``(m, n)``, padded to a power of two rows (the reset, MJX's forward
+    pass, compiles once per such size, not once per batch size), taken into the batch
+    by one small program."""
+    q0 = np.asarray(q0, np.float32)
+    m = len(q0)
+    size = 1 << (m - 1).bit_length()
+    padded = np.concatenate([q0, np.broadcast_to(q0[:1], (size - m, *q0.shape[1:]))])
+    return _take(reset_fn(jax.device_put(padded)), jax.device_put(rows.astype(np.int32)))
+
+
+@jax.jit
+def _take(tree, rows):
+    return jax.tree_util.tree_map(lambda x: x[rows], tree)
 
 
 def _distinct_rows(configs: list, sections: tuple, build):
-    """``(stacked, rows)``: ``build(config)`` of the first config of every distinct value
-    of ``sections``, stacked leaf by leaf (NumPy), and each config's row in it."""
+    """``(stacked, rows)``: ``build(distinct)`` of the first config of every distinct
+    value of ``sections`` (a tree of NumPy arrays with a leading axis, one row each),
+    and each config's row in it."""
     first: dict = {}
     rows = np.fromiter(
         (
@@ -170,9 +195,7 @@ def _distinct_rows(configs: list, sections: tuple, build):
         dtype=np.int64,
         count=len(configs),
     )
-    values = [build(c) for _, c in first.values()]
-    stacked = jax.tree_util.tree_map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *values)
-    return stacked, rows
+    return build([c for _, c in first.values()]), rows
 
 
 def _gather(stacked, rows: np.ndarray):

@@ -121,7 +121,9 @@ class Scenario:
         )
 
     def initial_position(self, plant, reference):
-        return reference(0.0).q
+        """Where the arm starts: the reference at ``t = 0`` (a reference with leading
+        axes gives positions with the same axes)."""
+        return references.initial_position(reference)
 
     def static_extras(self) -> tuple:
         """``((name, value), ...)``: what this config derives from traced fields that
@@ -387,6 +389,13 @@ class Scenario:
         if part == "schedule":
             return self.slow_schedule()
         raise ValueError(f"no input part {part!r}: {', '.join(self.input_reads)}")
+
+    def input_parts(self, part: str, configs: list, plant):
+        """:meth:`input_part` of each of ``configs`` (configs of one program), stacked on a
+        leading axis (NumPy). Here one config after another; a scenario that can build a
+        part for many configs at once (its references) does so."""
+        values = [c.input_part(part, plant) for c in configs]
+        return jax.tree_util.tree_map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *values)
 
     def slow_schedule(self) -> SlowSchedule:
         """When the slow loop collects and updates (no update without online learning)."""
