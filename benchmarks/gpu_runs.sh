@@ -3,7 +3,7 @@
 #
 #   benchmarks/gpu_runs.sh OUT [inputs] [rollouts] [baselines] [experiments] [sweep]
 #                              [profile] [tune] [tune-exp2] [baselines-quick] [compare]
-#                              [compare-servo-100] [closed-loop]
+#                              [compare-servo-100] [closed-loop] [experiments-highest]
 #
 # Default: inputs rollouts baselines (one call of under 10 minutes); then
 # 'experiments sweep' in a second call.
@@ -15,6 +15,8 @@
 #            core (its best batch is the fastest of these; 1024 did not end in 120 s)
 # experiments: baxter-exp1 and baxter-exp2 rerun with run.physics=mjx against the
 #            committed CPU results (scripts/reproduce.py: largest difference per number)
+# experiments-highest: the same with float32 matrix products in full float32
+#            (JAX_DEFAULT_MATMUL_PRECISION=highest; XLA's GPU default is TF32)
 # sweep:     the ratio sweep on the calibrated Baxter (benchmarks/grids/baxter-exp2-ratio.json,
 #            240 points, the accelerator's default chunk), timed
 # profile:   where the closed loop's time goes at batches 1024, 4096 and 16384
@@ -57,6 +59,10 @@ for part in $parts; do
     experiments)
       timeout 300 python3 scripts/reproduce.py --only baxter-exp1 baxter-exp2 \
         --set run.physics=mjx --out "$out/experiments-mjx" --keep "$out/experiments-mjx/metrics" ;;
+    experiments-highest)
+      JAX_DEFAULT_MATMUL_PRECISION=highest timeout 300 python3 scripts/reproduce.py \
+        --only baxter-exp1 baxter-exp2 --set run.physics=mjx --out "$out/experiments-mjx-highest" \
+        --keep "$out/experiments-mjx-highest/metrics" ;;
     sweep)
       t=$SECONDS
       timeout 280 python3 -m nacjax sweep --scenario baxter-exp2 \
