@@ -95,3 +95,46 @@ def test_a_rate_that_diverges_on_a_training_run_is_not_chosen():
     assert scores[1.0] == pytest.approx(0.95) and diverged == {0.1: 0, 0.3: 0, 1.0: 1}
     every = {v: [(1.0, True)] for v in (0.1, 0.3, 1.0)}
     assert choose_rate([0.1, 0.3, 1.0], every)[0] == 0.3  # none eligible: the middle
+
+
+def test_a_grid_whose_every_rate_diverges_moves_down(tmp_path):
+    """Every value around a method's hand-set rate diverging on a training run (here
+    Slotine-Li's adaptation gain, 100 times too large for the pendulum, against a bound
+    of 0.5 rad) moves the grid down by its span: the rate is chosen where it holds, the
+    hand-set default's own results are still reported, and the table says so."""
+    method = compare.Method(
+        "slotine-li-hot",
+        "Slotine-Li with a gain far too large for the pendulum",
+        dict(compare.METHODS["slotine-li"].overrides),
+        rate="law.P",
+        default=1e5,
+    )
+    compare.register_method(method)
+    try:
+        out = tmp_path / "cmp"
+        run_experiment(
+            "baxter-compare",
+            out,
+            {
+                "run.duration_s": 3.0,
+                "run.window_s": 1.0,
+                "run.divergence_bound": 0.5,
+                "compare.methods": "slotine-li-hot",
+                "compare.conditions": "nominal",
+                "compare.ilc": "none",
+                "compare.train_seeds": [301],
+                "compare.heldout_seeds": [401],
+            },
+            progress=False,
+            model="assets/pendulum.xml",
+            network="pendulum",
+        )
+    finally:
+        compare.METHODS.pop(method.name)
+    m = json.loads((out / "metrics.json").read_text())["methods"]["slotine-li-hot"]
+    assert m["grid_shifts"] >= 1 and m["default"] == pytest.approx(1e5)
+    assert max(m["grid"]) == pytest.approx(1e6 / compare.GRID_SPAN ** m["grid_shifts"])
+    assert m["tuned"] in m["grid"] and m["train_diverged"][m["grid"].index(m["tuned"])] == 0
+    nominal = m["conditions"]["nominal"]
+    assert nominal["default"]["diverged"] == [True] and nominal["tuned"]["diverged"] == [False]
+    assert "grid moved down" in (out / "table.md").read_text()

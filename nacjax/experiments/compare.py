@@ -48,6 +48,9 @@ from nacjax.metrics import window_frobenius
 
 GRID_POINTS = 5  # the tuning budget: values of each method's rate
 GRID_SPAN = 100.0  # the grid spans default / sqrt(span) … default · sqrt(span), log-spaced
+# where every value diverges on a training run, the grid moves down by GRID_SPAN (a
+# smaller adaptation gain), at most this many times
+GRID_SHIFTS = 2
 # the reality gap's draw (plants.inertial.draw_gap): ±20 % on every link's mass, centre
 # of mass coordinates and inertia
 GAP_SIZE, GAP_SEED = 0.2, 1
@@ -295,8 +298,13 @@ def _grid(config, method: Method) -> list[float]:
 
 
 def _configs(config, method, values, conditions, seeds):
-    # each method judged on its own: no supervisor (an arm of one's own has it on)
-    base = with_overrides(config, {"controller.supervisor": False, **method.overrides})
+    # each method judged on its own: no supervisor (an arm of one's own has it on), and
+    # in the paper's form unless it is the desired-form method (an arm of one's own may
+    # default to the desired form)
+    base = with_overrides(
+        config,
+        {"controller.supervisor": False, "controller.form": "paper", **method.overrides},
+    )
     if method.default is not None and method.rate:
         base = with_overrides(base, {method.rate: method.default})
     out, keys = [], []
@@ -360,56 +368,64 @@ def run_method(config, method: Method, conditions, progress=True) -> dict:
     held-out errors."""
     c = config.compare
     seeds = [*c.train_seeds, *c.heldout_seeds]
+    train, held = set(c.train_seeds), set(c.heldout_seeds)
     values = _grid(config, method)
-    configs, keys = _configs(config, method, values, conditions, seeds)
-    t0 = time.perf_counter()
-    if progress:
-        print(
-            f"{method.name}: {len(configs)} rollouts ({len(values)} rates x "
-            f"{len(conditions)} conditions x {len(seeds)} references) …",
-            flush=True,
-        )
-    _, _, fn = program(configs[0])
-    inputs, schedule = batch_inputs(configs)
-    compiled = fn.lower(inputs, schedule).compile()
-    t1 = time.perf_counter()
-    _, logs, _ = compiled(inputs, schedule)
-    jax.block_until_ready(logs.e)
-    wall = time.perf_counter() - t1
-    rows = _errors(config, logs, len(configs))
-    ticks = len(np.asarray(logs.t[0]))
-    del logs
-
-    train = set(c.train_seeds)
-    runs = {
-        v: [r for (vv, _, s), r in zip(keys, rows, strict=True) if vv == v and s in train]
-        for v in values
-    }
-    chosen, scores, gone = choose_rate(
-        values, {v: [(r["frobenius"], bool(r["diverged"])) for r in runs[v]] for v in values}
-    )
     default = values[len(values) // 2]
-    held = set(c.heldout_seeds)
+    first = None  # the first grid's rows: the hand-set default's results
+    compile_s = wall = 0.0
+    rollouts = 0
+    for shift in range(GRID_SHIFTS + 1):
+        configs, keys = _configs(config, method, values, conditions, seeds)
+        t0 = time.perf_counter()
+        if progress:
+            print(
+                f"{method.name}: {len(configs)} rollouts ({len(values)} rates x "
+                f"{len(conditions)} conditions x {len(seeds)} references) …",
+                flush=True,
+            )
+        _, _, fn = program(configs[0])
+        inputs, schedule = batch_inputs(configs)
+        compiled = fn.lower(inputs, schedule).compile()
+        t1 = time.perf_counter()
+        _, logs, _ = compiled(inputs, schedule)
+        jax.block_until_ready(logs.e)
+        compile_s, wall = compile_s + t1 - t0, wall + time.perf_counter() - t1
+        rows = list(zip(keys, _errors(config, logs, len(configs)), strict=True))
+        ticks = len(np.asarray(logs.t[0]))
+        rollouts += len(configs)
+        del logs
+        first = rows if first is None else first
+        runs = {v: [r for (vv, _, s), r in rows if vv == v and s in train] for v in values}
+        chosen, scores, gone = choose_rate(
+            values, {v: [(r["frobenius"], bool(r["diverged"])) for r in runs[v]] for v in values}
+        )
+        if not method.rate or any(not gone[v] and np.isfinite(scores[v]) for v in values):
+            break
+        if shift < GRID_SHIFTS:  # every value diverged somewhere: the grid moved down
+            values = [v / GRID_SPAN for v in values]
+            if progress:
+                print(f"{method.name}: every rate diverged on a training run; the grid moved down")
     result = {
         "about": method.about,
         "rate": method.rate,
         "grid": values if method.rate else [],
+        "grid_shifts": shift if method.rate else 0,
         "train_score": [scores[v] for v in values] if method.rate else [],
         "train_diverged": [gone[v] for v in values] if method.rate else [],
         "default": default if method.rate else None,
         "tuned": chosen if method.rate else None,
-        "compile_s": t1 - t0,
+        "compile_s": compile_s,
         "run_s": wall,
-        "rollouts": len(configs),
-        "us_per_rollout_tick": 1e6 * wall / (len(configs) * ticks),
+        "rollouts": rollouts,
+        "us_per_rollout_tick": 1e6 * wall / (rollouts * ticks),
         "conditions": {},
     }
     for cond in conditions:
         out = {}
-        for label, v in (("default", default), ("tuned", chosen)):
+        for label, v, part in (("default", default, first), ("tuned", chosen, rows)):
             sel = [
                 r
-                for (vv, cc, s), r in zip(keys, rows, strict=True)
+                for (vv, cc, s), r in part
                 if (vv == v or not method.rate) and cc == cond and s in held
             ]
             out[label] = {
@@ -421,15 +437,19 @@ def run_method(config, method: Method, conditions, progress=True) -> dict:
             }
         result["conditions"][cond] = out
     if progress:
-        done = f"{method.name}: built and compiled in {t1 - t0:.1f} s, ran in {wall:.1f} s"
+        done = f"{method.name}: built and compiled in {compile_s:.1f} s, ran in {wall:.1f} s"
         print(done + (f"; {method.rate} = {chosen:g} chosen" if method.rate else ""), flush=True)
     return result
 
 
-def _edge(value, grid) -> str:
+def _edge(value, grid, shifts=0) -> str:
     """`` (grid's edge)`` where the chosen value is the grid's smallest or largest: the
-    best may lie beyond it."""
-    return " (grid's edge)" if grid and value in (min(grid), max(grid)) else ""
+    best may lie beyond it; where the grid moved down (every value around the default
+    diverged), by how much."""
+    moved = (
+        f" (grid moved down ×{GRID_SPAN**shifts:g}: every value above diverged)" if shifts else ""
+    )
+    return moved + (" (grid's edge)" if grid and value in (min(grid), max(grid)) else "")
 
 
 def _cell(xs, gone, digits=3):
@@ -489,7 +509,9 @@ def _tables(config, results, conditions) -> list[str]:
                 ]
                 vs = f"{np.median(ratios):.0f}" if ratios else "diverged"
             rate = (
-                f"{r['rate']} = {r['tuned']:.3g}{_edge(r['tuned'], r['grid'])}" if r["rate"] else ""
+                f"{r['rate']} = {r['tuned']:.3g}{_edge(r['tuned'], r['grid'], r.get('grid_shifts', 0))}"
+                if r["rate"]
+                else ""
             )
             lines.append(
                 f"| {name} | {_cell(d['frobenius'], d['diverged'])} | "
