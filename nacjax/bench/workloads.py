@@ -172,17 +172,19 @@ def training_epoch_row() -> dict:
         config={"synthetic": True},
     )
     rows = {}
-    for epochs in (1, 3):
+    # the first call compiles the training step (about two epochs' time on 2 cores): not
+    # timed, so that the difference of the two timed runs holds epochs alone
+    for epochs in (0, 1, 3):
         t0 = time.perf_counter()
         train(
             RegressorNetwork(NetworkConfig(n_joints=n)),
             ds,
-            TrainConfig(epochs=epochs),
+            TrainConfig(epochs=max(epochs, 1)),
             progress=False,
         )
         rows[epochs] = time.perf_counter() - t0
     return {
         "what": "offline training, 30 x 2500 samples, Baxter network",
         "s_per_epoch": (rows[3] - rows[1]) / 2,
-        "first_epoch_with_compile_s": rows[1],
+        "first_epoch_with_compile_s": rows[0],
     }
