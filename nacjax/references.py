@@ -61,13 +61,19 @@ def sinusoids(amplitude, frequency, phase=None, offset=None) -> Sinusoids:
         if offset is None
         else np.broadcast_to(np.asarray(offset, np.float32), (n,))
     )
-    for name, x in (("amplitude", amp), ("frequency", freq), ("phase", ph), ("offset", off)):
+    return _checked(amp, freq, ph, off)
+
+
+def _checked(amp, freq, phase, offset) -> Sinusoids:
+    """:class:`Sinusoids` of float32 arrays (any leading axes), refused where a field is
+    not finite or a frequency is negative."""
+    for name, x in (("amplitude", amp), ("frequency", freq), ("phase", phase), ("offset", offset)):
         if not np.all(np.isfinite(x)):
             raise ValueError(f"reference {name} must be finite")
     if np.any(freq < 0):
         raise ValueError("reference frequency must be >= 0")
     f = np.float32
-    return Sinusoids(amp.astype(f), freq.astype(f), ph.astype(f), off.astype(f))
+    return Sinusoids(amp.astype(f), freq.astype(f), phase.astype(f), offset.astype(f))
 
 
 def random_sinusoids(
@@ -100,18 +106,11 @@ def random_sinusoids_batch(
     centre = np.where(bounded, safe.mean(1), 0.0)
     lo, hi = (float(f) for f in freq_range)
     # Generator.uniform(low, high) is low + (high - low) * random(): the same numbers
-    w = 0.5 + (1.0 - 0.5) * u[:, 0]
+    w = 0.5 + 0.5 * u[:, 0]
     amp = fill * half[:, None] * w / w.sum(-1, keepdims=True)
     freq = lo + (hi - lo) * u[:, 1]
-    phase = 0.0 + (2 * np.pi - 0.0) * u[:, 2]
-    offset = np.broadcast_to(centre, (len(u), n))
-    for name, x in (("amplitude", amp), ("frequency", freq), ("offset", offset)):
-        if not np.all(np.isfinite(x)):
-            raise ValueError(f"reference {name} must be finite")
-    if np.any(freq < 0):
-        raise ValueError("reference frequency must be >= 0")
-    f = np.float32
-    return Sinusoids(amp.astype(f), freq.astype(f), phase.astype(f), offset.astype(f))
+    phase = 2 * np.pi * u[:, 2]
+    return _checked(amp, freq, phase, np.broadcast_to(centre, (len(u), n)))
 
 
 def initial_position(reference) -> np.ndarray:

@@ -31,7 +31,7 @@ import jax
 import numpy as np
 
 from nacjax.experiments import get_config, with_overrides
-from nacjax.experiments.compare import METHODS
+from nacjax.experiments.compare import METHODS, _configs
 from nacjax.experiments.fields import flatten
 from nacjax.experiments.program import run_configs
 from nacjax.storage import machine
@@ -57,26 +57,19 @@ def main(argv=None) -> int:
     held = [int(s) for s in flat.get("compare.heldout_seeds", (401, 402, 403, 404, 405))]
     flat = {k: v for k, v in flat.items() if not k.startswith("compare.")}
     rate = json.loads((args.folder / "parts" / "dmrac.json").read_text())["tuned"]
-    method = METHODS["dmrac"]
-    base = with_overrides(
-        get_config(saved["scenario"], flat),
-        {
-            "controller.supervisor": False,
-            **method.overrides,
-            method.rate: rate,
-            "run.duration_s": args.duration,
-        },
-    )
+    config = get_config(saved["scenario"], {**flat, "run.duration_s": args.duration})
+    # the nominal condition's configs exactly as the comparison makes them
+    base, _ = _configs(config, METHODS["dmrac"], [rate], ["nominal"], held)
     rows = []
     for name, fields in VARIANTS.items():
-        configs = [with_overrides(base, {**fields, "reference.seed": s}) for s in held]
+        configs = [with_overrides(c, fields) for c in base]
         t0 = time.perf_counter()
         _, _, logs, updates = run_configs(configs)
         info = jax.tree_util.tree_map(np.asarray, updates)
         taken = info.due.astype(bool)  # the blocks that ended with an update
         accepted = info.accepted & taken
         e = np.asarray(logs.e)  # (batch, ticks, n)
-        last = e[:, -int(5.0 * base.run.control_hz) :]
+        last = e[:, -int(5.0 * config.run.control_hz) :]
         row = {
             "variant": name,
             "overrides": fields,
