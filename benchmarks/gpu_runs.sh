@@ -4,6 +4,7 @@
 #   benchmarks/gpu_runs.sh OUT [inputs] [rollouts] [baselines] [experiments] [sweep]
 #                              [profile] [tune] [tune-exp2] [baselines-quick] [compare]
 #                              [compare-servo-100] [closed-loop] [experiments-highest]
+#                              [plant]
 #
 # Default: inputs rollouts baselines (one call of under 10 minutes); then
 # 'experiments sweep' in a second call.
@@ -33,6 +34,8 @@
 #            results/compare-servo-arm lacks (dmrac and the two ILCs), then every table
 # closed-loop: nacjax train-closed-loop's cost: 10 iterations of the defaults (32 + 16
 #            rollouts of 4 s), compile and seconds an iteration in report.json
+# plant:     the plant alone at 4096 and 16384 rollouts, as shipped and with one MuJoCo
+#            option changed at a time (benchmarks/plant_variants.py)
 #
 # Each part runs under its own time limit, so one that hangs leaves the others' files.
 set -uo pipefail
@@ -99,6 +102,9 @@ for part in $parts; do
         --out "$out/closed-loop" --no-progress
       python3 -c "import json, sys; r = json.load(open(sys.argv[1])); print('closed-loop: compile', r['compile_s'], 's, per iteration', r['s_per_iteration'], 's')" \
         "$out/closed-loop/report.json" ;;
+    plant)
+      timeout 300 python3 benchmarks/plant_variants.py --batches 4096 16384 --repeats 2 \
+        --out "$out/plant" ;;
     *) echo "unknown part $part" >&2 ;;
   esac
 done
