@@ -14,8 +14,9 @@ so that each part of the step is measured by what removing it saves:
 * ``iterations-1``: one solver iteration;
 * ``no-limits``: joint limits off (no constraint rows, so no solver at all);
 * ``euler``: the semi-implicit Euler integrator (no factorisation of ``M + h D``);
-* ``highest``: the shipped plant with float32 matrix products in full float32
-  (XLA's GPU default is TF32).
+* ``default-precision``: the shipped plant traced with XLA's default float32 matrix
+  products (TF32 on the GPU) instead of the full float32 that physics is traced with
+  (``nacjax._mjx.PHYSICS_PRECISION``); the same on the CPU.
 
 Each variant's final joint positions are compared with the shipped plant's (largest
 difference over the batch, rad), so a variant that would be a free speed-up shows
@@ -29,7 +30,6 @@ Writes ``<out>/<date>-<device>-plant_variants.json`` and ``.md``.
 from __future__ import annotations
 
 import argparse
-import contextlib
 from pathlib import Path
 
 import jax
@@ -37,13 +37,13 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from nacjax import plants
+from nacjax import _mjx, plants
 from nacjax._mjx import mjx
 from nacjax.bench.timing import result_header, timed, write_result
 from nacjax.plants.model import asset_path, load_mjmodel
 
 ROOT = Path(__file__).resolve().parents[1]
-VARIANTS = ("shipped", "rethink", "cg", "iterations-1", "no-limits", "euler", "highest")
+VARIANTS = ("shipped", "rethink", "cg", "iterations-1", "no-limits", "euler", "default-precision")
 TICKS = 500  # 5 s at 100 Hz
 
 
@@ -64,7 +64,7 @@ def plant_for(variant: str):
     if variant == "rethink":
         return plants.baxter(drive="rethink")
     plant = plants.baxter()
-    if variant in ("shipped", "highest"):
+    if variant in ("shipped", "default-precision"):
         return plant
     m = _option(load_mjmodel(asset_path("baxter_left_arm.xml")), variant)
     return plant.replace(model=mjx.put_model(m, device=jax.local_devices()[0]))
@@ -86,11 +86,14 @@ def _inputs(plant, batch: int):
 
 def measure(variant: str, batch: int, repeats: int) -> tuple[dict, np.ndarray]:
     plant = plant_for(variant)
-    precision = jax.default_matmul_precision("highest") if variant == "highest" else None
-    with precision or contextlib.nullcontext():
+    shipped = _mjx.PHYSICS_PRECISION
+    _mjx.PHYSICS_PRECISION = "default" if variant == "default-precision" else shipped
+    try:  # read while tracing
         fn, args = _inputs(plant, batch)
         c, r, s, compiled = timed(fn, *args, repeats=repeats)
-        q = np.asarray(compiled(*args))
+    finally:
+        _mjx.PHYSICS_PRECISION = shipped
+    q = np.asarray(compiled(*args))
     steps = batch * TICKS * plant.n_substeps
     row = {"variant": variant, "batch": batch, "compile_s": c, "run_s": r, "spread_s": s}
     row["env_steps_per_s"] = steps / r

@@ -31,7 +31,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from nacjax._mjx import mjx, without_body_inertia
+from nacjax._mjx import full_precision, mjx, without_body_inertia
 from nacjax.networks.regressor import NetworkParams
 from nacjax.plants import inertial
 from nacjax.plants.friction import friction_torque
@@ -92,6 +92,7 @@ class ExactModel:
         d = mjx.com_vel(m, d.replace(qvel=d.qvel.at[self._dofs].set(qd)))
         return mjx.rne(m, d).qfrc_bias[self._dofs]
 
+    @full_precision
     def bias(self, q, qd):
         """``C(θ, θ̇) θ̇ + G(θ)`` at ``(q, qd)``."""
         return self._bias(self._at(q), qd)
@@ -108,11 +109,13 @@ class ExactModel:
             tau = tau - friction_torque(self.drive.losses, qd1)
         return tau
 
+    @full_precision
     def torque(self, qd1, q, qdd):
         """``M(θ) θ̈ + C(θ, θ̇₁) θ̇₁ + G(θ) + D θ̇₁`` (``K_d`` and the drive's friction
         included)."""
         return self._torque(self._at(q), qd1, qdd)
 
+    @full_precision
     def command(self, qd1, q, qd2, qdd):
         """The exact command ``θ_m``, ``(n,)`` (one pass of the position stages)."""
         d_q = self._at(q)

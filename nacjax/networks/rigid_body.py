@@ -35,7 +35,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from nacjax._mjx import mjx
+from nacjax._mjx import full_precision, mjx
 from nacjax.networks.regressor import NetworkParams
 from nacjax.plants import inertial
 from nacjax.plants.friction import friction_torque
@@ -92,6 +92,7 @@ class RigidBodyRegressor:
         pi = jnp.reshape(a, self.scale.shape) * self.scale
         return jnp.zeros((nb, inertial.N_PER_BODY), jnp.float32).at[self.bodies].set(pi)
 
+    @full_precision
     def slotine_li_torque(self, a, q, qd, qd_r, qdd_r):
         """``Y_r(θ, θ̇, θ̇_r, θ̈_r) π`` ``(n,)`` for the scaled parameters ``a``: linear in ``a``."""
         m, d = self._model, self._at(q)
@@ -111,6 +112,7 @@ class RigidBodyRegressor:
         Y = jax.jacrev(lambda a: self.slotine_li_torque(a, q, qd2, qd1, qdd))(a0)
         return Y / self._stiffness[:, None]
 
+    @full_precision
     def known(self, regressor_params, qd1, q, qd2, qdd):
         """The command's part that the inertial parameters do not enter, ``(n,)``."""
         del regressor_params

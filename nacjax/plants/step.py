@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from nacjax._mjx import mjx, without_body_inertia
+from nacjax._mjx import full_precision, mjx, without_body_inertia
 from nacjax.plants import inertial, mujoco_c
 from nacjax.plants.drive import DriveState, drive_init, drive_substep, end_of_tick
 from nacjax.plants.friction import friction_torque, select
@@ -70,6 +70,7 @@ def _check_vector(name: str, x, n: int) -> jnp.ndarray:
     return x
 
 
+@full_precision
 def reset(plant: Plant, qpos=None, qvel=None) -> PlantState:
     """Initial state at time 0: joint positions/velocities (default zero), with the
     derived quantities (mass matrix, …) computed for that configuration."""
@@ -101,6 +102,7 @@ def model_at(plant: Plant, variation: Variation, t) -> mjx.Model:
     return m.replace(**fields)
 
 
+@full_precision
 def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> PlantState:
     """Advance one control tick with motor positions ``theta_m`` (rad, shape ``(n,)``)."""
     theta_m = _check_vector("theta_m", theta_m, plant.n_joints)
@@ -163,6 +165,7 @@ def drive_bias(plant: Plant, m: mjx.Model, stepped: mjx.Data, qvel, nominal=None
     return jnp.where(m.body_mass[body] > 0, arm, stepped.qfrc_bias)
 
 
+@full_precision
 def mass_matrix(plant: Plant, variation: Variation, state: PlantState) -> jnp.ndarray:
     """The joint-space inertia ``M(θ)`` ``(n, n)`` of the state (MJX: the one its last
     substep computed)."""
