@@ -4,7 +4,7 @@
 #   benchmarks/gpu_runs.sh OUT [inputs] [rollouts] [baselines] [experiments] [sweep]
 #                              [profile] [tune] [tune-exp2] [baselines-quick] [compare]
 #                              [compare-servo-100] [closed-loop] [experiments-highest]
-#                              [plant]
+#                              [plant] [plant-skip] [rollouts-4096] [exp2-highest]
 #
 # Default: inputs rollouts baselines (one call of under 10 minutes); then
 # 'experiments sweep' in a second call.
@@ -36,6 +36,10 @@
 #            rollouts of 4 s), compile and seconds an iteration in report.json
 # plant:     the plant alone at 4096 and 16384 rollouts, as shipped and with one MuJoCo
 #            option changed at a time (benchmarks/plant_variants.py)
+# plant-skip: the plant alone at 4096 and 16384, the batch skipping idle limit rows
+#            (shipped) against every row built (every-row), one timed call each
+# rollouts-4096: the rollouts part at 4096 alone
+# exp2-highest: experiments-highest for baxter-exp2 alone
 #
 # Each part runs under its own time limit, so one that hangs leaves the others' files.
 set -uo pipefail
@@ -105,6 +109,16 @@ for part in $parts; do
     plant)
       timeout 300 python3 benchmarks/plant_variants.py --batches 4096 16384 --repeats 2 \
         --out "$out/plant" ;;
+    plant-skip)
+      timeout 200 python3 benchmarks/plant_variants.py --batches 4096 16384 --repeats 1 \
+        --variants every-row --out "$out/plant-skip" ;;
+    rollouts-4096)
+      timeout 120 python3 -m nacjax bench --quick --sections rollouts --batches 4096 \
+        --repeats 2 --out "$out/rollouts-4096" ;;
+    exp2-highest)
+      JAX_DEFAULT_MATMUL_PRECISION=highest timeout 200 python3 scripts/reproduce.py \
+        --only baxter-exp2 --set run.physics=mjx --out "$out/exp2-mjx-highest" \
+        --keep "$out/exp2-mjx-highest/metrics" ;;
     *) echo "unknown part $part" >&2 ;;
   esac
 done

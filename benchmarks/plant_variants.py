@@ -2,12 +2,17 @@
 
 The closed-loop profile (``benchmarks/closed_loop_profile.py``) puts the plant alone
 below 1e7 env-steps/s at 4096 rollouts on an H200. This script times the plant alone
-(Baxter, 5 s of a fixed motor-position command, the bench's payload and friction
-draws) at each batch size, as shipped and with one MuJoCo option changed at a time,
+(Baxter, 5 s of a fixed motor-position command about the middle of every joint's
+range, ±0.4 rad, as a tracking task stays inside them; the bench's payload and
+friction draws) at each batch size, as shipped and with one MuJoCo option changed at a time,
 so that each part of the step is measured by what removing it saves:
 
 * ``shipped``: the ideal plant (eq. 1) as ``nacjax bench`` runs it (Newton solver,
-  4 iterations, 8 line-search iterations, ``implicitfast``, joint limits on);
+  4 iterations, 8 line-search iterations, ``implicitfast``, joint limits on; the batch
+  vmapped by ``vmap_rollouts``, so that a tick in which no rollout is at a limit is
+  stepped without the limit rows: :mod:`nacjax.plants.idle_limits`);
+* ``every-row``: the same under a plain ``jax.vmap`` (every limit row built and solved
+  in every step, as before ``idle_limits``);
 * ``rethink``: the calibrated drive (servo, damping across the spring, gravity
   feedforward: a second recursive Newton-Euler pass per substep);
 * ``cg``: the conjugate-gradient solver instead of Newton;
@@ -40,10 +45,20 @@ import numpy as np
 from nacjax import _mjx, plants
 from nacjax._mjx import mjx
 from nacjax.bench.timing import result_header, timed, write_result
+from nacjax.plants.idle_limits import vmap_rollouts
 from nacjax.plants.model import asset_path, load_mjmodel
 
 ROOT = Path(__file__).resolve().parents[1]
-VARIANTS = ("shipped", "rethink", "cg", "iterations-1", "no-limits", "euler", "default-precision")
+VARIANTS = (
+    "shipped",
+    "every-row",
+    "rethink",
+    "cg",
+    "iterations-1",
+    "no-limits",
+    "euler",
+    "default-precision",
+)
 TICKS = 500  # 5 s at 100 Hz
 
 
@@ -64,24 +79,26 @@ def plant_for(variant: str):
     if variant == "rethink":
         return plants.baxter(drive="rethink")
     plant = plants.baxter()
-    if variant in ("shipped", "default-precision"):
+    if variant in ("shipped", "every-row", "default-precision"):
         return plant
     m = _option(load_mjmodel(asset_path("baxter_left_arm.xml")), variant)
     return plant.replace(model=mjx.put_model(m, device=jax.local_devices()[0]))
 
 
-def _inputs(plant, batch: int):
+def _inputs(plant, batch: int, vmap=vmap_rollouts):
     n = plant.n_joints
     t = np.linspace(0, 5, TICKS)
-    cmd = jnp.asarray(0.4 * np.sin(2 * np.pi * 0.4 * t)[:, None] * np.ones(n), jnp.float32)
+    rng = np.asarray(plant.joint_range)
+    centre = np.where(np.isfinite(rng).all(1), rng.mean(1), 0.0)  # inside every range
+    cmd = jnp.asarray(centre + 0.4 * np.sin(2 * np.pi * 0.4 * t)[:, None], jnp.float32)
     variation, _ = plants.randomize(plant, jax.random.PRNGKey(0), batch)
-    state = plants.reset(plant, jnp.zeros(n, jnp.float32))
+    state = plants.reset(plant, jnp.asarray(centre, jnp.float32))
 
     def one(v, s, u):
         s, _ = plants.rollout(plant, v, s, u)
         return s.data.qpos
 
-    return jax.jit(jax.vmap(one, in_axes=(0, None, None))), (variation, state, cmd)
+    return jax.jit(vmap(one, in_axes=(0, None, None))), (variation, state, cmd)
 
 
 def measure(variant: str, batch: int, repeats: int) -> tuple[dict, np.ndarray]:
@@ -89,7 +106,7 @@ def measure(variant: str, batch: int, repeats: int) -> tuple[dict, np.ndarray]:
     shipped = _mjx.PHYSICS_PRECISION
     _mjx.PHYSICS_PRECISION = "default" if variant == "default-precision" else shipped
     try:  # read while tracing
-        fn, args = _inputs(plant, batch)
+        fn, args = _inputs(plant, batch, jax.vmap if variant == "every-row" else vmap_rollouts)
         c, r, s, compiled = timed(fn, *args, repeats=repeats)
     finally:
         _mjx.PHYSICS_PRECISION = shipped
@@ -105,8 +122,8 @@ def markdown(result: dict) -> str:
         f"# Plant alone, option by option — {result['device']} — {result['date']}",
         "",
         f"Command: `{result['command']}` (jax {result['jax']}, mujoco {result['mujoco']}). "
-        f"Baxter, {TICKS} control ticks of 10 physics steps, the bench's payload and "
-        "friction draws; env-steps/s counts physics steps. 'max |Δq|' is the largest "
+        f"Baxter, {TICKS} control ticks of 10 physics steps, the command ±0.4 rad about "
+        "the middle of every joint's range, the bench's payload and friction draws; env-steps/s counts physics steps. 'max |Δq|' is the largest "
         "final joint-position difference from the shipped plant over the batch.",
         "",
         "| batch | variant | compile s | run s | env-steps/s | vs shipped | max abs dq rad |",

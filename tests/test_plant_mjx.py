@@ -239,3 +239,46 @@ def test_command_of_wrong_length_is_rejected(baxter):
         plants.step(baxter, v, s, jnp.zeros(6))
     with pytest.raises(ValueError, match=r"theta_m_seq must have shape \(T, 7\)"):
         plants.rollout(baxter, v, s, jnp.zeros((5, 3)))
+
+
+def test_a_batch_steps_without_limit_rows_only_where_no_rollout_is_at_a_limit(baxter):
+    """Inside ``vmap_rollouts`` a tick in which no rollout starts a substep at a joint
+    limit is stepped without the limit rows (MuJoCo C builds a limit row only where it
+    is active): every rollout matches MuJoCo C as closely as MJX's every-row step does,
+    in a batch that never reaches a limit and in one whose third rollout drives joint
+    e1 into its lower limit."""
+    from nacjax.plants.idle_limits import vmap_rollouts
+
+    n_ticks = 100
+    ranges = np.asarray(baxter.joint_range)
+    inside = [
+        sinusoid_commands(7, n_ticks, baxter.control_dt, amplitude=0.2, seed=s, ranges=ranges)
+        for s in (4, 5)
+    ]
+    e1 = baxter.joint_names.index("left_e1")
+    pushed = inside[1].copy()
+    pushed[:, e1] = ranges[e1, 0] - 0.3 * np.sin(np.linspace(0, np.pi, n_ticks))
+    v = plants.nominal(baxter)
+
+    def rollout(cmd):
+        state = plants.reset(baxter, cmd[0])
+        return plants.rollout(baxter, v, state, cmd)[1]
+
+    skipping, every_row = nacjax.jit(vmap_rollouts(rollout)), nacjax.jit(jax.vmap(rollout))
+    for batch in (inside, [*inside, pushed]):
+        cmds = jnp.asarray(np.stack(batch), jnp.float32)
+        meas, full = skipping(cmds), every_row(cmds)
+        np.testing.assert_allclose(np.asarray(meas.q), np.asarray(full.q), atol=1e-6)
+        for i, cmd in enumerate(batch):
+            q_ref, qd_ref = mujoco_c_rollout(baxter.path, cmd, baxter.n_substeps, qpos0=cmd[0])
+            # at an active limit MJX's float32 solver and MuJoCo C's float64 one differ
+            # more than free motion does (measured 1.7e-4 rad on e1 with every row built)
+            q_tol = Q_TOL if cmd is not pushed else 1e-3
+            assert np.abs(np.asarray(meas.q[i]) - q_ref).max() < q_tol
+            if cmd is not pushed:
+                assert np.abs(np.asarray(meas.qd[i]) - qd_ref).max() < QD_TOL
+    # e1 reached its (soft) limit in the pushed rollout and was held far above where
+    # its spring pulled it; no joint of the others came near a limit
+    assert ranges[e1, 0] > q_ref[:, e1].min() > pushed[:, e1].min() + 0.2
+    for cmd in inside:
+        assert np.min(np.minimum(cmd - ranges[:, 0], ranges[:, 1] - cmd)) > 0.05

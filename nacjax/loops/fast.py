@@ -29,6 +29,7 @@ from nacjax.adaptation import inverse_gain_quadratic
 from nacjax.controllers import Controller, ControllerState, Gains
 from nacjax.networks import NetworkParams
 from nacjax.plants import Plant, PlantState, Variation, mass_matrix, observe, reset, step
+from nacjax.plants.idle_limits import vmap_rollouts
 from nacjax.references import Sinusoids
 
 
@@ -278,4 +279,4 @@ def make_rollout(plant: Plant, controller: Controller, config: LoopConfig, batch
 
         return jax.lax.scan(body, carry, jnp.arange(config.n_ticks, dtype=jnp.int32))
 
-    return jax.vmap(run) if batched else run
+    return vmap_rollouts(run) if batched else run

@@ -40,6 +40,7 @@ from nacjax.loops.slow_update import (
     slow_update_gains,
 )
 from nacjax.plants import Plant
+from nacjax.plants.idle_limits import vmap_rollouts
 
 NEVER = 2**30  # a tick no run reaches
 
@@ -319,7 +320,7 @@ def make_slow_rollout(
 
     def slow_tick(lc: SlowCarry, b, inputs, ticks: ScheduleTicks, schedule):
         """One block of fast ticks, then the update due at its end (if any)."""
-        block = jax.vmap(fast_block, in_axes=(0, 0, 0, None))
+        block = vmap_rollouts(fast_block, in_axes=(0, 0, 0, None))
         lc, logs = (jax.checkpoint(block) if loop.remat else block)(lc, inputs, ticks, b)
         if slow_cfg.progress:
             jax.debug.callback(

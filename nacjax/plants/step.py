@@ -11,7 +11,8 @@
    position on the spring (``ctrl``) and adds its torques, its gravity feedforward
    from the arm's own bias force (:func:`drive_bias`: the payload is not in it);
    friction torque (before/after the switch) plus those into ``qfrc_applied``;
-   ``mjx.step``.
+   ``mjx.step`` (in a batch of rollouts, without the joint-limit rows where no rollout
+   is at a limit: :mod:`nacjax.plants.idle_limits`).
 
 A plant with ``physics='c'`` hands stage 2 to MuJoCo C instead
 (:mod:`nacjax.plants.mujoco_c`; its state's ``data`` is a
@@ -29,7 +30,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from nacjax._mjx import full_precision, mjx, without_body_inertia
-from nacjax.plants import inertial, mujoco_c
+from nacjax.plants import idle_limits, inertial, mujoco_c
 from nacjax.plants.drive import DriveState, drive_init, drive_substep, end_of_tick
 from nacjax.plants.friction import friction_torque, select
 from nacjax.plants.model import Plant
@@ -122,24 +123,31 @@ def step(plant: Plant, variation: Variation, state: PlantState, theta_m) -> Plan
     # under a reality gap the feedforward's inertias are the nominal arm's, once a tick
     nominal = None if variation.gap is None else inertial.feedforward_parameters(plant)
 
-    def substep(carry, j):
-        data, ds = carry
-        tau_f = friction_torque(friction, data.qvel)
-        if drive is None:  # eq. 1: the command on the spring at once
-            data = data.replace(ctrl=theta_m, qfrc_applied=tau_f)
-        else:
+    def substeps(mjx_step):
+        """The tick's substeps with ``mjx_step(m, data, hit) -> (data, hit)``."""
+
+        def substep(carry, j):
+            data, ds, hit = carry
+            tau_f = friction_torque(friction, data.qvel)
+            if drive is None:  # eq. 1: the command on the spring at once
+                data, hit = mjx_step(m, data.replace(ctrl=theta_m, qfrc_applied=tau_f), hit)
+                return (data, ds, hit), None
             ds, motor, torque = drive_substep(
                 drive, ds, theta_m, j, data.qpos, data.qvel, data.qfrc_bias, kp, plant.timestep
             )
             data = data.replace(ctrl=motor, qfrc_applied=tau_f + torque)
-            stepped = mjx.step(m, data)
+            stepped, hit = mjx_step(m, data, hit)
             bias = drive_bias(plant, m, stepped, data.qvel, nominal)
-            return (stepped.replace(qfrc_bias=bias), ds), None
-        return (mjx.step(m, data), ds), None
+            return (stepped.replace(qfrc_bias=bias), ds, hit), None
 
-    (data, ds), _ = jax.lax.scan(
-        substep, (state.data, state.drive), jnp.arange(plant.n_substeps, dtype=jnp.int32)
-    )
+        (data, ds, hit), _ = jax.lax.scan(
+            substep,
+            (state.data, state.drive, jnp.bool_(False)),
+            jnp.arange(plant.n_substeps, dtype=jnp.int32),
+        )
+        return data, ds, hit
+
+    data, ds = idle_limits.tick(m, substeps)
     return PlantState(data=data, tick=state.tick + plant.n_substeps, drive=end_of_tick(ds, theta_m))
 
 
