@@ -51,6 +51,7 @@ from nacjax.bench.workloads import (
 from nacjax.experiments import program
 from nacjax.experiments.program import batch_inputs
 from nacjax.loops.slow_update import slow_update
+from nacjax.precision import full_float32_by_default
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -245,6 +246,7 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = ap.parse_args(argv)
+    full_float32_by_default()  # as nacjax bench runs
     workload = QUICK_EXP2 if args.quick else SHORT_EXP2
     result = {
         **result_header("benchmarks/closed_loop_profile.py", argv),

@@ -3,8 +3,8 @@
 #
 #   benchmarks/gpu_runs.sh OUT [inputs] [rollouts] [baselines] [experiments] [sweep]
 #                              [profile] [tune] [tune-exp2] [baselines-quick] [compare]
-#                              [compare-servo-100] [closed-loop] [experiments-highest]
-#                              [plant] [plant-skip] [rollouts-4096] [exp2-highest]
+#                              [compare-servo-100] [closed-loop] [experiments-tf32]
+#                              [plant] [plant-skip] [rollouts-4096] [rollouts-4096-tf32]
 #
 # Default: inputs rollouts baselines (one call of under 10 minutes); then
 # 'experiments sweep' in a second call.
@@ -16,8 +16,9 @@
 #            core (its best batch is the fastest of these; 1024 did not end in 120 s)
 # experiments: baxter-exp1 and baxter-exp2 rerun with run.physics=mjx against the
 #            committed CPU results (scripts/reproduce.py: largest difference per number)
-# experiments-highest: the same with float32 matrix products in full float32
-#            (JAX_DEFAULT_MATMUL_PRECISION=highest; XLA's GPU default is TF32)
+# experiments-tf32: the same with the networks' float32 matrix products in TF32
+#            (JAX_DEFAULT_MATMUL_PRECISION=tensorfloat32; nacjax's commands run full
+#            float32, nacjax.precision)
 # sweep:     the ratio sweep on the calibrated Baxter (benchmarks/grids/baxter-exp2-ratio.json,
 #            240 points, the accelerator's default chunk), timed
 # profile:   where the closed loop's time goes at batches 1024, 4096 and 16384
@@ -38,8 +39,8 @@
 #            option changed at a time (benchmarks/plant_variants.py)
 # plant-skip: the plant alone at 4096 and 16384, the batch skipping idle limit rows
 #            (shipped) against every row built (every-row), one timed call each
-# rollouts-4096: the rollouts part at 4096 alone
-# exp2-highest: experiments-highest for baxter-exp2 alone
+# rollouts-4096: the rollouts part at 4096 alone; rollouts-4096-tf32 the same in TF32
+# exp1:      the experiments part for baxter-exp1 alone
 #
 # Each part runs under its own time limit, so one that hangs leaves the others' files.
 set -uo pipefail
@@ -66,10 +67,10 @@ for part in $parts; do
     experiments)
       timeout 300 python3 scripts/reproduce.py --only baxter-exp1 baxter-exp2 \
         --set run.physics=mjx --out "$out/experiments-mjx" --keep "$out/experiments-mjx/metrics" ;;
-    experiments-highest)
-      JAX_DEFAULT_MATMUL_PRECISION=highest timeout 300 python3 scripts/reproduce.py \
-        --only baxter-exp1 baxter-exp2 --set run.physics=mjx --out "$out/experiments-mjx-highest" \
-        --keep "$out/experiments-mjx-highest/metrics" ;;
+    experiments-tf32)
+      JAX_DEFAULT_MATMUL_PRECISION=tensorfloat32 timeout 300 python3 scripts/reproduce.py \
+        --only baxter-exp1 baxter-exp2 --set run.physics=mjx --out "$out/experiments-mjx-tf32" \
+        --keep "$out/experiments-mjx-tf32/metrics" ;;
     sweep)
       t=$SECONDS
       timeout 280 python3 -m nacjax sweep --scenario baxter-exp2 \
@@ -115,10 +116,12 @@ for part in $parts; do
     rollouts-4096)
       timeout 120 python3 -m nacjax bench --quick --sections rollouts --batches 4096 \
         --repeats 2 --out "$out/rollouts-4096" ;;
-    exp2-highest)
-      JAX_DEFAULT_MATMUL_PRECISION=highest timeout 200 python3 scripts/reproduce.py \
-        --only baxter-exp2 --set run.physics=mjx --out "$out/exp2-mjx-highest" \
-        --keep "$out/exp2-mjx-highest/metrics" ;;
+    rollouts-4096-tf32)
+      JAX_DEFAULT_MATMUL_PRECISION=tensorfloat32 timeout 120 python3 -m nacjax bench --quick \
+        --sections rollouts --batches 4096 --repeats 2 --out "$out/rollouts-4096-tf32" ;;
+    exp1)
+      timeout 200 python3 scripts/reproduce.py --only baxter-exp1 --set run.physics=mjx \
+        --out "$out/exp1-mjx" --keep "$out/exp1-mjx/metrics" ;;
     *) echo "unknown part $part" >&2 ;;
   esac
 done

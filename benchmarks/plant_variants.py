@@ -21,7 +21,7 @@ so that each part of the step is measured by what removing it saves:
 * ``euler``: the semi-implicit Euler integrator (no factorisation of ``M + h D``);
 * ``default-precision``: the shipped plant traced with XLA's default float32 matrix
   products (TF32 on the GPU) instead of the full float32 that physics is traced with
-  (``nacjax._mjx.PHYSICS_PRECISION``); the same on the CPU.
+  (``nacjax.precision.PHYSICS_PRECISION``); the same on the CPU.
 
 Each variant's final joint positions are compared with the shipped plant's (largest
 difference over the batch, rad), so a variant that would be a free speed-up shows
@@ -42,7 +42,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from nacjax import _mjx, plants
+from nacjax import plants, precision
 from nacjax._mjx import mjx
 from nacjax.bench.timing import result_header, timed, write_result
 from nacjax.plants.idle_limits import vmap_rollouts
@@ -86,7 +86,6 @@ def plant_for(variant: str):
 
 
 def _inputs(plant, batch: int, vmap=vmap_rollouts):
-    n = plant.n_joints
     t = np.linspace(0, 5, TICKS)
     rng = np.asarray(plant.joint_range)
     centre = np.where(np.isfinite(rng).all(1), rng.mean(1), 0.0)  # inside every range
@@ -103,13 +102,13 @@ def _inputs(plant, batch: int, vmap=vmap_rollouts):
 
 def measure(variant: str, batch: int, repeats: int) -> tuple[dict, np.ndarray]:
     plant = plant_for(variant)
-    shipped = _mjx.PHYSICS_PRECISION
-    _mjx.PHYSICS_PRECISION = "default" if variant == "default-precision" else shipped
+    shipped = precision.PHYSICS_PRECISION
+    precision.PHYSICS_PRECISION = "default" if variant == "default-precision" else shipped
     try:  # read while tracing
         fn, args = _inputs(plant, batch, jax.vmap if variant == "every-row" else vmap_rollouts)
         c, r, s, compiled = timed(fn, *args, repeats=repeats)
     finally:
-        _mjx.PHYSICS_PRECISION = shipped
+        precision.PHYSICS_PRECISION = shipped
     q = np.asarray(compiled(*args))
     steps = batch * TICKS * plant.n_substeps
     row = {"variant": variant, "batch": batch, "compile_s": c, "run_s": r, "spread_s": s}

@@ -5,44 +5,14 @@ emits deprecation warnings on import; nacjax uses the JAX backend only.
 """
 
 import contextlib
-import functools
 import io
 import warnings
-
-import jax
 
 with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
     warnings.simplefilter("ignore")
     from mujoco import mjx
 
-__all__ = [
-    "PHYSICS_PRECISION",
-    "cinert_of",
-    "full_precision",
-    "mjx",
-    "with_cinert",
-    "without_body_inertia",
-]
-
-# The matrix-product precision physics is traced with: full float32. XLA's GPU default
-# computes float32 products in TF32 (10 mantissa bits), fast for networks but a
-# relative error of about 1e-3 per product in the dynamics (mass matrix, its
-# factorisation, the constraint solver, inverse dynamics). The CPU computes every
-# precision in float32 alike. A benchmark may set this before tracing to time the
-# default ("default").
-PHYSICS_PRECISION = "highest"
-
-
-def full_precision(fn):
-    """``fn`` traced with float32 matrix products at :data:`PHYSICS_PRECISION`
-    (a network traced inside it, too; the controller's network is traced outside)."""
-
-    @functools.wraps(fn)
-    def traced(*args, **kwargs):
-        with jax.default_matmul_precision(PHYSICS_PRECISION):
-            return fn(*args, **kwargs)
-
-    return traced
+__all__ = ["cinert_of", "mjx", "with_cinert", "without_body_inertia"]
 
 
 def cinert_of(data):

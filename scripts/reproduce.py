@@ -23,6 +23,7 @@ import concurrent.futures as cf
 import datetime
 import json
 import math
+import os
 import subprocess
 import sys
 import tempfile
@@ -172,7 +173,8 @@ def _one(folder: Path) -> dict:
     overrides = {**overrides, **EXTRA}
     with tempfile.TemporaryDirectory() as tmp:
         code = (
-            "import json, sys; from nacjax import experiments; "
+            "import json, sys; from nacjax import experiments, precision; "
+            "precision.full_float32_by_default(); "
             "experiments.run_experiment(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]), "
             "progress=False)"
         )
@@ -247,6 +249,7 @@ def main(argv=None):
         "machine": machine(),
         "jax": jax.__version__,
         "device": str(jax.devices()[0].device_kind),
+        "matmul_precision": os.environ.get("JAX_DEFAULT_MATMUL_PRECISION") or "highest",
         "rows": rows,
         "not_experiments": skipped,
     }

@@ -32,6 +32,7 @@ def result_header(script: str, argv=None) -> dict:
         "date": dt.date.today().isoformat(),
         "device": device_name(),
         "jax": jax.__version__,
+        "matmul_precision": str(jax.config.jax_default_matmul_precision),
         "command": f"python {script} " + " ".join(sys.argv[1:] if argv is None else argv),
     }
 

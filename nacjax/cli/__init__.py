@@ -8,6 +8,7 @@ import argparse
 import signal
 import sys
 
+from nacjax.precision import full_float32_by_default
 from nacjax.stopping import stop_at_once
 
 RESUMABLE = (
@@ -44,6 +45,7 @@ def main(argv=None) -> int:
 
     # from the first moment: building the parser already imports JAX
     with stop_at_once(stopped):
+        full_float32_by_default()  # the same numbers on a GPU as on the CPU
         args = build_parser().parse_args(argv)
         try:
             return args.func(args)

@@ -31,10 +31,11 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from nacjax._mjx import full_precision, mjx, without_body_inertia
+from nacjax._mjx import mjx, without_body_inertia
 from nacjax.networks.regressor import NetworkParams
 from nacjax.plants import inertial
 from nacjax.plants.friction import friction_torque
+from nacjax.precision import full_precision
 
 EXACT = "exact"  # what ``controller.network`` names it
 

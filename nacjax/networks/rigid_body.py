@@ -35,10 +35,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from nacjax._mjx import full_precision, mjx
+from nacjax._mjx import mjx
 from nacjax.networks.regressor import NetworkParams
 from nacjax.plants import inertial
 from nacjax.plants.friction import friction_torque
+from nacjax.precision import full_precision
 
 RIGID_BODY = "rigid-body"  # what ``controller.network`` names it
 # the smallest scale of a mass, a first moment and an inertia entry

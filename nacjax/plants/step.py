@@ -29,12 +29,13 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from nacjax._mjx import full_precision, mjx, without_body_inertia
+from nacjax._mjx import mjx, without_body_inertia
 from nacjax.plants import idle_limits, inertial, mujoco_c
 from nacjax.plants.drive import DriveState, drive_init, drive_substep, end_of_tick
 from nacjax.plants.friction import friction_torque, select
 from nacjax.plants.model import Plant
 from nacjax.plants.variation import Variation, payload_at
+from nacjax.precision import full_precision
 
 
 @struct.dataclass
