@@ -21,8 +21,7 @@ from __future__ import annotations
 
 import functools
 import os
-
-import jax
+import sys
 
 __all__ = ["PHYSICS_PRECISION", "full_float32_by_default", "full_precision"]
 
@@ -37,6 +36,8 @@ def full_precision(fn):
 
     @functools.wraps(fn)
     def traced(*args, **kwargs):
+        import jax
+
         with jax.default_matmul_precision(PHYSICS_PRECISION):
             return fn(*args, **kwargs)
 
@@ -45,7 +46,13 @@ def full_precision(fn):
 
 def full_float32_by_default() -> str:
     """Make full float32 this process's default for float32 matrix products unless
-    ``JAX_DEFAULT_MATMUL_PRECISION`` is set; returns the precision in force."""
-    if not os.environ.get(ENV):
-        jax.config.update("jax_default_matmul_precision", "highest")
-    return str(jax.config.jax_default_matmul_precision)
+    ``JAX_DEFAULT_MATMUL_PRECISION`` is set; returns the precision in force.
+
+    Sets the variable (JAX reads it when first imported, and child processes inherit
+    it), and JAX's config where JAX is already imported; imports nothing itself."""
+    if os.environ.get(ENV):
+        return os.environ[ENV]
+    os.environ[ENV] = "highest"
+    if "jax" in sys.modules:
+        sys.modules["jax"].config.update("jax_default_matmul_precision", "highest")
+    return "highest"
