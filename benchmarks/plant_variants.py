@@ -9,10 +9,11 @@ so that each part of the step is measured by what removing it saves:
 
 * ``shipped``: the ideal plant (eq. 1) as ``nacjax bench`` runs it (Newton solver,
   4 iterations, 8 line-search iterations, ``implicitfast``, joint limits on; the batch
-  vmapped by ``vmap_rollouts``, so that a tick in which no rollout is at a limit is
-  stepped without the limit rows: :mod:`nacjax.plants.idle_limits`);
-* ``every-row``: the same under a plain ``jax.vmap`` (every limit row built and solved
-  in every step, as before ``idle_limits``);
+  vmapped by ``vmap_rollouts`` skipping idle limit rows, so that a tick in which no
+  rollout is at a limit is stepped without them: :mod:`nacjax.plants.idle_limits`;
+  here on every backend);
+* ``every-row``: the same with every limit row built and solved in every step (as
+  before ``idle_limits``, and as the CPU runs by default);
 * ``rethink``: the calibrated drive (servo, damping across the spring, gravity
   feedforward: a second recursive Newton-Euler pass per substep);
 * ``cg``: the conjugate-gradient solver instead of Newton;
@@ -35,6 +36,7 @@ Writes ``<out>/<date>-<device>-plant_variants.json`` and ``.md``.
 from __future__ import annotations
 
 import argparse
+import functools
 from pathlib import Path
 
 import jax
@@ -105,7 +107,8 @@ def measure(variant: str, batch: int, repeats: int) -> tuple[dict, np.ndarray]:
     shipped = precision.PHYSICS_PRECISION
     precision.PHYSICS_PRECISION = "default" if variant == "default-precision" else shipped
     try:  # read while tracing
-        fn, args = _inputs(plant, batch, jax.vmap if variant == "every-row" else vmap_rollouts)
+        vmap = functools.partial(vmap_rollouts, skip_idle_limits=variant != "every-row")
+        fn, args = _inputs(plant, batch, vmap)
         c, r, s, compiled = timed(fn, *args, repeats=repeats)
     finally:
         precision.PHYSICS_PRECISION = shipped

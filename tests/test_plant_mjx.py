@@ -247,8 +247,10 @@ def test_a_batch_steps_without_limit_rows_only_where_no_rollout_is_at_a_limit(ba
     is active): every rollout matches MuJoCo C as closely as MJX's every-row step does,
     in a batch that never reaches a limit and in one whose third rollout drives joint
     e1 into its lower limit."""
+    from nacjax.plants import idle_limits
     from nacjax.plants.idle_limits import vmap_rollouts
 
+    assert idle_limits._without_limits(baxter.model) is not None  # this MJX can skip them
     n_ticks = 100
     ranges = np.asarray(baxter.joint_range)
     inside = [
@@ -264,7 +266,8 @@ def test_a_batch_steps_without_limit_rows_only_where_no_rollout_is_at_a_limit(ba
         state = plants.reset(baxter, cmd[0])
         return plants.rollout(baxter, v, state, cmd)[1]
 
-    skipping, every_row = nacjax.jit(vmap_rollouts(rollout)), nacjax.jit(jax.vmap(rollout))
+    skipping = nacjax.jit(vmap_rollouts(rollout, skip_idle_limits=True))
+    every_row = nacjax.jit(jax.vmap(rollout))
     for batch in (inside, [*inside, pushed]):
         cmds = jnp.asarray(np.stack(batch), jnp.float32)
         meas, full = skipping(cmds), every_row(cmds)

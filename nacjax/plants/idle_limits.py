@@ -8,7 +8,7 @@ plant's step on an H200 (``benchmarks/plant_variants.py``). A row is active only
 where no row is, the step with limits disabled is the same step, up to the solver's
 rounding.
 
-Inside :func:`vmap_rollouts`, :func:`tick` steps a control tick's substeps with
+Inside :func:`vmap_rollouts` (on an accelerator, or where asked), :func:`tick` steps a control tick's substeps with
 ``DisableBit.LIMIT`` (no rows, no solver), noting whether any substep started with an
 active row, and asks the whole batch (one ``psum`` over the rollout axis) whether any
 rollout did; only then is the tick stepped again with the rows. The batch's decision
@@ -49,13 +49,23 @@ def _batched():
         _AXIS.reset(token)
 
 
-def vmap_rollouts(fn, in_axes=0, out_axes=0):
-    """``jax.vmap(fn)`` over a batch of rollouts, its axis named :data:`ROLLOUTS` so that
+def vmap_rollouts(fn, in_axes=0, out_axes=0, skip_idle_limits: bool | None = None):
+    """``jax.vmap(fn)`` over a batch of rollouts, its axis named :data:`ROLLOUTS`, so that
     the plant's steps inside decide for the whole batch whether the joint-limit rows
-    are needed (see the module docstring)."""
+    are needed (see the module docstring).
+
+    ``skip_idle_limits``: ``None`` (default) skips them on an accelerator and not on the
+    CPU, where tracing the tick twice doubles an MJX program's compile time (12 s
+    against 5 s for the plant alone at batch 16) for a 1.7× faster run, and the CPU's
+    default physics is MuJoCo C anyway; ``True`` or ``False`` decides."""
     mapped = jax.vmap(fn, in_axes=in_axes, out_axes=out_axes, axis_name=ROLLOUTS)
 
     def batched(*args):
+        skip = skip_idle_limits
+        if skip is None:
+            skip = jax.default_backend() != "cpu"
+        if not skip:
+            return mapped(*args)
         with _batched():  # read while tracing
             return mapped(*args)
 
@@ -66,7 +76,10 @@ def _limited_joints(m) -> np.ndarray | None:
     """Ids of the slide and hinge joints with limit rows; ``None`` where skipping them
     cannot be decided from joint positions alone (ball or tendon limits) or where there
     is nothing to skip."""
-    if int(m.opt.disableflags) & int(mjx.DisableBit.LIMIT):
+    try:
+        if int(m.opt.disableflags) & int(mjx.DisableBit.LIMIT):
+            return None
+    except (AttributeError, TypeError):
         return None
     jtype, limited = np.asarray(m.jnt_type), np.asarray(m.jnt_limited, bool)
     if np.any(limited & (jtype == _BALL)) or np.any(np.asarray(m.tendon_limited, bool)):
@@ -81,6 +94,16 @@ def limit_active(m, data, ids) -> jnp.ndarray:
     rng = jnp.asarray(m.jnt_range)[ids]
     dist = jnp.minimum(q - rng[:, 0], rng[:, 1] - q) - jnp.asarray(m.jnt_margin)[ids]
     return jnp.any(dist < 0)
+
+
+def _without_limits(m):
+    """``m`` with ``DisableBit.LIMIT`` set, or ``None`` where this MJX's model cannot be
+    changed so (then every step builds the rows)."""
+    try:
+        flags = m.opt.disableflags | mjx.DisableBit.LIMIT
+        return m.replace(opt=m.opt.replace(disableflags=flags))
+    except (AttributeError, TypeError, ValueError):
+        return None
 
 
 def _restructured(data, template):
@@ -108,11 +131,9 @@ def tick(m, substeps):
     def full(m_, d, hit):
         return mjx.step(m_, d), hit
 
-    if ids is None:
+    free_model = None if ids is None else _without_limits(m)
+    if free_model is None:
         return substeps(full)[:2]
-    free_model = m.replace(
-        opt=m.opt.replace(disableflags=m.opt.disableflags | mjx.DisableBit.LIMIT)
-    )
     free_data = mjx.make_data(free_model)
 
     def free(m_, d, hit):
