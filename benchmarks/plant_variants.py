@@ -126,7 +126,9 @@ def markdown(result: dict) -> str:
         f"Command: `{result['command']}` (jax {result['jax']}, mujoco {result['mujoco']}). "
         f"Baxter, {TICKS} control ticks of 10 physics steps, the command ±0.4 rad about "
         "the middle of every joint's range, the bench's payload and friction draws; env-steps/s counts physics steps. 'max |Δq|' is the largest "
-        "final joint-position difference from the shipped plant over the batch.",
+        "final joint-position difference from the shipped plant over the batch. "
+        "'shipped' skips idle limit rows here on every backend (`skip_idle_limits=True`; "
+        "the CPU's default builds every row, as 'every-row').",
         "",
         "| batch | variant | compile s | run s | env-steps/s | vs shipped | max abs dq rad |",
         "|---|---|---|---|---|---|---|",

@@ -55,9 +55,10 @@ def vmap_rollouts(fn, in_axes=0, out_axes=0, skip_idle_limits: bool | None = Non
     are needed (see the module docstring).
 
     ``skip_idle_limits``: ``None`` (default) skips them on an accelerator and not on the
-    CPU, where tracing the tick twice doubles an MJX program's compile time (12 s
-    against 5 s for the plant alone at batch 16) for a 1.7× faster run, and the CPU's
-    default physics is MuJoCo C anyway; ``True`` or ``False`` decides."""
+    CPU, where tracing the tick twice more than doubles an MJX program's compile time
+    (the plant alone at batch 64 on 2 cores: 18 s against 8 s) for a 1.5× faster run
+    (2.0 s against 3.0 s), and the CPU's default physics is MuJoCo C anyway; ``True``
+    or ``False`` decides."""
     mapped = jax.vmap(fn, in_axes=in_axes, out_axes=out_axes, axis_name=ROLLOUTS)
 
     def batched(*args):
