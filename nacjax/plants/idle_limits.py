@@ -1,4 +1,5 @@
-"""One MJX step that skips the joint-limit rows when no rollout of the batch needs them.
+"""A control tick of MJX steps without the joint-limit rows where no rollout of the
+batch needs them.
 
 MJX builds a constraint row for every limited slide or hinge joint in every step,
 active or not (an inactive row has a zero Jacobian), so the constraint solver runs
@@ -8,9 +9,9 @@ plant's step on an H200 (``benchmarks/plant_variants.py``). A row is active only
 where no row is, the step with limits disabled is the same step, up to the solver's
 rounding.
 
-Inside :func:`vmap_rollouts` (on an accelerator, or where asked), :func:`tick` steps a control tick's substeps with
-``DisableBit.LIMIT`` (no rows, no solver), noting whether any substep started with an
-active row, and asks the whole batch (one ``psum`` over the rollout axis) whether any
+Inside :func:`vmap_rollouts` (on an accelerator, or where asked), :func:`tick` steps a
+control tick's substeps with ``DisableBit.LIMIT`` (no rows, no solver), noting whether
+any substep started with an active row, and asks the whole batch (one ``psum`` over the rollout axis) whether any
 rollout did; only then is the tick stepped again with the rows. The batch's decision
 is one ``lax.cond`` a tick, so the full step is not computed where no rollout needs
 it (a decision per substep costs more than it saves on the CPU: the conditional's
