@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 
@@ -46,6 +47,9 @@ def main(argv=None) -> int:
     # from the first moment: building the parser already imports JAX
     with stop_at_once(stopped):
         full_float32_by_default()  # the same numbers on a GPU as on the CPU
+        # no command renders: without this, importing mujoco loads glfw, which starts a
+        # Python child to probe the library (a ^C while it starts prints its traceback)
+        os.environ.setdefault("MUJOCO_GL", "disable")
         args = build_parser().parse_args(argv)
         try:
             return args.func(args)
