@@ -23,13 +23,13 @@ import concurrent.futures as cf
 import datetime
 import json
 import math
-import os
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from nacjax.precision import full_float32_by_default
 from nacjax.storage import machine
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -166,6 +166,7 @@ def _compared(folder: Path, kept: Path) -> dict:
 
 
 EXTRA: dict = {}
+PRECISION = ""
 
 
 def _one(folder: Path) -> dict:
@@ -173,8 +174,7 @@ def _one(folder: Path) -> dict:
     overrides = {**overrides, **EXTRA}
     with tempfile.TemporaryDirectory() as tmp:
         code = (
-            "import json, sys; from nacjax import experiments, precision; "
-            "precision.full_float32_by_default(); "
+            "import json, sys; from nacjax import experiments; "
             "experiments.run_experiment(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]), "
             "progress=False)"
         )
@@ -214,7 +214,8 @@ def main(argv=None):
         help="override the recorded config in every rerun (repeatable)",
     )
     args = ap.parse_args(argv)
-    global KEEP
+    global KEEP, PRECISION
+    PRECISION = full_float32_by_default()  # as the commands run; the reruns inherit it
     KEEP = args.keep
     for item in args.set:
         field, _, value = item.partition("=")
@@ -249,7 +250,7 @@ def main(argv=None):
         "machine": machine(),
         "jax": jax.__version__,
         "device": str(jax.devices()[0].device_kind),
-        "matmul_precision": os.environ.get("JAX_DEFAULT_MATMUL_PRECISION") or "highest",
+        "matmul_precision": PRECISION,
         "rows": rows,
         "not_experiments": skipped,
     }
