@@ -5,6 +5,7 @@
 #                              [profile] [tune] [tune-exp2] [baselines-quick] [compare]
 #                              [compare-servo-100] [closed-loop] [experiments-tf32]
 #                              [plant] [plant-skip] [rollouts-4096] [rollouts-4096-tf32]
+#                              [exp1] [profile-B] [profile-B-tf32]
 #
 # Default: inputs rollouts baselines (one call of under 10 minutes); then
 # 'experiments sweep' in a second call.
@@ -41,6 +42,8 @@
 #            (shipped) against every row built (every-row), one timed call each
 # rollouts-4096: the rollouts part at 4096 alone; rollouts-4096-tf32 the same in TF32
 # exp1:      the experiments part for baxter-exp1 alone
+# profile-B: the profile part at batch B alone (traced); profile-B-tf32 the same with the
+#            networks in TF32, untraced (what full float32 costs, part by part)
 #
 # Each part runs under its own time limit, so one that hangs leaves the others' files.
 set -uo pipefail
@@ -122,6 +125,17 @@ for part in $parts; do
     exp1)
       timeout 200 python3 scripts/reproduce.py --only baxter-exp1 --set run.physics=mjx \
         --out "$out/exp1-mjx" --keep "$out/exp1-mjx/metrics" ;;
+    profile-*)
+      spec=${part#profile-}
+      b=${spec%-tf32}
+      if [[ $spec == *-tf32 ]]; then
+        JAX_DEFAULT_MATMUL_PRECISION=tensorfloat32 timeout 250 python3 \
+          benchmarks/closed_loop_profile.py --batches "$b" --quick --repeats 2 --trace-batches \
+          --out "$out/profile-$spec"
+      else
+        timeout 250 python3 benchmarks/closed_loop_profile.py --batches "$b" --quick --repeats 2 \
+          --out "$out/profile-$spec"
+      fi ;;
     *) echo "unknown part $part" >&2 ;;
   esac
 done
