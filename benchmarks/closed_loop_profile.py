@@ -8,7 +8,8 @@ rollouts with two slow updates) and each batch size, in one process:
   (the fast loop with its buffer and weight bookkeeping, no update computed);
 * ``update``: one slow update alone, vmapped over the batch, on a full buffer of
   the workload's size;
-* ``plant``: the plant alone driven by a fixed command sequence (no controller).
+* ``plant``: the plant alone driven by a fixed command sequence (no controller),
+  batched as the closed loop is (:func:`nacjax.plants.idle_limits.vmap_rollouts`).
 
 Then one traced run of ``learning`` per batch (``jax.profiler``) whose device
 events are summed per XLA op and mapped to the JAX source of that op (the HLO
@@ -51,6 +52,7 @@ from nacjax.bench.workloads import (
 from nacjax.experiments import program
 from nacjax.experiments.program import batch_inputs
 from nacjax.loops.slow_update import slow_update
+from nacjax.plants.idle_limits import vmap_rollouts
 from nacjax.precision import full_float32_by_default
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -145,7 +147,8 @@ def _plant_inputs(cfg, batch: int):
         s, meas = plants.rollout(plant, v, s, u)
         return meas.q[-1]
 
-    return jax.jit(jax.vmap(one, in_axes=(0, None, None))), (variation, state, cmd)
+    # batched as the closed loop batches it (idle limit rows skipped where it skips them)
+    return jax.jit(vmap_rollouts(one, in_axes=(0, None, None))), (variation, state, cmd)
 
 
 def profile_batch(batch: int, workload: dict, repeats: int, trace: bool, row: dict, save) -> dict:

@@ -43,7 +43,8 @@
 # rollouts-4096: the rollouts part at 4096 alone; rollouts-4096-tf32 the same in TF32
 # exp1:      the experiments part for baxter-exp1 alone
 # profile-B: the profile part at batch B alone (traced); profile-B-tf32 the same with the
-#            networks in TF32, untraced (what full float32 costs, part by part)
+#            networks in TF32, untraced (what full float32 costs, part by part);
+#            profile-B-untraced without the trace
 #
 # Each part runs under its own time limit, so one that hangs leaves the others' files.
 set -uo pipefail
@@ -126,15 +127,19 @@ for part in $parts; do
       timeout 200 python3 scripts/reproduce.py --only baxter-exp1 --set run.physics=mjx \
         --out "$out/exp1-mjx" --keep "$out/exp1-mjx/metrics" ;;
     profile-*)
+      # profile-B[-tf32][-untraced]: batch B; -tf32 the networks in TF32; -untraced no
+      # trace; from 16384 on, one timed call a part
       spec=${part#profile-}
-      b=${spec%-tf32}
-      if [[ $spec == *-tf32 ]]; then
-        JAX_DEFAULT_MATMUL_PRECISION=tensorfloat32 timeout 250 python3 \
-          benchmarks/closed_loop_profile.py --batches "$b" --quick --repeats 2 --trace-batches \
-          --out "$out/profile-$spec"
+      b=${spec%%-*}
+      reps=2
+      ((b >= 16384)) && reps=1
+      args=(--batches "$b" --quick --repeats "$reps" --out "$out/profile-$spec")
+      [[ $spec == *-untraced* || $spec == *-tf32* ]] && args+=(--trace-batches)
+      if [[ $spec == *-tf32* ]]; then
+        JAX_DEFAULT_MATMUL_PRECISION=tensorfloat32 timeout 300 python3 \
+          benchmarks/closed_loop_profile.py "${args[@]}"
       else
-        timeout 250 python3 benchmarks/closed_loop_profile.py --batches "$b" --quick --repeats 2 \
-          --out "$out/profile-$spec"
+        timeout 300 python3 benchmarks/closed_loop_profile.py "${args[@]}"
       fi ;;
     *) echo "unknown part $part" >&2 ;;
   esac

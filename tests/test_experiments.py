@@ -50,6 +50,7 @@ SHORT_EXP2 = {
         ("baxter-exp2", {"lam": "[1, 2]"}, "lam needs 1 or 7 values"),
         ("baxter-exp2", {"collect_on_s": 80.0}, "events out of order"),
         ("baxter-exp2", {"slow_period_s": 0.3}, "multiple of block_s"),
+        ("baxter-exp2", {"latency_s": 0.3}, "latency_s = 0.3 s must be a multiple of block_s"),
         ("pendulum-friction", {"static_after": 0.1}, "static_after must be >= coulomb_after"),
         ("pendulum-friction", {"update_steps": "many"}, "cannot read"),
         ("baxter-exp2", {"update.holdout": 1}, "update.holdout must be 0"),

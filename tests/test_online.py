@@ -364,18 +364,19 @@ def test_a_rollout_not_due_records_no_update_when_another_of_the_batch_is(
         np.testing.assert_array_equal(np.asarray(a)[1], np.asarray(b))
 
 
-def test_new_weights_take_effect_exactly_latency_after_the_update(
+def test_new_weights_take_effect_at_the_first_block_start_after_the_latency(
     pendulum, pendulum_net, pendulum_program
 ):
-    """An update due at 2.5 s with latency 0.3 s: every command before 2.8 s is the
-    one the run without updates sends, the command at 2.8 s is not."""
+    """An update due at 2.5 s with latency 0.3 s in blocks of 0.5 s: every command
+    before 3.0 s is the one the run without updates sends, the command at 3.0 s is not
+    (the weights in use change between blocks only)."""
     _, _, inputs, run, schedule = _pendulum_setup(
         pendulum, pendulum_net, pendulum_program, 10.0, 2.5, latency=0.3
     )
     _, log_up, updates = run(inputs, schedule)
     _, log_never, _ = run(inputs, schedule.replace(first_update_time=jnp.float32(jnp.inf)))
     assert bool(np.asarray(updates.accepted).any())
-    switch = round(2.8 / pendulum.control_dt)
+    switch = round(3.0 / pendulum.control_dt)
     a, b = np.asarray(log_up.theta_m), np.asarray(log_never.theta_m)
     np.testing.assert_array_equal(a[:switch], b[:switch])
     assert not np.array_equal(a[switch], b[switch])

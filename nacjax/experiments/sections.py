@@ -188,7 +188,7 @@ class ScheduleSection:
     """When the slow loop records and updates (s): ``collect_on_s`` (the buffer
     records from then, ``buffer_s`` seconds at ``buffer_hz``), ``first_update_s`` and
     ``slow_period_s`` (regressor updates, each in effect ``latency_s`` later),
-    ``block_s`` (the slow tick; event times are multiples of it);
+    ``block_s`` (the slow tick; event times and the latency are multiples of it);
     ``online_learning`` false is the paper's system II."""
 
     section: ClassVar[str] = "schedule"
@@ -206,7 +206,7 @@ class ScheduleSection:
         check_positive(self, "slow_period_s", "block_s", "buffer_hz")
         check_positive(self, "latency_s", allow_zero=True)
         check_positive(self, "collect_on_s", allow_zero=True, allow_inf=True)
-        for f in ("first_update_s", "slow_period_s"):
+        for f in ("first_update_s", "slow_period_s", "latency_s"):
             check_multiple(self, f, self.block_s, "block_s")
         check_order(self, "collect_on_s", "first_update_s")
         if round(self.buffer_s * self.buffer_hz) < 8:

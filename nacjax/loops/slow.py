@@ -5,7 +5,7 @@ slow tick); inside, the fast loop of :mod:`nacjax.loops.fast` with the data buff
 filled while collection is on. At the end of a block an update is *due* when
 the schedule says so; it trains the regressor on the buffer with ``â`` frozen
 (:func:`nacjax.loops.slow_update.slow_update`) and the new weights take effect
-``latency`` seconds later. Everything in the schedule is traced, so rollouts with
+``latency`` seconds later, at a block's start (:func:`effect_tick`). Everything in the schedule is traced, so rollouts with
 different update periods share one compiled program (a per-rollout mask, not a
 different loop).
 
@@ -53,7 +53,8 @@ class SlowSchedule:
       collect_on_time: the buffer records from this time on.
       first_update_time: the first update starts here (``inf``: never, system II).
       period: time between update starts (the slow period, e.g. 25 s).
-      latency: an update's weights take effect this long after it starts.
+      latency: an update's weights take effect this long after it starts, rounded up
+        to the slow loop's block (:func:`effect_tick`).
       update: the slow update's learning rate and regularisation.
     """
 
@@ -191,6 +192,17 @@ def schedule_ticks(schedule: SlowSchedule, dt: float) -> ScheduleTicks:
     )
 
 
+def effect_tick(ticks: ScheduleTicks, end, block_ticks: int):
+    """The tick from which the weights of an update started at tick ``end`` (a block's
+    end) are in use: ``latency`` later, rounded up to a block's start. The weights in
+    use change only between blocks, so no tick of the fast loop chooses between two
+    sets of weights (a choice per tick reads every rollout's weights twice a tick: a
+    quarter of the fast loop's time at batch 4096 on a GPU). The realtime runner calls
+    it too."""
+    blocks = (ticks.latency + block_ticks - 1) // block_ticks
+    return end + blocks * block_ticks
+
+
 def update_due(ticks: ScheduleTicks, end):
     """Whether an update starts at tick ``end`` (the end of a block): ``first`` and
     every ``period`` after it. The one rule of the schedule; the NumPy baseline and
@@ -234,8 +246,8 @@ def next_update_key(key):
 
 class SlowState(NamedTuple):
     """The regressor weights of the slow loop: ``active`` are in use; ``pending``,
-    the last update's result, replace them from tick ``apply_tick`` on (an update's
-    latency; :data:`NEVER`: nothing pending)."""
+    the last update's result, replace them from tick ``apply_tick`` on, a block's start
+    (:func:`effect_tick`; :data:`NEVER`: nothing pending)."""
 
     active: dict
     pending: dict
@@ -288,16 +300,20 @@ def make_slow_rollout(
         )
 
     def fast_block(lc: SlowCarry, inputs: RolloutInputs, ticks: ScheduleTicks, b):
+        start, ls = b * bt, lc.slow
+        # pending weights take over at a block's start only (effect_tick)
+        lc = lc._replace(
+            slow=ls._replace(active=tree_where(start >= ls.apply_tick, ls.pending, ls.active))
+        )
+
         def fast_tick(lc: SlowCarry, k):
-            ls = lc.slow
-            reg = tree_where(k >= ls.apply_tick, ls.pending, ls.active)
-            fast, log, (meas, theta_m) = tick(lc.fast, inputs, reg, k)
+            fast, log, (meas, theta_m) = tick(lc.fast, inputs, lc.slow.active, k)
             since = k - ticks.collect
             record = (since >= 0) & (since % slow_cfg.buffer_stride == 0)
             buf = buffer_push(lc.buffer, theta_m, meas.q, meas.qd, record)
-            return lc._replace(fast=fast, buffer=buf, slow=ls._replace(active=reg)), log
+            return lc._replace(fast=fast, buffer=buf), log
 
-        ks = b * bt + jnp.arange(bt, dtype=jnp.int32)
+        ks = start + jnp.arange(bt, dtype=jnp.int32)
         lc, log = jax.lax.scan(fast_tick, lc, ks)
         if slow_cfg.log == "blocks":
             return lc, summarize_block(log, ks, slow_cfg.metric_stride)
@@ -340,7 +356,7 @@ def make_slow_rollout(
         slow_state = SlowState(
             active=ls.active,
             pending=jax.vmap(tree_where)(due, new_reg, ls.pending),
-            apply_tick=jnp.where(due, end + ticks.latency, ls.apply_tick),
+            apply_tick=jnp.where(due, effect_tick(ticks, end, bt), ls.apply_tick),
         )
         # the update ran for the whole batch if any rollout was due: a rollout that
         # was not records none

@@ -14,6 +14,7 @@ and each system's logs (``controller-*.log``, ``robot-*.log``).
 
 from __future__ import annotations
 
+import math
 import multiprocessing as mp
 import time
 from pathlib import Path
@@ -164,10 +165,12 @@ def run_realtime(
     notes = []
     if config.slow_loop and config.schedule.latency_s < MIN_LATENCY_S:
         # an update takes time: its weights cannot be in use at the tick it starts
-        overrides["schedule.latency_s"] = MIN_LATENCY_S
+        block = config.schedule.block_s
+        latency = math.ceil(MIN_LATENCY_S / block - 1e-9) * block  # a multiple of the block
+        overrides["schedule.latency_s"] = latency
         config = get_config(name, overrides, model, network)
         notes.append(
-            f"schedule.latency_s = {MIN_LATENCY_S:g} s (the paper's: the update 'finishes "
+            f"schedule.latency_s = {latency:g} s (the paper's: the update 'finishes "
             "about 0.5 s after it starts'), not the scenario's 0: on the clock an update's "
             "weights cannot act at the tick it starts; the offline runs beside use the same"
         )

@@ -32,6 +32,7 @@ from nacjax.loops.slow import (
     NEVER,
     ScheduleTicks,
     SlowState,
+    effect_tick,
     next_update_key,
     schedule_ticks,
     updates_key,
@@ -162,7 +163,7 @@ class ControlLoop:
                     started = worker.submit(slow.active, a, buffer_copy(buf), key)
                     updates.append({"start_s": due[-1] * dt, "started": started})
                     if started:  # (else the last update is still running: this one skipped)
-                        apply_at = due[-1] + int(self.ticks.latency)
+                        apply_at = int(effect_tick(self.ticks, due[-1], self.slow_cfg.block_ticks))
                         slow = slow._replace(pending=None, apply_tick=apply_at)
                         updates[-1]["apply_tick"] = apply_at
                 result = worker.poll()
