@@ -45,6 +45,7 @@
 # profile-B: the profile part at batch B alone (traced); profile-B-tf32 the same with the
 #            networks in TF32, untraced (what full float32 costs, part by part);
 #            profile-B-untraced without the trace
+# baselines-B: the threaded baseline at batch B alone
 #
 # Each part runs under its own time limit, so one that hangs leaves the others' files.
 set -uo pipefail
@@ -126,6 +127,9 @@ for part in $parts; do
     exp1)
       timeout 200 python3 scripts/reproduce.py --only baxter-exp1 --set run.physics=mjx \
         --out "$out/exp1-mjx" --keep "$out/exp1-mjx/metrics" ;;
+    baselines-[0-9]*)
+      timeout 90 python3 -m nacjax bench --quick --sections baselines \
+        --baseline-batch "${part#baselines-}" --repeats 1 --out "$out/$part" ;;
     profile-*)
       # profile-B[-tf32][-untraced]: batch B; -tf32 the networks in TF32; -untraced no
       # trace; from 16384 on, one timed call a part
