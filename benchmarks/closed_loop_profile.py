@@ -151,9 +151,12 @@ def _plant_inputs(cfg, batch: int):
     return jax.jit(vmap_rollouts(one, in_axes=(0, None, None))), (variation, state, cmd)
 
 
-def profile_batch(batch: int, workload: dict, repeats: int, trace: bool, row: dict, save) -> dict:
+def profile_batch(
+    batch: int, workload: dict, repeats: int, trace: bool, row: dict, save, loop_only=False
+) -> dict:
     """Fill ``row`` part by part, calling ``save()`` after each (a run cut short keeps
-    the parts it finished)."""
+    the parts it finished); ``loop_only``: the learning program and its no-update
+    schedule only."""
     cfg = workload_config("learning", workload)
     plant, _, fn = program(cfg, log="blocks")
     steps = batch * cfg.n_ticks * plant.n_substeps
@@ -166,6 +169,9 @@ def profile_batch(batch: int, workload: dict, repeats: int, trace: bool, row: di
     r0, s0 = time_calls(compiled, inputs, never, repeats=repeats)  # same program, other schedule
     row["no_updates"] = {"run_s": r0, "spread_s": s0, "env_steps_per_s": steps / r0}
     save()
+    if loop_only:
+        print(json.dumps(row), flush=True)
+        return row
     ufn, uargs = _update_inputs(cfg, batch)
     cu, ru, su, _ = timed(ufn, *uargs, repeats=repeats)
     row["update"] = {
@@ -209,7 +215,7 @@ def markdown(result: dict) -> str:
     ]
 
     def cell(r, part, key, scale=1.0, fmt=".3f"):
-        return format(scale * r[part][key], fmt) if part in r else "(not reached)"
+        return format(scale * r[part][key], fmt) if part in r else "(not run)"
 
     for r in result["rows"]:
         if "batch" not in r:
@@ -247,6 +253,12 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--trace-batches", type=int, nargs="*", default=None, help="batches to trace (all)"
     )
+    ap.add_argument(
+        "--loop-only",
+        action="store_true",
+        help="time the learning program and its no-update schedule only (no update alone, "
+        "no plant alone, no trace)",
+    )
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = ap.parse_args(argv)
     full_float32_by_default()  # as nacjax bench runs
@@ -264,7 +276,9 @@ def main(argv=None) -> int:
         trace = args.trace_batches is None or b in args.trace_batches
         row: dict = {}
         result["rows"].append(row)
-        profile_batch(b, workload, args.repeats, trace, row, save)
+        profile_batch(
+            b, workload, args.repeats, trace and not args.loop_only, row, save, args.loop_only
+        )
     print(markdown(result))
     return 0
 
