@@ -5,9 +5,9 @@ slow tick); inside, the fast loop of :mod:`nacjax.loops.fast` with the data buff
 filled while collection is on. At the end of a block an update is *due* when
 the schedule says so; it trains the regressor on the buffer with ``â`` frozen
 (:func:`nacjax.loops.slow_update.slow_update`) and the new weights take effect
-``latency`` seconds later, at a block's start (:func:`effect_tick`). Everything in the schedule is traced, so rollouts with
-different update periods share one compiled program (a per-rollout mask, not a
-different loop).
+``latency`` seconds later, at a block's start (:func:`effect_tick`). Everything in
+the schedule is traced, so rollouts with different update periods share one
+compiled program (a per-rollout mask, not a different loop).
 
     run = make_slow_rollout(plant, controller, LoopConfig(n_ticks), SlowConfig())
     final, log, updates = jax.jit(run)(inputs, schedule)
