@@ -276,9 +276,7 @@ def main(argv=None) -> int:
         trace = args.trace_batches is None or b in args.trace_batches
         row: dict = {}
         result["rows"].append(row)
-        profile_batch(
-            b, workload, args.repeats, trace and not args.loop_only, row, save, args.loop_only
-        )
+        profile_batch(b, workload, args.repeats, trace, row, save, args.loop_only)
     print(markdown(result))
     return 0
 

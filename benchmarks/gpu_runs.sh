@@ -5,7 +5,7 @@
 #                              [profile] [tune] [tune-exp2] [baselines-quick] [compare]
 #                              [compare-servo-100] [closed-loop] [experiments-tf32]
 #                              [plant] [plant-skip] [rollouts-4096] [rollouts-4096-tf32]
-#                              [exp1] [profile-B] [profile-B-tf32]
+#                              [exp1] [profile-B[-tf32][-untraced]] [baselines-B]
 #
 # Default: inputs rollouts baselines (one call of under 10 minutes); then
 # 'experiments sweep' in a second call.
@@ -139,12 +139,9 @@ for part in $parts; do
       ((b >= 16384)) && reps=1
       args=(--batches "$b" --quick --repeats "$reps" --out "$out/profile-$spec")
       [[ $spec == *-untraced* || $spec == *-tf32* ]] && args+=(--trace-batches)
-      if [[ $spec == *-tf32* ]]; then
-        JAX_DEFAULT_MATMUL_PRECISION=tensorfloat32 timeout 300 python3 \
-          benchmarks/closed_loop_profile.py "${args[@]}"
-      else
-        timeout 300 python3 benchmarks/closed_loop_profile.py "${args[@]}"
-      fi ;;
+      precision=()
+      [[ $spec == *-tf32* ]] && precision=(JAX_DEFAULT_MATMUL_PRECISION=tensorfloat32)
+      env "${precision[@]}" timeout 300 python3 benchmarks/closed_loop_profile.py "${args[@]}" ;;
     *) echo "unknown part $part" >&2 ;;
   esac
 done
