@@ -1,5 +1,5 @@
 """How long building a batch's traced inputs takes (host-side set-up before a program
-runs), today's :func:`nacjax.experiments.program.batch_inputs` against the per-rollout
+runs), today's :func:`nacjax.scenario.program.batch_inputs` against the per-rollout
 path it replaced (``traced_inputs`` per config on the default device, stacked leaf by
 leaf), in the same run, on the bench's workload.
 
@@ -29,8 +29,8 @@ import numpy as np
 
 from nacjax.bench.workloads import workload_config
 from nacjax.experiments import get_config, with_overrides
-from nacjax.experiments.fields import static_key
-from nacjax.experiments.program import _plant, batch_inputs
+from nacjax.scenario.fields import static_key
+from nacjax.scenario.program import _plant, batch_inputs
 
 
 def per_rollout(configs):

@@ -49,11 +49,11 @@ from nacjax.bench.workloads import (
     random_full_buffer,
     workload_config,
 )
-from nacjax.experiments import program
-from nacjax.experiments.program import batch_inputs
 from nacjax.loops.slow_update import slow_update
 from nacjax.plants.idle_limits import vmap_rollouts
 from nacjax.precision import full_float32_by_default
+from nacjax.scenario import program
+from nacjax.scenario.program import batch_inputs
 
 ROOT = Path(__file__).resolve().parents[1]
 

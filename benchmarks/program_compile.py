@@ -42,7 +42,7 @@ def child(kind: str, duration_s: float, reset: str) -> dict:
     import numpy as np
 
     from nacjax import experiments as ex
-    from nacjax.experiments.program import batch_inputs, program
+    from nacjax.scenario.program import batch_inputs, program
 
     cfg = ex.get_config("baxter-exp1", {"run.duration_s": duration_s, "controller.kind": kind})
     _, _, fn = program(cfg)

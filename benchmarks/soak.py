@@ -25,8 +25,8 @@ import numpy as np
 
 from nacjax.bench.timing import device_name
 from nacjax.experiments import get_config, run_experiment
-from nacjax.experiments.fields import config_dict
 from nacjax.plotting import soak_figure
+from nacjax.scenario.fields import config_dict
 from nacjax.storage import write_json
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -26,8 +26,8 @@ from pathlib import Path
 from nacjax.bench.baselines import run_baseline
 from nacjax.bench.timing import result_header, time_calls, write_result
 from nacjax.bench.workloads import baseline_warm_up, n_updates, workload_config
-from nacjax.experiments import program, with_overrides
-from nacjax.experiments.program import batch_inputs
+from nacjax.scenario import program, with_overrides
+from nacjax.scenario.program import batch_inputs
 
 
 def measure(batch: int, repeats: int) -> dict:

@@ -53,7 +53,7 @@ def recorded(folder: Path) -> tuple[str, dict] | None:
     if "scenario" not in saved or not (folder / "metrics.json").exists():
         return None
     from nacjax.experiments import REGISTRY
-    from nacjax.experiments.fields import flatten, get, paths, resolve
+    from nacjax.scenario.fields import flatten, get, paths, resolve
 
     default = REGISTRY[saved["scenario"]].config()
     known = set(paths(default))
@@ -70,7 +70,7 @@ def recorded(folder: Path) -> tuple[str, dict] | None:
 
 def _resolves(config, name: str) -> bool:
     from nacjax.experiments import ConfigError
-    from nacjax.experiments.fields import resolve
+    from nacjax.scenario.fields import resolve
 
     try:
         resolve(config, name)

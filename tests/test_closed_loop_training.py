@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from nacjax.experiments import get_config, with_overrides
-from nacjax.experiments.program import run_configs
+from nacjax.scenario.program import run_configs
 from nacjax.training.closed_loop import (
     HELDOUT_SEED,
     ClosedLoopConfig,

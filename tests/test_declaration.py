@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from nacjax.experiments import REGISTRY, batch_inputs, with_overrides
-from nacjax.experiments.common import ConfigError
-from nacjax.experiments.fields import get, leaves, parse_set, sections, traced_fields, tunable
-from nacjax.experiments.fields import paths as paths_of
+from nacjax.scenario.common import ConfigError
+from nacjax.scenario.fields import get, leaves, parse_set, sections, traced_fields, tunable
+from nacjax.scenario.fields import paths as paths_of
 from nacjax.tuning import TUNABLE, param_space
 from nacjax.tuning.params import _access
 
@@ -115,7 +115,7 @@ def test_tuning_reads_and_writes_each_tunable_field_at_its_leaf(walked):
 def test_a_reality_gap_is_a_program_of_its_own_unless_its_stages_are_kept():
     """A sweep over ``plant.gap`` from 0 groups its configs by whether they carry the gap
     (two programs); with ``plant.gap_stages`` they share one."""
-    from nacjax.experiments.program import group_by_static
+    from nacjax.scenario.program import group_by_static
 
     cfg = REGISTRY["baxter-exp1"].config()
     configs = [with_overrides(cfg, {"plant.gap": g}) for g in (0.0, 0.1, 0.2)]

@@ -67,8 +67,8 @@ def test_fields_are_set_by_path_by_name_and_by_their_earlier_flat_names():
     """``--set controller.lam=…``, ``--set lam=…`` (one section has it) and the flat
     names of earlier ``config.json`` files all reach the same field; an ambiguous name
     is refused with the paths to choose from."""
-    from nacjax.experiments.fields import config_dict, flatten, with_overrides
-    from nacjax.experiments.paper import SinusoidSection
+    from nacjax.scenario.arms import SinusoidSection
+    from nacjax.scenario.fields import config_dict, flatten, with_overrides
 
     base = ex.get_config("baxter-exp2")
     by_path = ex.get_config(
@@ -305,7 +305,7 @@ def test_tuned_scenarios_change_only_what_they_document():
     fields it sets and its deviations name (and no others); its network has the position
     feature."""
     from nacjax import checkpoint
-    from nacjax.experiments.fields import get, paths
+    from nacjax.scenario.fields import get, paths
 
     for name, reg in ex.REGISTRY.items():
         if not name.endswith("-tuned"):
@@ -356,7 +356,7 @@ def test_every_traced_field_reaches_the_inputs_and_shares_the_program(name):
     traced field that never reached them would be silently ignored by a sweep)."""
     import jax
 
-    from nacjax.experiments.fields import get, paths, static_key, traced_fields
+    from nacjax.scenario.fields import get, paths, static_key, traced_fields
 
     # a reality gap in every config (whether it is carried shapes the program; at size 0
     # its seed draws nothing)
@@ -390,8 +390,8 @@ def test_a_batch_built_part_by_part_is_every_rollout_built_alone(name):
     for configs that each change one traced field (and repeat, and share seeds)."""
     import jax
 
-    from nacjax.experiments.fields import get, paths, traced_fields
-    from nacjax.experiments.program import batch_inputs
+    from nacjax.scenario.fields import get, paths, traced_fields
+    from nacjax.scenario.program import batch_inputs
 
     gapped = "plant.gap_stages" in paths(ex.get_config(name))
     keep = {"plant.gap_stages": True, "plant.gap": 0.1} if gapped else {}
@@ -423,8 +423,8 @@ def test_a_batch_starts_where_the_plant_resets_each_rollout(name, physics):
     import jax
 
     from nacjax import _xla
-    from nacjax.experiments.program import batch_inputs
     from nacjax.plants import reset
+    from nacjax.scenario.program import batch_inputs
 
     base = ex.get_config(name, {"run.physics": physics})
     # three distinct references (the pendulum's: initial errors), padded to four
@@ -443,7 +443,7 @@ def test_a_batch_starts_where_the_plant_resets_each_rollout(name, physics):
 def test_a_rate_changed_with_the_buffer_rate_builds_its_program_inputs():
     """The plant of a program is made from a whole config: one of its plant and run
     fields alone (50 Hz with the default 100 Hz buffer) would not be valid."""
-    from nacjax.experiments.program import batch_inputs
+    from nacjax.scenario.program import batch_inputs
 
     cfg = ex.get_config(
         "pendulum-friction", {"run.control_hz": 50.0, "run.metric_hz": 50.0, "buffer_hz": 50.0}
@@ -474,7 +474,7 @@ def test_the_cli_says_each_warning_once_and_the_table_names_what_diverged(
     table.md and the warnings in metrics.json; the command prints the table without
     them and says each once on stderr."""
     from nacjax import experiments, runs
-    from nacjax.experiments.results import ProtocolResult
+    from nacjax.scenario.results import ProtocolResult
 
     run = runs.start(
         tmp_path / "r", {"s": 1}, what="experiment", finished="metrics.json", progress=False

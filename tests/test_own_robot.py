@@ -210,7 +210,7 @@ def test_the_worse_than_pd_warning_names_the_part_that_holds_it_back():
 def test_the_rate_a_hint_names_is_one_the_scenario_takes():
     """A 2 ms model at 100 Hz: 250 Hz is a whole number of timesteps per tick but not a
     multiple of the 100 Hz buffer, so it is not offered; 200 Hz is."""
-    from nacjax.experiments import rate_check
+    from nacjax.scenario import rate_check
 
     cfg = ex.get_config("baxter-exp1", {"plant.drive": "ideal"})
     plant = cfg.make_plant()

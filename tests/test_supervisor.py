@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from nacjax.controllers.supervisor import takeover
-from nacjax.experiments.program import run_configs
-from nacjax.experiments.run import get_config
+from nacjax.scenario.program import run_configs
+from nacjax.scenario.run import get_config
 
 RUNAWAY = {
     "law.P": 50.0,

@@ -18,7 +18,7 @@ import pytest
 from nacjax import _xla
 from nacjax import experiments as ex
 from nacjax.cli import main as cli_main
-from nacjax.experiments.program import batch_inputs
+from nacjax.scenario.program import batch_inputs
 from nacjax.tuning import (
     closed_loop_loss,
     differentiable,

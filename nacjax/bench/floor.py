@@ -10,8 +10,8 @@ import jax.numpy as jnp
 
 from nacjax.bench.timing import timed
 from nacjax.bench.workloads import n_updates, random_full_buffer, workload_config
-from nacjax.experiments import program
-from nacjax.experiments.program import batch_inputs
+from nacjax.scenario import program
+from nacjax.scenario.program import batch_inputs
 
 
 def _cost(fn, *args):

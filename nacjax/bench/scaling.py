@@ -14,7 +14,7 @@ import jax
 from nacjax import plants
 from nacjax.bench.workloads import timed_batch, workload_config
 from nacjax.experiments import BaxterExp2Ideal, with_overrides
-from nacjax.experiments.sections import ControllerSection
+from nacjax.scenario.sections import ControllerSection
 
 CHAIN_LINK = """
 <body name="l{i}" pos="0 0 {z}">

@@ -17,8 +17,8 @@ import numpy as np
 
 from nacjax import _xla
 from nacjax.bench.timing import timed
-from nacjax.experiments import get_config, program, with_overrides
-from nacjax.experiments.program import batch_inputs
+from nacjax.scenario import get_config, program, with_overrides
+from nacjax.scenario.program import batch_inputs
 
 SHORT_EXP2 = {
     "duration_s": 25.0,

@@ -25,9 +25,9 @@ def _overrides(args) -> dict:
 
 
 def _scenario_names(learning_only: bool = False) -> list[str]:
-    from nacjax.experiments.registry import REGISTRY
+    from nacjax.scenario.registry import registered
 
-    return sorted(n for n, r in REGISTRY.items() if r.config.slow_loop or not learning_only)
+    return sorted(n for n, r in registered().items() if r.config.slow_loop or not learning_only)
 
 
 def experiment_arguments(p) -> None:
@@ -50,7 +50,7 @@ def experiment(args) -> int:
     from nacjax.experiments import get_config, run_experiment
 
     if args.fields:
-        from nacjax.experiments.fields import get, paths, traced_fields
+        from nacjax.scenario.fields import get, paths, traced_fields
 
         config = get_config(args.name, _overrides(args), args.model, args.network)
         traced = traced_fields(config)

@@ -1,7 +1,9 @@
-"""Scenarios as configs: the paper's ``pendulum-friction``, ``baxter-exp1``, ``baxter-exp2``
-(Baxter with the calibrated drive, 100 Hz), the same on the ideal plant
-(``baxter-exp1-ideal``, ``baxter-exp2-ideal``, 500 Hz) and their tuned versions, and
-``baxter-soak`` (an hour of exp2 on the ideal plant with changing payloads).
+"""The paper's experiments as registered scenarios: ``pendulum-friction``,
+``baxter-exp1``, ``baxter-exp2`` (Baxter with the calibrated drive, 100 Hz), the same on
+the ideal plant (``baxter-exp1-ideal``, ``baxter-exp2-ideal``, 500 Hz) and their tuned
+versions, ``baxter-soak`` (an hour of exp2 on the ideal plant with changing payloads),
+and the protocols that run them. The config machinery they are built from is
+:mod:`nacjax.scenario`, re-exported here.
 
 from nacjax import experiments
 metrics = experiments.run_experiment("baxter-exp2", "results/baxter-exp2").metrics
@@ -9,8 +11,7 @@ cfg = experiments.get_config("baxter-exp2", {"plant.payload_kg": 1.0})
 cfg.plant.payload_kg, cfg.controller.lam
 """
 
-from nacjax.experiments.common import ConfigError
-from nacjax.experiments.fields import parse_set, with_overrides
+from nacjax.experiments import registrations as _registrations  # noqa: F401  (registers)
 from nacjax.experiments.paper import (
     BaxterExp1,
     BaxterExp1Ideal,
@@ -18,12 +19,22 @@ from nacjax.experiments.paper import (
     BaxterExp2Ideal,
     PendulumFriction,
 )
-from nacjax.experiments.program import batch_inputs, group_by_static, program, run_configs
 from nacjax.experiments.protocols import TwoSystems, run_two_systems
-from nacjax.experiments.registry import REGISTRY, register
-from nacjax.experiments.run import get_config, run_experiment
-from nacjax.experiments.scenario import Scenario
 from nacjax.experiments.soak import BaxterSoak
+from nacjax.scenario import (
+    REGISTRY,
+    ConfigError,
+    Scenario,
+    batch_inputs,
+    get_config,
+    group_by_static,
+    parse_set,
+    program,
+    register,
+    run_configs,
+    run_experiment,
+    with_overrides,
+)
 
 __all__ = [
     "REGISTRY",

@@ -38,13 +38,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from nacjax import ilc, networks, storage
-from nacjax.experiments.common import ConfigError, diverged
-from nacjax.experiments.fields import get, with_overrides
-from nacjax.experiments.paper import BaxterPlantSection, RandomSinusoidSection, _Baxter
-from nacjax.experiments.program import batch_inputs, program
-from nacjax.experiments.results import ProtocolResult
-from nacjax.experiments.sections import LawSection, RunSection, ScheduleSection
 from nacjax.metrics import window_frobenius
+from nacjax.scenario.arms import Baxter, BaxterPlantSection, RandomSinusoidSection
+from nacjax.scenario.common import ConfigError, diverged
+from nacjax.scenario.fields import get, with_overrides
+from nacjax.scenario.program import batch_inputs, program
+from nacjax.scenario.results import ProtocolResult
+from nacjax.scenario.sections import LawSection, RunSection, ScheduleSection
 
 GRID_POINTS = 5  # the tuning budget: values of each method's rate
 GRID_SPAN = 100.0  # the grid spans default / sqrt(span) … default · sqrt(span), log-spaced
@@ -248,7 +248,7 @@ class CompareSection:
 
 
 @dataclasses.dataclass(frozen=True)
-class BaxterCompare(_Baxter):
+class BaxterCompare(Baxter):
     """The calibrated Baxter at 100 Hz for 60 s, adaptation on from the start, the
     conditions' events at 10 s, the error reported over the whole run and over its
     last 20 s window; online learning (where a method has it) collects from the start
@@ -258,7 +258,7 @@ class BaxterCompare(_Baxter):
     run: RunSection = RunSection(duration_s=60.0, window_s=20.0, physics="mjx")
     plant: BaxterPlantSection = BaxterPlantSection(gap_stages=True)
     reference: RandomSinusoidSection = RandomSinusoidSection(seed=301, more_seeds=())
-    law: LawSection = dataclasses.replace(_Baxter.law, adapt_on_s=0.0)
+    law: LawSection = dataclasses.replace(Baxter.law, adapt_on_s=0.0)
     schedule: ScheduleSection = ScheduleSection(
         online_learning=False,
         collect_on_s=0.0,

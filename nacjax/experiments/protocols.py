@@ -3,7 +3,7 @@
 Each protocol is a function ``(config, out, progress) -> (metrics, table lines)``
 that runs the scenario's rollouts (both systems, or PD against the adaptive
 controller), writes its figures to ``out`` and returns the numbers of its tables.
-Scenarios are tied to their protocol in :mod:`nacjax.experiments.registry`.
+Scenarios are tied to their protocol in :mod:`nacjax.experiments.registrations`.
 """
 
 from __future__ import annotations
@@ -17,11 +17,7 @@ import numpy as np
 
 from nacjax import networks
 from nacjax.controllers.supervisor import takeover
-from nacjax.experiments import rate_check, tables
-from nacjax.experiments.common import diverged, index_tree
-from nacjax.experiments.fields import with_overrides
-from nacjax.experiments.program import batch_inputs, program, run_configs
-from nacjax.experiments.results import ProtocolResult
+from nacjax.experiments import tables
 from nacjax.feedforward import feedforward_error
 from nacjax.metrics import (
     at_window_ends,
@@ -29,6 +25,11 @@ from nacjax.metrics import (
     per_joint_norms,
     window_frobenius,
 )
+from nacjax.scenario import rate_check
+from nacjax.scenario.common import diverged, index_tree
+from nacjax.scenario.fields import with_overrides
+from nacjax.scenario.program import batch_inputs, program, run_configs
+from nacjax.scenario.results import ProtocolResult
 
 
 def _say(progress, msg):

@@ -18,13 +18,10 @@ from typing import ClassVar
 import numpy as np
 
 from nacjax import plants
-from nacjax.experiments.common import ConfigError, check_positive, traced
-from nacjax.experiments.paper import (
-    IDEAL_BAXTER_DEVIATIONS,
-    BaxterExp2Ideal,
-    BaxterPlantSection,
-)
-from nacjax.experiments.sections import LawSection, RunSection
+from nacjax.experiments.paper import IDEAL_BAXTER_DEVIATIONS, BaxterExp2Ideal
+from nacjax.scenario.arms import BaxterPlantSection
+from nacjax.scenario.common import ConfigError, check_positive, traced
+from nacjax.scenario.sections import LawSection, RunSection
 
 SOAK_DEVIATIONS = {
     **IDEAL_BAXTER_DEVIATIONS,

@@ -95,7 +95,7 @@ def worse_than_pd_warnings(
     the form and rate (the exact model loses there too) or the network and its law.
     ``form``: the form in use (the other one is suggested); ``rates``: faster control
     rates the scenario takes and the sampled loop carries
-    (:func:`~nacjax.experiments.rate_check.faster_rates`), the slowest suggested."""
+    (:func:`~nacjax.scenario.rate_check.faster_rates`), the slowest suggested."""
     worse = [j for j, x in zip(joints, imp["l2"], strict=True) if x < 0]
     if not worse:
         return []

@@ -16,7 +16,7 @@ from nacjax.experiments.paper import (
     BaxterExp1Ideal,
     BaxterExp2Ideal,
 )
-from nacjax.experiments.scenario import variant
+from nacjax.scenario.scenario import variant
 
 EXP1_TUNED_DEVIATIONS = {
     **IDEAL_BAXTER_DEVIATIONS,

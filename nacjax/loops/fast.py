@@ -48,7 +48,7 @@ class RolloutInputs:
       a_true: ``(N,)`` true output layer, for the Lyapunov value (zeros if unknown).
       initial: the plant state at time 0 (``plants.reset(plant, q0)``) computed before
         the program runs, so every program of one plant shares one compiled reset
-        (:func:`nacjax.experiments.program.batch_inputs` fills it); ``None``: the
+        (:func:`nacjax.scenario.program.batch_inputs` fills it); ``None``: the
         rollout resets the plant itself.
     """
 

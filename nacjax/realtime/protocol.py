@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from nacjax import runs
-from nacjax.experiments.fields import config_dict, with_overrides
-from nacjax.experiments.run import get_config
 from nacjax.metrics import per_joint_norms, window_frobenius
 from nacjax.realtime import runner, scheduling, sim_robot, wire
 from nacjax.realtime.logfile import read_log
 from nacjax.realtime.worker import SlowWorker
+from nacjax.scenario.fields import config_dict, with_overrides
+from nacjax.scenario.run import get_config
 
 MIN_LATENCY_S = 0.5  # the slow update's latency on the clock, where the scenario's is less
 
@@ -102,7 +102,7 @@ def run_system(
 
 
 def _offline(config):
-    from nacjax.experiments.program import run_configs
+    from nacjax.scenario.program import run_configs
 
     plant, _, logs, _ = run_configs([config])
     return np.asarray(logs.t[0]), np.asarray(logs.e[0])

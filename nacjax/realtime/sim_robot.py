@@ -200,7 +200,7 @@ def main(argv=None) -> int:
     ap.add_argument("--watchdog-s", type=float, default=0.2, dest="watchdog_s")
     ap.add_argument("--priority", type=int, default=scheduling.PRIORITY, help="SCHED_FIFO; 0: none")
     args = ap.parse_args(argv)
-    from nacjax.experiments import get_config, parse_set
+    from nacjax.scenario import get_config, parse_set
 
     config = get_config(args.scenario, parse_set(args.set), args.model, args.network)
     spec = robot_spec(config, args.log, watchdog_s=args.watchdog_s, priority=args.priority)

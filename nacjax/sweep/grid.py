@@ -7,9 +7,9 @@ import itertools
 import json
 from pathlib import Path
 
-from nacjax.experiments.common import ConfigError
-from nacjax.experiments.fields import resolve, with_overrides
-from nacjax.experiments.registry import REGISTRY
+from nacjax.scenario.common import ConfigError
+from nacjax.scenario.fields import resolve, with_overrides
+from nacjax.scenario.registry import registered
 from nacjax.sweep.ratio import first_update_follows_period
 
 
@@ -19,9 +19,10 @@ class SweepError(ValueError):
 
 def load_grid(grid, scenario: str) -> dict[str, list]:
     """A grid from a JSON path or dict, checked against the scenario's fields."""
-    if scenario not in REGISTRY:
-        raise SweepError(f"unknown scenario {scenario!r}; choose from {', '.join(REGISTRY)}")
-    cls = REGISTRY[scenario].config
+    scenarios = registered()
+    if scenario not in scenarios:
+        raise SweepError(f"unknown scenario {scenario!r}; choose from {', '.join(scenarios)}")
+    cls = scenarios[scenario].config
     if not cls.slow_loop:
         raise SweepError(
             f"{scenario} has no online learning to sweep; use baxter-exp2 or pendulum-friction"

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from nacjax.experiments.fields import resolve, with_overrides
+from nacjax.scenario.fields import resolve, with_overrides
 
 RATIO_PATH = "schedule.slow_period_s"
 PAYLOAD_PATH = "plant.payload_kg"

@@ -15,11 +15,11 @@ import jax
 import numpy as np
 
 from nacjax import runs
-from nacjax.experiments.common import ConfigError
-from nacjax.experiments.fields import config_dict
-from nacjax.experiments.program import batch_inputs, group_by_static, program
-from nacjax.experiments.run import get_config
 from nacjax.metrics import block_window_frobenius
+from nacjax.scenario.common import ConfigError
+from nacjax.scenario.fields import config_dict
+from nacjax.scenario.program import batch_inputs, group_by_static, program
+from nacjax.scenario.run import get_config
 from nacjax.stopping import cleanup
 from nacjax.storage import write_json
 from nacjax.sweep.grid import SweepError, grid_points, load_grid, point_config

@@ -43,9 +43,9 @@ import optax
 from jax.flatten_util import ravel_pytree
 
 from nacjax import _xla, checkpoint, runs
-from nacjax.experiments.common import ConfigError, load_network
-from nacjax.experiments.fields import config_dict, paths, with_overrides
-from nacjax.experiments.program import batch_inputs
+from nacjax.scenario.common import ConfigError, load_network
+from nacjax.scenario.fields import config_dict, paths, with_overrides
+from nacjax.scenario.program import batch_inputs
 from nacjax.storage import fingerprint, load_npz, save_npz
 from nacjax.tuning.loss import closed_loop_errors, differentiable
 from nacjax.tuning.tune import FALLBACK_TRUNCATE_S, GRAD_CHECK_WARNING, gradient_check, tame

@@ -49,7 +49,7 @@ class Health(NamedTuple):
 def differentiable(config):
     """``config`` with its plant stepped by MJX (``run.physics='mjx'``); one set to
     ``'c'`` is refused."""
-    from nacjax.experiments import ConfigError, with_overrides
+    from nacjax.scenario import ConfigError, with_overrides
 
     if config.run.physics == "c":
         raise ConfigError(
@@ -82,7 +82,7 @@ def closed_loop_errors(
     reset their own."""
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-    from nacjax.experiments.scenario import physics_for
+    from nacjax.scenario.scenario import physics_for
 
     mjx_config = differentiable(config)
     plant = mjx_config.make_plant()

@@ -17,8 +17,8 @@ from collections.abc import Callable
 import jax.numpy as jnp
 import numpy as np
 
-from nacjax.experiments.fields import leaves, per_joint_field, tunable
-from nacjax.experiments.scenario import Scenario
+from nacjax.scenario.fields import leaves, per_joint_field, tunable
+from nacjax.scenario.scenario import Scenario
 
 _ROOTS = ("inputs", "schedule")
 

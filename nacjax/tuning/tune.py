@@ -27,9 +27,9 @@ import numpy as np
 import optax
 
 from nacjax import _xla, runs
-from nacjax.experiments.common import ConfigError
-from nacjax.experiments.fields import config_dict, paths, resolve, with_overrides
-from nacjax.experiments.program import batch_inputs
+from nacjax.scenario.common import ConfigError
+from nacjax.scenario.fields import config_dict, paths, resolve, with_overrides
+from nacjax.scenario.program import batch_inputs
 from nacjax.tuning.loss import MODES, closed_loop_loss, differentiable, value_and_grad
 from nacjax.tuning.params import TUNABLE, param_space
 

@@ -24,8 +24,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from nacjax.experiments import get_config, with_overrides
-from nacjax.experiments.common import load_network
 from nacjax.references import at_times
+from nacjax.scenario.common import load_network
 
 
 def slopes(network: str, seeds, stride: int = 10) -> dict:

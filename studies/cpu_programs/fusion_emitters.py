@@ -29,9 +29,9 @@ from nacjax import _xla
 from nacjax.bench.timing import result_header, write_result
 from nacjax.bench.workloads import random_full_buffer, workload_config
 from nacjax.experiments import get_config, with_overrides
-from nacjax.experiments.program import batch_inputs
 from nacjax.loops.slow import make_slow_rollout
 from nacjax.loops.slow_update import slow_update
+from nacjax.scenario.program import batch_inputs
 
 FLAG = _xla.FLAG  # the option nacjax sets off for MJX programs
 

@@ -28,7 +28,7 @@ import numpy as np
 from nacjax.bench.timing import result_header
 from nacjax.bench.workloads import QUICK_EXP2, SHORT_EXP2, workload_config
 from nacjax.experiments import get_config, program
-from nacjax.experiments.program import batch_inputs
+from nacjax.scenario.program import batch_inputs
 
 PATHS = ("mjx", "c")
 

@@ -1,11 +1,11 @@
 """Benchmark: building a batch's inputs, stacked on the device or on the host.
 
-:func:`nacjax.experiments.program.batch_inputs` makes one config's traced inputs
+:func:`nacjax.scenario.program.batch_inputs` makes one config's traced inputs
 per rollout, then stacks them leaf by leaf. This times, for the ``nacjax bench``
 workload, the per-config inputs and the two ways of stacking them in the same
 process: ``jnp.stack`` (one concatenation with ``batch`` operands, compiled per
 leaf shape) and the host ``np.stack`` with one transfer per leaf that
-:func:`nacjax.experiments.common.stack_trees` uses, and checks they are equal.
+:func:`nacjax.scenario.common.stack_trees` uses, and checks they are equal.
 
     python studies/cpu_programs/stack_inputs.py [--batches 256 1024 4096]
 
@@ -25,8 +25,8 @@ import numpy as np
 
 from nacjax.bench.timing import result_header, write_result
 from nacjax.bench.workloads import QUICK_EXP2, workload_config
-from nacjax.experiments.common import stack_trees
-from nacjax.experiments.program import program
+from nacjax.scenario.common import stack_trees
+from nacjax.scenario.program import program
 
 
 def device_stack(trees):

@@ -25,9 +25,9 @@ import numpy as np
 from nacjax.bench.baselines import run_baseline
 from nacjax.bench.timing import result_header, time_calls, timed, write_result
 from nacjax.bench.workloads import QUICK_EXP2, baseline_warm_up, n_updates, workload_config
-from nacjax.experiments import program, with_overrides
-from nacjax.experiments.program import batch_inputs
 from nacjax.loops.slow_update import slow_update
+from nacjax.scenario import program, with_overrides
+from nacjax.scenario.program import batch_inputs
 
 
 def measure(physics: str, repeats: int) -> dict:

@@ -31,10 +31,10 @@ import numpy as np
 
 from nacjax._mjx import mjx
 from nacjax.experiments import BaxterExp1, get_config, with_overrides
-from nacjax.experiments.program import run_configs
 from nacjax.metrics import per_joint_norms
 from nacjax.networks import NetworkParams
 from nacjax.plants.friction import friction_torque
+from nacjax.scenario.program import run_configs
 from nacjax.storage import write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[2]

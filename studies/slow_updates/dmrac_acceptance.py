@@ -32,8 +32,8 @@ import numpy as np
 
 from nacjax.experiments import get_config, with_overrides
 from nacjax.experiments.compare import METHODS, _configs
-from nacjax.experiments.fields import flatten
-from nacjax.experiments.program import run_configs
+from nacjax.scenario.fields import flatten
+from nacjax.scenario.program import run_configs
 from nacjax.storage import machine
 
 VARIANTS = {

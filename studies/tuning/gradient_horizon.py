@@ -30,8 +30,8 @@ import numpy as np
 
 from nacjax import _xla
 from nacjax import experiments as ex
-from nacjax.experiments.program import batch_inputs
 from nacjax.loops.fast import make_rollout
+from nacjax.scenario.program import batch_inputs
 from nacjax.storage import machine
 from nacjax.tuning import differentiable, param_space, trajectories
 from nacjax.tuning.loss import without_constraints

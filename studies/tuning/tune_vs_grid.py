@@ -32,7 +32,7 @@ import numpy as np
 
 from nacjax import _xla
 from nacjax import experiments as ex
-from nacjax.experiments.program import batch_inputs
+from nacjax.scenario.program import batch_inputs
 from nacjax.storage import machine
 from nacjax.tuning.loss import closed_loop_loss, differentiable
 from nacjax.tuning.params import param_space

@@ -3,7 +3,7 @@
 A config field is either *traced* (it becomes a leaf of the rollout's inputs, so a
 sweep can batch it), declared where the field is defined with :func:`traced`, or
 *static* (it changes a shape or the program: horizon, control rate, buffer size,
-update steps); :func:`nacjax.experiments.fields.static_key` collects the static ones.
+update steps); :func:`nacjax.scenario.fields.static_key` collects the static ones.
 """
 
 from __future__ import annotations

@@ -22,11 +22,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from nacjax import _xla
-from nacjax.experiments.common import ConfigError
-from nacjax.experiments.fields import static_key
 from nacjax.loops.fast import make_rollout
 from nacjax.loops.slow import make_slow_rollout
 from nacjax.plants import reset
+from nacjax.scenario.common import ConfigError
+from nacjax.scenario.fields import static_key
 
 
 def group_by_static(configs: list) -> dict[tuple, list[int]]:

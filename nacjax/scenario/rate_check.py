@@ -19,8 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from nacjax.adaptation import sampled
-from nacjax.experiments.common import ConfigError
 from nacjax.plants.linear import joint_loops
+from nacjax.scenario.common import ConfigError
 
 RATE_FACTORS = (2, 4, 5, 10, 20)  # faster control rates a failed check tries
 # Below this damping ratio of a joint's mode an arm of one's own runs the desired form:
@@ -87,7 +87,7 @@ def accepted_rate(config, plant, rate: float) -> bool:
     """Whether ``run.control_hz = rate`` is a rate the scenario takes: a whole number of
     the model's timesteps per tick, and every check of the config (the buffer's and the
     metrics' rates, the blocks and the run's length in whole ticks)."""
-    from nacjax.experiments.fields import with_overrides
+    from nacjax.scenario.fields import with_overrides
 
     steps = 1.0 / (rate * plant.timestep)
     if round(steps) < 1 or abs(steps - round(steps)) > 1e-6:
@@ -133,5 +133,5 @@ def check(config, plant) -> None:
         f"{config.name}: at {hz:g} Hz the sampled loop cannot be stable on {plant.path}: "
         + "; ".join(f"{plant.joint_names[i]}: {why}" for i, why in found)
         + f". {where}. (Linear loop of each joint with the command held over a tick: "
-        "nacjax.experiments.rate_check.)"
+        "nacjax.scenario.rate_check.)"
     )

@@ -11,10 +11,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from nacjax import runs
-from nacjax.experiments import rate_check
-from nacjax.experiments.common import ConfigError
-from nacjax.experiments.fields import config_dict, get, paths, with_overrides
-from nacjax.experiments.registry import REGISTRY
+from nacjax.scenario import rate_check
+from nacjax.scenario.common import ConfigError
+from nacjax.scenario.fields import config_dict, get, paths, with_overrides
+from nacjax.scenario.registry import registered
 
 
 def get_config(
@@ -26,9 +26,10 @@ def get_config(
     """The config of scenario ``name``: on ``model`` (an MJCF of your own, see
     :meth:`Scenario.on_model`) with ``network`` (a checkpoint) where given, then
     ``overrides`` (field path or name -> value)."""
-    if name not in REGISTRY:
-        raise ValueError(f"unknown scenario {name!r}; choose from {', '.join(REGISTRY)}")
-    config = REGISTRY[name].config()
+    scenarios = registered()
+    if name not in scenarios:
+        raise ValueError(f"unknown scenario {name!r}; choose from {', '.join(scenarios)}")
+    config = scenarios[name].config()
     if model is not None:
         config = config.on_model(model)
     if network is not None:
@@ -41,10 +42,11 @@ def deviations(name: str, config) -> dict:
     whose fields still hold the scenario's values (a drive or network the run replaced,
     as on a model of one's own, is not listed), plus, on a model of one's own, the line
     that says so."""
-    base = REGISTRY[name].config()
+    registration = registered()[name]
+    base = registration.config()
     known = set(paths(base))
     out = {}
-    for key, why in REGISTRY[name].deviations.items():
+    for key, why in registration.deviations.items():
         fields = [f.strip() for f in key.split(",")]
         if all(f not in known or get(config, f) == get(base, f) for f in fields):
             # on an arm of one's own, what was measured was measured on the scenario's arm
@@ -80,7 +82,7 @@ def run_experiment(
     """Run scenario ``name`` (on ``model`` with ``network``, with field ``overrides``)
     and write its results to ``out`` (a folder with finished results only with
     ``force``; ``resume``: finish an interrupted run in ``out``, keeping the parts a
-    protocol saved as it went, as the comparison's methods). Returns the :class:`~nacjax.experiments.results.ProtocolResult` as
+    protocol saved as it went, as the comparison's methods). Returns the :class:`~nacjax.scenario.results.ProtocolResult` as
     written: ``.metrics`` (``metrics.json``), ``.warnings`` (what makes the numbers
     mean less than they seem, also under ``metrics['warnings']``), ``.diverged``."""
     config = get_config(name, overrides, model=model, network=network)
@@ -104,5 +106,5 @@ def run_experiment(
     )
     applicable = {"deviations_from_paper": deviations(name, config)}
     run.write_json("config.json", {**settings, **applicable, **runs.provenance()})
-    result = REGISTRY[name].protocol(config, run.out, progress)
+    result = registered()[name].protocol(config, run.out, progress)
     return result.warned_first(config.warnings()).write(run)

@@ -18,18 +18,6 @@ import numpy as np
 
 from nacjax import controllers, networks, plants, references
 from nacjax.adaptation import adaptation_gains, sampled
-from nacjax.experiments import rate_check
-from nacjax.experiments.common import ConfigError, check_multiple, load_network, per_joint
-from nacjax.experiments.fields import with_overrides
-from nacjax.experiments.sections import (
-    ControllerSection,
-    LawSection,
-    PlantSection,
-    ReferenceSection,
-    RunSection,
-    ScheduleSection,
-    UpdateSection,
-)
 from nacjax.identification import params as identification
 from nacjax.loops.fast import LoopConfig, make_inputs
 from nacjax.loops.slow import (
@@ -42,6 +30,18 @@ from nacjax.loops.slow import (
 )
 from nacjax.loops.slow_update import SlowUpdateConfig
 from nacjax.plants import mujoco_c
+from nacjax.scenario import rate_check
+from nacjax.scenario.common import ConfigError, check_multiple, load_network, per_joint
+from nacjax.scenario.fields import with_overrides
+from nacjax.scenario.sections import (
+    ControllerSection,
+    LawSection,
+    PlantSection,
+    ReferenceSection,
+    RunSection,
+    ScheduleSection,
+    UpdateSection,
+)
 
 
 def physics_for(physics: str, plant, gapped: bool = False) -> str:
@@ -63,7 +63,7 @@ class Scenario:
     sensor noise), ``reference`` (the trajectory), ``controller`` (eq. 4 or 6 and
     its gains), ``law`` (the adaptation of â and its gains), ``schedule`` (when the
     slow loop records and updates), ``update`` (one slow update). See
-    :mod:`nacjax.experiments.sections` for the fields of each.
+    :mod:`nacjax.scenario.sections` for the fields of each.
     """
 
     name: ClassVar[str] = ""
@@ -152,10 +152,10 @@ class Scenario:
         paper's seven for Baxter) becomes its median on every joint, whatever this arm's
         joint count; then the velocity gains (PD's ``k2``, the adaptive ``ks``) are
         capped per joint at half the gain at which the sampled loop goes unstable with
-        the scenario's ``Λ`` (:mod:`nacjax.experiments.rate_check`: a light link on a stiff
+        the scenario's ``Λ`` (:mod:`nacjax.scenario.rate_check`: a light link on a stiff
         spring at 100 Hz cannot take the paper's K₂ = 0.1; a servo's damping raises the
         bound). An arm with a lightly damped joint mode runs the desired-compensation
-        form (:data:`~nacjax.experiments.rate_check.LIGHT_DAMPING`), and the supervisor is
+        form (:data:`~nacjax.scenario.rate_check.LIGHT_DAMPING`), and the supervisor is
         on (``controller.supervisor``: PD takes over before the adaptive controller runs
         away). ``--set`` after this sets any of them."""
         dt = 1.0 / self.run.control_hz

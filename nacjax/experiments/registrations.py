@@ -1,12 +1,8 @@
-"""Every scenario by name: one registration each, as MuJoCo Playground registers
-environments — the config class (its defaults; a variant is its base scenario and the
-values it changes, :func:`~nacjax.experiments.scenario.variant`), the protocol that runs
-it and writes its results, and the ways its defaults differ from the paper."""
+"""The paper's scenarios and the comparison registered
+(:func:`nacjax.scenario.registry.register`): one line each, the config class, its
+protocol and its deviations from the paper."""
 
 from __future__ import annotations
-
-import dataclasses
-from collections.abc import Callable
 
 from nacjax.experiments import compare, protocols
 from nacjax.experiments.paper import (
@@ -21,7 +17,6 @@ from nacjax.experiments.paper import (
     BaxterExp2Ideal,
     PendulumFriction,
 )
-from nacjax.experiments.scenario import Scenario
 from nacjax.experiments.soak import SOAK_DEVIATIONS, BaxterSoak
 from nacjax.experiments.tuned import (
     EXP1_TUNED_DEVIATIONS,
@@ -29,28 +24,7 @@ from nacjax.experiments.tuned import (
     BaxterExp1Tuned,
     BaxterExp2Tuned,
 )
-
-
-@dataclasses.dataclass(frozen=True)
-class Registration:
-    """``config``: the scenario class; ``protocol(config, out, progress) ->``
-    :class:`~nacjax.experiments.results.ProtocolResult`; ``deviations``: field(s) -> why
-    the default is not the paper's."""
-
-    config: type[Scenario]
-    protocol: Callable
-    deviations: dict
-
-
-REGISTRY: dict[str, Registration] = {}
-
-
-def register(config: type[Scenario], protocol: Callable, deviations: dict) -> None:
-    """Make scenario ``config.name`` known to ``nacjax experiment``, sweeps and the API."""
-    if config.name in REGISTRY:
-        raise ValueError(f"scenario {config.name!r} is registered already")
-    REGISTRY[config.name] = Registration(config, protocol, deviations)
-
+from nacjax.scenario.registry import register
 
 register(PendulumFriction, protocols.pendulum_friction, PENDULUM_DEVIATIONS)
 register(BaxterExp1, protocols.baxter_exp1, BAXTER_DEVIATIONS)

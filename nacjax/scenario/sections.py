@@ -1,13 +1,13 @@
 """A scenario's config, one section per concern of the block diagram.
 
-A scenario (:class:`~nacjax.experiments.scenario.Scenario`) holds ``run``,
+A scenario (:class:`~nacjax.scenario.scenario.Scenario`) holds ``run``,
 ``plant``, ``reference``, ``controller``, ``law``, ``schedule`` and ``update``;
 each is one of the frozen dataclasses here, checked on its own when made
 (the checks that span sections are the scenario's). A field declared with
-:func:`~nacjax.experiments.common.traced` is a rollout input (a sweep batches it
+:func:`~nacjax.scenario.common.traced` is a rollout input (a sweep batches it
 into one program), declared with the leaf of the traced inputs it lives at and
 whether it is tuned by gradient; the others are static (they shape the program). A field is
-named by its dotted path, ``controller.lam``; see :mod:`nacjax.experiments.fields`.
+named by its dotted path, ``controller.lam``; see :mod:`nacjax.scenario.fields`.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import ClassVar
 
 from nacjax import controllers
 from nacjax.adaptation import AdaptationConfig
-from nacjax.experiments.common import (
+from nacjax.scenario.common import (
     ConfigError,
     check_multiple,
     check_order,

@@ -5,7 +5,7 @@ A scenario holds sections (``run``, ``plant``, ``reference``, ``controller``,
 (``controller.lam``). Overrides (``--set``, sweep grids, the API) name a field by
 its path or by its name alone where that is unambiguous (``lam``), and a few
 names the flat configs of earlier versions used are kept
-(:attr:`Scenario.renamed <nacjax.experiments.scenario.Scenario.renamed>`:
+(:attr:`Scenario.renamed <nacjax.scenario.scenario.Scenario.renamed>`:
 ``update_steps`` is ``update.steps``), so recorded ``config.json`` files still load.
 """
 
@@ -18,7 +18,7 @@ from functools import cache, lru_cache
 
 import numpy as np
 
-from nacjax.experiments.common import ConfigError
+from nacjax.scenario.common import ConfigError
 from nacjax.storage import flatten
 
 
