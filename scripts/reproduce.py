@@ -6,14 +6,36 @@ from today's default passed as an override, so a default changed since keeps the
 recorded value) into a temporary folder, and compare each number of the new
 ``metrics.json`` with the committed one (``wall_s`` left out). Writes
 ``OUT/reproduce.json`` and ``OUT/reproduce.md``: per folder the largest relative
-difference, where it is, and the run's wall time.
+difference, where it is, the run's wall time, the instruction set the folder was
+recorded on (its ``config.json``'s ``machine``; folders older than that field say "not
+recorded") beside the one the rerun ran on (``nacjax.storage.machine()``), and a
+verdict.
 
     python scripts/reproduce.py --out benchmarks/results/DATE-DEVICE-reproduce
     python scripts/reproduce.py --out OUT --only pendulum-friction baxter-exp1 --jobs 2
 
-``--jobs N`` runs N folders at once, each in its own process. ``--set FIELD=VALUE``
+**The band.** Another instruction set (AVX2 against AVX-512) compiles other XLA:CPU
+code and rounds float32 otherwise, so a result is reproduced within a band, not bit for
+bit: a folder is *within* when the largest relative difference of its error norms (ℓ2,
+ℓ∞, window Frobenius norms: the numbers its tables quote) is at most ``--band``
+(default 1e-3), *identical* when no number differs, else *outside*; the exit status is
+1 when a folder is outside or its run failed. Why 1e-3: the calibrated-plant folders,
+recorded on AVX2 and rerun on AVX-512, differ by at most 4.6e-4 (baxter-exp2, one
+window's Frobenius norm of one extra reference), the others by 3e-5 or less
+(``benchmarks/results/2026-12-24-cpu-2core-reproduce/``): the band is about twice the
+largest measured spread and 50 times below the smallest change of the rollouts that
+amplify rounding (5 % and more: the ideal-plant and tuned runs, kept as a study in
+``studies/ideal_plant/``, not as results). A folder may state its own band in a
+``band.json`` beside its metrics, ``{"band": 0.01, "measured": PATH}``, only with the
+committed record (``PATH``) of the measurement that justifies it.
+
+A full run leaves out the comparison's folders (``results/compare-*``: over an hour on 2
+cores each); ``--only compare-baxter`` reruns one. ``--jobs N`` runs N folders at once,
+each in its own process. ``--set FIELD=VALUE``
 overrides the recorded config in every rerun (``--set run.physics=c`` asks how far
-the MuJoCo C physics is from a result recorded under MJX).
+the MuJoCo C physics is from a result recorded under MJX). ``--keep DIR`` saves each
+new ``metrics.json`` (and ``machine.json``, what it ran on); ``--compared DIR`` runs
+nothing and gives the verdicts of such a folder against the committed metrics.
 """
 
 from __future__ import annotations
@@ -23,6 +45,7 @@ import concurrent.futures as cf
 import datetime
 import json
 import math
+import re
 import subprocess
 import sys
 import tempfile
@@ -34,6 +57,9 @@ from nacjax.storage import machine
 
 ROOT = Path(__file__).resolve().parents[1]
 IGNORED = {"wall_s"}
+BAND = 1e-3  # relative, on error norms: the docstring says why
+# scenarios a full run leaves out (named in --only, they run): what they cost
+LONG = {"baxter-compare": "the comparison, `nacjax compare`: over an hour on 2 cores"}
 # fields added after some results were recorded: what was in effect before they existed
 # (no dead-zone width: a dead zone was not selectable; no drive: every Baxter scenario
 # was the ideal plant of eq. 1; no physics: every plant was stepped by MJX)
@@ -66,6 +92,49 @@ def recorded(folder: Path) -> tuple[str, dict] | None:
         if value != (list(now) if isinstance(now, tuple) else now):
             overrides[field] = value
     return saved["scenario"], overrides
+
+
+def isa(machine_name: str | None) -> str:
+    """The vector extensions a ``machine()`` string names (``avx2``, ``avx512f``)."""
+    found = re.search(r"\((avx\w*|baseline)\)", machine_name or "")
+    return found.group(1) if found else "not recorded"
+
+
+def recorded_on(folder: Path) -> str | None:
+    """The machine a folder's ``config.json`` says it was made on, ``None`` where it
+    predates that field."""
+    return json.loads((folder / "config.json").read_text()).get("machine")
+
+
+def band_of(folder: Path, default: float) -> tuple[float, str]:
+    """The folder's band and where it comes from: its ``band.json`` (which must name
+    the committed record of the measurement behind it) or ``--band``."""
+    path = folder / "band.json"
+    if not path.exists():
+        return default, "--band"
+    saved = json.loads(path.read_text())
+    measured = saved.get("measured")
+    if (
+        not isinstance(saved.get("band"), int | float)
+        or not measured
+        or not (ROOT / measured).exists()
+    ):
+        raise SystemExit(
+            f"{path}: a folder's own band needs its number and the committed record that "
+            'measured it ({"band": 0.01, "measured": "benchmarks/results/..."})'
+        )
+    return float(saved["band"]), measured
+
+
+def verdict(row: dict) -> str:
+    """``identical``, ``within`` or ``outside`` the row's band, or why there is none."""
+    if "error" in row:
+        return "failed"
+    if row["n_error_norms"] == 0:
+        return "no error norms"
+    if row["max_rel_diff"] == 0.0:
+        return "identical"
+    return "within" if row["max_rel_diff_error_norms"] <= row["band"] else "outside"
 
 
 def _resolves(config, name: str) -> bool:
@@ -139,6 +208,7 @@ def compare(old: dict, new: dict) -> dict:
     return {
         "headline": {"committed": headline(old), "now": headline(new)},
         "max_rel_diff_error_norms": max(norms, default=0.0),
+        "n_error_norms": len(norms),
         "median_rel_diff_error_norms": float(sorted(norms)[len(norms) // 2]) if norms else 0.0,
         "largest_error_norm_diffs": [
             {"key": k, "committed": a[k], "now": b[k], "rel": by_norm[k]} for k in largest
@@ -152,6 +222,25 @@ def compare(old: dict, new: dict) -> dict:
 
 
 KEEP: Path | None = None
+EXTRA: dict = {}
+PRECISION = ""
+DEFAULT_BAND = BAND
+
+
+def _judged(folder: Path, row: dict, ran_on: str | None) -> dict:
+    """The row with where each side ran, its band and its verdict."""
+    band, band_from = band_of(folder, DEFAULT_BAND)
+    made_on = recorded_on(folder)
+    row = {
+        **row,
+        "recorded_on": made_on,
+        "recorded_isa": isa(made_on),
+        "ran_on": ran_on,
+        "ran_isa": isa(ran_on),
+        "band": band,
+        "band_from": band_from,
+    }
+    return {**row, "verdict": verdict(row)}
 
 
 def _compared(folder: Path, kept: Path) -> dict:
@@ -162,11 +251,12 @@ def _compared(folder: Path, kept: Path) -> dict:
     row = {"folder": str(folder.relative_to(ROOT)), "scenario": scenario}
     wall = new.get("wall_s")
     wall = round(wall, 1) if isinstance(wall, float) else "—"
-    return {**row, "overrides": overrides, "wall_s": wall, **compare(old, new)}
-
-
-EXTRA: dict = {}
-PRECISION = ""
+    ran_on = None  # what the kept run ran on: its machine.json, or the report beside it
+    for where in (kept / "machine.json", kept.parent / "reproduce.json"):
+        if ran_on is None and where.exists():
+            ran_on = json.loads(where.read_text()).get("machine")
+    row = {**row, "overrides": overrides, "wall_s": wall, **compare(old, new)}
+    return _judged(folder, row, ran_on)
 
 
 def _one(folder: Path) -> dict:
@@ -189,19 +279,26 @@ def _one(folder: Path) -> dict:
         row = {"folder": str(folder.relative_to(ROOT)), "scenario": scenario}
         row.update({"overrides": overrides, "wall_s": round(wall, 1)})
         if proc.returncode:
-            return {**row, "error": proc.stderr[-2000:]}
+            return _judged(folder, {**row, "error": proc.stderr[-2000:]}, machine())
         new = json.loads((Path(tmp) / "metrics.json").read_text())
     old = json.loads((folder / "metrics.json").read_text())
     if KEEP is not None:  # the new metrics, for a comparison across code versions
         (KEEP / f"{folder.name}.json").write_text(json.dumps(new, indent=1) + "\n")
-    return {**row, **compare(old, new)}
+    return _judged(folder, {**row, **compare(old, new)}, machine())
 
 
-def main(argv=None):
+def _arguments(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--only", nargs="*", help="folder names under results/ (default: all)")
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument(
+        "--band",
+        type=float,
+        default=BAND,
+        help="largest relative difference of the error norms that reproduces (default "
+        "%(default)g: twice the largest spread measured across instruction sets)",
+    )
     ap.add_argument("--keep", type=Path, help="also save each new metrics.json here")
     ap.add_argument(
         "--compared", type=Path, help="no runs: compare the metrics a --keep folder holds"
@@ -213,10 +310,14 @@ def main(argv=None):
         metavar="FIELD=VALUE",
         help="override the recorded config in every rerun (repeatable)",
     )
-    args = ap.parse_args(argv)
-    global KEEP, PRECISION
+    return ap.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = _arguments(argv)
+    global KEEP, PRECISION, DEFAULT_BAND
     PRECISION = full_float32_by_default()  # as the commands run; the reruns inherit it
-    KEEP = args.keep
+    KEEP, DEFAULT_BAND = args.keep, args.band
     for item in args.set:
         field, _, value = item.partition("=")
         try:
@@ -225,12 +326,19 @@ def main(argv=None):
             EXTRA[field] = value
     if KEEP is not None:
         KEEP.mkdir(parents=True, exist_ok=True)
+        (KEEP / "machine.json").write_text(json.dumps({"machine": machine()}) + "\n")
     folders = sorted(p for p in (ROOT / "results").iterdir() if p.is_dir())
     if args.only:
         folders = [ROOT / "results" / n for n in args.only]
     todo = [f for f in folders if recorded(f) is not None]
     skipped = [f.name for f in folders if f not in todo]
+    long = (
+        {} if args.only else {f.name: LONG[recorded(f)[0]] for f in todo if recorded(f)[0] in LONG}
+    )
+    todo = [f for f in todo if f.name not in long]
     print(f"{len(todo)} experiment folders; not experiments: {', '.join(skipped) or 'none'}")
+    for name, why in long.items():
+        print(f"left out: {name} ({why}; --only {name} runs it)")
     rows = []
     if args.compared is not None:
         todo = [f for f in todo if (args.compared / f"{f.name}.json").exists()]
@@ -239,44 +347,64 @@ def main(argv=None):
         for row in pool.map(work, todo):
             rows.append(row)
             what = row.get("error", "").splitlines()[-1:] or [
+                f"error norms {row['max_rel_diff_error_norms']:.3g}, band {row['band']:g}; "
                 f"max rel diff {row['max_rel_diff']:.3g} ({row['where']})"
             ]
-            print(f"{row['folder']}: {what[0]} [{row['wall_s']} s]", flush=True)
+            isas = f"{row['recorded_isa']} -> {row['ran_isa']}"
+            print(f"{row['folder']}: {row['verdict']}: {what[0]} [{isas}, {row['wall_s']} s]")
     import jax
 
     report = {
         "date": datetime.date.today().isoformat(),
         "command": "python scripts/reproduce.py " + " ".join(argv or sys.argv[1:]),
         "machine": machine(),
+        "isa": isa(machine()),
         "jax": jax.__version__,
         "device": str(jax.devices()[0].device_kind),
         "matmul_precision": PRECISION,
+        "band": args.band,
         "rows": rows,
         "not_experiments": skipped,
+        "left_out": long,
     }
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "reproduce.json").write_text(json.dumps(report, indent=1) + "\n")
+    (args.out / "reproduce.md").write_text(_markdown(report))
+    bad = [r["folder"] for r in rows if r["verdict"] not in ("identical", "within")]
+    print(f"{len(rows) - len(bad)} of {len(rows)} folders reproduce within their band", end="")
+    print(f"; not: {', '.join(bad)}" if bad else "")
+    return 1 if bad else 0
+
+
+def _markdown(report: dict) -> str:
+    rows, skipped = report["rows"], report["not_experiments"]
     lines = [
         f"# Committed experiment results rerun ({report['date']})",
         "",
         f"`{report['command']}` — {report['machine']}, jax {report['jax']}, "
         f"{report['device']}. Each folder's scenario rerun with its recorded config; every "
-        "number of `metrics.json` (but `wall_s`) compared with the committed one.",
+        "number of `metrics.json` (but `wall_s`) compared with the committed one. A folder "
+        "reproduces when the largest relative difference of its error norms is within its "
+        f"band (`--band` {report['band']:g} unless its `band.json` says otherwise).",
         "",
-        "| folder | headline (last window's Frobenius error of systems I/II, or mean ℓ2 "
-        "improvement over PD), committed → now | error norms: max / median relative difference "
-        "| all numbers: max | where | numbers | wall s |",
-        "|---|---|---|---|---|---|---|",
+        "| folder | verdict (band) | instruction set: recorded → rerun | headline (last "
+        "window's Frobenius error of systems I/II, or mean ℓ2 improvement over PD), "
+        "committed → now | error norms: max / median relative difference | all numbers: "
+        "max | where | numbers | wall s |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        judged = f"{r['verdict']} ({r['band']:g})"
+        isas = f"{r['recorded_isa']} → {r['ran_isa']}"
         if "error" in r:
             lines.append(
-                f"| {r['folder']} | | failed | | {r['error'].splitlines()[-1]} | | {r['wall_s']} |"
+                f"| {r['folder']} | {judged} | {isas} | | failed | | "
+                f"{r['error'].splitlines()[-1]} | | {r['wall_s']} |"
             )
         else:
             h = r["headline"]
             lines.append(
-                f"| {r['folder']} | {h['committed']} → {h['now']} | "
+                f"| {r['folder']} | {judged} | {isas} | {h['committed']} → {h['now']} | "
                 f"{r['max_rel_diff_error_norms']:.3g} / "
                 f"{r['median_rel_diff_error_norms']:.3g} | {r['max_rel_diff']:.3g} | "
                 f"{r['where'] or '—'} | {r['n_compared']} | {r['wall_s']} |"
@@ -289,8 +417,10 @@ def main(argv=None):
         )
         lines.append(f"- {r['folder']}: {diffs or '—'}")
     lines += ["", f"Not experiment folders (not rerun here): {', '.join(skipped) or 'none'}."]
-    (args.out / "reproduce.md").write_text("\n".join(lines) + "\n")
+    for name, why in report["left_out"].items():
+        lines.append(f"Left out: {name} ({why}; `--only {name}` reruns it).")
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
