@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+import os
+
 import jax
 import pytest
 
@@ -9,6 +11,9 @@ import nacjax  # noqa: F401  (XLA:CPU workaround before JAX starts)
 from nacjax import plants
 
 ROOT = Path(__file__).resolve().parents[1]
+# the run's own cache, also for the commands the tests start (which otherwise use
+# $NACJAX_CACHE/xla): a fresh clone compiles everything once
+os.environ["JAX_COMPILATION_CACHE_DIR"] = str(ROOT / ".jax_cache")
 jax.config.update("jax_compilation_cache_dir", str(ROOT / ".jax_cache"))
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 

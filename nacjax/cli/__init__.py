@@ -9,6 +9,7 @@ import os
 import signal
 import sys
 
+from nacjax.compile_cache import persistent_cache_by_default
 from nacjax.precision import full_float32_by_default
 from nacjax.stopping import stop_at_once
 
@@ -47,6 +48,7 @@ def main(argv=None) -> int:
     # from the first moment: building the parser already imports JAX
     with stop_at_once(stopped):
         full_float32_by_default()  # the same numbers on a GPU as on the CPU
+        persistent_cache_by_default()  # a second run of a command loads its programs
         # no command renders: without this, importing mujoco loads glfw, which starts a
         # Python child to probe the library (a ^C while it starts prints its traceback)
         os.environ.setdefault("MUJOCO_GL", "disable")
