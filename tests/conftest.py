@@ -1,8 +1,7 @@
 """Shared fixtures: plants loaded once, a persistent compilation cache for the run."""
 
-from pathlib import Path
-
 import os
+from pathlib import Path
 
 import jax
 import pytest
