@@ -31,9 +31,9 @@ MUT = [
     ),
     (
         "remove projection",
-        "nacjax/adaptation/config.py",
-        "laws.append(projection(gains.radius))",
-        "pass",
+        "nacjax/adaptation/laws.py",
+        "return (state.a0 + scale * target - a_hat) / dt, state",
+        "return a_dot, state",
     ),
     (
         "flip the sign of PD's K2 term",

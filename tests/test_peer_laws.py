@@ -61,7 +61,7 @@ def test_covariance_law_is_recursive_least_squares():
     ls = np.linalg.solve(info, a0 / p0 + dt * np.einsum("tij,ti->j", W, y) / R)
     assert np.abs(a - ls).max() < 0.02 * np.abs(ls).max()
     assert np.abs(ls - a_true).max() > 3 * np.abs(a - ls).max()  # the noise moves the fit
-    P_inv = np.linalg.inv(np.asarray(adaptation.laws.covariance(state, p0), np.float64))
+    P_inv = np.linalg.inv(np.asarray(adaptation.covariance.covariance(state, p0), np.float64))
     assert np.abs(P_inv - info).max() < 0.02 * np.abs(info).max()
 
 
@@ -79,7 +79,7 @@ def test_covariance_law_forgets_and_tracks():
     s = jnp.asarray([0.3, -0.2])
     a_dot, _ = law.update(jnp.zeros(N), st, a0, _signals(zero, jnp.zeros(2), Y, s), 0.01)
     assert np.allclose(a_dot, -(Y.T @ s), atol=1e-6)
-    with pytest.raises(ValueError, match="R > 0"):
+    with pytest.raises(ValueError, match="R must be finite and > 0"):
         adaptation.covariance_law(1.0, 0.0, 0.0, 0.0)
 
 

@@ -23,9 +23,14 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import jax.numpy as jnp
-import numpy as np
+from flax import struct
 
 from nacjax._tree import safe_norm, tree_where
+from nacjax.adaptation.gains import check_gains, gain
+from nacjax.adaptation.registry import register_law
+
+# the paper's adaptation gain for Baxter (the law's and the scenarios' default)
+PAPER_P = 0.05
 
 
 class AdaptationLaw(NamedTuple):
@@ -45,46 +50,6 @@ class AnchorState(NamedTuple):
     a0: jnp.ndarray
 
 
-def _concrete(x):
-    try:
-        return np.asarray(x, dtype=np.float64)
-    except Exception:  # a tracer
-        return None
-
-
-def check_gain_matrix(P, n_features: int | None = None) -> None:
-    """Reject a non-positive scalar, a non-symmetric or non-positive-definite matrix."""
-    p = _concrete(P)
-    if p is None:
-        return
-    if not np.all(np.isfinite(p)):
-        raise ValueError(f"adaptation gain P must be finite, got {p}")
-    if p.ndim == 0:
-        if p <= 0:
-            raise ValueError(f"adaptation gain P must be > 0, got {float(p)}")
-        return
-    if p.ndim == 1:
-        if np.any(p <= 0):
-            raise ValueError("adaptation gain P (diagonal) must be > 0 everywhere")
-        shape_ok = n_features is None or p.shape == (n_features,)
-    elif p.ndim == 2:
-        if p.shape[0] != p.shape[1] or not np.allclose(
-            p, p.T, atol=1e-8 * max(1.0, np.abs(p).max())
-        ):
-            raise ValueError(f"adaptation gain P must be a symmetric matrix, got shape {p.shape}")
-        if np.linalg.eigvalsh(p).min() <= 0:
-            raise ValueError(
-                "adaptation gain P must be positive definite (smallest eigenvalue <= 0)"
-            )
-        shape_ok = n_features is None or p.shape == (n_features, n_features)
-    else:
-        raise ValueError(
-            f"adaptation gain P must be a scalar, a vector or a matrix, got ndim {p.ndim}"
-        )
-    if not shape_ok:
-        raise ValueError(f"adaptation gain P has shape {p.shape}, the network has N = {n_features}")
-
-
 def apply_gain(P, x):
     """``P x`` for a scalar, diagonal (vector) or full-matrix ``P``."""
     P = jnp.asarray(P)
@@ -99,6 +64,13 @@ def inverse_gain_quadratic(P, x):
     return jnp.sum(x * x / P)
 
 
+@struct.dataclass
+class GradientGains:
+    """The paper's law's gain ``P`` (:func:`gradient_law`)."""
+
+    P: jnp.ndarray = gain(PAPER_P, matrix=True)
+
+
 def gradient_law(P) -> AdaptationLaw:
     """The paper's law, ``â̇ = −P Yᵀ s`` (eq. 7).
 
@@ -110,7 +82,7 @@ def gradient_law(P) -> AdaptationLaw:
       An :class:`AdaptationLaw` that ignores the incoming ``a_dot`` (it is the
       first link of a chain) and returns ``−P Yᵀ s``.
     """
-    check_gain_matrix(P)
+    check_gains(GradientGains(P=P))
 
     def init(a0):
         return EmptyState()
@@ -122,6 +94,16 @@ def gradient_law(P) -> AdaptationLaw:
     return AdaptationLaw(init, update)
 
 
+register_law("gradient", GradientGains, lambda g: gradient_law(g.P), base=True)
+
+
+@struct.dataclass
+class SigmaGains:
+    """σ-modification's leak rate (1/s, :func:`sigma_modification`)."""
+
+    sigma: jnp.ndarray = gain(0.0)
+
+
 def sigma_modification(sigma) -> AdaptationLaw:
     """σ-modification: ``â̇ ← â̇ − σ (â − a0)``, a leak toward the initial estimate
     that bounds ``â`` under persistent disturbances (Ioannou & Kokotovic).
@@ -129,9 +111,7 @@ def sigma_modification(sigma) -> AdaptationLaw:
     Args:
       sigma: leak rate, 1/s, >= 0.
     """
-    s = _concrete(sigma)
-    if s is not None and (not np.all(np.isfinite(s)) or np.any(s < 0)):
-        raise ValueError(f"sigma must be finite and >= 0, got {s}")
+    check_gains(SigmaGains(sigma=sigma))
 
     def init(a0):
         return AnchorState(a0=jnp.asarray(a0))
@@ -142,6 +122,16 @@ def sigma_modification(sigma) -> AdaptationLaw:
     return AdaptationLaw(init, update)
 
 
+register_law("sigma", SigmaGains, lambda g: sigma_modification(g.sigma))
+
+
+@struct.dataclass
+class DeadZoneGains:
+    """The dead zone's width in ``‖s‖`` (rad/s, :func:`dead_zone`)."""
+
+    dead_zone: jnp.ndarray = gain(0.0, what="dead-zone width")
+
+
 def dead_zone(width) -> AdaptationLaw:
     """Dead zone: no adaptation while ``‖s‖₂ <= width``, so noise and small
     modelling errors cannot make ``â`` drift.
@@ -149,9 +139,7 @@ def dead_zone(width) -> AdaptationLaw:
     Args:
       width: rad/s, >= 0.
     """
-    w = _concrete(width)
-    if w is not None and (not np.isfinite(w) or w < 0):
-        raise ValueError(f"dead-zone width must be finite and >= 0, got {w}")
+    check_gains(DeadZoneGains(dead_zone=width))
 
     def init(a0):
         return EmptyState()
@@ -160,6 +148,16 @@ def dead_zone(width) -> AdaptationLaw:
         return jnp.where(safe_norm(signals.s) <= width, jnp.zeros_like(a_dot), a_dot), state
 
     return AdaptationLaw(init, update)
+
+
+register_law("dead_zone", DeadZoneGains, lambda g: dead_zone(g.dead_zone))
+
+
+@struct.dataclass
+class ProjectionGains:
+    """The projection's radius (:func:`projection`)."""
+
+    radius: jnp.ndarray = gain(1e3, positive=True, what="projection radius")
 
 
 def projection(radius) -> AdaptationLaw:
@@ -171,9 +169,7 @@ def projection(radius) -> AdaptationLaw:
     Args:
       radius: > 0, in the units of ``a``.
     """
-    r = _concrete(radius)
-    if r is not None and (not np.isfinite(r) or r <= 0):
-        raise ValueError(f"projection radius must be finite and > 0, got {r}")
+    check_gains(ProjectionGains(radius=radius))
 
     def init(a0):
         return AnchorState(a0=jnp.asarray(a0))
@@ -185,6 +181,16 @@ def projection(radius) -> AdaptationLaw:
         return (state.a0 + scale * target - a_hat) / dt, state
 
     return AdaptationLaw(init, update)
+
+
+register_law("projection", ProjectionGains, lambda g: projection(g.radius), last=True)
+
+
+@struct.dataclass
+class NormalisedGains:
+    """The normalisation's weight ``γ`` (:func:`normalised`)."""
+
+    gamma: jnp.ndarray = gain(1.0, what="normalisation gamma")
 
 
 def normalised(gamma) -> AdaptationLaw:
@@ -201,9 +207,7 @@ def normalised(gamma) -> AdaptationLaw:
     Args:
       gamma: >= 0 (0: the law unchanged).
     """
-    g = _concrete(gamma)
-    if g is not None and (not np.isfinite(g) or g < 0):
-        raise ValueError(f"normalisation gamma must be finite and >= 0, got {g}")
+    check_gains(NormalisedGains(gamma=gamma))
 
     def init(a0):
         return EmptyState()
@@ -214,11 +218,23 @@ def normalised(gamma) -> AdaptationLaw:
     return AdaptationLaw(init, update)
 
 
+register_law("normalised", NormalisedGains, lambda g: normalised(g.gamma))
+
+
 def prediction_error(signals, a_hat):
     """``ε = W â − y``: the regressor at the measured motion predicting the command that
     produced it (``signals.W``, ``signals.y``; :func:`~nacjax.controllers.neural_adaptive`
     computes them for a law that asks)."""
     return signals.W @ a_hat - signals.y
+
+
+@struct.dataclass
+class CompositeGains:
+    """The composite term's gain ``P`` (:func:`gradient_law`'s) and its weight ``κ``
+    (:func:`composite`)."""
+
+    P: jnp.ndarray = gain(PAPER_P, matrix=True)
+    composite: jnp.ndarray = gain(1.0, what="composite weight")
 
 
 def composite(P, weight) -> AdaptationLaw:
@@ -230,9 +246,7 @@ def composite(P, weight) -> AdaptationLaw:
       P: the adaptation gain of :func:`gradient_law`.
       weight: ``κ`` (>= 0; 0: the law unchanged), 1/rad² in the command's units.
     """
-    w = _concrete(weight)
-    if w is not None and (not np.isfinite(w) or w < 0):
-        raise ValueError(f"composite weight must be finite and >= 0, got {w}")
+    check_gains(CompositeGains(P=P, composite=weight))
 
     def init(a0):
         return EmptyState()
@@ -244,68 +258,7 @@ def composite(P, weight) -> AdaptationLaw:
     return AdaptationLaw(init, update)
 
 
-class CovarianceState(NamedTuple):
-    """The covariance law's gain as its change from ``P(0)`` (``P = P0 + dP``, so that
-    ``P(0)`` is the traced gain of each step, not a value fixed when the state was
-    made) and the anchor ``a0``."""
-
-    dP: jnp.ndarray
-    a0: jnp.ndarray
-
-
-def _as_matrix(P, n):
-    P = jnp.asarray(P, jnp.float32)
-    if P.ndim == 2:
-        return P
-    return jnp.eye(n, dtype=jnp.float32) * P
-
-
-def covariance_law(P0, R, Q, forget) -> AdaptationLaw:
-    """Neural-Fly's composite law on a fixed basis (O'Connell et al. 2022, eq. 7-8, in
-    this library's sign of ``s``), a Kalman-Bucy filter of ``â`` from the prediction
-    error with the tracking term beside it::
-
-        â̇ = −λ (â − a0) − P Wᵀ R⁻¹ (W â − y) − P Yᵀ s
-        Ṗ = −2λ P + Q − P Wᵀ R⁻¹ W P
-
-    (``λ``: ``forget``, the pull toward the initial estimate, toward zero there;
-    Euler steps at the control rate, ``P`` kept symmetric). With ``λ = Q = 0`` and no
-    tracking term it is continuous-time recursive least squares.
-
-    Args:
-      P0: ``P(0)``: a scalar, diagonal or matrix, positive definite.
-      R: the prediction error's weight (rad², > 0).
-      Q: the process noise (a scalar times the identity, >= 0).
-      forget: ``λ`` (1/s, >= 0).
-    """
-    check_gain_matrix(P0)
-    for name, v, lo in (("R", R, "> 0"), ("Q", Q, ">= 0"), ("forget", forget, ">= 0")):
-        c = _concrete(v)
-        if c is not None and (not np.isfinite(c) or (c <= 0 if lo == "> 0" else c < 0)):
-            raise ValueError(f"covariance law needs {name} {lo}, got {c}")
-
-    def init(a0):
-        a0 = jnp.asarray(a0)
-        n = a0.shape[0]
-        return CovarianceState(dP=jnp.zeros((n, n), jnp.float32), a0=a0)
-
-    def update(a_dot, state, a_hat, signals, dt):
-        del a_dot
-        n = a_hat.shape[0]
-        P, W = _as_matrix(P0, n) + state.dP, signals.W
-        eps = prediction_error(signals, a_hat)
-        a_dot = -forget * (a_hat - state.a0) - P @ (W.T @ eps / R + signals.Y.T @ signals.s)
-        PW = P @ W.T
-        P_dot = -2.0 * forget * P + Q * jnp.eye(n, dtype=P.dtype) - PW @ PW.T / R
-        dP = state.dP + dt * P_dot
-        return a_dot, CovarianceState(dP=0.5 * (dP + dP.T), a0=state.a0)
-
-    return AdaptationLaw(init, update)
-
-
-def covariance(state: CovarianceState, P0) -> jnp.ndarray:
-    """The covariance law's ``P`` in its ``state``, with ``P(0) = P0``."""
-    return _as_matrix(P0, state.dP.shape[0]) + state.dP
+register_law("composite", CompositeGains, lambda g: composite(g.P, g.composite), predicts=True)
 
 
 def chain(*laws: AdaptationLaw) -> AdaptationLaw:

@@ -27,6 +27,7 @@ import jax
 import numpy as np
 
 from nacjax import _native
+from nacjax.adaptation.registry import ordered
 from nacjax.networks.regressor import RegressorNetwork
 
 SOURCE = Path(__file__).with_name("native_step.cc")
@@ -230,8 +231,7 @@ class NativeStep:
             raise NotNative("the controller keeps a memory (a law that predicts)")
         n, big_n = last.size, a_hat.size
         self._n, self._big_n = n, big_n
-        mods = [m for m in structure.modifications if m != "projection"]
-        mods += [m for m in structure.modifications if m == "projection"]
+        mods = ordered(structure.modifications)
         words = {
             "n": n,
             "features": big_n,
