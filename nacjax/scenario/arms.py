@@ -12,6 +12,7 @@ import jax
 import numpy as np
 
 from nacjax import plants, references
+from nacjax.adaptation import PAPER_P
 from nacjax.controllers.adaptive import PAPER_KS, PAPER_LAMBDA
 from nacjax.plants import inertial
 from nacjax.scenario.common import ConfigError, check_positive, traced
@@ -166,7 +167,7 @@ class Baxter(Scenario):
     controller: ControllerSection = ControllerSection(
         network="baxter-rethink", lam=PAPER_LAMBDA, ks=PAPER_KS
     )
-    law: LawSection = LawSection(P=0.05, modifications="normalised")
+    law: LawSection = LawSection(P=PAPER_P, modifications="normalised")
     update: UpdateSection = UpdateSection(steps=100, learning_rate=3e-4, prox=1.0, holdout=5)
 
     def shipped_plant(self):

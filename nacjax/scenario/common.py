@@ -9,6 +9,7 @@ update steps); :func:`nacjax.scenario.fields.static_key` collects the static one
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import itertools
 import math
 from pathlib import Path
@@ -65,19 +66,35 @@ def per_joint(config, name: str, n: int) -> np.ndarray:
     return v
 
 
-def traced(default, at: str | None = None, tune: bool = False):
+def traced(default, at: str | None = None, tune: bool = False, lower=None):
     """A scenario field that is a rollout input (batchable by a sweep), with ``default``.
 
     ``at``: the leaf of a rollout's traced inputs that holds the field's value, a dotted
     path from ``inputs`` (:class:`~nacjax.loops.fast.RolloutInputs`) or ``schedule``
-    (:class:`~nacjax.loops.slow.SlowSchedule`), ``'inputs.gains.adaptive.lam'``; none
-    where the value is transformed on its way (a seed into a key, a reference's
-    parameters into its sinusoids). ``tune``: tunable by gradient (a positive value at
-    ``at``). Tuning, its bounds and the tests read these; nothing else lists them.
+    (:class:`~nacjax.loops.slow.SlowSchedule`), ``'inputs.gains.adaptive.lam'``: the
+    lowering (:mod:`nacjax.scenario.lower`) writes the value there, as float32 in the
+    leaf's shape (one value for every joint where the leaf has one per joint). ``lower``:
+    where the leaf holds not the value itself but a function of the field's section,
+    ``lower(section) -> leaf value`` (the first update's time: never without online
+    learning). None of ``at`` where the value is transformed on its way elsewhere (a
+    seed into a key, a reference's parameters into its sinusoids). ``tune``: tunable by
+    gradient (a positive value at ``at``, held there as it is). Tuning, its bounds, the
+    lowering and the tests read these; nothing else lists them.
     """
-    if tune and at is None:
-        raise ValueError("a tunable field needs the leaf it lives at (at=...)")
-    return dataclasses.field(default=default, metadata={"traced": True, "at": at, "tune": tune})
+    if tune and (at is None or lower is not None):
+        raise ValueError("a tunable field needs the leaf it lives at (at=...), as it is")
+    if lower is not None and at is None:
+        raise ValueError("a lowered field needs the leaf it lives at (at=...)")
+    meta = {"traced": True, "at": at, "tune": tune, "lower": lower}
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def default_of(where, name: str):
+    """The default of keyword ``name`` of the function ``where`` or of field ``name`` of
+    the dataclass ``where``: a section's default read from the library's one home."""
+    if dataclasses.is_dataclass(where):
+        return {f.name: f.default for f in dataclasses.fields(where)}[name]
+    return inspect.signature(where).parameters[name].default
 
 
 _NETWORK_CACHE: dict = {}

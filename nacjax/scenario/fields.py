@@ -156,13 +156,21 @@ def _traced_names(section) -> list[str]:
 
 def leaves(config) -> dict[str, str]:
     """``{path: leaf}`` of the traced fields declared with the leaf of the traced inputs
-    that holds their value (``controller.lam`` -> ``'inputs.gains.adaptive.lam'``)."""
+    that holds their value (``controller.lam`` -> ``'inputs.gains.adaptive.lam'``; not
+    those whose leaf holds a function of their section, ``traced(lower=...)``)."""
+    return {p: at for p, (at, lower) in lowered(config).items() if lower is None}
+
+
+def lowered(config) -> dict[str, tuple]:
+    """``{path: (leaf, lower)}`` of every traced field declared with its leaf: ``lower``
+    is ``None`` where the leaf holds the field's value, else ``lower(section)`` gives
+    the leaf's value (:func:`~nacjax.scenario.common.traced`)."""
     out = {}
     for s, sec in sections(config).items():
         for name in _traced_names(sec):
-            at = _declared(type(sec), name).get("at")
-            if at:
-                out[f"{s}.{name}"] = at
+            meta = _declared(type(sec), name)
+            if meta.get("at"):
+                out[f"{s}.{name}"] = (meta["at"], meta.get("lower"))
     return out
 
 

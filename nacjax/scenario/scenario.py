@@ -3,7 +3,11 @@
 Subclasses set ``name``, the defaults of their sections (their own plant and
 reference sections among them) and how the plant, reference and variation are
 made; this class turns the sections into the controller, the loop and slow-loop
-configs and the traced inputs.
+configs and the traced inputs, each job in a module of its own (its methods are
+theirs): building the plant, network and controller (:mod:`~nacjax.scenario.build`),
+lowering to the library's configs (:mod:`~nacjax.scenario.lower`), the traced inputs
+(:mod:`~nacjax.scenario.inputs`) and an arm of one's own
+(:mod:`~nacjax.scenario.own_arm`).
 """
 
 from __future__ import annotations
@@ -13,26 +17,14 @@ import math
 import sys
 from typing import ClassVar
 
-import jax
 import numpy as np
 
-from nacjax import controllers, networks, plants, references
-from nacjax.adaptation import adaptation_gains, sampled
-from nacjax.identification import params as identification
-from nacjax.loops.fast import LoopConfig, make_inputs
-from nacjax.loops.slow import (
-    ScheduleTicks,
-    SlowConfig,
-    SlowSchedule,
-    schedule_ticks,
-    slow_schedule,
-    update_due,
-)
-from nacjax.loops.slow_update import SlowUpdateConfig
-from nacjax.plants import mujoco_c
-from nacjax.scenario import rate_check
-from nacjax.scenario.common import ConfigError, check_multiple, load_network, per_joint
-from nacjax.scenario.fields import with_overrides
+from nacjax import controllers, plants, references
+from nacjax.loops.fast import LoopConfig
+from nacjax.loops.slow import SlowConfig, SlowSchedule
+from nacjax.scenario import build, inputs, lower, own_arm
+from nacjax.scenario.build import physics_for
+from nacjax.scenario.common import ConfigError, check_multiple
 from nacjax.scenario.sections import (
     ControllerSection,
     LawSection,
@@ -43,16 +35,7 @@ from nacjax.scenario.sections import (
     UpdateSection,
 )
 
-
-def physics_for(physics: str, plant, gapped: bool = False) -> str:
-    """``run.physics`` resolved for ``plant``: ``'auto'`` is MuJoCo C (``'c'``) on a CPU
-    (the faster path there) where it can step the plant (a drive needs the compiled
-    tick; a reality gap, ``gapped``, MJX), else ``'mjx'``."""
-    if physics != "auto":
-        return physics
-    if jax.default_backend() != "cpu" or gapped:
-        return "mjx"
-    return "c" if plant.drive is None or mujoco_c.runs_drive() else "mjx"
+__all__ = ["Scenario", "physics_for", "variant"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,72 +130,15 @@ class Scenario:
 
     # ---- a model of your own, and the checks before anything compiles ----------------
     def on_model(self, path):
-        """This scenario on an MJCF of your own: ``plant.model = path``, the ideal drive
-        where the scenario has a drive, and gains for its joints. A per-joint gain (the
-        paper's seven for Baxter) becomes its median on every joint, whatever this arm's
-        joint count; then the velocity gains (PD's ``k2``, the adaptive ``ks``) are
-        capped per joint at half the gain at which the sampled loop goes unstable with
-        the scenario's ``Λ`` (:mod:`nacjax.scenario.rate_check`: a light link on a stiff
-        spring at 100 Hz cannot take the paper's K₂ = 0.1; a servo's damping raises the
-        bound). An arm with a lightly damped joint mode runs the desired-compensation
-        form (:data:`~nacjax.scenario.rate_check.LIGHT_DAMPING`), and the supervisor is
-        on (``controller.supervisor``: PD takes over before the adaptive controller runs
-        away). ``--set`` after this sets any of them."""
-        dt = 1.0 / self.run.control_hz
-        own = plants.load_plant(path, control_dt=dt)
-        n = own.n_joints
-        loops = plants.joint_loops(own)
-        lam = np.asarray(self.controller.lam, np.float64)
-        lam = np.median(lam)  # as the gains below: the median on every joint
-        caps = {"ks": 0.5 * sampled.largest_feedback_gain(loops, dt, lam)}
-        k2 = np.median(self.controller.k2)
-        if k2 > 0:
-            pd_lam = np.median(self.controller.k1) / k2
-            caps["k2"] = 0.5 * sampled.largest_feedback_gain(loops, dt, pd_lam)
-        overrides = {"plant.model": str(path), "controller.supervisor": True}
-        if self.plant.has_drive:
-            overrides["plant.drive"] = "ideal"
-        if self.controller.form == "paper" and rate_check.lightly_damped(own):
-            overrides["controller.form"] = "desired"
-        for f in ("lam", "ks", "k1", "k2"):
-            # per-joint values are the scenario arm's joints': their median on every joint
-            # of this one, whatever its joint count (Baxter's seven are not a 7-DOF arm's)
-            v = np.asarray(getattr(self.controller, f), np.float64)
-            v = np.full(n, np.median(v))
-            if f in caps:
-                v = np.minimum(v, caps[f])
-            overrides[f"controller.{f}"] = tuple(float(x) for x in v)
-        return with_overrides(self, overrides)
+        """This scenario on an MJCF of your own (:func:`~nacjax.scenario.own_arm.on_model`:
+        the ideal drive, the supervisor on, the gains on its joints, the velocity gains
+        capped where its sampled loop would go unstable)."""
+        return own_arm.on_model(self, path)
 
     def preflight(self):
         """Build the plant, controller and one rollout's inputs, and check that they fit
-        together (network and plant, reference and joint range, payload and model), so
-        that a bad combination is one message before anything compiles. Returns the plant."""
-        plant = self.make_plant()
-        self.make_controller(plant)
-        rate_check.check(self, plant)
-        try:
-            self.traced_inputs(plant)
-        except ValueError as err:
-            if "no payload body" in str(err):
-                raise ConfigError(
-                    f"{self.name}: {plant.path} has no body named 'payload' for plant.payload_kg"
-                    f' = {self.plant.payload_kg}: add <body name="payload" pos="…"/> at the'
-                    " tip of the last link, or run without one: --set plant.payload_kg=0"
-                ) from None
-            raise
-        ref = self.make_reference(plant)
-        t = np.arange(0.0, self.run.duration_s, 1.0 / self.run.metric_hz)
-        q = np.asarray(references.at_times(ref, t).q)
-        lo, hi = np.asarray(plant.joint_range).T
-        outside = np.flatnonzero(((q < lo - 1e-6) | (q > hi + 1e-6)).any(0))
-        if outside.size:
-            names = ", ".join(plant.joint_names[j] for j in outside)
-            raise ConfigError(
-                f"{self.name}: the reference leaves the joint range of {names} "
-                f"({plant.path}); choose a smaller reference (reference.*)"
-            )
-        return plant
+        together (:func:`~nacjax.scenario.build.preflight`). Returns the plant."""
+        return build.preflight(self)
 
     def warnings(self) -> list[str]:
         """What makes a run's numbers mean less than they seem (an event after the end)."""
@@ -226,198 +152,63 @@ class Scenario:
 
     # ---- derived ----------------------------------------------------------------------
     def make_plant(self) -> plants.Plant:
-        """The plant at the control rate: ``plant.model`` if given, else the scenario's,
-        with the values of ``plant.identified`` where given, stepped by ``run.physics``."""
-        if not self.plant.model:
-            plant = self.shipped_plant()
-        else:
-            plant = plants.load_plant(self.plant.model, control_dt=1.0 / self.run.control_hz)
-        plant = identification.plant_with(plant, self._identified(plant))
-        try:
-            gapped = getattr(self.plant, "gapped", False)
-            physics = physics_for(self.run.physics, plant, gapped)
-            if gapped and physics == "c":
-                raise ValueError(
-                    "the MuJoCo C path does not run a reality gap (plant.gap): "
-                    "--set run.physics=mjx (or auto)"
-                )
-            return plants.with_physics(plant, physics)
-        except ValueError as err:
-            raise ConfigError(f"{self.name}: run.physics: {err}") from None
+        """The plant at the control rate (:func:`~nacjax.scenario.build.make_plant`)."""
+        return build.make_plant(self)
 
     def identified_variation(self, plant) -> plants.Variation:
-        """The scenario's variation, with ``plant.identified``'s friction (on a plant
-        without a drive) and payload on top."""
-        return identification.variation_with(plant, self.variation(plant), self._identified(plant))
-
-    def _identified(self, plant) -> dict:
-        if not self.plant.identified:
-            return {}
-        try:
-            return identification.load_identified(self.plant.identified, plant)
-        except ValueError as err:
-            raise ConfigError(f"plant.identified: {err}") from None
+        """The scenario's variation, with ``plant.identified``'s friction and payload."""
+        return build.identified_variation(self, plant)
 
     @property
     def n_ticks(self) -> int:
         return round(self.run.duration_s * self.run.control_hz)
 
     def loop(self) -> LoopConfig:
-        return LoopConfig(n_ticks=self.n_ticks)
+        return lower.loop(self)
 
     def slow(self) -> SlowConfig:
-        sched, hz = self.schedule, self.run.control_hz
-        capacity = round(sched.buffer_s * sched.buffer_hz)
-        # held-out stretches of one second, shorter where the buffer holds fewer than
-        # two of each cycle
-        chunk = round(sched.buffer_hz)
-        if self.update.holdout:
-            chunk = max(1, min(chunk, capacity // (2 * self.update.holdout)))
-        return SlowConfig(
-            block_ticks=round(sched.block_s * hz),
-            buffer_capacity=capacity,
-            buffer_stride=round(hz / sched.buffer_hz),
-            update=SlowUpdateConfig(
-                steps=self.update.steps,
-                batch_size=self.update.batch_size,
-                holdout=self.update.holdout,
-                chunk=chunk,
-                slope_tolerance=self.update.slope_tolerance,
-            ),
-        )
+        return lower.slow(self)
 
     def network_and_params(self, plant=None):
-        """``(network, params)`` of the adaptive controller (``None, None`` for PD):
-        ``controller.network`` loaded, or for ``'exact'`` the exact model of ``plant``
-        (default: :meth:`make_plant`)."""
-        c = self.controller
-        if c.kind != "adaptive":
-            return None, None
-        if c.network == networks.EXACT:
-            return networks.exact_model(self.make_plant() if plant is None else plant)
-        if c.network == networks.RIGID_BODY:
-            try:
-                return networks.rigid_body_model(self.make_plant() if plant is None else plant)
-            except ValueError as err:
-                raise ConfigError(f"{self.name}: controller.network: {err}") from None
-        if not c.network:
-            raise ConfigError(
-                f"{self.name}: the adaptive controller needs controller.network (--network: "
-                "a checkpoint of nacjax train --model MODEL)"
-            )
-        return load_network(c.network)
+        """``(network, params)`` of the adaptive controller (``None, None`` for PD;
+        :func:`~nacjax.scenario.build.network_and_params`)."""
+        return build.network_and_params(self, plant)
 
     def make_controller(self, plant):
-        net, _ = self.network_and_params(plant)
-        n_net = getattr(getattr(net, "config", None), "n_joints", None)  # None: a custom one
-        if n_net is not None and n_net != plant.n_joints:
-            raise ConfigError(
-                f"{self.name}: network {self.controller.network!r} is for "
-                f"{n_net} joint(s), the plant {plant.path} has {plant.n_joints}; "
-                f"train one for it: nacjax train --model {plant.path} --out DIR, then "
-                "--network DIR"
-            )
-        return controllers.make_controller(
-            net,
-            kind=self.controller.kind,
-            switching=self.controller.switching,
-            adaptation=self.law.config(),
-            plant=plant,
-            form=self.controller.form,
-            supervisor=self.supervisor(),
-        )
+        return build.make_controller(self, plant)
 
     def supervisor(self) -> tuple[float, int] | None:
         """``(error_bound, limit_ticks)`` of the supervisor, or ``None`` (off)."""
-        c = self.controller
-        if not c.supervisor:
-            return None
-        return c.supervisor_bound, max(1, round(c.supervisor_limit_s * self.run.control_hz))
+        return build.supervisor(self)
 
     def gains(self, n: int) -> controllers.Gains:
-        c, law = self.controller, self.law
-        return controllers.Gains(
-            pd=controllers.pd_gains(n, per_joint(c, "k1", n), per_joint(c, "k2", n)),
-            adaptive=controllers.adaptive_gains(
-                n, lam=per_joint(c, "lam", n), ks=per_joint(c, "ks", n), k=c.k, phi=c.phi
-            ),
-            adaptation=adaptation_gains(
-                P=law.P,
-                sigma=law.sigma,
-                dead_zone=law.dead_zone,
-                radius=law.radius,
-                gamma=law.gamma,
-                composite=law.composite,
-                R=law.R,
-                Q=law.Q,
-                forget=law.forget,
-                accel_hz=law.accel_hz,
-            ),
-        )
+        """The gains for ``n`` joints, from the fields' declared leaves
+        (:func:`~nacjax.scenario.lower.gains`)."""
+        return lower.gains(self, n)
 
     def traced_inputs(self, plant):
         """``(RolloutInputs, SlowSchedule)`` of this config (one rollout)."""
-        _, params = self.network_and_params(plant)
-        (ref, q0), variation, (gains, adapt_on) = (
-            self.input_part(part, plant) for part in ("reference", "variation", "gains")
-        )
-        inputs = make_inputs(
-            plant,
-            ref,
-            gains,
-            variation=variation,
-            net=params,
-            adapt_on_time=adapt_on,
-            q0=q0,
-            seed=self.run.seed,
-        )
-        return inputs, self.input_part("schedule", plant)
+        return inputs.traced_inputs(self, plant)
 
     def input_part(self, part: str, plant):
-        """One part of this config's traced inputs (``input_reads`` names them):
-        ``reference``: the reference and the initial position; ``variation``;
-        ``gains``: the gains and the time adaptation starts; ``schedule``: the slow
-        loop's. The network's weights (static fields) and the noise key (``run.seed``)
-        are the rest."""
-        if part == "reference":
-            ref = self.make_reference(plant)
-            return ref, self.initial_position(plant, ref)
-        if part == "variation":
-            return self.identified_variation(plant)
-        if part == "gains":
-            return self.gains(plant.n_joints), self.law.adapt_on_s
-        if part == "schedule":
-            return self.slow_schedule()
-        raise ValueError(f"no input part {part!r}: {', '.join(self.input_reads)}")
+        """One part of this config's traced inputs (``input_reads`` names them;
+        :func:`~nacjax.scenario.inputs.input_part`)."""
+        return inputs.input_part(self, part, plant)
 
     def input_parts(self, part: str, configs: list, plant):
         """:meth:`input_part` of each of ``configs`` (configs of one program), stacked on a
         leading axis (NumPy). Here one config after another; a scenario that can build a
         part for many configs at once (its references) does so."""
-        values = [c.input_part(part, plant) for c in configs]
-        return jax.tree_util.tree_map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *values)
+        return inputs.input_parts(part, configs, plant)
 
     def slow_schedule(self) -> SlowSchedule:
-        """When the slow loop collects and updates (no update without online learning)."""
-        sched, upd = self.schedule, self.update
-        first = sched.first_update_s if sched.online_learning else math.inf
-        return slow_schedule(
-            collect_on_time=sched.collect_on_s,
-            first_update_time=max(first, sched.collect_on_s),
-            period=sched.slow_period_s,
-            latency=sched.latency_s,
-            learning_rate=upd.learning_rate,
-            prox=upd.prox,
-            l2=upd.l2,
-        )
+        """When the slow loop collects and updates, from the fields' declared leaves
+        (:func:`~nacjax.scenario.lower.schedule`)."""
+        return lower.schedule(self)
 
     def update_ticks(self) -> np.ndarray:
         """The ticks at which slow updates start (block ends before the run's end)."""
-        ticks = schedule_ticks(self.slow_schedule(), 1.0 / self.run.control_hz)
-        ticks = ScheduleTicks(*(np.asarray(x) for x in ticks))
-        bt = self.slow().block_ticks
-        ends = np.arange(bt, self.n_ticks, bt)
-        return ends[update_due(ticks, ends)]
+        return lower.update_ticks(self)
 
     def metric_stride(self) -> int:
         s = self.run.control_hz / self.run.metric_hz

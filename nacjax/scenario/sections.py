@@ -18,13 +18,37 @@ from typing import ClassVar
 
 from nacjax import controllers
 from nacjax.adaptation import AdaptationConfig
+from nacjax.adaptation.registry import default_gain, gain_fields
+from nacjax.controllers import adaptive_gains, pd_gains
+from nacjax.loops.slow import slow_schedule
+from nacjax.loops.slow_update import SlowUpdateConfig, slow_update_gains
 from nacjax.scenario.common import (
     ConfigError,
     check_multiple,
     check_order,
     check_positive,
+    default_of,
     traced,
 )
+
+# each default below is read from the library's one home of it (the function or struct
+# that takes the value), where the library has one
+
+
+def _adaptive(name):
+    return default_of(adaptive_gains, name)
+
+
+def _pd(name):
+    return default_of(pd_gains, name)
+
+
+def _schedule(name):
+    return default_of(slow_schedule, name)
+
+
+def _update(name):
+    return default_of(slow_update_gains, name)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,12 +139,12 @@ class ControllerSection:
     network: str = ""
     form: str = "paper"
     switching: str = "saturation"
-    lam: tuple[float, ...] = traced((1.0,), at="inputs.gains.adaptive.lam", tune=True)
-    ks: tuple[float, ...] = traced((0.1,), at="inputs.gains.adaptive.ks", tune=True)
-    k: float = traced(0.0, at="inputs.gains.adaptive.k", tune=True)
-    phi: float = traced(0.05, at="inputs.gains.adaptive.phi", tune=True)
-    k1: tuple[float, ...] = traced((0.2,), at="inputs.gains.pd.k1", tune=True)
-    k2: tuple[float, ...] = traced((0.1,), at="inputs.gains.pd.k2", tune=True)
+    lam: tuple[float, ...] = traced((_adaptive("lam"),), at="inputs.gains.adaptive.lam", tune=True)
+    ks: tuple[float, ...] = traced((_adaptive("ks"),), at="inputs.gains.adaptive.ks", tune=True)
+    k: float = traced(_adaptive("k"), at="inputs.gains.adaptive.k", tune=True)
+    phi: float = traced(_adaptive("phi"), at="inputs.gains.adaptive.phi", tune=True)
+    k1: tuple[float, ...] = traced((_pd("k1"),), at="inputs.gains.pd.k1", tune=True)
+    k2: tuple[float, ...] = traced((_pd("k2"),), at="inputs.gains.pd.k2", tune=True)
     supervisor: bool = False
     supervisor_bound: float = 0.5
     supervisor_limit_s: float = 1.0
@@ -152,23 +176,26 @@ class LawSection:
 
     base: str = "gradient"
     modifications: str = ""
-    P: float = traced(0.05, at="inputs.gains.adaptation.P", tune=True)
-    sigma: float = traced(0.0, at="inputs.gains.adaptation.sigma", tune=True)
-    dead_zone: float = traced(0.0, at="inputs.gains.adaptation.dead_zone")
-    radius: float = traced(1e3, at="inputs.gains.adaptation.radius")
-    gamma: float = traced(1.0, at="inputs.gains.adaptation.gamma")
-    composite: float = traced(1.0, at="inputs.gains.adaptation.composite", tune=True)
-    R: float = traced(1e-4, at="inputs.gains.adaptation.R", tune=True)
-    Q: float = traced(0.0, at="inputs.gains.adaptation.Q", tune=True)
-    forget: float = traced(0.0, at="inputs.gains.adaptation.forget", tune=True)
-    accel_hz: float = traced(10.0, at="inputs.gains.adaptation.accel_hz")
+    P: float = traced(default_gain("P"), at="inputs.gains.adaptation.P", tune=True)
+    sigma: float = traced(default_gain("sigma"), at="inputs.gains.adaptation.sigma", tune=True)
+    dead_zone: float = traced(default_gain("dead_zone"), at="inputs.gains.adaptation.dead_zone")
+    radius: float = traced(default_gain("radius"), at="inputs.gains.adaptation.radius")
+    gamma: float = traced(default_gain("gamma"), at="inputs.gains.adaptation.gamma")
+    composite: float = traced(
+        default_gain("composite"), at="inputs.gains.adaptation.composite", tune=True
+    )
+    R: float = traced(default_gain("R"), at="inputs.gains.adaptation.R", tune=True)
+    Q: float = traced(default_gain("Q"), at="inputs.gains.adaptation.Q", tune=True)
+    forget: float = traced(default_gain("forget"), at="inputs.gains.adaptation.forget", tune=True)
+    accel_hz: float = traced(default_gain("accel_hz"), at="inputs.gains.adaptation.accel_hz")
     adapt_on_s: float = traced(0.0, at="inputs.adapt_on_time")
 
     def __post_init__(self):
-        check_positive(self, "P", "radius", "R", "accel_hz")
-        check_positive(
-            self, "sigma", "dead_zone", "gamma", "composite", "Q", "forget", allow_zero=True
-        )
+        # the gains this section holds, in the range their laws declare (a subclass
+        # with a field for another registered law's gain has it checked too)
+        for name, f in gain_fields().items():
+            if hasattr(self, name):
+                check_positive(self, name, allow_zero=not f.metadata["positive"])
         check_positive(self, "adapt_on_s", allow_zero=True, allow_inf=True)
         try:
             self.config()
@@ -183,6 +210,13 @@ class LawSection:
         return tuple(m.strip() for m in self.modifications.split(",") if m.strip())
 
 
+def first_update_time(schedule) -> float:
+    """The first update's time (s) a schedule section lowers to: ``first_update_s``
+    with online learning, never (``inf``) without; not before collection starts."""
+    first = schedule.first_update_s if schedule.online_learning else math.inf
+    return max(first, schedule.collect_on_s)
+
+
 @dataclasses.dataclass(frozen=True)
 class ScheduleSection:
     """When the slow loop records and updates (s): ``collect_on_s`` (the buffer
@@ -194,10 +228,13 @@ class ScheduleSection:
     section: ClassVar[str] = "schedule"
 
     online_learning: bool = traced(True)
-    collect_on_s: float = traced(0.0, at="schedule.collect_on_time")
-    first_update_s: float = traced(math.inf)  # with online_learning: the first update
-    slow_period_s: float = traced(25.0, at="schedule.period")
-    latency_s: float = traced(0.0, at="schedule.latency")
+    collect_on_s: float = traced(_schedule("collect_on_time"), at="schedule.collect_on_time")
+    # with online_learning: the first update
+    first_update_s: float = traced(
+        _schedule("first_update_time"), at="schedule.first_update_time", lower=first_update_time
+    )
+    slow_period_s: float = traced(_schedule("period"), at="schedule.period")
+    latency_s: float = traced(_schedule("latency"), at="schedule.latency")
     block_s: float = 0.5
     buffer_s: float = 25.0
     buffer_hz: float = 100.0
@@ -226,13 +263,15 @@ class UpdateSection:
 
     section: ClassVar[str] = "update"
 
-    steps: int = 50
-    batch_size: int = 256
-    learning_rate: float = traced(1e-3, at="schedule.update.learning_rate", tune=True)
-    prox: float = traced(1e-3, at="schedule.update.prox", tune=True)
-    l2: float = traced(0.0, at="schedule.update.l2")
-    holdout: int = 0
-    slope_tolerance: float = 0.0
+    steps: int = default_of(SlowUpdateConfig, "steps")
+    batch_size: int = default_of(SlowUpdateConfig, "batch_size")
+    learning_rate: float = traced(
+        _update("learning_rate"), at="schedule.update.learning_rate", tune=True
+    )
+    prox: float = traced(_update("prox"), at="schedule.update.prox", tune=True)
+    l2: float = traced(_update("l2"), at="schedule.update.l2")
+    holdout: int = default_of(SlowUpdateConfig, "holdout")
+    slope_tolerance: float = default_of(SlowUpdateConfig, "slope_tolerance")
 
     def __post_init__(self):
         check_positive(self, "learning_rate")
