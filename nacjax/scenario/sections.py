@@ -170,7 +170,11 @@ class LawSection:
     ‖s‖, rad/s), ``radius`` (projection), ``gamma`` (normalisation: the rate at most
     ``P / gamma``), ``composite`` (the prediction error's weight), ``R``, ``Q``,
     ``forget`` (the covariance law's), ``accel_hz`` (the filter of the prediction's
-    acceleration), ``adapt_on_s`` (â adapts from then)."""
+    acceleration), ``adapt_on_s`` (â adapts from then). Each gain's default and range
+    are its law's declaration (:func:`nacjax.adaptation.register_law`); a law registered
+    elsewhere is a ``modifications`` name, and its gains take their defaults unless a
+    subclass of this section declares a field at their leaf
+    (``traced(..., at="inputs.gains.adaptation.NAME")``)."""
 
     section: ClassVar[str] = "law"
 
@@ -193,8 +197,9 @@ class LawSection:
     def __post_init__(self):
         # the gains this section holds, in the range their laws declare (a subclass
         # with a field for another registered law's gain has it checked too)
+        mine = {f.name for f in dataclasses.fields(self)}
         for name, f in gain_fields().items():
-            if hasattr(self, name):
+            if name in mine:
                 check_positive(self, name, allow_zero=not f.metadata["positive"])
         check_positive(self, "adapt_on_s", allow_zero=True, allow_inf=True)
         try:
