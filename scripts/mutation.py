@@ -66,6 +66,8 @@ TESTS = {
     "nacjax/controllers/build.py": (_CONTROL,),
     "nacjax/adaptation/laws.py": (f"{_CONTROL} tests/test_lyapunov.py",),
     "nacjax/adaptation/config.py": (_CONTROL,),
+    "nacjax/adaptation/registry.py": (_CONTROL,),
+    "nacjax/adaptation/covariance.py": ("tests/test_peer_laws.py",),
     "nacjax/plants/step.py": (
         "tests/test_pendulum_ode.py tests/test_plant_mjx.py::test_pendulum_matches_mujoco_c",
         "tests/test_plant_mjx.py tests/test_drive.py",
@@ -120,6 +122,8 @@ OPERATORS = (
 SKIP_DEFINITIONS = {
     "__post_init__",
     "check_gain_matrix",
+    "register_law",
+    "check_law_gains",
     "adaptation_gains",
     "adaptive_gains",
     "paper_gains",
