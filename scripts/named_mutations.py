@@ -26,8 +26,8 @@ MUT = [
     (
         "invert the dead-zone condition",
         "nacjax/adaptation/laws.py",
-        "jnp.linalg.norm(signals.s) <= width",
-        "jnp.linalg.norm(signals.s) > width",
+        "safe_norm(signals.s) <= width",
+        "safe_norm(signals.s) > width",
     ),
     (
         "remove projection",
