@@ -26,14 +26,14 @@ MUT = [
     (
         "invert the dead-zone condition",
         "nacjax/adaptation/laws.py",
-        "jnp.linalg.norm(signals.s) <= width",
-        "jnp.linalg.norm(signals.s) > width",
+        "safe_norm(signals.s) <= width",
+        "safe_norm(signals.s) > width",
     ),
     (
         "remove projection",
-        "nacjax/adaptation/config.py",
-        "laws.append(projection(gains.radius))",
-        "pass",
+        "nacjax/adaptation/laws.py",
+        "return (state.a0 + scale * target - a_hat) / dt, state",
+        "return a_dot, state",
     ),
     (
         "flip the sign of PD's K2 term",
