@@ -6,7 +6,8 @@
 * :mod:`~nacjax.loops.slow` — the slow loop: an outer scan over blocks of fast
   ticks; the data :mod:`~nacjax.loops.buffer` fills while collection is on and the
   :mod:`~nacjax.loops.slow_update` (online backpropagation with ``a`` frozen) runs
-  on the schedule.
+  on the schedule (:mod:`~nacjax.loops.schedule`: when the buffer records, when an
+  update starts and when its weights take effect).
 
 Both factories, ``make_rollout`` and ``make_slow_rollout``, return the function of
 one rollout, or with ``batched=True`` of a batch (a leading axis on every input and
@@ -25,20 +26,22 @@ from nacjax.loops.fast import (
     make_rollout,
     make_tick,
 )
-from nacjax.loops.slow import (
-    BlockLog,
+from nacjax.loops.schedule import (
     ScheduleTicks,
-    SlowCarry,
-    SlowConfig,
     SlowSchedule,
-    SlowState,
-    UpdateLog,
     effect_tick,
-    make_slow_rollout,
     schedule_ticks,
     slow_schedule,
-    summarize_block,
     update_due,
+)
+from nacjax.loops.slow import (
+    BlockLog,
+    SlowCarry,
+    SlowConfig,
+    SlowState,
+    UpdateLog,
+    make_slow_rollout,
+    summarize_block,
 )
 from nacjax.loops.slow_update import (
     SlowUpdateConfig,

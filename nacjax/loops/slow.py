@@ -7,7 +7,8 @@ the schedule says so; it trains the regressor on the buffer with ``â`` frozen
 (:func:`nacjax.loops.slow_update.slow_update`) and the new weights take effect
 ``latency`` seconds later, at a block's start (:func:`effect_tick`). Everything in
 the schedule is traced, so rollouts with different update periods share one
-compiled program (a per-rollout mask, not a different loop).
+compiled program (a per-rollout mask, not a different loop); the schedule's rules are
+in :mod:`nacjax.loops.schedule`.
 
     run = make_slow_rollout(plant, controller, LoopConfig(n_ticks), SlowConfig())
     final, log, updates = jax.jit(run)(inputs, schedule)
@@ -24,7 +25,6 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 import optax
 from flax import struct
 
@@ -32,58 +32,42 @@ from nacjax._tree import tree_where
 from nacjax.controllers import Controller
 from nacjax.loops.buffer import Buffer, buffer_init, buffer_push
 from nacjax.loops.fast import Carry, LoopConfig, RolloutInputs, initial_carry, make_tick
-from nacjax.loops.slow_update import (
-    SlowUpdateConfig,
-    SlowUpdateGains,
-    UpdateInfo,
-    slow_update,
-    slow_update_gains,
+from nacjax.loops.schedule import (
+    NEVER,
+    ScheduleTicks,
+    SlowSchedule,
+    effect_tick,
+    schedule_ticks,
+    slow_schedule,
+    update_due,
 )
+from nacjax.loops.slow_update import SlowUpdateConfig, UpdateInfo, slow_update
 from nacjax.plants import Plant
 from nacjax.plants.idle_limits import vmap_rollouts
 
-NEVER = 2**30  # a tick no run reaches
-
-
-@struct.dataclass
-class SlowSchedule:
-    """When to collect and update (seconds; traced, batchable).
-
-    Attributes:
-      collect_on_time: the buffer records from this time on.
-      first_update_time: the first update starts here (``inf``: never, system II).
-      period: time between update starts (the slow period, e.g. 25 s).
-      latency: an update's weights take effect this long after it starts, rounded up
-        to the slow loop's block (:func:`effect_tick`).
-      update: the slow update's learning rate and regularisation.
-    """
-
-    collect_on_time: jnp.ndarray
-    first_update_time: jnp.ndarray
-    period: jnp.ndarray
-    latency: jnp.ndarray
-    update: SlowUpdateGains
-
-
-def slow_schedule(
-    collect_on_time=0.0,
-    first_update_time=jnp.inf,
-    period=25.0,
-    latency=0.0,
-    learning_rate=1e-3,
-    prox=1e-3,
-    l2=0.0,
-) -> SlowSchedule:
-    """A validated schedule (events in order, period > 0, latency >= 0)."""
-    vals = [float(v) for v in (collect_on_time, first_update_time, period, latency)]
-    if vals[2] <= 0 or vals[3] < 0:
-        raise ValueError(f"update period must be > 0 and latency >= 0, got {vals[2]}, {vals[3]}")
-    if vals[1] < vals[0]:
-        raise ValueError(f"first_update_time {vals[1]} s is before collect_on_time {vals[0]} s")
-    f = np.float32
-    return SlowSchedule(
-        f(vals[0]), f(vals[1]), f(vals[2]), f(vals[3]), slow_update_gains(learning_rate, prox, l2)
-    )
+# the schedule's names stay importable from here (nacjax.loops.schedule is their home)
+__all__ = [
+    "NEVER",
+    "BlockLog",
+    "ScheduleTicks",
+    "SlowCarry",
+    "SlowConfig",
+    "SlowSchedule",
+    "SlowState",
+    "UpdateLog",
+    "batch_major",
+    "effect_tick",
+    "initial_slow_carry",
+    "make_batch_update",
+    "make_fast_block",
+    "make_slow_rollout",
+    "next_update_key",
+    "schedule_ticks",
+    "slow_schedule",
+    "summarize_block",
+    "update_due",
+    "updates_key",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -162,73 +146,33 @@ def _report_progress(b, *, n_blocks: int, block_s: float) -> None:
         )
 
 
-class ScheduleTicks(NamedTuple):
-    """An :class:`SlowSchedule` in control ticks (int32, traced).
-
-    ``collect``: first recorded tick; ``first``: first update's tick; ``period`` and
-    ``latency`` in ticks; ``never``: no update at all (``first_update_time = inf``).
-    """
-
-    collect: jnp.ndarray
-    first: jnp.ndarray
-    period: jnp.ndarray
-    latency: jnp.ndarray
-    never: jnp.ndarray
-
-
-def schedule_ticks(schedule: SlowSchedule, dt: float) -> ScheduleTicks:
-    """The schedule's times as ticks of ``dt``: events at the first tick at or after
-    their time (far future or ``inf``: tick :data:`NEVER`), period and latency rounded."""
-
-    def to_tick(time):
-        return jnp.ceil(jnp.minimum(time / dt, float(NEVER)) - 1e-6).astype(jnp.int32)
-
-    return ScheduleTicks(
-        collect=to_tick(schedule.collect_on_time),
-        first=to_tick(schedule.first_update_time),
-        period=jnp.maximum(jnp.round(schedule.period / dt), 1).astype(jnp.int32),
-        latency=jnp.round(schedule.latency / dt).astype(jnp.int32),
-        never=~jnp.isfinite(schedule.first_update_time),
-    )
-
-
-def effect_tick(ticks: ScheduleTicks, end, block_ticks: int):
-    """The tick from which the weights of an update started at tick ``end`` (a block's
-    end) are in use: ``latency`` later, rounded up to a block's start. The weights in
-    use change only between blocks, so no tick of the fast loop chooses between two
-    sets of weights (a choice per tick reads every rollout's weights twice a tick: a
-    quarter of the fast loop's time at batch 4096 on a GPU). The realtime runner calls
-    it too."""
-    blocks = (ticks.latency + block_ticks - 1) // block_ticks
-    return end + blocks * block_ticks
-
-
-def update_due(ticks: ScheduleTicks, end):
-    """Whether an update starts at tick ``end`` (the end of a block): ``first`` and
-    every ``period`` after it. The one rule of the schedule; the NumPy baseline and
-    the bench's cost model call it too."""
-    since = end - ticks.first
-    return (~ticks.never) & (since >= 0) & (since % ticks.period == 0)
-
-
 @struct.dataclass
-class UpdateLog:
-    """Per block: ``due`` (an update starts at the block's end), that update's
-    :class:`~nacjax.loops.slow_update.UpdateInfo` fields (zeros, and ``accepted``
-    false, where none is due, also when another rollout of the batch was due),
-    ``tick``/``time`` of the block's end and ``regressor_norm``, the norm of the
-    internal weights in use there."""
+class UpdateLog(UpdateInfo):
+    """Per block: the update started at the block's end, in
+    :class:`~nacjax.loops.slow_update.UpdateInfo`'s fields (zeros, and ``accepted``
+    false, where none is due, also when another rollout of the batch was due), and
+    ``due`` (an update starts at the block's end), ``tick``/``time`` of the block's end
+    and ``regressor_norm``, the norm of the internal weights in use there."""
 
     due: jnp.ndarray
-    mse_before: jnp.ndarray
-    mse_after: jnp.ndarray
-    accepted: jnp.ndarray
-    samples: jnp.ndarray
-    weight_change: jnp.ndarray
-    slope_change: jnp.ndarray
     tick: jnp.ndarray
     time: jnp.ndarray
     regressor_norm: jnp.ndarray
+
+    @classmethod
+    def of_block(cls, due, info: UpdateInfo, end, dt: float, active) -> UpdateLog:
+        """The record of a batch's block that ends at tick ``end``: ``info`` of the update
+        where ``due`` (it ran for the whole batch if any rollout was due: a rollout that
+        was not records none); ``active``, the regressor in use at the block's end."""
+        only_due = lambda x: jnp.where(due, x, jnp.zeros_like(x))  # noqa: E731
+        fields = dataclasses.fields(UpdateInfo)
+        return cls(
+            **{f.name: only_due(getattr(info, f.name)) for f in fields},
+            due=due,
+            tick=jnp.broadcast_to(end, due.shape),  # exact; time = tick * dt
+            time=jnp.broadcast_to(end.astype(jnp.float32) * dt, due.shape),
+            regressor_norm=jax.vmap(optax.tree.norm)(active["weights"]),
+        )
 
 
 def updates_key(rollout_key):
@@ -265,39 +209,23 @@ class SlowCarry(NamedTuple):
     key: jax.Array
 
 
-def make_slow_rollout(
-    plant: Plant,
-    controller: Controller,
-    loop: LoopConfig,
-    slow_cfg: SlowConfig,
-    batched: bool = False,
-):
-    """A pure function ``(inputs, schedule) -> (SlowCarry, log, UpdateLog)``.
+def initial_slow_carry(plant: Plant, controller: Controller, slow_cfg: SlowConfig, inputs):
+    """One rollout's :class:`SlowCarry` at tick 0: nothing recorded, nothing pending."""
+    reg = inputs.net.regressor
+    return SlowCarry(
+        fast=initial_carry(plant, controller, inputs),
+        buffer=buffer_init(slow_cfg.buffer_capacity, plant.n_joints),
+        slow=SlowState(active=reg, pending=reg, apply_tick=jnp.int32(NEVER)),
+        key=updates_key(inputs.key),
+    )
 
-    ``log`` is the fast loop's :class:`~nacjax.loops.fast.Log` per tick or a
-    :class:`BlockLog` per block (``slow_cfg.log``). With ``batched``, every leaf of
-    ``inputs`` and ``schedule`` has a leading batch axis and so do the outputs. The
-    fast blocks run under ``vmap``; the update is computed only in blocks where some
-    rollout of the batch is due (a ``lax.cond`` outside the ``vmap``: a ``cond``
-    under ``vmap`` would run the update every block).
-    """
-    if loop.n_ticks % slow_cfg.block_ticks:
-        raise ValueError(
-            f"n_ticks {loop.n_ticks} must be a multiple of block_ticks {slow_cfg.block_ticks}"
-        )
+
+def make_fast_block(plant: Plant, controller: Controller, loop: LoopConfig, slow_cfg: SlowConfig):
+    """``block(carry, inputs, ticks, b) -> (carry, log)``: one rollout's block ``b`` of
+    fast ticks, the pending weights taken over at its start where due, the buffer
+    filled as the schedule says; ``log`` per tick, or its :class:`BlockLog`."""
     tick = make_tick(plant, controller, loop)
-    dt = plant.control_dt
-    n_blocks = loop.n_ticks // slow_cfg.block_ticks
     bt = slow_cfg.block_ticks
-
-    def init(inputs: RolloutInputs):
-        reg = inputs.net.regressor
-        return SlowCarry(
-            fast=initial_carry(plant, controller, inputs),
-            buffer=buffer_init(slow_cfg.buffer_capacity, plant.n_joints),
-            slow=SlowState(active=reg, pending=reg, apply_tick=jnp.int32(NEVER)),
-            key=updates_key(inputs.key),
-        )
 
     def fast_block(lc: SlowCarry, inputs: RolloutInputs, ticks: ScheduleTicks, b):
         start, ls = b * bt, lc.slow
@@ -319,6 +247,15 @@ def make_slow_rollout(
             return lc, summarize_block(log, ks, slow_cfg.metric_stride)
         return lc, log
 
+    return fast_block
+
+
+def make_batch_update(controller: Controller, slow_cfg: SlowConfig, dt: float):
+    """``update(carry, keys, schedule, due) -> (weights, UpdateInfo)`` of a batch: the
+    slow update of every rollout where some rollout is ``due`` (a ``lax.cond`` outside
+    the ``vmap``: a ``cond`` under ``vmap`` would run the update every block), else the
+    weights in use and no update."""
+
     def do_update(lc: SlowCarry, key, schedule: SlowSchedule):
         return slow_update(
             controller.network,
@@ -334,6 +271,56 @@ def make_slow_rollout(
     def skip_update(lc: SlowCarry):
         return lc.slow.active, UpdateInfo.none()
 
+    def update(lc: SlowCarry, keys, schedule: SlowSchedule, due):
+        return jax.lax.cond(
+            jnp.any(due),
+            lambda: jax.vmap(do_update)(lc, keys, schedule),
+            lambda: jax.vmap(skip_update)(lc),
+        )
+
+    return update
+
+
+def batch_major(logs, updates, log: str, n_ticks: int):
+    """The scan's outputs with the batch first: ``'full'`` logs ``(blocks, batch,
+    block_ticks, ...)`` -> ``(batch, ticks, ...)``; block logs and updates ``(blocks,
+    batch, ...)`` -> ``(batch, blocks, ...)``."""
+    if log == "full":
+        logs = jax.tree_util.tree_map(
+            lambda x: jnp.moveaxis(x, 0, 1).reshape((x.shape[1], n_ticks) + x.shape[3:]),
+            logs,
+        )
+    else:
+        logs = jax.tree_util.tree_map(lambda x: jnp.moveaxis(x, 0, 1), logs)
+    updates = jax.tree_util.tree_map(lambda x: jnp.moveaxis(x, 0, 1), updates)
+    return logs, updates
+
+
+def make_slow_rollout(
+    plant: Plant,
+    controller: Controller,
+    loop: LoopConfig,
+    slow_cfg: SlowConfig,
+    batched: bool = False,
+):
+    """A pure function ``(inputs, schedule) -> (SlowCarry, log, UpdateLog)``.
+
+    ``log`` is the fast loop's :class:`~nacjax.loops.fast.Log` per tick or a
+    :class:`BlockLog` per block (``slow_cfg.log``). With ``batched``, every leaf of
+    ``inputs`` and ``schedule`` has a leading batch axis and so do the outputs. The
+    fast blocks run under ``vmap``; the update is computed only in blocks where some
+    rollout of the batch is due (:func:`make_batch_update`).
+    """
+    if loop.n_ticks % slow_cfg.block_ticks:
+        raise ValueError(
+            f"n_ticks {loop.n_ticks} must be a multiple of block_ticks {slow_cfg.block_ticks}"
+        )
+    fast_block = make_fast_block(plant, controller, loop, slow_cfg)
+    batch_update = make_batch_update(controller, slow_cfg, plant.control_dt)
+    dt = plant.control_dt
+    n_blocks = loop.n_ticks // slow_cfg.block_ticks
+    bt = slow_cfg.block_ticks
+
     def slow_tick(lc: SlowCarry, b, inputs, ticks: ScheduleTicks, schedule):
         """One block of fast ticks, then the update due at its end (if any)."""
         block = vmap_rollouts(fast_block, in_axes=(0, 0, 0, None))
@@ -347,36 +334,18 @@ def make_slow_rollout(
         # an update at the very end could never act: not run
         due = jax.vmap(update_due, in_axes=(0, None))(ticks, end) & (end < loop.n_ticks)
         key, k_up = jax.vmap(next_update_key)(lc.key)
-        new_reg, info = jax.lax.cond(
-            jnp.any(due),
-            lambda: jax.vmap(do_update)(lc, k_up, schedule),
-            lambda: jax.vmap(skip_update)(lc),
-        )
+        new_reg, info = batch_update(lc, k_up, schedule, due)
         ls = lc.slow
         slow_state = SlowState(
             active=ls.active,
             pending=jax.vmap(tree_where)(due, new_reg, ls.pending),
             apply_tick=jnp.where(due, effect_tick(ticks, end, bt), ls.apply_tick),
         )
-        # the update ran for the whole batch if any rollout was due: a rollout that
-        # was not records none
-        only_due = lambda x: jnp.where(due, x, jnp.zeros_like(x))  # noqa: E731
-        record = UpdateLog(
-            due=due,
-            mse_before=only_due(info.mse_before),
-            mse_after=only_due(info.mse_after),
-            accepted=info.accepted & due,
-            samples=only_due(info.samples),
-            weight_change=only_due(info.weight_change),
-            slope_change=only_due(info.slope_change),
-            tick=jnp.broadcast_to(end, due.shape),  # exact; time = tick * dt
-            time=jnp.broadcast_to(end.astype(jnp.float32) * dt, due.shape),
-            # the regressor in use at the block's end (its internal weights)
-            regressor_norm=jax.vmap(optax.tree.norm)(ls.active["weights"]),
-        )
+        record = UpdateLog.of_block(due, info, end, dt, ls.active)
         return lc._replace(slow=slow_state, key=key), (logs, record)
 
     def run_batch(inputs: RolloutInputs, schedule: SlowSchedule):
+        init = functools.partial(initial_slow_carry, plant, controller, slow_cfg)
         carry = jax.vmap(init)(inputs)
         ticks = jax.vmap(schedule_ticks, in_axes=(0, None))(schedule, dt)
         carry, (logs, updates) = jax.lax.scan(
@@ -384,17 +353,7 @@ def make_slow_rollout(
             carry,
             jnp.arange(n_blocks, dtype=jnp.int32),
         )
-        # full: (blocks, batch, block_ticks, ...) -> (batch, ticks, ...);
-        # blocks and updates: (blocks, batch, ...) -> (batch, blocks, ...)
-        if slow_cfg.log == "full":
-            logs = jax.tree_util.tree_map(
-                lambda x: jnp.moveaxis(x, 0, 1).reshape((x.shape[1], loop.n_ticks) + x.shape[3:]),
-                logs,
-            )
-        else:
-            logs = jax.tree_util.tree_map(lambda x: jnp.moveaxis(x, 0, 1), logs)
-        updates = jax.tree_util.tree_map(lambda x: jnp.moveaxis(x, 0, 1), updates)
-        return carry, logs, updates
+        return (carry, *batch_major(logs, updates, slow_cfg.log, loop.n_ticks))
 
     if batched:
         return run_batch

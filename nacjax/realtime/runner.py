@@ -28,15 +28,8 @@ import numpy as np
 
 from nacjax.controllers.native import realtime_step
 from nacjax.loops.buffer import buffer_copy, host_buffer, host_buffer_push
-from nacjax.loops.slow import (
-    NEVER,
-    ScheduleTicks,
-    SlowState,
-    effect_tick,
-    next_update_key,
-    schedule_ticks,
-    updates_key,
-)
+from nacjax.loops.schedule import NEVER, ScheduleTicks, effect_tick, schedule_ticks
+from nacjax.loops.slow import SlowState, next_update_key, updates_key
 from nacjax.realtime import scheduling, wire
 from nacjax.realtime.logfile import LogWriter
 from nacjax.references import at_times
