@@ -35,6 +35,7 @@ from nacjax._mjx import mjx, without_body_inertia
 from nacjax.networks.regressor import NetworkParams
 from nacjax.plants import inertial
 from nacjax.plants.friction import friction_torque
+from nacjax.plants.joints import actuated_dofs
 from nacjax.precision import full_precision
 
 EXACT = "exact"  # what ``controller.network`` names it
@@ -61,8 +62,7 @@ class ExactModel:
                     "body_inertia": m.body_inertia.at[plant.payload_body].set(jnp.full(3, inertia)),
                 }
             )
-        trn = np.asarray(m.actuator_trnid)[:, 0]
-        self._dofs = np.asarray(m.jnt_dofadr)[trn]
+        self._dofs = actuated_dofs(m)
         self._model = m
         self._stiffness = plant.stiffness
         # the joint's own damping and the servo's velocity gain act alike on the link

@@ -39,6 +39,7 @@ from nacjax._mjx import mjx
 from nacjax.networks.regressor import NetworkParams
 from nacjax.plants import inertial
 from nacjax.plants.friction import friction_torque
+from nacjax.plants.joints import actuated_dofs
 from nacjax.precision import full_precision
 
 RIGID_BODY = "rigid-body"  # what ``controller.network`` names it
@@ -62,8 +63,7 @@ class RigidBodyRegressor:
             )
         self._model = m
         self.bodies = inertial.moving_bodies(m)
-        trn = np.asarray(m.actuator_trnid)[:, 0]
-        self._dofs = np.asarray(m.jnt_dofadr)[trn]
+        self._dofs = actuated_dofs(m)
         self._stiffness = plant.stiffness
         damping = np.asarray(m.dof_damping)[self._dofs] + np.asarray(plant.servo_damping)
         self._damping = jnp.asarray(damping, jnp.float32)

@@ -9,7 +9,14 @@ from nacjax.plants.friction import (
     stribeck,
     viscous_coulomb,
 )
-from nacjax.plants.linear import joint_loops
+from nacjax.plants.joints import (
+    JointLoop,
+    actuated_dofs,
+    actuated_joints,
+    actuated_qpos,
+    joint_inertia,
+    joint_loops,
+)
 from nacjax.plants.model import (
     BAXTER_DRIVES,
     ModelAdjusted,
@@ -44,6 +51,9 @@ from nacjax.plants.variation import (
 )
 
 __all__ = [
+    "actuated_dofs",
+    "actuated_joints",
+    "actuated_qpos",
     "BAXTER_DRIVES",
     "Drive",
     "DriveState",
@@ -64,7 +74,9 @@ __all__ = [
     "baxter",
     "check_flexible_joint_model",
     "friction_torque",
+    "joint_inertia",
     "joint_loops",
+    "JointLoop",
     "load_mjmodel",
     "load_plant",
     "mass_matrix",

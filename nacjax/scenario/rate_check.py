@@ -2,7 +2,7 @@
 controller and gains be stable at the control rate on this arm, and if not, what rate
 or gain would be?
 
-Each joint is taken as its linear loop (:func:`nacjax.plants.linear.joint_loops`) under
+Each joint is taken as its linear loop (:func:`nacjax.plants.joints.joint_loops`) under
 the command held over a tick (:mod:`nacjax.adaptation.sampled`): PD's
 ``−K₁ e − K₂ ė`` and the adaptive controller's ``−K_s s`` must keep the loop's spectral
 radius below 1, and with the normalised law the largest rate it can reach, ``P / γ``,
@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from nacjax.adaptation import sampled
-from nacjax.plants.linear import joint_loops
+from nacjax.plants.joints import joint_loops
 from nacjax.scenario.common import ConfigError
 
 RATE_FACTORS = (2, 4, 5, 10, 20)  # faster control rates a failed check tries

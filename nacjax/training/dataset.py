@@ -219,15 +219,14 @@ def self_contact_mask(path, q) -> np.ndarray:
     file; its geoms' contype and conaffinity, even where its option turns contacts off)."""
     import mujoco
 
-    from nacjax.plants import load_mjmodel
+    from nacjax.plants import actuated_qpos, load_mjmodel
 
     m = load_mjmodel(path)
     # the file's collision geoms (contype/conaffinity), even where its option turns
     # contacts off for the simulation
     m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     d = mujoco.MjData(m)
-    trn = np.asarray(m.actuator_trnid)[:, 0]
-    adr = np.asarray(m.jnt_qposadr)[trn]
+    adr = actuated_qpos(m)
     q = np.asarray(q)
     states = q.reshape(-1, q.shape[-1])
     touching = np.zeros(len(states), bool)
