@@ -29,14 +29,17 @@ import optax
 from nacjax import _xla, runs
 from nacjax.scenario.common import ConfigError
 from nacjax.scenario.fields import config_dict, paths, resolve, with_overrides
+from nacjax.scenario.gradients import (  # noqa: F401  (tame: the tuning's name, kept here)
+    FALLBACK_TRUNCATE_S,
+    GRAD_CHECK_WARNING,
+    gradient_check,
+    tame,
+)
 from nacjax.scenario.program import batch_inputs
 from nacjax.tuning.loss import MODES, closed_loop_loss, differentiable, value_and_grad
 from nacjax.tuning.params import TUNABLE, param_space
 
 HELDOUT_SEED = 10_000  # held-out trajectories use seeds from here on
-GRAD_CHECK_WARNING = 0.1  # a larger relative error of the gradient check is reported
-# the window a run without truncate_s takes when its full-horizon gradient fails the check
-FALLBACK_TRUNCATE_S = 0.1
 
 
 class TuneError(ValueError):
@@ -146,42 +149,6 @@ def _healthy(value, health, grad, bound) -> bool:
         and np.all(np.asarray(health.finite))
         and np.all(np.asarray(health.max_abs_error) <= bound)
     )
-
-
-GRAD_CAP = 1e6
-
-
-def tame(grad):
-    """``grad`` scaled down, if need be, so that no component exceeds :data:`GRAD_CAP`:
-    the same direction, and Adam's second moment (``grad²``) stays finite in float32.
-    A gradient of 1e20 (an exploding tangent) would otherwise make that moment
-    infinite and every later step zero, the run stalled without a word."""
-    g = jnp.asarray(grad)
-    return g / jnp.maximum(1.0, jnp.max(jnp.abs(g)) / GRAD_CAP)
-
-
-def gradient_check(value, z, grad, n: int, step: float, seed: int, directions=None) -> dict:
-    """``grad · v`` against central differences of ``value(z) -> float`` along ``n``
-    random unit directions ``v`` of ``z`` (or the rows of ``directions``)."""
-    rng = np.random.default_rng(seed)
-    if directions is None:
-        directions = rng.standard_normal((n, np.size(z)))
-    rows = []
-    for v in np.asarray(directions, dtype=np.float32):
-        v = v / np.linalg.norm(v)
-        fd = (float(value(z + step * v)) - float(value(z - step * v))) / (2 * step)
-        rows.append({"autodiff": float(np.dot(np.asarray(grad), v)), "finite_difference": fd})
-    rel = [
-        abs(r["autodiff"] - r["finite_difference"])
-        / max(abs(r["finite_difference"]), abs(r["autodiff"]), 1e-12)
-        for r in rows
-    ]
-    return {
-        "max_rel_error": max(rel) if rel else float("nan"),
-        "n_checked": len(rows),
-        "step": step,
-        "directions": rows,
-    }
 
 
 class _Problem(NamedTuple):
