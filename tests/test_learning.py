@@ -12,7 +12,7 @@ from models import TWO_LINK
 
 from nacjax import checkpoint, networks, training
 from nacjax.cli import main as cli_main
-from nacjax.training.train import samples
+from nacjax.training.splits import samples
 
 
 def test_spline_acceleration_matches_analytic_signal():

@@ -19,7 +19,8 @@ from nacjax.training.recipe import (
     load_target_plant,
     train_plant,
 )
-from nacjax.training.train import TrainConfig, TrainResult, evaluate, split, train
+from nacjax.training.splits import split
+from nacjax.training.train import TrainConfig, TrainResult, evaluate, train
 
 __all__ = [
     "collect_plant",

@@ -190,6 +190,48 @@ def held_out_feedforward(plant, network, params, seeds=HELD_OUT_SEEDS) -> dict:
     }
 
 
+def _dataset(out: Path, p, data, seed, n_traj, n_samples, resume: bool, progress: bool):
+    """The data set: ``data`` loaded, or collected into ``out``; checked against ``p``."""
+    if data is not None:
+        ds = Dataset.load(data)
+    else:
+        ds = _collect_into(out, p, seed, n_traj, n_samples, resume, progress)
+    ds.validate(p.joint_range)
+    if ds.n_joints != p.n_joints:
+        raise ValueError(f"data set has {ds.n_joints} joints, {p.path} has {p.n_joints}")
+    return ds
+
+
+def _say_checks(report: dict, drop, progress: bool) -> None:
+    """The states left out where the arm touches itself (``drop``; the report's
+    ``self_contacts`` gets their count), or a warning where they were trained on; with
+    ``progress``, the held-out feedforward error."""
+    touching = report["self_contacts"]
+    if drop is not None:
+        touching["dropped"] = int(drop.sum())
+        print(
+            f"train: {touching['dropped']} of {drop.size} states, in which the arm touches "
+            "itself, were left out",
+            file=sys.stderr,
+        )
+    elif touching["touching"]:
+        print(
+            f"train: warning: in {100 * touching['fraction']:.1f} % of the training states "
+            f"the arm touches itself ({touching['touching']} of {touching['checked']} checked); "
+            "the plant has no contact forces, so the network learned commands the real arm "
+            "cannot follow there (--drop-self-contacts leaves those states out; a smaller "
+            "excitation, --fill, visits fewer)",
+            file=sys.stderr,
+        )
+    if progress:
+        ratio = report["feedforward"]["ratio_max"]
+        print(
+            "feedforward error / needed correction on held-out exp1 references, worst per "
+            "joint: " + ", ".join(f"{x:.2f}" for x in ratio),
+            file=sys.stderr,
+        )
+
+
 def train_plant(
     out: str | Path,
     plant: str | None = None,
@@ -241,13 +283,7 @@ def train_plant(
     if resume and (out / "report.json").exists():
         return json.loads((out / "report.json").read_text())  # nothing left to do
     t0 = time.perf_counter()
-    if data is not None:
-        ds = Dataset.load(data)
-    else:
-        ds = _collect_into(out, p, seed, n_traj, n_samples, resume, progress)
-    ds.validate(p.joint_range)
-    if ds.n_joints != p.n_joints:
-        raise ValueError(f"data set has {ds.n_joints} joints, {p.path} has {p.n_joints}")
+    ds = _dataset(out, p, data, seed, n_traj, n_samples, resume, progress)
     collect_s = time.perf_counter() - t0
     net = RegressorNetwork(ncfg)
     drop = self_contact_mask(p.path, ds.q) if drop_self_contacts else None
@@ -261,30 +297,7 @@ def train_plant(
         "feedforward": held_out_feedforward(p, net, result.params),
         "self_contacts": self_contacts(p.path, ds.q, mask=drop),
     }
-    touching = report["self_contacts"]
-    if drop is not None:
-        touching["dropped"] = int(drop.sum())
-        print(
-            f"train: {touching['dropped']} of {drop.size} states, in which the arm touches "
-            "itself, were left out",
-            file=sys.stderr,
-        )
-    elif touching["touching"]:
-        print(
-            f"train: warning: in {100 * touching['fraction']:.1f} % of the training states "
-            f"the arm touches itself ({touching['touching']} of {touching['checked']} checked); "
-            "the plant has no contact forces, so the network learned commands the real arm "
-            "cannot follow there (--drop-self-contacts leaves those states out; a smaller "
-            "excitation, --fill, visits fewer)",
-            file=sys.stderr,
-        )
-    if progress:
-        ratio = report["feedforward"]["ratio_max"]
-        print(
-            "feedforward error / needed correction on held-out exp1 references, worst per "
-            "joint: " + ", ".join(f"{x:.2f}" for x in ratio),
-            file=sys.stderr,
-        )
+    _say_checks(report, drop, progress)
     checkpoint.save(
         out / "network",
         ncfg,

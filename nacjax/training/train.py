@@ -1,18 +1,13 @@
 """Offline training of the regressor network (paper: "Network Training for Initialization").
 
 Inputs ``(θ̇, θ, θ̇, θ̈)`` measured, target the commanded ``θ_m``; Adam at 1e-3,
-random batches of 256, MSE plus L2 on all weights, 5 epochs by default.
-
-Split by trajectory: the trajectories are shuffled with the seed and the first
-``ceil(test_fraction · n_traj)`` are the test set, so no test sample shares a
-trajectory with a training sample. A single trajectory (the pendulum's multisine)
-is split in time instead: its last ``test_fraction`` is the test set.
+random batches of 256, MSE plus L2 on all weights, 5 epochs by default. The data set
+is split by trajectory (:mod:`nacjax.training.splits`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 import time
 from pathlib import Path
@@ -24,9 +19,10 @@ import optax
 from tqdm.auto import tqdm
 
 from nacjax import _xla
-from nacjax.networks import InputStats, NetworkParams, RegressorNetwork
+from nacjax.networks import NetworkParams, RegressorNetwork
 from nacjax.storage import fingerprint, load_npz, save_npz
-from nacjax.training.dataset import Dataset, DatasetError
+from nacjax.training.dataset import Dataset
+from nacjax.training.splits import Samples, input_stats, split_samples
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,56 +62,6 @@ class TrainConfig:
             raise ValueError(f"test_fraction must be in (0, 1), got {self.test_fraction}")
         if not (isinstance(self.patience, int) and self.patience >= 0):
             raise ValueError(f"patience must be an integer >= 0, got {self.patience!r}")
-
-
-def split(ds: Dataset, test_fraction: float, seed: int):
-    """``(train, test)`` lists of ``(trajectory, start, stop)`` slices."""
-    n_traj, T = ds.q.shape[:2]
-    if n_traj == 1:
-        cut = int(round(T * (1 - test_fraction)))
-        return [(0, 0, cut)], [(0, cut, T)]
-    order = np.random.default_rng(seed).permutation(n_traj)
-    n_test = max(1, math.ceil(test_fraction * n_traj))
-    if n_test >= n_traj:
-        raise DatasetError(
-            f"{n_traj} trajectories leave none for training at test_fraction {test_fraction}"
-        )
-    return [(int(i), 0, T) for i in sorted(order[n_test:])], [
-        (int(i), 0, T) for i in sorted(order[:n_test])
-    ]
-
-
-def _split_slices(slices, fraction: float, seed: int):
-    """``slices`` into two parts, the second ``fraction`` of the trajectories (or of the
-    time of one)."""
-    if len(slices) == 1:
-        i, a, b = slices[0]
-        cut = a + int(round((b - a) * (1 - fraction)))
-        return [(i, a, cut)], [(i, cut, b)]
-    order = np.random.default_rng(seed).permutation(len(slices))
-    n = max(1, math.ceil(fraction * len(slices)))
-    if n >= len(slices):
-        raise DatasetError(f"{len(slices)} training trajectories leave none after validation")
-    return [slices[k] for k in sorted(order[n:])], [slices[k] for k in sorted(order[:n])]
-
-
-def samples(ds: Dataset, slices, drop=None):
-    """Inputs ``(M, 4, n)`` as ``(θ̇, θ, θ̇, θ̈)`` and targets ``(M, n)``; ``drop``: an
-    ``(n_traj, T)`` mask of the states left out."""
-    keep = [slice(None) if drop is None else ~np.asarray(drop[i, a:b], bool) for i, a, b in slices]
-    x = [
-        np.stack([ds.qd[i, a:b], ds.q[i, a:b], ds.qd[i, a:b], ds.qdd[i, a:b]], axis=1)[k]
-        for (i, a, b), k in zip(slices, keep, strict=True)
-    ]
-    y = [ds.theta_m[i, a:b][k] for (i, a, b), k in zip(slices, keep, strict=True)]
-    return np.concatenate(x).astype(np.float32), np.concatenate(y).astype(np.float32)
-
-
-def input_stats(x) -> InputStats:
-    std = x.std(axis=0)
-    return InputStats(
-        mean=jnp.asarray(x.mean(axis=0)), std=jnp.asarray(np.where(std > 1e-6, std, 1.0))
-    )
 
 
 def _trainable(params: NetworkParams):
@@ -192,6 +138,115 @@ def _load_state(path, tag, like):
     return tree, key, int(meta["epochs_done"]), list(meta["history"])
 
 
+def _steps_program(loss, opt, xd, yd):
+    """``run_steps(trainable, opt_state, idx) -> (trainable, opt_state, mses)``: one
+    compiled call of Adam steps, a step per row of batch indices ``idx``."""
+
+    @_xla.jit(mjx=False)
+    def run_steps(trainable, opt_state, idx):
+        def body(carry, b):
+            tr, st = carry
+            (total, mse), g = jax.value_and_grad(loss, has_aux=True)(tr, xd[b], yd[b])
+            upd, st = opt.update(g, st, tr)
+            return (optax.apply_updates(tr, upd), st), mse
+
+        (trainable, opt_state), mses = jax.lax.scan(body, (trainable, opt_state), idx)
+        return trainable, opt_state, mses
+
+    return run_steps
+
+
+@dataclasses.dataclass
+class _Progress:
+    """Where training stands: the trained weights, Adam's state, the PRNG key, the best
+    ``(weights, validation MSE, epoch)``, the epochs done and their history."""
+
+    trainable: dict
+    opt_state: object
+    key: jax.Array
+    best: tuple
+    first: int = 0
+    history: list = dataclasses.field(default_factory=list)
+
+    def tree(self, cfg: TrainConfig):
+        """What the state file holds (the best weights too, with ``patience``)."""
+        if cfg.patience:
+            return (self.trainable, self.opt_state, self.best[0])
+        return (self.trainable, self.opt_state)
+
+
+def _state_tag(network, ds: Dataset, cfg: TrainConfig, params, drop) -> str:
+    """The fingerprint of a run: its config, network, data, starting weights and drop."""
+    return fingerprint(
+        dataclasses.asdict(cfg),
+        dataclasses.asdict(network.config),
+        *(np.asarray(x) for x in (ds.theta_m, ds.q, ds.qd, ds.qdd)),
+        *(np.asarray(x) for x in jax.tree_util.tree_leaves(params)),
+        *(() if drop is None else (np.asarray(drop, bool),)),
+    )
+
+
+def _resume(state_path, tag: str, cfg: TrainConfig, pr: _Progress) -> _Progress:
+    """``pr`` continued from the state saved at ``state_path`` by this run, if any."""
+    saved = _load_state(state_path, tag, pr.tree(cfg))
+    if saved is not None:
+        tree, key, first, history = saved
+        pr = dataclasses.replace(pr, trainable=tree[0], opt_state=tree[1], key=key)
+        pr.first, pr.history = first, history
+        if cfg.patience and history:
+            val = [h["validation_mse"] for h in history]
+            pr.best = (tree[2], min(val), int(np.argmin(val)) + 1)
+    elif Path(state_path).exists():
+        why = "cannot be read" if load_npz(state_path) is None else "is of another run"
+        print(
+            f"train: {state_path} {why}; it is not used, and training starts at epoch 0",
+            file=sys.stderr,
+        )
+    return pr
+
+
+def _epochs(run_steps, validate, data: Samples, cfg: TrainConfig, pr: _Progress, bar, save):
+    """The epochs left (each a permutation of the training samples in compiled chunks
+    of steps), until ``cfg.epochs`` or ``cfg.patience`` epochs after the best;
+    ``validate(trainable)``: the validation MSE; ``save(pr, epochs_done)`` after each."""
+    steps_per_epoch = len(data.x_tr) // cfg.batch_size
+    # steps per compiled call: the largest divisor of an epoch up to 50, so every
+    # call has one shape and every sample is seen once per epoch
+    chunk = max(d for d in range(1, min(50, steps_per_epoch) + 1) if steps_per_epoch % d == 0)
+    for epoch in range(pr.first, cfg.epochs):
+        if cfg.patience and epoch - pr.best[2] >= cfg.patience:
+            break  # stopped here before (a resumed run)
+        pr.key, k_perm = jax.random.split(pr.key)
+        perm = np.asarray(jax.random.permutation(k_perm, len(data.x_tr)))[
+            : steps_per_epoch * cfg.batch_size
+        ]
+        batches = perm.reshape(steps_per_epoch, cfg.batch_size)
+        running = []
+        for start in range(0, steps_per_epoch, chunk):
+            idx = batches[start : start + chunk]
+            pr.trainable, pr.opt_state, mses = run_steps(
+                pr.trainable, pr.opt_state, jnp.asarray(idx)
+            )
+            running.extend(np.asarray(mses).tolist())
+            bar.update(chunk)
+            bar.set_postfix(epoch=epoch + 1, loss=f"{np.mean(running[-chunk:]):.3e}")
+        entry = {"train_mse": float(np.mean(running))}
+        if cfg.patience:
+            entry["validation_mse"] = validate(pr.trainable)
+            if entry["validation_mse"] < pr.best[1]:
+                pr.best = (pr.trainable, entry["validation_mse"], epoch + 1)
+        pr.history.append(entry)
+        if cfg.patience:  # the early-stopping state where the bar shows it
+            left = cfg.patience - (epoch + 1 - pr.best[2])
+            bar.set_postfix(
+                epoch=epoch + 1,
+                best=pr.best[2],
+                stops_in=f"{left} epochs",
+                val=f"{entry['validation_mse']:.3e}",
+            )
+        save(pr, epoch + 1)
+
+
 def train(
     network: RegressorNetwork,
     ds: Dataset,
@@ -212,144 +267,74 @@ def train(
     and ends with the same weights as an uninterrupted one. A damaged state file is
     ignored (training starts over).
     """
-    ds.validate()
-    if ds.n_joints != network.config.n_joints:
-        raise DatasetError(
-            f"data set has {ds.n_joints} joints, the network {network.config.n_joints}"
-        )
-    train_sl, test_sl = split(ds, cfg.test_fraction, cfg.seed)
-    val_sl = []
-    if cfg.patience:
-        train_sl, val_sl = _split_slices(train_sl, cfg.test_fraction, cfg.seed + 1)
-    if drop is not None and np.shape(drop) != ds.q.shape[:2]:
-        raise DatasetError(f"drop must be (n_traj, T) = {ds.q.shape[:2]}, got {np.shape(drop)}")
-    x_tr, y_tr = samples(ds, train_sl, drop)
-    x_te, y_te = samples(ds, test_sl, drop)
-    xy_val = samples(ds, val_sl, drop) if val_sl else None
-    if not len(x_te) or (xy_val is not None and not len(xy_val[0])):
-        raise DatasetError("no test or validation samples are left after dropping states")
-    if len(x_tr) < cfg.batch_size:
-        raise DatasetError(
-            f"{len(x_tr)} training samples, fewer than one batch of {cfg.batch_size}"
-        )
+    data = split_samples(network, ds, cfg, drop)
     key = jax.random.PRNGKey(cfg.seed)
     k_init, key = jax.random.split(key)
-    params = init if init is not None else network.init(k_init, stats=input_stats(x_tr))
+    params = init if init is not None else network.init(k_init, stats=input_stats(data.x_tr))
     loss, _ = make_loss(network, params, cfg.l2)
     opt = optax.adam(cfg.learning_rate)
     trainable = _trainable(params)
-    opt_state = opt.init(trainable)
-    best = (trainable, np.inf, 0)  # weights, validation MSE, epoch (1-based)
-    xd, yd = jnp.asarray(x_tr), jnp.asarray(y_tr)
-    steps_per_epoch = len(x_tr) // cfg.batch_size
-    # steps per compiled call: the largest divisor of an epoch up to 50, so every
-    # call has one shape and every sample is seen once per epoch
-    chunk = max(d for d in range(1, min(50, steps_per_epoch) + 1) if steps_per_epoch % d == 0)
-
-    @_xla.jit(mjx=False)
-    def run_steps(trainable, opt_state, idx):
-        def body(carry, b):
-            tr, st = carry
-            (total, mse), g = jax.value_and_grad(loss, has_aux=True)(tr, xd[b], yd[b])
-            upd, st = opt.update(g, st, tr)
-            return (optax.apply_updates(tr, upd), st), mse
-
-        (trainable, opt_state), mses = jax.lax.scan(body, (trainable, opt_state), idx)
-        return trainable, opt_state, mses
-
+    # best: weights, validation MSE, epoch (1-based)
+    pr = _Progress(trainable, opt.init(trainable), key, best=(trainable, np.inf, 0))
+    run_steps = _steps_program(loss, opt, jnp.asarray(data.x_tr), jnp.asarray(data.y_tr))
+    steps_per_epoch = len(data.x_tr) // cfg.batch_size
     t0 = time.perf_counter()
-    history = []
-    first = 0
     tag = None
     if state_path is not None:
-        tag = fingerprint(
-            dataclasses.asdict(cfg),
-            dataclasses.asdict(network.config),
-            *(np.asarray(x) for x in (ds.theta_m, ds.q, ds.qd, ds.qdd)),
-            *(np.asarray(x) for x in jax.tree_util.tree_leaves(params)),
-            *(() if drop is None else (np.asarray(drop, bool),)),
-        )
-        like = (trainable, opt_state, best[0]) if cfg.patience else (trainable, opt_state)
-        saved = _load_state(state_path, tag, like)
-        if saved is not None:
-            tree, key, first, history = saved
-            trainable, opt_state = tree[:2]
-            if cfg.patience and history:
-                val = [h["validation_mse"] for h in history]
-                best = (tree[2], min(val), int(np.argmin(val)) + 1)
-        elif Path(state_path).exists():
-            why = "cannot be read" if load_npz(state_path) is None else "is of another run"
-            print(
-                f"train: {state_path} {why}; it is not used, and training starts at epoch 0",
-                file=sys.stderr,
-            )
+        tag = _state_tag(network, ds, cfg, params, drop)
+        pr = _resume(state_path, tag, cfg, pr)
+
+    def save(pr: _Progress, epochs_done: int) -> None:
+        if state_path is not None:
+            _save_state(state_path, tag, pr.tree(cfg), pr.key, epochs_done, pr.history)
+
     bar = tqdm(
         total=cfg.epochs * steps_per_epoch,
-        initial=first * steps_per_epoch,
+        initial=pr.first * steps_per_epoch,
         desc="train" if not cfg.patience else f"train (stops {cfg.patience} epochs after the best)",
         unit="step",
         disable=not progress,
         mininterval=1.0,
     )
-    for epoch in range(first, cfg.epochs):
-        if cfg.patience and epoch - best[2] >= cfg.patience:
-            break  # stopped here before (a resumed run)
-        key, k_perm = jax.random.split(key)
-        perm = np.asarray(jax.random.permutation(k_perm, len(x_tr)))[
-            : steps_per_epoch * cfg.batch_size
-        ]
-        batches = perm.reshape(steps_per_epoch, cfg.batch_size)
-        running = []
-        for start in range(0, steps_per_epoch, chunk):
-            idx = batches[start : start + chunk]
-            trainable, opt_state, mses = run_steps(trainable, opt_state, jnp.asarray(idx))
-            running.extend(np.asarray(mses).tolist())
-            bar.update(chunk)
-            bar.set_postfix(epoch=epoch + 1, loss=f"{np.mean(running[-chunk:]):.3e}")
-        entry = {"train_mse": float(np.mean(running))}
-        if cfg.patience:
-            entry["validation_mse"] = evaluate(network, _with(params, trainable), *xy_val)["mse"]
-            if entry["validation_mse"] < best[1]:
-                best = (trainable, entry["validation_mse"], epoch + 1)
-        history.append(entry)
-        if cfg.patience:  # the early-stopping state where the bar shows it
-            left = cfg.patience - (epoch + 1 - best[2])
-            bar.set_postfix(
-                epoch=epoch + 1,
-                best=best[2],
-                stops_in=f"{left} epochs",
-                val=f"{entry['validation_mse']:.3e}",
-            )
-        if state_path is not None:
-            tree = (trainable, opt_state, best[0]) if cfg.patience else (trainable, opt_state)
-            _save_state(state_path, tag, tree, key, epoch + 1, history)
+    validate = lambda tr: evaluate(network, _with(params, tr), *data.xy_val)["mse"]  # noqa: E731
+    _epochs(run_steps, validate, data, cfg, pr, bar, save)
     bar.close()
-    epochs_run = len(history)
     if cfg.patience:
-        trainable = best[0]
-        if progress:
-            print(
-                f"train: stopped after {epochs_run} epochs; the weights of epoch {best[2]} "
-                "(the best validation error) are kept",
-                file=sys.stderr,
-            )
-        if best[2] == 1 and epochs_run > 1:
-            print(
-                "train: warning: the validation error was lowest after the first epoch: "
-                "later epochs fit the training trajectories but not the held-out ones (more "
-                "--n-traj, a lower learning rate, or more L2)",
-                file=sys.stderr,
-            )
+        _say_stopped(pr, progress)
     train_s = time.perf_counter() - t0
-    params = _with(params, trainable)
-    report = {
+    params = _with(params, pr.best[0] if cfg.patience else pr.trainable)
+    report = _report(network, params, ds, cfg, data, pr, train_s, steps_per_epoch)
+    return TrainResult(params=params, opt_state=pr.opt_state, report=report)
+
+
+def _say_stopped(pr: _Progress, progress: bool) -> None:
+    """Where early stopping stopped, and a warning where the first epoch was the best."""
+    epochs_run = len(pr.history)
+    if progress:
+        print(
+            f"train: stopped after {epochs_run} epochs; the weights of epoch {pr.best[2]} "
+            "(the best validation error) are kept",
+            file=sys.stderr,
+        )
+    if pr.best[2] == 1 and epochs_run > 1:
+        print(
+            "train: warning: the validation error was lowest after the first epoch: "
+            "later epochs fit the training trajectories but not the held-out ones (more "
+            "--n-traj, a lower learning rate, or more L2)",
+            file=sys.stderr,
+        )
+
+
+def _report(network, params, ds, cfg, data: Samples, pr: _Progress, train_s, steps_per_epoch):
+    epochs_run, history, best = len(pr.history), pr.history, pr.best
+    return {
         "epochs": epochs_run,
         "steps": epochs_run * steps_per_epoch,
         "train_seconds": train_s,
-        "train_samples": len(x_tr),
-        "test_samples": len(x_te),
-        "train_trajectories": sorted({s[0] for s in train_sl}),
-        "test_trajectories": sorted({s[0] for s in test_sl}),
+        "train_samples": len(data.x_tr),
+        "test_samples": len(data.x_te),
+        "train_trajectories": sorted({s[0] for s in data.train}),
+        "test_trajectories": sorted({s[0] for s in data.test}),
         "split": "by trajectory"
         if ds.q.shape[0] > 1
         else "in time (last part of the one trajectory)",
@@ -358,18 +343,17 @@ def train(
             {
                 "epoch_validation_mse": [h["validation_mse"] for h in history],
                 "best_epoch": best[2],
-                "validation_trajectories": sorted({s[0] for s in val_sl}),
+                "validation_trajectories": sorted({s[0] for s in data.val}),
             }
             if cfg.patience
             else {}
         ),
-        "resumed_from_epoch": first,
+        "resumed_from_epoch": pr.first,
         "warnings": (
             ["the validation error was lowest after the first epoch; its weights are kept"]
             if cfg.patience and best[2] == 1 and epochs_run > 1
             else []
         ),
-        "test": evaluate(network, params, x_te, y_te),
+        "test": evaluate(network, params, data.x_te, data.y_te),
         "device": jax.devices()[0].device_kind,
     }
-    return TrainResult(params=params, opt_state=opt_state, report=report)
