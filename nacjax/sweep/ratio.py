@@ -41,7 +41,7 @@ def _mean_last(table, by: str, key: str):
     return acc
 
 
-def _best_per(table, by: str, key: str):
+def best_per(table, by: str, key: str):
     out = {}
     for v, per in _mean_last(table, by, key).items():
         means = {k: float(np.mean(x)) for k, x in per.items()}

@@ -9,10 +9,10 @@ import time
 import jax
 
 from nacjax.storage import write_json, write_text_atomic
-from nacjax.sweep.ratio import PAYLOAD_PATH, RATIO_PATH, _best_per, grid_key
+from nacjax.sweep.ratio import PAYLOAD_PATH, RATIO_PATH, best_per, grid_key
 
 
-def _write_results(out, scenario, base, grid, points, configs, rows, n_groups, wall):
+def write_results(out, scenario, base, grid, points, configs, rows, n_groups, wall):
     windows = base.windows()
     wnames = [f"frob_{a:g}_{b:g}" for a, b in windows]
     keys = list(grid)
@@ -70,11 +70,11 @@ def _write_results(out, scenario, base, grid, points, configs, rows, n_groups, w
     }
     ratio, payload = grid_key(base, grid, RATIO_PATH), grid_key(base, grid, PAYLOAD_PATH)
     if ratio and payload:
-        summary["best_ratio_per_payload"] = _best_per(table, payload, ratio)
+        summary["best_ratio_per_payload"] = best_per(table, payload, ratio)
     return summary
 
 
-def _figures(out, base, grid, points, rows, heatmap):
+def write_figures(out, base, grid, points, rows, heatmap):
     from nacjax.plotting import heatmap_figure, ratio_figure
 
     table = [{**p, **r} for p, r in zip(points, rows, strict=True)]

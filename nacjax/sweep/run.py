@@ -4,6 +4,7 @@ hosts, each finished chunk saved (``--resume``), a lock against a second sweep."
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import json
 import math
@@ -23,7 +24,7 @@ from nacjax.scenario.run import get_config
 from nacjax.stopping import cleanup
 from nacjax.storage import write_json
 from nacjax.sweep.grid import SweepError, grid_points, load_grid, point_config
-from nacjax.sweep.results import _figures, _write_results
+from nacjax.sweep.results import write_figures, write_results
 
 
 def _mesh():
@@ -152,6 +153,10 @@ def _gather_rows(rows_by_chunk: dict[int, list], pid: int, nproc: int):
 CHUNK = {"cpu": 64, "accelerator": 1024}
 
 
+# a sweep's output folder (nacjax.runs): finished with summary.json, its chunks kept
+_RUN = {"what": "sweep", "finished": "summary.json", "partial": ("chunks",)}
+
+
 def run_sweep(
     scenario: str,
     grid,
@@ -179,16 +184,9 @@ def run_sweep(
         raise SweepError(f"chunk must be an integer >= 1, got {chunk!r}")
     base = get_config(scenario, base_overrides, model=model, network=network)
     points = grid_points(grid)
-    try:
-        configs = [point_config(base, p) for p in points]
-    except ConfigError as err:
-        raise SweepError(f"a grid point is not a valid config: {err}") from None
+    configs = _point_configs(base, points)
     pid, nproc = _distributed_setup(distributed)  # before anything starts JAX's backend
-    base.preflight()
-    # checkpoint restores are collective under jax.distributed: every process loads
-    # every network of the grid here, in the same order, before splitting the work
-    for cfg in {c.controller.network: c for c in configs}.values():
-        cfg.network_and_params()
+    _prepare(base, configs)
     n_dev, sharding = _mesh()
     if chunk is None:
         chunk = CHUNK.get(jax.default_backend(), CHUNK["accelerator"]) * n_dev
@@ -196,57 +194,25 @@ def run_sweep(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     fp = _fingerprint(scenario, base, grid, size)
-    chunk_dir = out / "chunks"
     with _lock(out) if pid == 0 else contextlib.nullcontext():
         if pid == 0:
-            settings = {
-                "scenario": scenario,
-                "grid": grid,
-                "base": config_dict(base),
-                "chunk": size,
-            }
-            runs.start(
-                out,
-                {"fingerprint": fp, **settings},
-                what="sweep",
-                finished="summary.json",
-                partial=("chunks",),
-                resume=resume,
-                force=force,
-            )
-        chunk_dir.mkdir(exist_ok=True)
+            settings = {"scenario": scenario, "grid": grid, "base": config_dict(base)}
+            settings = {"fingerprint": fp, **settings, "chunk": size}
+            runs.start(out, settings, **_RUN, resume=resume, force=force)
         groups = group_by_static(configs)
-        windows = base.windows()  # the base's windows for every point: one set of columns
-        plan = []  # (chunk id, indices)
-        for idx in groups.values():
-            for c in _chunks(idx, size):
-                plan.append((len(plan), c))
+        plan = _plan(groups, size)
         mine = [(cid, idx) for cid, idx in plan if cid % nproc == pid]
-        done: dict[int, list] = {}
-        ran = 0
         # a sweep of one chunk shows the simulated time reached instead of a bar that
         # stays at 0 until the end (one device: a sharded program would print per device)
         in_chunk = progress and pid == 0 and len(mine) == 1 and n_dev == 1
         bar = _progress(len(mine), progress and pid == 0 and not in_chunk)
-        for cid, idx in mine:
-            path = chunk_dir / f"chunk-{cid:05d}.json"
-            if path.exists():
-                try:
-                    saved = json.loads(path.read_text())
-                    if saved.get("fingerprint") == fp and saved.get("indices") == idx:
-                        done[cid] = saved["rows"]
-                        bar.update(1)
-                        continue
-                except (json.JSONDecodeError, KeyError):
-                    pass  # a damaged chunk file is recomputed
-            padded = idx + [idx[-1]] * (size - len(idx))
-            chunk_configs = [configs[i] for i in padded]
-            rows = _run_chunk(chunk_configs, sharding, windows, in_chunk)[: len(idx)]
-            write_json(path, {"fingerprint": fp, "indices": idx, "rows": rows})
-            done[cid] = rows
-            ran += 1
-            bar.update(1)
-        bar.close()
+        run_chunk = functools.partial(
+            _run_chunk,
+            sharding=sharding,
+            windows=base.windows(),  # the base's windows for every point: one set of columns
+            progress=in_chunk,
+        )
+        done, ran = _run_chunks(mine, configs, size, out / "chunks", fp, run_chunk, bar)
         done = _gather_rows(done, pid, nproc)
         if pid != 0:
             return {}
@@ -254,15 +220,68 @@ def run_sweep(
         for cid, idx in plan:
             for i, r in zip(idx, done[cid], strict=True):
                 rows[i] = r
-        summary = _write_results(
+        summary = write_results(
             out, scenario, base, grid, points, configs, rows, len(groups), time.perf_counter() - t0
         )
-        summary.update(
-            {"chunks_run": ran, "chunk_size": size, "devices": n_dev, "processes": nproc}
-        )
+        summary.update(chunks_run=ran, chunk_size=size, devices=n_dev, processes=nproc)
         write_json(out / "summary.json", summary)
-        _figures(out, base, grid, points, rows, heatmap)
+        write_figures(out, base, grid, points, rows, heatmap)
         return summary
+
+
+def _point_configs(base, points) -> list:
+    """The config of every grid point (``base`` with the point's values)."""
+    try:
+        return [point_config(base, p) for p in points]
+    except ConfigError as err:
+        raise SweepError(f"a grid point is not a valid config: {err}") from None
+
+
+def _prepare(base, configs) -> None:
+    """The checks before a run, and every network of the grid loaded: checkpoint
+    restores are collective under jax.distributed, so every process loads them here,
+    in the same order, before splitting the work."""
+    base.preflight()
+    for cfg in {c.controller.network: c for c in configs}.values():
+        cfg.network_and_params()
+
+
+def _plan(groups: dict, size: int) -> list:
+    """``(chunk id, indices)`` of every chunk: each group of configs that share one
+    program in chunks of ``size`` grid points."""
+    plan = []
+    for idx in groups.values():
+        for c in _chunks(idx, size):
+            plan.append((len(plan), c))
+    return plan
+
+
+def _run_chunks(mine, configs, size: int, chunk_dir: Path, fp: str, run_chunk, bar):
+    """``(rows by chunk id, chunks run)``: the chunks ``mine``, each read back from
+    ``chunk_dir`` where this sweep saved it (``fp``) or run (padded to ``size`` points
+    with the chunk's last) and saved."""
+    chunk_dir.mkdir(exist_ok=True)
+    done: dict[int, list] = {}
+    ran = 0
+    for cid, idx in mine:
+        path = chunk_dir / f"chunk-{cid:05d}.json"
+        if path.exists():
+            try:
+                saved = json.loads(path.read_text())
+                if saved.get("fingerprint") == fp and saved.get("indices") == idx:
+                    done[cid] = saved["rows"]
+                    bar.update(1)
+                    continue
+            except (json.JSONDecodeError, KeyError):
+                pass  # a damaged chunk file is recomputed
+        padded = idx + [idx[-1]] * (size - len(idx))
+        rows = run_chunk([configs[i] for i in padded])[: len(idx)]
+        write_json(path, {"fingerprint": fp, "indices": idx, "rows": rows})
+        done[cid] = rows
+        ran += 1
+        bar.update(1)
+    bar.close()
+    return done, ran
 
 
 class _NoBar:
