@@ -19,9 +19,11 @@ class Command(NamedTuple):
 
 def commands() -> list[Command]:
     """Every subcommand, in the order ``nacjax --help`` lists them."""
-    from nacjax.identification import PARAMS
-    from nacjax.tuning import TUNABLE
+    return [*_first_steps(), *_scenario_runs(), *_fits(), *_tools()]
 
+
+def _first_steps() -> list[Command]:
+    """The demo, and a network of one's own: data, training."""
     return [
         Command(
             "demo",
@@ -46,6 +48,12 @@ def commands() -> list[Command]:
             training.collect_arguments,
             training.collect,
         ),
+    ]
+
+
+def _scenario_runs() -> list[Command]:
+    """A scenario run: once, over a grid, beside its peers, on the wall clock."""
+    return [
         Command(
             "experiment",
             "run one of the paper's scenarios",
@@ -85,6 +93,15 @@ def commands() -> list[Command]:
             scenarios.realtime_arguments,
             scenarios.realtime,
         ),
+    ]
+
+
+def _fits() -> list[Command]:
+    """Gradients through the closed loop or the plant: gains, the regressor, plant parameters."""
+    from nacjax.identification import PARAMS
+    from nacjax.tuning import TUNABLE
+
+    return [
         Command(
             "tune",
             "fit a scenario's gains by gradient descent through the closed loop",
@@ -117,6 +134,12 @@ def commands() -> list[Command]:
             tools.identify_arguments,
             tools.identify,
         ),
+    ]
+
+
+def _tools() -> list[Command]:
+    """Measuring this machine."""
+    return [
         Command(
             "bench",
             "throughput, latency and scaling against MuJoCo C + NumPy on this machine",

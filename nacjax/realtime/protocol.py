@@ -160,20 +160,7 @@ def run_realtime(
     (default all); ``robot``: ``(host, port)`` of a robot already running (one system;
     its log is its own, so the tracking error is that of the measured ``q``); ``spin``,
     ``step``, ``priority``: see :func:`run_system`."""
-    overrides = dict(overrides or {})
-    config = get_config(name, overrides, model, network)
-    notes = []
-    if config.slow_loop and config.schedule.latency_s < MIN_LATENCY_S:
-        # an update takes time: its weights cannot be in use at the tick it starts
-        block = config.schedule.block_s
-        latency = math.ceil(MIN_LATENCY_S / block - 1e-9) * block  # a multiple of the block
-        overrides["schedule.latency_s"] = latency
-        config = get_config(name, overrides, model, network)
-        notes.append(
-            f"schedule.latency_s = {latency:g} s (the paper's: the update 'finishes "
-            "about 0.5 s after it starts'), not the scenario's 0: on the clock an update's "
-            "weights cannot act at the tick it starts; the offline runs beside use the same"
-        )
+    config, notes = _on_the_clock(name, overrides, model, network)
     config.preflight()
     chosen = {k: v for k, v in systems_of(config).items() if systems is None or k in systems}
     if not chosen or (robot is not None and len(chosen) != 1):
@@ -190,35 +177,59 @@ def run_realtime(
     results, curves, windows = {}, {}, config.windows()
     for label, extra in chosen.items():
         cfg = with_overrides(config, extra)
-        loop = run_system(
-            cfg,
-            run.out,
-            label,
-            run.say,
-            robot,
-            spin,
-            step,
-            priority,
+        loop = run_system(cfg, run.out, label, run.say, robot, spin, step, priority)
+        results[label], curves[label] = _measured(run, cfg, label, loop, windows)
+    return _report(run, name, config, results, curves, notes)
+
+
+def _on_the_clock(name, overrides, model, network):
+    """``(config, notes)``: scenario ``name`` as it runs on the clock, where an update's
+    weights cannot act at the tick it starts (a latency of at least
+    :data:`MIN_LATENCY_S`, a multiple of the block; said in a note)."""
+    overrides = dict(overrides or {})
+    config = get_config(name, overrides, model, network)
+    notes = []
+    if config.slow_loop and config.schedule.latency_s < MIN_LATENCY_S:
+        # an update takes time: its weights cannot be in use at the tick it starts
+        block = config.schedule.block_s
+        latency = math.ceil(MIN_LATENCY_S / block - 1e-9) * block  # a multiple of the block
+        overrides["schedule.latency_s"] = latency
+        config = get_config(name, overrides, model, network)
+        notes.append(
+            f"schedule.latency_s = {latency:g} s (the paper's: the update 'finishes "
+            "about 0.5 s after it starts'), not the scenario's 0: on the clock an update's "
+            "weights cannot act at the tick it starts; the offline runs beside use the same"
         )
-        ctrl = read_log(run.out / f"controller-{label}.log")
-        robot_log = run.out / f"robot-{label}.log"
-        seen = read_log(robot_log) if robot_log.exists() else _as_robot_log(ctrl)
-        run.say(f"{label}: the same run offline …")
-        t_off, e_off = _offline(cfg)
-        k = seen["tick"][:, 0].astype(int)
-        e = seen["q"] - np.asarray(_reference_q(cfg))[k]
-        ts, es = cfg.samples(t_off[k], e)
-        ts_o, es_o = cfg.samples(t_off, e_off)
-        results[label] = {
-            "frobenius": window_frobenius(ts, es, windows),
-            "frobenius_offline": window_frobenius(ts_o, es_o, windows),
-            **per_joint_norms(es),
-            "max_abs_error_difference": float(np.max(np.abs(e - e_off[k]))) if len(k) else None,
-            "step": loop["step"],
-            "deadlines": _deadlines(ctrl, seen),
-            "updates": loop["updates"],
-        }
-        curves[label] = e
+    return config, notes
+
+
+def _measured(run: runs.Run, cfg, label: str, loop: dict, windows):
+    """``(result, error)`` of system ``label`` from its logs: the tracking error on the
+    clock beside the same run offline, its deadlines and updates."""
+    ctrl = read_log(run.out / f"controller-{label}.log")
+    robot_log = run.out / f"robot-{label}.log"
+    seen = read_log(robot_log) if robot_log.exists() else _as_robot_log(ctrl)
+    run.say(f"{label}: the same run offline …")
+    t_off, e_off = _offline(cfg)
+    k = seen["tick"][:, 0].astype(int)
+    e = seen["q"] - np.asarray(_reference_q(cfg))[k]
+    ts, es = cfg.samples(t_off[k], e)
+    ts_o, es_o = cfg.samples(t_off, e_off)
+    result = {
+        "frobenius": window_frobenius(ts, es, windows),
+        "frobenius_offline": window_frobenius(ts_o, es_o, windows),
+        **per_joint_norms(es),
+        "max_abs_error_difference": float(np.max(np.abs(e - e_off[k]))) if len(k) else None,
+        "step": loop["step"],
+        "deadlines": _deadlines(ctrl, seen),
+        "updates": loop["updates"],
+    }
+    return result, e
+
+
+def _report(run: runs.Run, name: str, config, results: dict, curves: dict, notes: list):
+    """The figures, ``table.md`` and ``metrics.json`` of the systems run."""
+    windows = config.windows()
     joints = list(config.make_plant().joint_names)
     metrics = {
         "joints": joints,

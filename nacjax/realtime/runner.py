@@ -144,32 +144,8 @@ class ControlLoop:
                     updating=busy,
                     swapped=swapped,
                 )
-                if not self.learning:
-                    continue
-                since = k - int(self.ticks.collect)
-                if since >= 0 and since % self.slow_cfg.buffer_stride == 0:
-                    buf = host_buffer_push(buf, theta_m, q, qd)
-                due = [e for e in range(before + 2, k + 2) if e in self.due]  # ends passed
-                if due:
-                    a = np.asarray(rt.host_state().a_hat)
-                    key = self.keys[self.due[due[-1]]]
-                    started = worker.submit(slow.active, a, buffer_copy(buf), key)
-                    updates.append({"start_s": due[-1] * dt, "started": started})
-                    if started:  # (else the last update is still running: this one skipped)
-                        apply_at = int(effect_tick(self.ticks, due[-1], self.slow_cfg.block_ticks))
-                        slow = slow._replace(pending=None, apply_tick=apply_at)
-                        updates[-1]["apply_tick"] = apply_at
-                result = worker.poll()
-                if result is not None:
-                    reg, info, seconds = result
-                    slow = slow._replace(pending=(reg, rt.flat_regressor(reg)))
-                    updates[-1].update(
-                        seconds=seconds,
-                        mse_before=float(info.mse_before),
-                        mse_after=float(info.mse_after),
-                        accepted=bool(info.accepted),
-                        back_tick=k + 1,
-                    )
+                if self.learning:
+                    buf, slow = self._learn(k, before, (theta_m, q, qd), buf, slow, updates)
         except wire.RobotTimeout as err:
             say(f"  stopped at tick {k}: {err}")
         finally:
@@ -183,3 +159,35 @@ class ControlLoop:
             "updates": updates,
             "step": self.step.backend,
         }
+
+    def _learn(self, k: int, before: int, sample, buf, slow: SlowState, updates: list):
+        """The slow loop's part of tick ``k`` (the last one ``before``): the buffer
+        records ``sample`` ``(theta_m, q, qd)`` as the schedule says; an update due at a
+        block's end passed since is sent to the worker, one back from it is pending.
+        Returns ``(buf, slow)``; ``updates`` gets a record per update."""
+        rt, worker, dt = self.step, self.worker, self.dt
+        since = k - int(self.ticks.collect)
+        if since >= 0 and since % self.slow_cfg.buffer_stride == 0:
+            buf = host_buffer_push(buf, *sample)
+        due = [e for e in range(before + 2, k + 2) if e in self.due]  # ends passed
+        if due:
+            a = np.asarray(rt.host_state().a_hat)
+            key = self.keys[self.due[due[-1]]]
+            started = worker.submit(slow.active, a, buffer_copy(buf), key)
+            updates.append({"start_s": due[-1] * dt, "started": started})
+            if started:  # (else the last update is still running: this one skipped)
+                apply_at = int(effect_tick(self.ticks, due[-1], self.slow_cfg.block_ticks))
+                slow = slow._replace(pending=None, apply_tick=apply_at)
+                updates[-1]["apply_tick"] = apply_at
+        result = worker.poll()
+        if result is not None:
+            reg, info, seconds = result
+            slow = slow._replace(pending=(reg, rt.flat_regressor(reg)))
+            updates[-1].update(
+                seconds=seconds,
+                mse_before=float(info.mse_before),
+                mse_after=float(info.mse_after),
+                accepted=bool(info.accepted),
+                back_tick=k + 1,
+            )
+        return buf, slow
