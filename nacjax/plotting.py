@@ -199,6 +199,42 @@ def scaling_figure(path: Path, scaling: dict, title: str) -> Path:
     return _save(fig, path)
 
 
+def throughput_figure(path: Path, r: dict) -> Path:
+    """``nacjax bench``'s throughput: env-steps/s against the batch, one curve per
+    workload and physics, the baselines as horizontal lines (``r`` is its result)."""
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for kind in ("learning", "adaptive", "pd"):
+        for phys in ("mjx", "c"):
+            rows = [
+                x
+                for x in r["rollouts"]
+                if x["workload"] == kind and x.get("physics", "mjx") == phys and "run_s" in x
+            ]
+            if rows:
+                ax.plot(
+                    [x["batch"] for x in rows],
+                    [x["env_steps_per_s"] for x in rows],
+                    "o-" if phys == "mjx" else "s-",
+                    label=f"nacjax {kind} ({'MJX' if phys == 'mjx' else 'MuJoCo C'} physics)",
+                )
+    for x in r["baselines"]:
+        ax.axhline(
+            x["env_steps_per_s"],
+            ls="--",
+            lw=0.8,
+            label=f"{x['workload']} (batch {x['batch']})",
+            color="gray" if "sequential" in x["workload"] else "k",
+        )
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("batch (rollouts)")
+    ax.set_ylabel("env-steps/s (physics steps)")
+    ax.set_title(f"Throughput, {r['device']}", fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
 def tune_figure(path: Path, report: dict) -> Path:
     """Training loss per iteration of ``nacjax tune`` (taken-back steps marked), and
     the held-out error before and after (``report`` is its ``report.json``)."""

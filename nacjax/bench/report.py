@@ -1,4 +1,5 @@
-"""The bench's report: Markdown tables and the throughput figure."""
+"""The bench's report: its Markdown tables, and its figures (drawn by
+:mod:`nacjax.plotting`: the throughput, and the scaling tables' costs)."""
 
 from __future__ import annotations
 
@@ -78,42 +79,16 @@ def markdown(r: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _plot(path: Path, r: dict):
-    import matplotlib
+def figures(r: dict, stem: Path) -> None:
+    """``STEM-throughput.png`` (where rollouts ran) and ``STEM-scaling.png`` (where the
+    scaling tables did)."""
+    from nacjax.plotting import scaling_figure, throughput_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.5, 4))
-    for kind in ("learning", "adaptive", "pd"):
-        for phys in ("mjx", "c"):
-            rows = [
-                x
-                for x in r["rollouts"]
-                if x["workload"] == kind and x.get("physics", "mjx") == phys and "run_s" in x
-            ]
-            if rows:
-                ax.plot(
-                    [x["batch"] for x in rows],
-                    [x["env_steps_per_s"] for x in rows],
-                    "o-" if phys == "mjx" else "s-",
-                    label=f"nacjax {kind} ({'MJX' if phys == 'mjx' else 'MuJoCo C'} physics)",
-                )
-    for x in r["baselines"]:
-        ax.axhline(
-            x["env_steps_per_s"],
-            ls="--",
-            lw=0.8,
-            label=f"{x['workload']} (batch {x['batch']})",
-            color="gray" if "sequential" in x["workload"] else "k",
+    if r["rollouts"]:
+        throughput_figure(stem.with_name(stem.name + "-throughput.png"), r)
+    if r.get("scaling"):
+        scaling_figure(
+            stem.with_name(stem.name + "-scaling.png"),
+            r["scaling"],
+            f"Cost of adaptive control with slow updates, {r['device']}",
         )
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("batch (rollouts)")
-    ax.set_ylabel("env-steps/s (physics steps)")
-    ax.set_title(f"Throughput, {r['device']}", fontsize=10)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)

@@ -22,7 +22,7 @@ from pathlib import Path
 import jax
 
 from nacjax.bench.floor import ceilings, floor_row
-from nacjax.bench.report import _plot, markdown
+from nacjax.bench.report import figures, markdown
 from nacjax.bench.scaling import scaling_rows
 from nacjax.bench.timing import device_name
 from nacjax.bench.workloads import (
@@ -188,13 +188,4 @@ def _write(result: dict, stem: Path) -> None:
     _derived(result)
     write_text_atomic(stem.with_suffix(".json"), json.dumps(result, indent=1))
     write_text_atomic(stem.with_suffix(".md"), markdown(result))
-    if result["rollouts"]:
-        _plot(stem.with_name(stem.name + "-throughput.png"), result)
-    if result.get("scaling"):
-        from nacjax.plotting import scaling_figure
-
-        scaling_figure(
-            stem.with_name(stem.name + "-scaling.png"),
-            result["scaling"],
-            f"Cost of adaptive control with slow updates, {result['device']}",
-        )
+    figures(result, stem)
