@@ -272,7 +272,7 @@ def test_exp1_checks_every_reference_it_reports():
     """Another reference seed where a controller diverged is named in the warnings and
     the table, and left out of the spread; one where the adaptive controller loses to PD
     is named with its joints."""
-    from nacjax.experiments import protocols, tables
+    from nacjax.experiments import exp1, tables
 
     more = {
         "seeds": [102, 103, 104],
@@ -280,7 +280,7 @@ def test_exp1_checks_every_reference_it_reports():
         "l2_improvement_spread": tables.spread([[50.0, 40.0, 45.0], [-20.0, 30.0, 5.0]]),
         "diverged": {"pd": [False, False, False], "adaptive": [False, False, True]},
     }
-    warnings = protocols._exp1_seed_warnings(more, ("s0", "s1"))
+    warnings = exp1.exp1_seed_warnings(more, ("s0", "s1"))
     assert any("reference seed 104 adaptive diverged" in w for w in warnings)
     assert any("worse than PD at other references: seed 103 on s0" in w for w in warnings)
     assert not any("seed 104 on" in w for w in warnings)  # named as diverged, not as worse

@@ -191,19 +191,19 @@ def test_the_worse_than_pd_warning_names_the_part_that_holds_it_back():
     """With the exact model's row beside it: where the exact model loses to PD too, the
     form and rate; where it wins, the network or its law; no warning where every joint
     is better than PD."""
-    from nacjax.experiments import tables
+    from nacjax.experiments.warnings import worse_than_pd_warnings as worse
 
     joints = ("j1", "j2")
-    form = tables.worse_than_pd_warnings({"l2": [10, -5], "exact_l2": [20, -1]}, joints, True)
+    form = worse({"l2": [10, -5], "exact_l2": [20, -1]}, joints, True)
     assert "worse than PD on j2" in form[0] and "form and the control rate" in form[0]
-    net = tables.worse_than_pd_warnings({"l2": [-10, 5], "exact_l2": [20, 30]}, joints, False)
+    net = worse({"l2": [-10, 5], "exact_l2": [20, 30]}, joints, False)
     assert "the network or its law" in net[0] and "--position-feature" in net[0]
-    assert tables.worse_than_pd_warnings({"l2": [1, 2], "exact_l2": [-1, 2]}, joints, True) == []
+    assert worse({"l2": [1, 2], "exact_l2": [-1, 2]}, joints, True) == []
     # the hint names a rate that works, and not the form already in use
-    hint = tables.worse_than_pd_warnings({"l2": [-1]}, ("j1",), True, "desired", [200.0])[0]
+    hint = worse({"l2": [-1]}, ("j1",), True, "desired", [200.0])[0]
     assert "--set run.control_hz=200" in hint and "controller.form=paper" in hint
     assert "form=desired" not in hint
-    none = tables.worse_than_pd_warnings({"l2": [-1]}, ("j1",), True, "paper", [])[0]
+    none = worse({"l2": [-1]}, ("j1",), True, "paper", [])[0]
     assert "controller.form=desired" in none and "lower gains" in none
 
 

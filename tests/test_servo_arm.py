@@ -17,7 +17,7 @@ from models import SERVO_GRIPPER
 
 import nacjax
 from nacjax import networks, plants
-from nacjax.experiments import tables
+from nacjax.experiments import rollouts
 
 
 @pytest.fixture(scope="module")
@@ -129,10 +129,10 @@ def test_torque_limit_hits_are_counted_where_mujoco_c_clips_the_force(plant, arm
         mujoco.mj_forward(m, d)
         hit[k] = np.isclose(np.abs(d.actuator_force), [15.0, 6.0])
     logs = types.SimpleNamespace(q=q[None], qd=qd[None], theta_m=u[None])
-    frac = tables.torque_limited_fraction(logs, plant)
+    frac = rollouts.torque_limited_fraction(logs, plant)
     assert 0 < hit.mean() < 1
     np.testing.assert_allclose(frac[0], hit.mean(0))
-    assert tables.torque_limited_fraction(logs, plants.pendulum()) is None
+    assert rollouts.torque_limited_fraction(logs, plants.pendulum()) is None
 
 
 def test_the_exact_command_accounts_for_gravity_compensation_and_joint_springs(tmp_path):

@@ -15,6 +15,7 @@ import pytest
 from sweep_cases import BASE, GRID
 
 from nacjax import experiments as ex
+from nacjax import progress
 from nacjax.sweep import SweepError, load_grid, run_sweep
 
 HERE = Path(__file__).resolve().parent
@@ -94,7 +95,8 @@ def test_a_sweep_point_equals_the_same_config_run_on_its_own(single):
     from nacjax.sweep import point_config
 
     cfg = point_config(cfg, point)
-    _, _, _, windows, systems, _, _ = ex.run_two_systems(cfg, progress=False)
+    with progress.quiet():
+        _, _, _, windows, systems, _, _ = ex.run_two_systems(cfg)
     assert windows == results["windows"]
     np.testing.assert_allclose(row["frobenius"], systems["I"]["frobenius"], rtol=1e-5)
 

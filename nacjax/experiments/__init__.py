@@ -2,7 +2,10 @@
 ``baxter-exp1``, ``baxter-exp2`` (Baxter with the calibrated drive, 100 Hz), the same on
 the ideal plant (``baxter-exp1-ideal``, ``baxter-exp2-ideal``, 500 Hz) and their tuned
 versions, ``baxter-soak`` (an hour of exp2 on the ideal plant with changing payloads),
-and the protocols that run them. The config machinery they are built from is
+and the protocols that run them, one module each (``pendulum_friction``, ``exp1``,
+``exp2``, the soak's in ``soak``; systems I and II in ``two_systems``): each measures
+into a typed result, warns from it, and :mod:`~nacjax.experiments.report` turns it into
+``metrics.json``, ``table.md`` and figures. The config machinery they are built from is
 :mod:`nacjax.scenario`, re-exported here.
 
 from nacjax import experiments
@@ -19,8 +22,8 @@ from nacjax.experiments.paper import (
     BaxterExp2Ideal,
     PendulumFriction,
 )
-from nacjax.experiments.protocols import TwoSystems, run_two_systems
 from nacjax.experiments.soak import BaxterSoak
+from nacjax.experiments.two_systems import TwoSystems, run_two_systems
 from nacjax.scenario import (
     REGISTRY,
     ConfigError,

@@ -1,10 +1,13 @@
 """The paper's scenarios and the comparison registered
 (:func:`nacjax.scenario.registry.register`): one line each, the config class, its
-protocol and its deviations from the paper."""
+protocol ``(config, out) -> ProtocolResult`` and its deviations from the paper."""
 
 from __future__ import annotations
 
-from nacjax.experiments import compare, protocols
+from nacjax import progress
+from nacjax.experiments import compare
+from nacjax.experiments.exp1 import baxter_exp1
+from nacjax.experiments.exp2 import baxter_exp2
 from nacjax.experiments.paper import (
     BAXTER_DEVIATIONS,
     DMRAC_DEVIATIONS,
@@ -17,7 +20,8 @@ from nacjax.experiments.paper import (
     BaxterExp2Ideal,
     PendulumFriction,
 )
-from nacjax.experiments.soak import SOAK_DEVIATIONS, BaxterSoak
+from nacjax.experiments.pendulum_friction import pendulum_friction
+from nacjax.experiments.soak import SOAK_DEVIATIONS, BaxterSoak, baxter_soak
 from nacjax.experiments.tuned import (
     EXP1_TUNED_DEVIATIONS,
     EXP2_TUNED_DEVIATIONS,
@@ -26,17 +30,20 @@ from nacjax.experiments.tuned import (
 )
 from nacjax.scenario.registry import register
 
-register(PendulumFriction, protocols.pendulum_friction, PENDULUM_DEVIATIONS)
-register(BaxterExp1, protocols.baxter_exp1, BAXTER_DEVIATIONS)
-register(BaxterExp2, protocols.baxter_exp2, BAXTER_DEVIATIONS)
-register(BaxterExp1Ideal, protocols.baxter_exp1, IDEAL_BAXTER_DEVIATIONS)
-register(BaxterExp2Ideal, protocols.baxter_exp2, IDEAL_BAXTER_DEVIATIONS)
-register(BaxterExp2Dmrac, protocols.baxter_exp2, {**BAXTER_DEVIATIONS, **DMRAC_DEVIATIONS})
-register(BaxterSoak, protocols.baxter_soak, SOAK_DEVIATIONS)
-register(BaxterExp1Tuned, protocols.baxter_exp1, EXP1_TUNED_DEVIATIONS)
-register(BaxterExp2Tuned, protocols.baxter_exp2, EXP2_TUNED_DEVIATIONS)
-register(
-    compare.BaxterCompare,
-    compare.baxter_compare,
-    {**BAXTER_DEVIATIONS, **compare.COMPARE_DEVIATIONS},
-)
+register(PendulumFriction, pendulum_friction, PENDULUM_DEVIATIONS)
+register(BaxterExp1, baxter_exp1, BAXTER_DEVIATIONS)
+register(BaxterExp2, baxter_exp2, BAXTER_DEVIATIONS)
+register(BaxterExp1Ideal, baxter_exp1, IDEAL_BAXTER_DEVIATIONS)
+register(BaxterExp2Ideal, baxter_exp2, IDEAL_BAXTER_DEVIATIONS)
+register(BaxterExp2Dmrac, baxter_exp2, {**BAXTER_DEVIATIONS, **DMRAC_DEVIATIONS})
+register(BaxterSoak, baxter_soak, SOAK_DEVIATIONS)
+register(BaxterExp1Tuned, baxter_exp1, EXP1_TUNED_DEVIATIONS)
+register(BaxterExp2Tuned, baxter_exp2, EXP2_TUNED_DEVIATIONS)
+
+
+def _compare(config, out):
+    """The comparison's protocol, told whether progress lines are shown."""
+    return compare.baxter_compare(config, out, progress.shown())
+
+
+register(compare.BaxterCompare, _compare, {**BAXTER_DEVIATIONS, **compare.COMPARE_DEVIATIONS})

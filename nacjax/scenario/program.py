@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from nacjax import _xla
+from nacjax import _xla, progress
 from nacjax.loops.fast import make_rollout
 from nacjax.loops.slow import make_slow_rollout
 from nacjax.plants import reset
@@ -52,7 +52,7 @@ def _cached(cache: dict, key, make):
 
 
 _PLANTS: dict = {}  # (plant key, class) -> (plant, reset_fn)
-_PROGRAMS: dict = {}  # (static key, class, log, progress) -> (plant, controller, fn)
+_PROGRAMS: dict = {}  # (static key, class, log, reports time) -> (plant, controller, fn)
 
 
 def _plant(config, key: tuple):
@@ -73,8 +73,9 @@ def _holds_mjx(plant, controller) -> bool:
     return plant.physics != "c" or getattr(controller.network, "uses_mjx", False)
 
 
-def _make_program(config, key: tuple, log: str, progress: bool):
-    """The program of ``config``'s static fields (its traced ones do not shape it)."""
+def _make_program(config, key: tuple, log: str, report_time: bool):
+    """The program of ``config``'s static fields (its traced ones do not shape it);
+    ``report_time``: a learning program prints the simulated time it reaches."""
     plant, _ = _plant(config, key)
     controller = config.make_controller(plant)
     # a controller with nothing to learn (PD, the exact model, the rigid-body regressor)
@@ -82,7 +83,7 @@ def _make_program(config, key: tuple, log: str, progress: bool):
     learns = controller.network is not None and getattr(controller.network, "learnable", True)
     if config.slow_loop and learns:
         slow_cfg = dataclasses.replace(
-            config.slow(), log=log, metric_stride=config.metric_stride(), progress=progress
+            config.slow(), log=log, metric_stride=config.metric_stride(), progress=report_time
         )
         run = make_slow_rollout(plant, controller, config.loop(), slow_cfg, batched=True)
         return plant, controller, _xla.jit(run, mjx=_holds_mjx(plant, controller))
@@ -98,19 +99,21 @@ def _make_program(config, key: tuple, log: str, progress: bool):
     return plant, controller, _xla.jit(run, mjx=_holds_mjx(plant, controller))
 
 
-def program(config, log: str = "full", progress: bool = False):
+def program(config, log: str = "full"):
     """``(plant, controller, fn)``; ``fn(batched_inputs, batched_schedule)`` -> ``(carry, logs, updates)``.
 
     One program per static key: configs that differ in traced fields alone share it.
     ``log='blocks'`` (learning scenarios): per-block error sums instead of the
-    per-tick log (see :class:`nacjax.loops.slow.BlockLog`). ``progress``: the
-    program prints the simulated time reached as it runs (learning scenarios).
+    per-tick log (see :class:`nacjax.loops.slow.BlockLog`). Made inside
+    :func:`nacjax.progress.live`, a learning program prints the simulated time reached
+    as it runs.
     """
     key = static_key(config)
+    report_time = progress.in_programs()
     return _cached(
         _PROGRAMS,
-        (key, type(config), log, progress),
-        lambda: _make_program(config, key, log, progress),
+        (key, type(config), log, report_time),
+        lambda: _make_program(config, key, log, report_time),
     )
 
 
@@ -217,10 +220,11 @@ def _seed_keys(seeds: np.ndarray):
     return np.stack([np.asarray(jax.random.PRNGKey(int(s))) for s in seeds])
 
 
-def run_configs(configs: list, progress: bool = False):
+def run_configs(configs: list):
     """Run configs sharing a program as one batch: ``(plant, carry, logs, updates)``;
-    ``progress``: the simulated time reached, on stderr (learning scenarios)."""
-    plant, _, fn = program(configs[0], progress=progress)
+    inside :func:`nacjax.progress.live`, the simulated time reached, on stderr
+    (learning scenarios)."""
+    plant, _, fn = program(configs[0])
     inputs, schedule = batch_inputs(configs)
     carry, logs, updates = fn(inputs, schedule)
     return plant, carry, logs, updates

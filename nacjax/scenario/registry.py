@@ -22,9 +22,10 @@ SHIPPED = ("nacjax.experiments",)
 
 @dataclasses.dataclass(frozen=True)
 class Registration:
-    """``config``: the scenario class; ``protocol(config, out, progress) ->``
-    :class:`~nacjax.scenario.results.ProtocolResult`; ``deviations``: field(s) -> why
-    the default is not the paper's."""
+    """``config``: the scenario class; ``protocol(config, out) ->``
+    :class:`~nacjax.scenario.results.ProtocolResult` (progress lines as
+    :mod:`nacjax.progress` says); ``deviations``: field(s) -> why the default is not the
+    paper's."""
 
     config: type[Scenario]
     protocol: Callable

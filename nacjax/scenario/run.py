@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from nacjax import runs
+from nacjax.progress import showing
 from nacjax.scenario import rate_check
 from nacjax.scenario.common import ConfigError
 from nacjax.scenario.fields import config_dict, get, paths, with_overrides
@@ -84,7 +85,8 @@ def run_experiment(
     ``force``; ``resume``: finish an interrupted run in ``out``, keeping the parts a
     protocol saved as it went, as the comparison's methods). Returns the :class:`~nacjax.scenario.results.ProtocolResult` as
     written: ``.metrics`` (``metrics.json``), ``.warnings`` (what makes the numbers
-    mean less than they seem, also under ``metrics['warnings']``), ``.diverged``."""
+    mean less than they seem, also under ``metrics['warnings']``), ``.diverged``.
+    ``progress``: progress lines while it runs (:mod:`nacjax.progress`)."""
     config = get_config(name, overrides, model=model, network=network)
     config.preflight()
     if not config.windows():
@@ -106,5 +108,6 @@ def run_experiment(
     )
     applicable = {"deviations_from_paper": deviations(name, config)}
     run.write_json("config.json", {**settings, **applicable, **runs.provenance()})
-    result = registered()[name].protocol(config, run.out, progress)
+    with showing(progress):
+        result = registered()[name].protocol(config, run.out)
     return result.warned_first(config.warnings()).write(run)

@@ -16,6 +16,7 @@ import numpy as np
 
 from nacjax import runs
 from nacjax.metrics import block_window_frobenius
+from nacjax.progress import live, quiet
 from nacjax.scenario.common import ConfigError
 from nacjax.scenario.fields import config_dict
 from nacjax.scenario.program import batch_inputs, group_by_static, program
@@ -37,7 +38,8 @@ def _mesh():
 def _run_chunk(configs, sharding, windows, progress=False):
     """Window metrics of a chunk of configs that share one program; ``progress``: the
     program prints the simulated time reached."""
-    plant, _, fn = program(configs[0], log="blocks", progress=progress)
+    with live() if progress else quiet():
+        plant, _, fn = program(configs[0], log="blocks")
     inputs, schedule = batch_inputs(configs)
     inputs, schedule = jax.device_put((inputs, schedule), sharding)
     _, blocks, updates = fn(inputs, schedule)

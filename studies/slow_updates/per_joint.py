@@ -15,6 +15,7 @@ import sys
 import numpy as np
 
 from nacjax import experiments as ex
+from nacjax import progress
 
 SEEDS = (106, 103)
 
@@ -23,7 +24,8 @@ def main() -> int:
     print(f"# {datetime.date.today()}: python studies/slow_updates/per_joint.py")
     for seed in SEEDS:
         cfg = ex.get_config("baxter-exp2", {"more_seeds": "[]", "reference.seed": seed})
-        plant, t, e, _, systems, _, _ = ex.run_two_systems(cfg, progress=False)
+        with progress.quiet():
+            plant, t, e, _, systems, _, _ = ex.run_two_systems(cfg)
         t, e = np.asarray(t), [np.asarray(x) for x in e]
         ups = [
             f"{u['start_s']:g} s {'kept' if u['accepted'] else 'rejected'} "

@@ -24,6 +24,7 @@ import jax
 import numpy as np
 
 from nacjax import experiments as ex
+from nacjax import progress
 from nacjax.feedforward import feedforward_error
 
 SEEDS = (202, 102, 103, 104, 105, 106)
@@ -38,7 +39,8 @@ def measure(overrides: dict) -> dict:
     base = ex.get_config(
         "baxter-exp2", {**overrides, "reference.seed": SEEDS[0], "more_seeds": more}
     )
-    plant, _, _, windows, systems, _, others = ex.run_two_systems(base, progress=False)
+    with progress.quiet():
+        plant, _, _, windows, systems, _, others = ex.run_two_systems(base)
     last = len(windows) - 1
     start, end = windows[last]
     net, params0 = base.network_and_params(plant)
