@@ -21,45 +21,10 @@ mode, servo and gains. Quasi-statically (``θ̃ = v``) the bound would be
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from scipy.linalg import expm
 
-
-@dataclasses.dataclass(frozen=True)
-class JointLoop:
-    """One joint's linearised plant (SI units): link ``inertia`` (kg m²), spring
-    ``stiffness`` (N m/rad), ``damping_ratio`` of the spring mode (the damping across
-    the spring, ``c = 2 ζ √(K I)``), motor ``servo_tau`` (s; 0: the command on the
-    spring at once)."""
-
-    inertia: float
-    stiffness: float
-    damping_ratio: float = 0.0
-    servo_tau: float = 0.0
-
-    def __post_init__(self):
-        if not (self.inertia > 0 and self.stiffness > 0):
-            raise ValueError("JointLoop needs inertia > 0 and stiffness > 0")
-        if self.damping_ratio < 0 or self.servo_tau < 0:
-            raise ValueError("JointLoop needs damping_ratio >= 0 and servo_tau >= 0")
-
-    @property
-    def mode(self) -> float:
-        """The spring mode ``√(K/I)``, rad/s."""
-        return float(np.sqrt(self.stiffness / self.inertia))
-
-    def continuous(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(A, B)`` of ``ẋ = A x + B u``, ``x = (θ, θ̇[, m])``."""
-        w2 = self.stiffness / self.inertia
-        c = 2.0 * self.damping_ratio * self.mode  # c / I
-        if self.servo_tau == 0:
-            return np.array([[0.0, 1.0], [-w2, -c]]), np.array([0.0, w2])
-        t = self.servo_tau
-        # I θ̈ = K (m − θ) + c I (ṁ − θ̇),  τ ṁ = u − m
-        a = np.array([[0.0, 1.0, 0.0], [-w2, -c, w2 - c / t], [0.0, 0.0, -1.0 / t]])
-        return a, np.array([0.0, c / t, 1.0 / t])
+from nacjax.plants.joints import JointLoop
 
 
 def _held(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -14,7 +14,7 @@ import numpy as np
 from nacjax import plants, references
 from nacjax.adaptation import PAPER_P
 from nacjax.controllers.adaptive import PAPER_KS, PAPER_LAMBDA
-from nacjax.plants import inertial
+from nacjax.scenario import randomize
 from nacjax.scenario.common import ConfigError, check_positive, traced
 from nacjax.scenario.scenario import Scenario
 from nacjax.scenario.sections import (
@@ -207,31 +207,9 @@ class Baxter(Scenario):
 
     def conditions(self, plant) -> dict:
         """The variation's fields of the conditions a model does not know (springs,
-        friction, reality gap), as keyword arguments of :func:`nacjax.plants.nominal`."""
-        p = self.plant
-        # the switch time always (a traced leaf); the friction after it where it changes
-        out = {"stiffness_scale": p.stiffness_scale, "friction_switch_time": p.friction_switch_s}
-        if p.friction_scale != 1.0:
-            # the joint's friction times friction_scale from the switch: the model's joint
-            # damping (viscous) and the drive's losses, the extra as friction after it
-            more = p.friction_scale - 1.0
-            m = plant.model
-            dofs = np.asarray(m.jnt_dofadr)[np.asarray(m.actuator_trnid)[:, 0]]
-            damping = np.asarray(m.dof_damping, np.float32)[dofs]
-            if plant.drive is not None:
-                losses = plant.drive.losses
-                out["friction_after"] = losses.replace(
-                    viscous=(losses.viscous + damping) * more,
-                    coulomb=losses.coulomb * more,
-                    static=losses.static * more,
-                )
-            else:
-                out["friction_after"] = plants.viscous_coulomb(plant.n_joints, damping * more)
-        if p.gapped:
-            out["gap"] = inertial.draw_gap(
-                plant.model, p.gap, p.gap_seed, keep=(plant.payload_body,)
-            )
-        return out
+        friction, reality gap), as keyword arguments of :func:`nacjax.plants.nominal`
+        (:func:`nacjax.scenario.randomize.plant_fields`)."""
+        return randomize.plant_fields(plant, self.plant)
 
     def events(self):
         ev = super().events()

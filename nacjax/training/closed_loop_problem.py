@@ -16,6 +16,7 @@ import numpy as np
 from jax.flatten_util import ravel_pytree
 
 from nacjax import _xla
+from nacjax.scenario import randomize
 from nacjax.scenario.common import ConfigError, load_network
 from nacjax.scenario.fields import paths, with_overrides
 from nacjax.scenario.gradients import closed_loop_errors, differentiable, gradient_check
@@ -107,26 +108,21 @@ def ensemble(config, seeds, cl: ClosedLoopConfig) -> list:
     sensor noise, and the plant: payload (attached at a random time), friction and
     stiffness scales, and the reality gap's draw (``plant.gap_seed``)."""
     known = set(paths(config))
-    out = []
-    for s in seeds:
-        u = np.random.default_rng(int(s)).uniform(0.0, 1.0, 4)
-        o = {"run.seed": int(s), "reference.seed": int(s)}
-        if "plant.payload_kg" in known:
-            lo, hi = cl.payload_kg
-            o["plant.payload_kg"] = float(lo + (hi - lo) * u[0])
-            o["plant.payload_s"] = float(cl.duration_s * 0.5 * u[1])
-        if "plant.friction_scale" in known:
-            lo, hi = cl.friction_scale
-            o["plant.friction_scale"] = float(lo + (hi - lo) * u[2])
-            o["plant.friction_switch_s"] = 0.0
-        if "plant.stiffness_scale" in known:
-            lo, hi = cl.stiffness_scale
-            o["plant.stiffness_scale"] = float(lo + (hi - lo) * u[3])
-        if "plant.gap" in known and cl.gap > 0:
-            o["plant.gap"] = cl.gap
-            o["plant.gap_seed"] = int(s)
-        out.append(with_overrides(config, o))
-    return out
+    return [
+        with_overrides(
+            config,
+            randomize.draw(
+                s,
+                known,
+                cl.duration_s,
+                payload_kg=cl.payload_kg,
+                friction_scale=cl.friction_scale,
+                stiffness_scale=cl.stiffness_scale,
+                gap_size=cl.gap,
+            ),
+        )
+        for s in seeds
+    ]
 
 
 def trained_scenario(config, cl: ClosedLoopConfig):

@@ -27,6 +27,7 @@ import numpy as np
 import optax
 
 from nacjax import _xla, runs
+from nacjax.scenario import randomize
 from nacjax.scenario.common import ConfigError
 from nacjax.scenario.fields import config_dict, paths, resolve, with_overrides
 from nacjax.scenario.gradients import (  # noqa: F401  (tame: the tuning's name, kept here)
@@ -125,21 +126,13 @@ def resolve_params(config, names) -> list[str]:
 def trajectories(config, seeds, payload_spread: float = 0.5) -> list:
     """``config`` once per seed: the seed drives the sensor noise, the reference (its
     seed where it has one, else its amplitude and frequency within ±30 % and ±20 %)
-    and the payload mass (within ``±payload_spread`` where the scenario has one)."""
+    and the payload mass (within ``±payload_spread`` where the scenario has one;
+    :func:`nacjax.scenario.randomize.draw_spread`)."""
     known = set(paths(config))
-    out = []
-    for s in seeds:
-        u = np.random.default_rng(int(s)).uniform(-1.0, 1.0, 3)
-        o = {"run.seed": int(s)}
-        if "reference.seed" in known:
-            o["reference.seed"] = int(s)
-        elif {"reference.amplitude", "reference.frequency_hz"} <= known:
-            o["reference.amplitude"] = float(config.reference.amplitude * (1.0 + 0.3 * u[0]))
-            o["reference.frequency_hz"] = float(config.reference.frequency_hz * (1 + 0.2 * u[1]))
-        if "plant.payload_kg" in known and config.plant.payload_kg > 0:
-            o["plant.payload_kg"] = float(config.plant.payload_kg * (1.0 + payload_spread * u[2]))
-        out.append(with_overrides(config, o))
-    return out
+    return [
+        with_overrides(config, randomize.draw_spread(s, config, known, payload_spread))
+        for s in seeds
+    ]
 
 
 def _healthy(value, health, grad, bound) -> bool:
