@@ -5,6 +5,7 @@ monotonically, and the Q-filter has no phase lag."""
 
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from nacjax import ilc, references
 
@@ -87,3 +88,75 @@ def test_learned_reference_carries_the_command():
     ref = ilc.Learned(base, u, 0.01)(0.031)
     assert float(ref.feedforward[0]) == 3.0
     assert np.allclose(ref.q, base(0.031).q)
+
+
+def _lowpass_by_loop(x, cutoff_hz, dt):
+    """The Q-filter as it was first written, one sample at a time: ``acc += a (x −
+    acc)`` from ``acc = x[0]``, forward, then backward over the result."""
+    x = np.asarray(x, np.float64)
+    a = -np.expm1(-2.0 * np.pi * cutoff_hz * dt)
+
+    def once(z):
+        out = np.empty_like(z)
+        acc = z[0]
+        for k in range(z.shape[0]):
+            acc = acc + a * (z[k] - acc)
+            out[k] = acc
+        return out
+
+    return once(once(x)[::-1])[::-1]
+
+
+def test_q_filter_equals_the_per_sample_loop_to_rounding():
+    """scipy's ``lfilter`` forward and backward, each from rest at its first sample, is
+    the per-sample recursion: equal to float64 rounding (a few units in the last place
+    of the largest value; measured 3.5 ulp at most on these arrays), for one rollout
+    ``(T, n)`` and a batch ``(T, B, n)``."""
+    rng = np.random.default_rng(0)
+    for shape, hz, dt in (
+        ((2000, 7), 2.0, 0.01),
+        ((1000, 20, 7), 2.0, 0.01),
+        ((300, 3), 40.0, 1e-3),
+    ):
+        x = 3.0 * rng.normal(size=shape) + 1.0
+        want = _lowpass_by_loop(x, hz, dt)
+        got = ilc.zero_phase_lowpass(x, hz, dt)
+        assert got.shape == x.shape
+        ulp = np.spacing(np.abs(want).max())
+        assert np.abs(got - want).max() <= 8 * ulp
+    assert np.array_equal(ilc.zero_phase_lowpass(x, np.inf, dt), x)  # no Q-filter
+
+
+def test_trial_runner_follows_the_lifted_closed_form_per_rollout():
+    """:func:`ilc.run_trials` over a batch of two rollouts, each its own gain: trial
+    ``k``'s error is ``(I − L G S)ᵏ e₀`` for each, the norms it reports are theirs, and
+    ``diverged`` flags the trials its rule says."""
+    a, b = 0.3, 0.5
+    r, G = _target(), _lifted(a, b)
+    gains = [0.5, 1.0]
+
+    def rollout(U):  # (B, T, 1) -> the errors, every rollout the same plant and target
+        return np.stack([_plant(u[:, 0], a, b)[:, None] - r for u in U])
+
+    settings = ilc.TrialSettings(trials=6, lead=1, q_hz=np.inf)
+    seen = []
+    result = ilc.run_trials(
+        rollout,
+        "p-type",
+        gains,
+        (2, T, 1),
+        DT,
+        settings,
+        diverged=lambda e: np.abs(e).max() > 0.5,
+        on_trial=lambda k, errors: seen.append(k),
+    )
+    S = np.eye(T, k=1)
+    S[-1, -1] = 1.0
+    e0 = rollout(np.zeros((1, T, 1)))[0]
+    for i, L in enumerate(gains):
+        for k in range(settings.trials):
+            want = np.linalg.matrix_power(np.eye(T) - L * G @ S, k) @ e0
+            assert result.errors[k, i] == pytest.approx(np.linalg.norm(want), rel=1e-10)
+            assert result.diverged[k, i] == (np.abs(want).max() > 0.5)
+    assert seen == list(range(settings.trials))
+    assert result.diverged[0].all() and not result.diverged[-1].any()

@@ -30,8 +30,32 @@ def _scenario_names(learning_only: bool = False) -> list[str]:
     return sorted(n for n, r in registered().items() if r.config.slow_loop or not learning_only)
 
 
+def _add_plugin(p) -> None:
+    p.add_argument(
+        "--plugin",
+        action="append",
+        metavar="MODULE",
+        help="import this module first (repeatable): its registrations (a method, a "
+        "condition: nacjax.compare.register_method, register_condition) take effect",
+    )
+
+
+def load_plugins(args) -> None:
+    """Import each ``--plugin`` module; one that cannot be imported is a ValueError."""
+    import importlib
+
+    for name in getattr(args, "plugin", None) or ():
+        try:
+            importlib.import_module(name)
+        except Exception as err:  # the module's own error, whatever it is, said in one line
+            raise ValueError(
+                f"--plugin {name}: cannot import it ({type(err).__name__}: {err})"
+            ) from None
+
+
 def experiment_arguments(p) -> None:
     p.add_argument("name", choices=_scenario_names())
+    _add_plugin(p)
     F.add_out(p, "runs/NAME, or runs/MODEL-NAME with --model")
     F.add_scenario_inputs(p)
     p.add_argument(
@@ -49,6 +73,7 @@ RESUME = "finish an interrupted run in --out, keeping the parts it saved (compar
 def experiment(args) -> int:
     from nacjax.experiments import get_config, run_experiment
 
+    load_plugins(args)
     if args.fields:
         from nacjax.scenario.fields import get, paths, traced_fields
 
@@ -84,6 +109,7 @@ def compare_arguments(p) -> None:
     p.add_argument("--methods", help="comma-separated methods (default: all; --list names them)")
     p.add_argument("--conditions", help="comma-separated conditions (default: all)")
     p.add_argument("--list", action="store_true", help="print the methods and conditions, exit")
+    _add_plugin(p)
     F.add_out(p, "runs/SCENARIO")
     F.add_scenario_inputs(p, gains=False)
     p.add_argument("--quiet", action="store_true", help="no progress messages")
@@ -91,18 +117,19 @@ def compare_arguments(p) -> None:
 
 
 def compare(args) -> int:
-    from nacjax.experiments import compare as cmp
+    from nacjax import compare as cmp
 
+    load_plugins(args)
     if args.list:
         for m in cmp.METHODS.values():
-            print(f"method {m.name}: {m.about}" + (f" (grid over {m.rate})" if m.rate else ""))
+            print(f"method {m.name}: {m.about}" + (f" (grid over {m.tuned})" if m.tuned else ""))
         for name, fields in cmp.CONDITIONS.items():
             print(f"condition {name}: {fields or 'the arm as modelled'}")
         return 0
     for flag, field in ((args.methods, "compare.methods"), (args.conditions, "compare.conditions")):
         if flag:
             args.set = [*(args.set or []), f"{field}={flag}"]
-    args.name, args.fields, args.gains = args.scenario, False, None
+    args.name, args.fields, args.gains, args.plugin = args.scenario, False, None, None
     return experiment(args)
 
 

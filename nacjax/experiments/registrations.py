@@ -1,10 +1,10 @@
-"""The paper's scenarios and the comparison registered
+"""The paper's scenarios registered
 (:func:`nacjax.scenario.registry.register`): one line each, the config class, its
 protocol and its deviations from the paper."""
 
 from __future__ import annotations
 
-from nacjax.experiments import compare, protocols
+from nacjax.experiments import protocols
 from nacjax.experiments.paper import (
     BAXTER_DEVIATIONS,
     DMRAC_DEVIATIONS,
@@ -35,8 +35,3 @@ register(BaxterExp2Dmrac, protocols.baxter_exp2, {**BAXTER_DEVIATIONS, **DMRAC_D
 register(BaxterSoak, protocols.baxter_soak, SOAK_DEVIATIONS)
 register(BaxterExp1Tuned, protocols.baxter_exp1, EXP1_TUNED_DEVIATIONS)
 register(BaxterExp2Tuned, protocols.baxter_exp2, EXP2_TUNED_DEVIATIONS)
-register(
-    compare.BaxterCompare,
-    compare.baxter_compare,
-    {**BAXTER_DEVIATIONS, **compare.COMPARE_DEVIATIONS},
-)

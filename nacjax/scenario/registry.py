@@ -17,7 +17,7 @@ from collections.abc import Callable
 from nacjax.scenario.scenario import Scenario
 
 # the packages whose import registers the shipped scenarios
-SHIPPED = ("nacjax.experiments",)
+SHIPPED = ("nacjax.experiments", "nacjax.compare")
 
 
 @dataclasses.dataclass(frozen=True)

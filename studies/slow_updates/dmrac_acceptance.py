@@ -30,8 +30,8 @@ from pathlib import Path
 import jax
 import numpy as np
 
+from nacjax import compare
 from nacjax.experiments import get_config, with_overrides
-from nacjax.experiments.compare import METHODS, _configs
 from nacjax.scenario.fields import flatten
 from nacjax.scenario.program import run_configs
 from nacjax.storage import machine
@@ -59,7 +59,7 @@ def main(argv=None) -> int:
     rate = json.loads((args.folder / "parts" / "dmrac.json").read_text())["tuned"]
     config = get_config(saved["scenario"], {**flat, "run.duration_s": args.duration})
     # the nominal condition's configs exactly as the comparison makes them
-    base, _ = _configs(config, METHODS["dmrac"], [rate], ["nominal"], held)
+    base, _ = compare.configs(config, compare.METHODS["dmrac"], [rate], ["nominal"], held)
     rows = []
     for name, fields in VARIANTS.items():
         configs = [with_overrides(c, fields) for c in base]

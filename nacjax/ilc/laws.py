@@ -15,8 +15,8 @@ baseline's, :class:`Learned`) is updated from the trial's tracking error
   (:func:`gradient_step`).
 
 Each is a pure function of arrays with time on the first axis (``(T, n)``, or ``(T, B,
-n)`` for a batch of rollouts, their gains ``(B, 1)``); :mod:`nacjax.experiments.compare`
-runs the trials.
+n)`` for a batch of rollouts, their gains ``(B, 1)``); :mod:`nacjax.ilc.trials` runs the
+trials, :mod:`nacjax.compare` the ILC methods beside the comparison's other methods.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
+from scipy import signal
 
 from nacjax.controllers.base import Reference
 
@@ -43,20 +44,17 @@ class Learned:
 
 
 def zero_phase_lowpass(x, cutoff_hz: float, dt: float) -> np.ndarray:
-    """``x`` ``(T, n)`` through a first-order low-pass forward, then backward (no phase
-    lag; the gain of a second-order filter, ``1 / (1 + (f / f_c)²)``). ``inf``: ``x``."""
+    """``x`` ``(T, ...)`` through a first-order low-pass along time forward, then backward
+    (no phase lag; the gain of a second-order filter, ``1 / (1 + (f / f_c)²)``), each
+    pass starting at rest at its first sample. ``inf``: ``x``."""
     x = np.asarray(x, np.float64)
     if not np.isfinite(cutoff_hz):
         return x
     a = -np.expm1(-2.0 * np.pi * cutoff_hz * dt)
+    b, den = [a], [1.0, a - 1.0]  # y[k] = a x[k] + (1 − a) y[k−1]
 
-    def once(z):
-        out = np.empty_like(z)
-        acc = z[0]
-        for k in range(z.shape[0]):
-            acc = acc + a * (z[k] - acc)
-            out[k] = acc
-        return out
+    def once(z):  # from y[−1] = z[0]: the state (1 − a) z[0]
+        return signal.lfilter(b, den, z, axis=0, zi=(1.0 - a) * z[:1])[0]
 
     return once(once(x)[::-1])[::-1]
 

@@ -1,0 +1,33 @@
+"""The comparison's conditions: traced field values of the plant (a payload, friction
+doubled mid-run, softer springs, a reality gap), so that every condition and reference
+of one method and grid value run in one compiled program. A condition of one's own is
+one :func:`register_condition` call."""
+
+from __future__ import annotations
+
+# the reality gap's draw (plants.inertial.draw_gap): ±20 % on every link's mass, centre
+# of mass coordinates and inertia
+GAP_SIZE, GAP_SEED = 0.2, 1
+
+CONDITIONS: dict[str, dict] = {}
+
+
+def register_condition(name: str, fields: dict) -> None:
+    """Make condition ``name`` known to the comparison (``compare.conditions`` names
+    it): ``fields`` maps traced field paths of the plant to their values."""
+    if name in CONDITIONS:
+        raise ValueError(f"condition {name!r} is registered already")
+    CONDITIONS[name] = dict(fields)
+
+
+# payloads at the gripper from 10 s, the joint friction (damping and losses) doubled at
+# 10 s, every spring 15 % softer, the reality gap
+for _name, _fields in (
+    ("nominal", {}),
+    ("payload-0.6", {"plant.payload_kg": 0.6, "plant.payload_s": 10.0}),
+    ("payload-1.5", {"plant.payload_kg": 1.5, "plant.payload_s": 10.0}),
+    ("friction-x2", {"plant.friction_scale": 2.0, "plant.friction_switch_s": 10.0}),
+    ("springs-15", {"plant.stiffness_scale": 0.85}),
+    ("gap", {"plant.gap": GAP_SIZE, "plant.gap_seed": GAP_SEED}),
+):
+    register_condition(_name, _fields)

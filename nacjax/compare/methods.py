@@ -1,0 +1,169 @@
+"""The comparison's methods, one registry (:data:`METHODS`) for every kind.
+
+A **method** is a controller and its law as field values on the comparison's scenario
+(the paper's controller in either form, with or without online learning, Slotine-Li
+with the rigid-body regressor, its composite law, Neural-Fly's covariance law on the
+paper's frozen regressor, the exact model, PD), with the one rate its tuning grid
+varies; or iterative learning control on the PD loop (``ilc``: its update law,
+:data:`nacjax.ilc.UPDATES`), its learning gain on the same grid.
+
+A method of one's own is one :func:`register_method` call in one module::
+
+    from nacjax import compare
+    compare.register_method(compare.Method(
+        "paper-sigma", "the paper's law with a leak",
+        {"law.modifications": "normalised,sigma", "law.sigma": 0.01},
+        rate="law.P"))
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from nacjax import ilc, networks
+from nacjax.scenario.common import ConfigError
+
+
+@dataclasses.dataclass(frozen=True)
+class Method:
+    """A method of the comparison.
+
+    Attributes:
+      name: its row in the tables.
+      about: one line on what it is.
+      overrides: field path -> value, on the comparison's scenario.
+      rate: the field its tuning grid varies (``None``: nothing to tune, as PD's gains,
+        which are the paper's for every method; or an ILC method's learning gain).
+      default: the rate's hand-set value (``None``: the scenario's, after the
+        overrides); an ILC method's learning gain.
+      network_for: the comparison's own network this method's was trained from (its
+        ``controller.network`` then names a network of that arm); on another, the
+        method is left out, and the table says so. ``None``: every arm.
+      ilc: the update law (:data:`nacjax.ilc.UPDATES`) of an iterative learning
+        control method, which runs on the PD loop over trials of the repeated
+        reference (:func:`nacjax.compare.run.run_ilc`); ``None``: one run per
+        reference (:func:`nacjax.compare.run.run_method`).
+    """
+
+    name: str
+    about: str
+    overrides: dict = dataclasses.field(default_factory=dict)
+    rate: str | None = None
+    default: float | None = None
+    network_for: str | None = None
+    ilc: str | None = None
+
+    def __post_init__(self):
+        if self.ilc is not None:
+            if self.ilc not in ilc.UPDATES:
+                raise ValueError(f"{self.name}: ILC update {self.ilc!r} not in {list(ilc.UPDATES)}")
+            if self.default is None or self.rate is not None:
+                raise ValueError(f"{self.name}: an ILC method has a default gain and no rate")
+
+    @property
+    def runner(self) -> str:
+        """``'ilc'`` (trials of the repeated reference) or ``'rollout'`` (one run)."""
+        return "ilc" if self.ilc else "rollout"
+
+    @property
+    def tuned(self) -> str:
+        """What its grid varies, in words (``''``: nothing)."""
+        return "its learning gain" if self.ilc else (self.rate or "")
+
+    def applies(self, config) -> bool:
+        """Whether this method runs on ``config``'s arm."""
+        return self.network_for is None or config.controller.network == self.network_for
+
+
+METHODS: dict[str, Method] = {}
+
+
+def register_method(method: Method) -> Method:
+    """Make ``method`` known to the comparison (``compare.methods`` names it)."""
+    if method.name in METHODS:
+        raise ValueError(f"method {method.name!r} is registered already")
+    METHODS[method.name] = method
+    return method
+
+
+SHIPPED = (
+    Method("pd", "the paper's PD baseline (eq. 4)", {"controller.kind": "pd"}),
+    Method("paper", "the paper's controller (eq. 6-7), â adapted, Y fixed", {}, "law.P"),
+    Method(
+        "paper-online",
+        "the paper's controller with its online backpropagation (every 20 s)",
+        {"schedule.online_learning": True},
+        "law.P",
+    ),
+    Method(
+        "paper-desired",
+        "the paper's controller, Y along the reference (desired compensation)",
+        {"controller.form": "desired"},
+        "law.P",
+    ),
+    Method(
+        "paper-closed-loop",
+        "the paper's controller with its regressor trained through the closed loop "
+        "(nacjax train-closed-loop)",
+        {"controller.network": "baxter-rethink-closed-loop"},
+        "law.P",
+        network_for="baxter-rethink",
+    ),
+    Method(
+        "dmrac",
+        "the paper's controller, its regressor retrained every 1 s on a 5 s buffer",
+        {
+            "schedule.online_learning": True,
+            "schedule.first_update_s": 5.0,
+            "schedule.slow_period_s": 1.0,
+            "schedule.buffer_s": 5.0,
+            "update.steps": 20,
+        },
+        "law.P",
+    ),
+    Method(
+        "slotine-li",
+        "Slotine-Li: the rigid-body regressor's 10 parameters per link adapted",
+        {"controller.network": networks.RIGID_BODY, "law.modifications": ""},
+        "law.P",
+        default=1e4,
+    ),
+    Method(
+        "slotine-li-composite",
+        "Slotine-Li's composite law (tracking and prediction error)",
+        {"controller.network": networks.RIGID_BODY, "law.modifications": "composite"},
+        "law.P",
+        default=1e4,
+    ),
+    Method(
+        "neural-fly",
+        "Neural-Fly's covariance law on the paper's regressor, frozen",
+        {"law.base": "covariance", "law.modifications": "", "law.R": 1e-2},
+        "law.P",
+        default=1e-3,
+    ),
+    Method(
+        "exact",
+        "the nominal arm's exact command (the bound where the arm is nominal), its scale adapted",
+        {"controller.network": networks.EXACT},
+        "law.P",
+    ),
+    # iterative learning control: P-type ``u ← Q(u − L e(· + δ))`` and the gradient
+    # step ``u ← u − γ ‖e‖² / ‖Gᵀe‖² Gᵀe`` (``Gᵀ e`` by one time-reversed probe trial:
+    # exact for a symmetric ``G``), their gains on the same grid as every method's rate
+    Method("ilc-p", "P-type ILC with a zero-phase Q-filter on PD", default=0.3, ilc="p-type"),
+    Method("ilc-gradient", "gradient ILC by time reversal on PD", default=0.3, ilc="gradient"),
+)
+for _method in SHIPPED:
+    register_method(_method)
+
+
+def named(text: str, field: str, kind: str | None = None) -> list[Method]:
+    """The methods a comma-separated ``text`` names (``field``: the config field, for
+    the error); where ``kind`` is given (``'ilc'``), only methods that run so."""
+    names = [m.strip() for m in text.split(",") if m.strip()]
+    choices = [n for n, m in METHODS.items() if kind is None or m.runner == kind]
+    unknown = [m for m in names if m not in choices]
+    if unknown:
+        raise ConfigError(f"{field}: unknown {unknown}; choose from {choices}")
+    return [METHODS[m] for m in names]

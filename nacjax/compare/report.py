@@ -1,0 +1,252 @@
+"""The comparison's results as text and figures: the tables (:func:`lines`), the
+attribution of the paper's controller's error to its parts, the ILC table, the runs
+that diverged and the error-per-second figure. Nothing here runs a rollout."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from nacjax.compare.grid import GRID_POINTS, GRID_SPAN
+
+# the peers that differ from the paper's controller in one part, for the attribution
+PARTS = (
+    ("basis", "slotine-li", "the rigid-body regressor in the network's place"),
+    ("law", "neural-fly", "Neural-Fly's covariance law on the same frozen regressor"),
+    ("form", "paper-desired", "the regressor along the reference"),
+    ("rate", "paper-online", "online backpropagation every 20 s"),
+    ("rate", "dmrac", "retraining every 1 s"),
+    ("training", "paper-closed-loop", "the regressor trained through the closed loop"),
+)
+
+
+def edge(value, grid, shifts=0) -> str:
+    """`` (grid's edge)`` where the chosen value is the grid's smallest or largest: the
+    best may lie beyond it; where the grid moved down (every value around the default
+    diverged), by how much."""
+    moved = (
+        f" (grid moved down ×{GRID_SPAN**shifts:g}: every value above diverged)" if shifts else ""
+    )
+    return moved + (" (grid's edge)" if grid and value in (min(grid), max(grid)) else "")
+
+
+def cell(xs, gone, digits=3) -> str:
+    """The median (min…max) of the runs that did not diverge, and how many did."""
+    kept = [x for x, g in zip(xs, gone, strict=True) if not g]
+    if not kept:
+        return "diverged"
+    text = f"{np.median(kept):.{digits}f} ({min(kept):.{digits}f}…{max(kept):.{digits}f})"
+    return text + (f", {sum(gone)} diverged" if any(gone) else "")
+
+
+def final(r, cond, label="tuned") -> float:
+    """The last window's median error over the held-out references that did not
+    diverge (``inf``: every one did)."""
+    x = r["conditions"][cond][label]
+    kept = [v for v, g in zip(x["last_window"], x["diverged"], strict=True) if not g]
+    return float(np.median(kept)) if kept else math.inf
+
+
+def _head(config, conditions, results, whole, last) -> list[str]:
+    c = config.compare
+    lines = [
+        f"# {config.name}",
+        "",
+        "Tracking error on held-out references "
+        f"{', '.join(str(int(s)) for s in c.heldout_seeds)} (Frobenius norm over all joints, "
+        f"rad, at {config.run.metric_hz:g} Hz): median (min…max) over the references, over "
+        f"the whole {whole} run and its {last}. Tuned: the method's rate chosen from "
+        f"{GRID_POINTS} values (the default, the middle one, among them) by the median "
+        f"whole-run error over the conditions on training references "
+        f"{', '.join(str(int(s)) for s in c.train_seeds)}, among the values that diverge "
+        "on none of them.",
+        "",
+        f"## Summary: the {last}, tuned rates (median over the held-out references, rad)",
+        "",
+        "| method | " + " | ".join(conditions) + " |",
+        "|---|" + "---|" * len(conditions),
+    ]
+    for name, r in results.items():
+        cells = [
+            f"{final(r, c):.3f}" if np.isfinite(final(r, c)) else "diverged" for c in conditions
+        ]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _condition(results, cond, last) -> list[str]:
+    pd = results.get("pd", {}).get("conditions", {}).get(cond, {}).get("default")
+    lines = [
+        "",
+        f"## {cond}",
+        "",
+        f"| method | default: whole run | default: {last} | tuned: whole run | "
+        f"tuned: {last} | whole run below PD % (tuned) | rate (tuned) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, r in results.items():
+        d, t = r["conditions"][cond]["default"], r["conditions"][cond]["tuned"]
+        vs = ""
+        if pd is not None:
+            ratios = [
+                100 * (1 - a / b)
+                for a, b, g in zip(t["frobenius"], pd["frobenius"], t["diverged"], strict=True)
+                if not g
+            ]
+            vs = f"{np.median(ratios):.0f}" if ratios else "diverged"
+        shifts = r.get("grid_shifts", 0)
+        rate = (
+            f"{r['rate']} = {r['tuned']:.3g}{edge(r['tuned'], r['grid'], shifts)}"
+            if r["rate"]
+            else ""
+        )
+        lines.append(
+            f"| {name} | {cell(d['frobenius'], d['diverged'])} | "
+            f"{cell(d['last_window'], d['diverged'])} | "
+            f"{cell(t['frobenius'], t['diverged'])} | "
+            f"{cell(t['last_window'], t['diverged'])} | {vs} | {rate} |"
+        )
+    return lines
+
+
+def _compute(results) -> list[str]:
+    lines = [
+        "",
+        "## Compute",
+        "",
+        f"One compiled program per method, all its rollouts in one batch, on "
+        f"{jax.devices()[0].platform} (µs per rollout and tick: the run's time, without "
+        "building and compiling, over rollouts × ticks):",
+        "",
+        "| method | rollouts | µs per rollout-tick | run s | build + compile s |",
+        "|---|---|---|---|---|",
+    ]
+    for name, r in results.items():
+        lines.append(
+            f"| {name} | {r['rollouts']} | {r['us_per_rollout_tick']:.1f} | "
+            f"{r['run_s']:.1f} | {r['compile_s']:.1f} |"
+        )
+    lines += ["", "Methods:", ""]
+    return lines + [f"- **{name}**: {r['about']}" for name, r in results.items()]
+
+
+def tables(config, results, conditions) -> list[str]:
+    """The one-run methods' tables: the summary, each condition's, the compute."""
+    (a, b), (w, _) = config.windows()
+    whole, last = f"{b - a:g} s", f"last {b - w:g} s"
+    lines = _head(config, conditions, results, whole, last)
+    for cond in conditions:
+        lines += _condition(results, cond, last)
+    return lines + _compute(results)
+
+
+def attribution_lines(config, results, conditions) -> list[str]:
+    """Per condition: which method ends lowest (the last window, tuned, median over
+    held-out references) and by how much; the paper's controller against each peer
+    that differs from it in one part."""
+    if "paper" not in results:
+        return []
+    lines = [
+        "",
+        "## Which method ends lowest, and what holds the paper's controller back",
+        "",
+        "The last window's error, tuned rates, median over the held-out references; "
+        "each part measured as the peer that differs from the paper's controller in "
+        "that part alone (negative: the peer ends lower).",
+        "",
+    ]
+    for cond in conditions:
+        finals = {n: final(r, cond) for n, r in results.items()}
+        ranked = sorted((v, n) for n, v in finals.items() if np.isfinite(v))
+        if not ranked:
+            continue
+        best_v, best = ranked[0]
+        paper = finals["paper"]
+        text = f"- **{cond}**: lowest {best} ({best_v:.3f} rad)"
+        if len(ranked) > 1:
+            text += f", the next ({ranked[1][1]}) {100 * (ranked[1][0] / best_v - 1):.0f} % above"
+        text += f"; the paper's controller {paper:.3f} rad"
+        if best != "paper" and np.isfinite(paper):
+            text += f", {100 * (paper / best_v - 1):.0f} % above {best}"
+        parts = []
+        for part, peer, what in PARTS:
+            if peer in finals and np.isfinite(finals[peer]) and np.isfinite(paper):
+                parts.append(f"{part} ({peer}, {what}): {100 * (finals[peer] / paper - 1):+.0f} %")
+        lines.append(text + (". " + "; ".join(parts) + "." if parts else "."))
+    return lines
+
+
+def ilc_lines(config, results, conditions, trials: int) -> list[str]:
+    """The ILC methods' table: trial 1 (PD alone) and the last trial, default and tuned."""
+    lines = [
+        "",
+        "## Iterative learning control: the reference repeated",
+        "",
+        f"Trials of {config.run.window_s:g} s from rest on the same reference and condition; "
+        "the PD baseline plus the learned command. Frobenius norm of a trial's error "
+        f"(rad), median over the held-out references: trial 1 (PD alone) and trial "
+        f"{trials} with the default and the tuned gain.",
+        "",
+        f"| method | condition | trial 1 | default: trial {trials} | tuned: trial {trials} "
+        "| gain (tuned) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, r in results.items():
+        for cond in conditions:
+            d, t = r["conditions"][cond]["default"], r["conditions"][cond]["tuned"]
+            first = np.median(d["per_trial"][0])
+            cells = [cell(x["per_trial"][-1], x["diverged"]) for x in (d, t)]
+            lines.append(
+                f"| {name} | {cond} | {first:.3f} | {cells[0]} | {cells[1]} | "
+                f"{r['tuned']:.3g}{edge(r['tuned'], r['gain_grid'])} |"
+            )
+    return lines
+
+
+def lines(config, results, learned, left_out, conditions, trials: int) -> list[str]:
+    """``table.md``: the one-run methods' tables, the methods left out on this arm, the
+    attribution, and the ILC methods' table (``trials`` per gain)."""
+    out = tables(config, results, conditions)
+    for m in left_out:
+        out += [
+            "",
+            f"Left out: {m.name} (its network is trained from {m.network_for}; this arm's "
+            f"is {config.controller.network}).",
+        ]
+    out += attribution_lines(config, results, conditions)
+    return out + (ilc_lines(config, learned, conditions, trials) if learned else [])
+
+
+def diverged_runs(results, learned) -> list[str]:
+    """``'method, condition (default|tuned)'`` of every row with a diverged run."""
+    return [
+        f"{n}, {c} ({label})"
+        for group in (results, learned)
+        for n, r in group.items()
+        for c, x in r["conditions"].items()
+        for label in ("default", "tuned")
+        if any(x[label]["diverged"])
+    ]
+
+
+def figure(path: Path, results, cond: str) -> None:
+    """``‖e‖`` over each second per method (tuned, median over held-out references)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for name, r in results.items():
+        y = r["conditions"][cond]["tuned"]["per_second"]
+        ax.semilogy(np.arange(len(y)) + 1, y, label=name)
+    ax.set_xlabel("time, s")
+    ax.set_ylabel("‖e‖ over each second, rad (median over held-out references)")
+    ax.set_title(f"Baxter, {cond}: tracking error per method (tuned rates)")
+    ax.legend(fontsize=8, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
