@@ -52,10 +52,10 @@ def recorded(folder: Path) -> tuple[str, dict] | None:
     saved = json.loads(path.read_text())
     if "scenario" not in saved or not (folder / "metrics.json").exists():
         return None
-    from nacjax.experiments import REGISTRY
     from nacjax.scenario.fields import flatten, get, paths, resolve
+    from nacjax.scenario.registry import registered
 
-    default = REGISTRY[saved["scenario"]].config()
+    default = registered()[saved["scenario"]].config()
     known = set(paths(default))
     absent = {resolve(default, k): v for k, v in ABSENT.items() if _resolves(default, k)}
     config = {**absent, **{resolve(default, k): v for k, v in flatten(saved["config"]).items()}}

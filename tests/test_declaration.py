@@ -11,10 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from nacjax.experiments import REGISTRY, batch_inputs, with_overrides
+from nacjax.experiments import batch_inputs, with_overrides
 from nacjax.scenario.common import ConfigError
 from nacjax.scenario.fields import get, leaves, parse_set, sections, traced_fields, tunable
 from nacjax.scenario.fields import paths as paths_of
+from nacjax.scenario.registry import registered
 from nacjax.tuning import TUNABLE, param_space
 from nacjax.tuning.params import _access
 
@@ -22,7 +23,7 @@ from nacjax.tuning.params import _access
 def _one_per_kind():
     """One registered scenario for each combination of section classes."""
     kinds = {}
-    for reg in REGISTRY.values():
+    for reg in registered().values():
         cfg = reg.config()
         kinds.setdefault(tuple(type(s) for s in sections(cfg).values()), cfg)
     return list(kinds.values())
@@ -117,7 +118,7 @@ def test_a_reality_gap_is_a_program_of_its_own_unless_its_stages_are_kept():
     (two programs); with ``plant.gap_stages`` they share one."""
     from nacjax.scenario.program import group_by_static
 
-    cfg = REGISTRY["baxter-exp1"].config()
+    cfg = registered()["baxter-exp1"].config()
     configs = [with_overrides(cfg, {"plant.gap": g}) for g in (0.0, 0.1, 0.2)]
     assert sorted(map(len, group_by_static(configs).values())) == [1, 2]
     kept = [with_overrides(c, {"plant.gap_stages": True}) for c in configs]

@@ -16,6 +16,7 @@ import pytest
 
 from nacjax import experiments as ex
 from nacjax.cli import main as cli_main
+from nacjax.scenario.registry import registered
 
 SHORT_PENDULUM = {
     "duration_s": 6.0,
@@ -168,9 +169,9 @@ def test_paper_defaults_are_the_papers_where_not_listed_as_deviations():
     )
     assert c.law.modification_tuple() == ("normalised",) and c.law.gamma == 1.0
     assert {"plant.drive", "controller.k", "law.modifications", "controller.network"} <= set(
-        ex.REGISTRY["baxter-exp2"].deviations
+        registered()["baxter-exp2"].deviations
     )
-    assert "run.control_hz" not in ex.REGISTRY["baxter-exp2"].deviations
+    assert "run.control_hz" not in registered()["baxter-exp2"].deviations
     ideal = ex.BaxterExp2Ideal()
     assert ideal.law.modification_tuple() == ()  # the ideal plant keeps the paper's law
     assert (ideal.plant.drive, ideal.run.control_hz, ideal.law.P, ideal.controller.network) == (
@@ -180,7 +181,7 @@ def test_paper_defaults_are_the_papers_where_not_listed_as_deviations():
         "baxter",
     )
     assert {"plant.drive", "run.control_hz", "controller.k", "law.P"} <= set(
-        ex.REGISTRY["baxter-exp2-ideal"].deviations
+        registered()["baxter-exp2-ideal"].deviations
     )
     p = ex.PendulumFriction()
     assert (
@@ -307,10 +308,10 @@ def test_tuned_scenarios_change_only_what_they_document():
     from nacjax import checkpoint
     from nacjax.scenario.fields import get, paths
 
-    for name, reg in ex.REGISTRY.items():
+    for name, reg in registered().items():
         if not name.endswith("-tuned"):
             continue
-        paper = ex.REGISTRY[name.removesuffix("-tuned") + "-ideal"].config()
+        paper = registered()[name.removesuffix("-tuned") + "-ideal"].config()
         tuned = reg.config()
         changed = {p for p in paths(paper) if get(paper, p) != get(tuned, p)}
         documented = {k.strip() for key in reg.deviations for k in key.split(",")}
@@ -452,7 +453,7 @@ def test_a_rate_changed_with_the_buffer_rate_builds_its_program_inputs():
     assert inputs.q0.shape == (1, 1)
 
 
-@pytest.mark.parametrize("name", list(ex.REGISTRY))
+@pytest.mark.parametrize("name", list(registered()))
 def test_every_registered_scenario_passes_its_own_checks(name):
     """What the project ships runs: no scenario is refused by the checks made before
     compiling (the sampled-loop check among them, which applies to arms of one's own)."""
