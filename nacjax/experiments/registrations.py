@@ -1,11 +1,9 @@
-"""The paper's scenarios and the comparison registered
+"""The paper's scenarios registered
 (:func:`nacjax.scenario.registry.register`): one line each, the config class, its
 protocol ``(config, out) -> ProtocolResult`` and its deviations from the paper."""
 
 from __future__ import annotations
 
-from nacjax import progress
-from nacjax.experiments import compare
 from nacjax.experiments.exp1 import baxter_exp1
 from nacjax.experiments.exp2 import baxter_exp2
 from nacjax.experiments.paper import (
@@ -39,11 +37,3 @@ register(BaxterExp2Dmrac, baxter_exp2, {**BAXTER_DEVIATIONS, **DMRAC_DEVIATIONS}
 register(BaxterSoak, baxter_soak, SOAK_DEVIATIONS)
 register(BaxterExp1Tuned, baxter_exp1, EXP1_TUNED_DEVIATIONS)
 register(BaxterExp2Tuned, baxter_exp2, EXP2_TUNED_DEVIATIONS)
-
-
-def _compare(config, out):
-    """The comparison's protocol, told whether progress lines are shown."""
-    return compare.baxter_compare(config, out, progress.shown())
-
-
-register(compare.BaxterCompare, _compare, {**BAXTER_DEVIATIONS, **compare.COMPARE_DEVIATIONS})
