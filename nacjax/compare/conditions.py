@@ -1,9 +1,11 @@
 """The comparison's conditions: traced field values of the plant (a payload, friction
 doubled mid-run, softer springs, a reality gap), so that every condition and reference
 of one method and grid value run in one compiled program. A condition of one's own is
-one :func:`register_condition` call."""
+one :func:`register_condition` call, made of :mod:`nacjax.scenario.randomize`'s fields."""
 
 from __future__ import annotations
+
+from nacjax.scenario import randomize
 
 # the reality gap's draw (plants.inertial.draw_gap): ±20 % on every link's mass, centre
 # of mass coordinates and inertia
@@ -24,10 +26,10 @@ def register_condition(name: str, fields: dict) -> None:
 # 10 s, every spring 15 % softer, the reality gap
 for _name, _fields in (
     ("nominal", {}),
-    ("payload-0.6", {"plant.payload_kg": 0.6, "plant.payload_s": 10.0}),
-    ("payload-1.5", {"plant.payload_kg": 1.5, "plant.payload_s": 10.0}),
-    ("friction-x2", {"plant.friction_scale": 2.0, "plant.friction_switch_s": 10.0}),
-    ("springs-15", {"plant.stiffness_scale": 0.85}),
-    ("gap", {"plant.gap": GAP_SIZE, "plant.gap_seed": GAP_SEED}),
+    ("payload-0.6", randomize.payload(0.6, 10.0)),
+    ("payload-1.5", randomize.payload(1.5, 10.0)),
+    ("friction-x2", randomize.friction(2.0, 10.0)),
+    ("springs-15", randomize.springs(0.85)),
+    ("gap", randomize.gap(GAP_SIZE, GAP_SEED)),
 ):
     register_condition(_name, _fields)
