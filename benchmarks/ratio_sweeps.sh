@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The update-rate-ratio sweeps the README quotes, in one go (made for the GPU machine):
+# The update-rate-ratio sweeps (the calibrated Baxter's is the one the README quotes), in one go (made for the GPU machine):
 #   bash benchmarks/ratio_sweeps.sh [OUT_ROOT]   (default results/)
 # baxter-exp2-ideal (the ideal plant, where the committed sweep was made): 12 update
 # periods x 5 payloads x 4 seeds; pendulum-friction: 12 periods x 3 Stribeck

@@ -2,11 +2,13 @@
 
 ``baxter-exp1-tuned``: Experiment I with the network that has ``θ`` as its first
 column of ``Y`` (``baxter-position``), stronger ``K_s`` and a slow adaptation
-gain. What each change buys is measured in ``results/baxter-exp1-ideal-oracle/``.
+gain. What each change buys is measured in
+``studies/ideal_plant/records/2026-12-15-cpu-2core/baxter-exp1-ideal-oracle/``.
 
 ``baxter-exp2-tuned``: Experiment II with the same network and ``K_s``, the
 paper's plain adaptation law (``P = 0.005`` as in ``baxter-exp2``); the gain
-study is ``results/sweep-baxter-exp2-tuned-P/``.
+study is
+``studies/ideal_plant/records/2026-12-15-cpu-2core/sweep-baxter-exp2-tuned-P/``.
 """
 
 from __future__ import annotations
@@ -26,11 +28,11 @@ EXP1_TUNED_DEVIATIONS = {
         "dynamics part of a few hundredths of a radian; the paper's layers must rebuild θ "
         "through tanh units, and with the shipped baxter network the adaptive controller "
         "is worse than PD on 6 of 7 joints while the exact inverse model with the same "
-        "gains is better on 5 (results/baxter-exp1-ideal-oracle/)"
+        "gains is better on 5 (studies/ideal_plant/records/2026-12-15-cpu-2core/baxter-exp1-ideal-oracle/)"
     ),
     "controller.ks": (
         "0.1 on every joint, not the paper's (0.1, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01): with "
-        "K_s = 0.01 even the exact inverse model (results/baxter-exp1-ideal-oracle/) is worse "
+        "K_s = 0.01 even the exact inverse model (studies/ideal_plant/records/2026-12-15-cpu-2core/baxter-exp1-ideal-oracle/) is worse "
         "than PD on e0 and equal on w1"
     ),
     "law.P, law.modifications, law.sigma": (
