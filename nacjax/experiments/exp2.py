@@ -5,21 +5,7 @@ paper's Experiment II). Measured by
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from nacjax.experiments import report
-from nacjax.experiments.two_systems import (
-    run_two_systems,
-    two_systems_diverged,
-    two_systems_warnings,
-)
-from nacjax.scenario.results import ProtocolResult
+from nacjax.experiments.two_systems import two_systems_protocol
 
-
-def baxter_exp2(config, out: Path) -> ProtocolResult:
-    """The protocol: measure, warn, report (``table.md``'s lines, ``metrics.json``,
-    ``tracking_error.png``)."""
-    result = run_two_systems(config)
-    metrics, lines = report.exp2_report(config, result, out)
-    warnings = tuple(two_systems_warnings(result))
-    return ProtocolResult(metrics, lines, warnings, two_systems_diverged(result))
+baxter_exp2 = two_systems_protocol(report.exp2_report)

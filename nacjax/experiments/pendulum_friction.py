@@ -4,21 +4,7 @@ reported by :func:`nacjax.experiments.report.pendulum_report`."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from nacjax.experiments import report
-from nacjax.experiments.two_systems import (
-    run_two_systems,
-    two_systems_diverged,
-    two_systems_warnings,
-)
-from nacjax.scenario.results import ProtocolResult
+from nacjax.experiments.two_systems import two_systems_protocol
 
-
-def pendulum_friction(config, out: Path) -> ProtocolResult:
-    """The protocol: measure, warn, report (``table.md``'s lines, ``metrics.json``,
-    ``tracking_error.png``)."""
-    result = run_two_systems(config)
-    metrics, lines = report.pendulum_report(config, result, out)
-    warnings = tuple(two_systems_warnings(result))
-    return ProtocolResult(metrics, lines, warnings, two_systems_diverged(result))
+pendulum_friction = two_systems_protocol(report.pendulum_report)

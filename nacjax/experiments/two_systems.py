@@ -4,6 +4,7 @@ that diverged."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -22,6 +23,7 @@ from nacjax.feedforward import feedforward_error
 from nacjax.metrics import window_frobenius
 from nacjax.scenario.common import diverged
 from nacjax.scenario.fields import with_overrides
+from nacjax.scenario.results import ProtocolResult
 
 SYSTEMS = ("I", "II")
 
@@ -158,3 +160,17 @@ def two_systems_diverged(result: TwoSystems) -> tuple[str, ...]:
             if d
         ]
     return tuple(gone)
+
+
+def two_systems_protocol(report_fn):
+    """The protocol of a two-systems scenario ``(config, out) -> ProtocolResult``: measure
+    (:func:`run_two_systems`), warn, and report with ``report_fn(config, result, out) ->
+    (metrics, lines)`` (``table.md``'s lines, ``metrics.json``, ``tracking_error.png``)."""
+
+    def protocol(config, out: Path) -> ProtocolResult:
+        result = run_two_systems(config)
+        metrics, lines = report_fn(config, result, out)
+        warnings = tuple(two_systems_warnings(result))
+        return ProtocolResult(metrics, lines, warnings, two_systems_diverged(result))
+
+    return protocol
