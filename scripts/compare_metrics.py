@@ -1,5 +1,5 @@
 """Are two runs' numbers the same? Every number of two ``metrics.json`` files (wall and
-compile times left out), compared exactly.
+compile times left out), compared exactly (NaN equal to NaN).
 
     python scripts/compare_metrics.py runs/a/metrics.json runs/b/metrics.json
 
@@ -26,10 +26,16 @@ def timing(key: str) -> bool:
     return any(w in key for w in ("wall", "seconds", "compile_s", "run_s", "us_per"))
 
 
+def same(u, v) -> bool:
+    """Equal, NaN taken as equal to NaN (a run that diverged on both sides)."""
+    both_nan = isinstance(u, float) and isinstance(v, float) and math.isnan(u) and math.isnan(v)
+    return both_nan or u == v
+
+
 def main(a: str, b: str) -> int:
     x, y = (flat(json.load(open(p))) for p in (a, b))
     keys = sorted(k for k in set(x) | set(y) if not timing(k))
-    differ = [k for k in keys if x.get(k) != y.get(k)]
+    differ = [k for k in keys if not same(x.get(k), y.get(k))]
     print(f"{len(keys)} numbers compared (times left out); {len(differ)} differ")
     worst = 0.0
     for k in differ[:20]:
