@@ -541,3 +541,46 @@ def test_velocity_slope_is_the_finite_difference_and_gates_the_update(pendulum_n
     assert bool(free.accepted) and change > 0
     assert not bool(update(0.5 * change).accepted)
     assert bool(update(2.0 * change).accepted)
+
+
+def test_the_buffer_error_in_batches_is_the_whole_buffers(pendulum_net):
+    """``eval_batch``: the buffer's error measured a few samples at a time (a remainder
+    batch included: 61 samples in batches of 8) is the whole buffer's mean, against an
+    independent NumPy mean of the per-sample errors; the update it judges keeps the same
+    weights and the same decision."""
+    from nacjax.bench.workloads import random_full_buffer
+    from nacjax.loops.slow_update import SlowUpdateConfig, buffer_mse, slow_update_gains
+
+    net, params, _ = pendulum_net
+    buf = random_full_buffer(61, 1, seed=3)
+    x, y, usable = loops.buffer_samples(buf, 0.01, 5)
+    w = jnp.asarray(usable, jnp.float32)
+    reg = params.regressor
+    pred = np.asarray(
+        jax.vmap(lambda xi: net.sample_regressor(reg, xi[1], xi[0], xi[3]) @ params.a)(x)
+    )
+    expected = np.sum(np.asarray(w) * np.sum((pred - np.asarray(y)) ** 2, -1)) / np.sum(w)
+    for batch in (0, 8, 61, 100):
+        got = buffer_mse(net, reg["weights"], reg["stats"], params.a, x, y, w, batch)
+        np.testing.assert_allclose(float(got), expected, rtol=1e-5)
+    runs = [
+        loops.slow_update(
+            net,
+            SlowUpdateConfig(steps=5, batch_size=16, eval_batch=b),
+            reg,
+            params.a,
+            buf,
+            0.01,
+            jax.random.PRNGKey(0),
+            slow_update_gains(),
+        )
+        for b in (0, 8)
+    ]
+    (w0, i0), (w8, i8) = runs
+    assert bool(i0.accepted) == bool(i8.accepted)
+    np.testing.assert_allclose(float(i8.mse_before), float(i0.mse_before), rtol=1e-5)
+    np.testing.assert_allclose(float(i8.mse_after), float(i0.mse_after), rtol=1e-5)
+    for a, b in zip(jax.tree_util.tree_leaves(w0), jax.tree_util.tree_leaves(w8), strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    with pytest.raises(ValueError, match="eval_batch"):
+        SlowUpdateConfig(eval_batch=-1)

@@ -41,6 +41,11 @@ class SlowUpdateConfig:
         network's measured-velocity slot, ``∂(Y a)/∂θ̇₂`` (a feedback gain in the
         paper's form, which the buffer's MSE never sees), by more than this on any
         joint (the mean of the diagonal over the judged samples); ``0``: no check.
+      eval_batch: samples whose activations are alive at once when the buffer's error
+        is measured before and after (``0``: the whole buffer at once). Each sample's
+        error is the same computation either way and the mean is taken over the whole
+        buffer as before; a few hundred keep the update's device memory a tenth of the
+        whole buffer's (``benchmarks/update_memory.py``).
     """
 
     steps: int = 50
@@ -50,10 +55,13 @@ class SlowUpdateConfig:
     holdout: int = 0
     chunk: int = 100
     slope_tolerance: float = 0.0
+    eval_batch: int = 0
 
     def __post_init__(self):
         if self.steps < 0 or self.batch_size < 1 or self.edge < 0:
             raise ValueError("SlowUpdateConfig needs steps >= 0, batch_size >= 1, edge >= 0")
+        if self.eval_batch < 0:
+            raise ValueError(f"SlowUpdateConfig.eval_batch must be >= 0, got {self.eval_batch}")
         if not self.slope_tolerance >= 0:
             raise ValueError(
                 f"SlowUpdateConfig.slope_tolerance must be >= 0, got {self.slope_tolerance}"
@@ -121,13 +129,21 @@ def slow_update_gains(learning_rate=1e-3, prox=1e-3, l2=0.0) -> SlowUpdateGains:
     return SlowUpdateGains(f(learning_rate), f(prox), f(l2))
 
 
-def buffer_mse(network, weights, stats, a, x, y, sample_weights):
+def buffer_mse(network, weights, stats, a, x, y, sample_weights, eval_batch: int = 0):
     """Weighted mean over samples and joints of ``(Y(x) a − y)²`` with ``a`` frozen.
 
-    ``x`` ``(C, 4, n)`` holds ``(θ̇, θ, θ̇, θ̈)`` per sample, ``y`` ``(C, n)`` the commands.
+    ``x`` ``(C, 4, n)`` holds ``(θ̇, θ, θ̇, θ̈)`` per sample, ``y`` ``(C, n)`` the commands;
+    ``eval_batch``: the network evaluated on so many samples at a time (0: all at once).
     """
     p = {"weights": weights, "stats": stats}
-    pred = jax.vmap(lambda xi: network.sample_regressor(p, xi[1], xi[0], xi[3]) @ a)(x)
+
+    def predict(xi):
+        return network.sample_regressor(p, xi[1], xi[0], xi[3]) @ a
+
+    if eval_batch:
+        pred = jax.lax.map(predict, x, batch_size=eval_batch)
+    else:
+        pred = jax.vmap(predict)(x)
     err = jnp.sum(jnp.square(pred - y), axis=-1)
     return jnp.sum(sample_weights * err) / jnp.maximum(jnp.sum(sample_weights), 1.0) / y.shape[-1]
 
@@ -189,7 +205,7 @@ def slow_update(
     stats = regressor_params["stats"]
 
     def mse_on(w, idx, weights):
-        return buffer_mse(network, w, stats, a, x[idx], y[idx], weights)
+        return buffer_mse(network, w, stats, a, x[idx], y[idx], weights, cfg.eval_batch)
 
     def loss(w, idx, weights):
         return slow_update_loss(network, w, w0, stats, a, x[idx], y[idx], weights, gains)

@@ -264,7 +264,9 @@ class UpdateSection:
     error there is rejected (0: the whole buffer judges, no worse is enough).
     ``slope_tolerance``: an update that changes the command's gain on the measured
     velocity through the network by more than this on a joint is rejected too (0: no
-    such check; :class:`~nacjax.loops.slow_update.SlowUpdateConfig`)."""
+    such check; :class:`~nacjax.loops.slow_update.SlowUpdateConfig`). ``eval_batch``:
+    the buffer's error before and after measured on so many samples at a time (0: all at
+    once; a few hundred keep a large batch of rollouts within a GPU's memory)."""
 
     section: ClassVar[str] = "update"
 
@@ -277,14 +279,17 @@ class UpdateSection:
     l2: float = traced(_update("l2"), at="schedule.update.l2")
     holdout: int = default_of(SlowUpdateConfig, "holdout")
     slope_tolerance: float = default_of(SlowUpdateConfig, "slope_tolerance")
+    eval_batch: int = default_of(SlowUpdateConfig, "eval_batch")
 
     def __post_init__(self):
         check_positive(self, "learning_rate")
         if not self.slope_tolerance >= 0:
             raise ConfigError(f"update.slope_tolerance must be >= 0, got {self.slope_tolerance}")
         check_positive(self, "prox", "l2", allow_zero=True)
-        if self.steps < 0 or self.batch_size < 1:
-            raise ConfigError("update.steps must be >= 0 and update.batch_size >= 1")
+        if self.steps < 0 or self.batch_size < 1 or self.eval_batch < 0:
+            raise ConfigError(
+                "update.steps and update.eval_batch must be >= 0 and update.batch_size >= 1"
+            )
         if self.holdout < 0 or self.holdout == 1:
             raise ConfigError(
                 f"update.holdout must be 0 (none) or >= 2 (every holdout-th second held out), "
