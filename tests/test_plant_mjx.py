@@ -90,9 +90,31 @@ def test_pendulum_matches_mujoco_c(pendulum, pendulum_rollout):
     assert np.abs(qd - qd_ref).max() < QD_TOL_FRICTION
 
 
-def test_batch_of_variants_equals_each_alone(baxter, baxter_rollout, baxter_case):
+def _stacked(trees):
+    return jax.tree.map(lambda *x: jnp.stack(x), *trees)
+
+
+@pytest.fixture(scope="module")
+def baxter_batches(baxter):
+    """Jitted batches of three Baxter rollouts ``(variations, states, commands) ->
+    (state, meas)``, every argument batched: ``plain`` is ``jax.vmap`` (every substep
+    ``mjx.step``), ``skipping`` is ``vmap_rollouts`` with the idle limit rows skipped.
+    One program each, shared by the tests below (same shapes: the 150 ticks of
+    ``baxter_case``; the batch properties do not depend on the horizon, and the scan
+    compiles once whatever its length)."""
+    from nacjax.plants.idle_limits import vmap_rollouts
+
+    def rollout(v, s, u):
+        return plants.rollout(baxter, v, s, u)
+
+    plain = nacjax.jit(jax.vmap(rollout))
+    skipping = nacjax.jit(vmap_rollouts(rollout, skip_idle_limits=True))
+    return plain, skipping
+
+
+def test_batch_of_variants_equals_each_alone(baxter, baxter_rollout, baxter_case, baxter_batches):
     cmd, q0 = baxter_case
-    cmd = jnp.asarray(cmd[:60])
+    cmd = jnp.asarray(cmd)
     vs = [
         plants.nominal(baxter),
         plants.nominal(baxter, payload_mass=2.0, payload_time=0.1),
@@ -102,12 +124,9 @@ def test_batch_of_variants_equals_each_alone(baxter, baxter_rollout, baxter_case
     ]
     batched = plants.stack(vs)
     state = plants.reset(baxter, q0)
-    batched_fn = nacjax.jit(
-        jax.vmap(lambda v, s, u: plants.rollout(baxter, v, s, u), in_axes=(0, None, None))
-    )
-    _, meas = batched_fn(batched, state, cmd)
+    _, meas = baxter_batches[0](batched, _stacked([state] * 3), jnp.stack([cmd] * 3))
     q_b = np.asarray(meas.q)
-    assert q_b.shape == (3, 60, 7)
+    assert q_b.shape == (3, len(cmd), 7)
     for i, v in enumerate(vs):
         _, alone = baxter_rollout(v, state, cmd)
         np.testing.assert_allclose(q_b[i], np.asarray(alone.q), atol=1e-5)
@@ -241,36 +260,32 @@ def test_command_of_wrong_length_is_rejected(baxter):
         plants.rollout(baxter, v, s, jnp.zeros((5, 3)))
 
 
-def test_a_batch_steps_without_limit_rows_only_where_no_rollout_is_at_a_limit(baxter):
+def test_a_batch_steps_without_limit_rows_only_where_no_rollout_is_at_a_limit(
+    baxter, baxter_batches
+):
     """Inside ``vmap_rollouts`` a tick in which no rollout starts a substep at a joint
     limit is stepped without the limit rows (MuJoCo C builds a limit row only where it
     is active): every rollout matches MuJoCo C as closely as MJX's every-row step does,
-    in a batch that never reaches a limit and in one whose third rollout drives joint
-    e1 into its lower limit."""
+    in a batch of three that never reaches a limit and in one whose third rollout drives
+    joint e1 into its lower limit (both batches of the same size: one program each)."""
     from nacjax.plants import idle_limits
-    from nacjax.plants.idle_limits import vmap_rollouts
 
     assert idle_limits._without_limits(baxter.model) is not None  # this MJX can skip them
-    n_ticks = 100
+    plain, skipping = baxter_batches
+    n_ticks = 150  # baxter_case's horizon: the programs of baxter_batches
     ranges = np.asarray(baxter.joint_range)
     inside = [
         sinusoid_commands(7, n_ticks, baxter.control_dt, amplitude=0.2, seed=s, ranges=ranges)
-        for s in (4, 5)
+        for s in (4, 5, 6)
     ]
     e1 = baxter.joint_names.index("left_e1")
     pushed = inside[1].copy()
     pushed[:, e1] = ranges[e1, 0] - 0.3 * np.sin(np.linspace(0, np.pi, n_ticks))
-    v = plants.nominal(baxter)
-
-    def rollout(cmd):
-        state = plants.reset(baxter, cmd[0])
-        return plants.rollout(baxter, v, state, cmd)[1]
-
-    skipping = nacjax.jit(vmap_rollouts(rollout, skip_idle_limits=True))
-    every_row = nacjax.jit(jax.vmap(rollout))
-    for batch in (inside, [*inside, pushed]):
+    vs = plants.stack([plants.nominal(baxter)] * 3)
+    for batch in (inside, [*inside[:2], pushed]):
         cmds = jnp.asarray(np.stack(batch), jnp.float32)
-        meas, full = skipping(cmds), every_row(cmds)
+        states = _stacked([plants.reset(baxter, c[0]) for c in batch])
+        (_, meas), (_, full) = skipping(vs, states, cmds), plain(vs, states, cmds)
         np.testing.assert_allclose(np.asarray(meas.q), np.asarray(full.q), atol=1e-6)
         for i, cmd in enumerate(batch):
             q_ref, qd_ref = mujoco_c_rollout(baxter.path, cmd, baxter.n_substeps, qpos0=cmd[0])
