@@ -74,23 +74,38 @@ def _drive_c(path, commands, n_substeps, q0, p, stiffness_scale, payload=None):
     return np.array(out)
 
 
-def _c_rollout(plant):
-    c = plants.with_physics(plant, "c")
-    return c, nacjax.jit(lambda v, s, u: plants.rollout(c, v, s, u))
+# every rollout of this file is T ticks long, so that each plant and physics is one
+# compiled program per variation structure, shared by the tests (the drive's stages act
+# from the first ticks: a longer horizon adds nothing they check)
+T = 60
+
+
+@pytest.fixture(scope="module")
+def c_rollouts():
+    """The compiled MuJoCo C tick's rollout of each plant, made once for the file."""
+    made = {}
+
+    def get(plant):
+        if plant.path not in made:
+            c = plants.with_physics(plant, "c")
+            made[plant.path] = c, nacjax.jit(lambda v, s, u: plants.rollout(c, v, s, u))
+        return made[plant.path]
+
+    return get
 
 
 @pytest.mark.parametrize("physics", ["mjx", "c"])
 @pytest.mark.parametrize("which", ["pendulum", "baxter"])
-def test_drive_matches_mujoco_c_with_the_drive_in_numpy(which, physics, request):
+def test_drive_matches_mujoco_c_with_the_drive_in_numpy(which, physics, request, c_rollouts):
     """Both physics paths: MJX (float32, to 2e-4 rad) and the compiled MuJoCo C tick
     (float64 physics, the drive's state rounded to float32 between ticks: 1e-5 rad)."""
     plant = request.getfixturevalue(which)
     if physics == "mjx":
         rollout, tol = request.getfixturevalue(f"{which}_rollout"), 2e-4
     else:
-        plant, rollout = _c_rollout(plant)
+        plant, rollout = c_rollouts(plant)
         tol = 1e-5
-    n, T = plant.n_joints, 60
+    n = plant.n_joints
     cmds = sinusoid_commands(
         n, T, plant.control_dt, amplitude=0.4, seed=3, ranges=np.asarray(plant.joint_range)
     ).astype(np.float32)
@@ -111,13 +126,13 @@ def test_drive_matches_mujoco_c_with_the_drive_in_numpy(which, physics, request)
 
 
 @pytest.mark.parametrize("physics", ["mjx", "c"])
-def test_the_drives_feedforward_leaves_the_payload_out(physics, baxter, baxter_rollout):
+def test_the_drives_feedforward_leaves_the_payload_out(physics, baxter, baxter_rollout, c_rollouts):
     """A payload from the start: the drive's gravity feedforward is the arm's without
     it (a second MuJoCo C model, the file's), so the payload's weight sags the arm."""
     plant, rollout, tol = baxter, baxter_rollout, 2e-4
     if physics == "c":
-        (plant, rollout), tol = _c_rollout(baxter), 1e-5
-    n, T, mass = plant.n_joints, 40, 2.5
+        (plant, rollout), tol = c_rollouts(baxter), 1e-5
+    n, mass = plant.n_joints, 2.5
     cmds = sinusoid_commands(
         n, T, plant.control_dt, amplitude=0.4, seed=4, ranges=np.asarray(plant.joint_range)
     ).astype(np.float32)
