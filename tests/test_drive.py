@@ -74,10 +74,10 @@ def _drive_c(path, commands, n_substeps, q0, p, stiffness_scale, payload=None):
     return np.array(out)
 
 
-# every rollout of this file is T ticks long, so that each plant and physics is one
-# compiled program per variation structure, shared by the tests (the drive's stages act
-# from the first ticks: a longer horizon adds nothing they check)
-T = 60
+# each plant's rollouts are as long as in tests/test_plant_mjx.py, so that each plant
+# and physics is one compiled program per variation structure, shared by the tests here
+# and (through the run's compilation cache) the drive-less rollout with that file's
+T = {"pendulum": 200, "baxter": 150}
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +107,7 @@ def test_drive_matches_mujoco_c_with_the_drive_in_numpy(which, physics, request,
         tol = 1e-5
     n = plant.n_joints
     cmds = sinusoid_commands(
-        n, T, plant.control_dt, amplitude=0.4, seed=3, ranges=np.asarray(plant.joint_range)
+        n, T[which], plant.control_dt, amplitude=0.4, seed=3, ranges=np.asarray(plant.joint_range)
     ).astype(np.float32)
     # springs off their model value, so the feed-forward's K is the scaled one
     scale = np.linspace(0.7, 1.3, n).astype(np.float32) if n > 1 else np.float32(0.7)
@@ -134,7 +134,12 @@ def test_the_drives_feedforward_leaves_the_payload_out(physics, baxter, baxter_r
         (plant, rollout), tol = c_rollouts(baxter), 1e-5
     n, mass = plant.n_joints, 2.5
     cmds = sinusoid_commands(
-        n, T, plant.control_dt, amplitude=0.4, seed=4, ranges=np.asarray(plant.joint_range)
+        n,
+        T["baxter"],
+        plant.control_dt,
+        amplitude=0.4,
+        seed=4,
+        ranges=np.asarray(plant.joint_range),
     ).astype(np.float32)
     p = dict(DRIVE, latency_steps=0, rate_limit=np.inf)
     var = plants.nominal(plant, drive=plants.drive(n, **p), payload_mass=mass, payload_time=0.0)
