@@ -124,5 +124,9 @@ def test_the_exact_model_has_one_column_and_nothing_to_learn(rethink):
     assert isinstance(params, NetworkParams) and params.a.shape == (1,)
     assert jax.tree_util.tree_leaves(params.regressor) == []
     assert net.learnable is False and net.uses_mjx is True
-    y = net.regressor({}, *(jnp.zeros(7) for _ in range(4)))
-    assert y.shape == (7, 1)
+    zeros = [jnp.zeros(7)] * 4
+    # the shape by tracing alone (MJX op by op, outside a program, dispatches hundreds of
+    # small programs); the value through the program test_exact_command compiles
+    assert jax.eval_shape(net.regressor, {}, *zeros).shape == (7, 1)
+    cmd = nacjax.jit(lambda *x: net.apply(params, *x))(*zeros)
+    assert cmd.shape == (7,) and np.all(np.isfinite(np.asarray(cmd)))
