@@ -63,9 +63,20 @@ def _check(config, params, mode="forward", n=3, step=1e-2, directions=None):
     return float(value), np.asarray(grad), check, health
 
 
-def test_gradient_of_the_fast_loop_matches_finite_differences():
+# the fast loop over 2 s (the friction switch and the adaptation's start at 1 s inside):
+# one forward-mode program, shared by the finite-difference check and the reverse mode
+FAST_PARAMS = ["controller.lam", "controller.ks", "law.P"]
+
+
+@pytest.fixture(scope="module")
+def fast_loop():
+    """``(config, _check's result)`` of the fast loop's forward-mode gradient."""
     config = ex.with_overrides(FastOnly(), {**BASE, "duration_s": 2.0})
-    value, grad, check, health = _check(config, ["controller.lam", "controller.ks", "law.P"])
+    return config, _check(config, FAST_PARAMS)
+
+
+def test_gradient_of_the_fast_loop_matches_finite_differences(fast_loop):
+    _, (value, grad, check, health) = fast_loop
     assert np.all(np.asarray(health.finite)) and value > 0
     assert check["max_rel_error"] <= 1e-2, check
     # the directions checked are not ones the loss hardly sees
@@ -73,68 +84,79 @@ def test_gradient_of_the_fast_loop_matches_finite_differences():
     assert np.all(grad != 0)
 
 
-def test_truncated_derivatives_start_at_zero_in_every_window():
-    """``truncate_ticks``: the same rollout, its state's derivatives cut where each
-    window starts (the error there depends on the carried state alone) and not
-    elsewhere."""
+# the tangent rollouts of the truncation tests: one configuration (1 s, the adaptation on
+# from the start, so that P acts at once), each program compiled once and shared
+TRUNCATION = {**BASE, "duration_s": 1.0, "adapt_on_s": 0.0}
+
+
+@pytest.fixture(scope="module")
+def tangents():
+    """``tangents(truncate_ticks, truncate_law_ticks=None) -> (e, de/dlam, de/dP)`` of one
+    rollout (each ``(ticks,)``, the derivatives along all-ones tangents), one program per
+    pair of windows, the two tangents in it side by side (``vmap``)."""
+    import functools
+
     import jax.numpy as jnp
 
     from nacjax.loops.fast import make_rollout
 
-    config = differentiable(ex.with_overrides(FastOnly(), {**BASE, "duration_s": 0.5}))
+    config = differentiable(ex.with_overrides(FastOnly(), TRUNCATION))
     plant = config.make_plant()
+    controller = config.make_controller(plant)
     inputs, _ = config.traced_inputs(plant)
-    loop = dataclasses.replace(config.loop(), truncate_ticks=20)
-    rollouts = [
-        make_rollout(plant, config.make_controller(plant), c) for c in (config.loop(), loop)
-    ]
+    lam, P = inputs.gains.adaptive.lam, inputs.gains.adaptation.P
 
-    def errors(rollout, lam):
-        gains = inputs.gains.replace(adaptive=inputs.gains.adaptive.replace(lam=lam))
-        return rollout(inputs.replace(gains=gains))[1].e
+    @functools.cache
+    def of(truncate_ticks, truncate_law_ticks=None):
+        loop = dataclasses.replace(
+            config.loop(), truncate_ticks=truncate_ticks, truncate_law_ticks=truncate_law_ticks
+        )
+        rollout = make_rollout(plant, controller, loop)
 
-    lam = inputs.gains.adaptive.lam
-    full, cut = (
-        _xla.jit(lambda x, r=r: jax.jvp(lambda y: errors(r, y), (x,), (jnp.ones_like(x),)))(lam)
-        for r in rollouts
-    )
-    np.testing.assert_array_equal(full[0], cut[0])  # same values
-    starts = np.arange(50) % 20 == 0
-    assert np.all(np.asarray(cut[1])[starts] == 0) and np.all(np.asarray(full[1])[starts][1:] != 0)
-    np.testing.assert_array_equal(cut[1][:20], full[1][:20])  # the first window is exact
-    assert np.all(np.asarray(cut[1])[~starts][1:] != 0)
+        def errors(lam, P):
+            gains = inputs.gains.replace(
+                adaptive=inputs.gains.adaptive.replace(lam=lam),
+                adaptation=inputs.gains.adaptation.replace(P=P),
+            )
+            return rollout(inputs.replace(gains=gains))[1].e
+
+        ones, zeros = (
+            (jnp.ones_like(lam), jnp.ones_like(P)),
+            (jnp.zeros_like(lam), jnp.zeros_like(P)),
+        )
+        along = jax.tree_util.tree_map(
+            lambda *x: jnp.stack(x), (ones[0], zeros[1]), (zeros[0], ones[1])
+        )
+        e, de = _xla.jit(jax.vmap(lambda t: jax.jvp(errors, (lam, P), t)))(along)
+        e, de = np.asarray(e)[0, :, 0], np.asarray(de)[:, :, 0]
+        return e, de[0], de[1]
+
+    return of
 
 
-def test_a_window_of_its_own_for_a_hat_carries_its_derivative_past_the_plant_cuts():
+def test_truncated_derivatives_start_at_zero_in_every_window(tangents):
+    """``truncate_ticks``: the same rollout, its state's derivatives cut where each
+    window starts (the error there depends on the carried state alone) and not
+    elsewhere."""
+    e_full, full, _ = tangents(0)
+    e_cut, cut, _ = tangents(20)
+    np.testing.assert_array_equal(e_full, e_cut)  # same values
+    starts = np.arange(100) % 20 == 0
+    assert np.all(cut[starts] == 0) and np.all(full[starts][1:] != 0)
+    # the first window is exact (to float32 rounding: the two programs, each with both
+    # tangents side by side, fuse differently)
+    np.testing.assert_allclose(cut[:20], full[:20], rtol=1e-6, atol=1e-12)
+    assert np.all(cut[~starts][1:] != 0)
+
+
+def test_a_window_of_its_own_for_a_hat_carries_its_derivative_past_the_plant_cuts(tangents):
     """``truncate_law_ticks``: the plant's derivatives are cut where each of its windows
     starts (the error there has none), ``â``'s only at its own. The derivative with
     respect to the law's ``P``, which acts through ``â``, then differs from the one with
     both cut together after each plant cut inside ``â``'s window, and is the same in the
     plant window that starts with ``â``'s cut. The values are the same (to rounding)."""
-    import jax.numpy as jnp
-
-    from nacjax.loops.fast import make_rollout
-
-    over = {**BASE, "duration_s": 1.0, "adapt_on_s": 0.0}
-    config = differentiable(ex.with_overrides(FastOnly(), over))
-    plant = config.make_plant()
-    controller = config.make_controller(plant)
-    inputs, _ = config.traced_inputs(plant)
-
-    def tangents(law):
-        loop = dataclasses.replace(config.loop(), truncate_ticks=20, truncate_law_ticks=law)
-        rollout = make_rollout(plant, controller, loop)
-
-        def run(P):
-            adaptation = inputs.gains.adaptation.replace(P=P)
-            return rollout(inputs.replace(gains=inputs.gains.replace(adaptation=adaptation)))[1].e
-
-        P = inputs.gains.adaptation.P
-        e, de = _xla.jit(lambda x: jax.jvp(run, (x,), (jnp.ones_like(x),)))(P)
-        return np.asarray(e), np.asarray(de)[:, 0]
-
-    e_both, de_both = tangents(None)  # both every 20 ticks
-    e_40, de_40 = tangents(40)
+    e_both, _, de_both = tangents(20)  # both every 20 ticks
+    e_40, _, de_40 = tangents(20, 40)
     np.testing.assert_allclose(e_40, e_both, rtol=1e-5, atol=1e-7)  # float32 rounding
     starts = np.arange(100) % 20 == 0
     for de in (de_both, de_40):
@@ -149,6 +171,7 @@ def test_a_window_of_its_own_for_a_hat_carries_its_derivative_past_the_plant_cut
 
     assert differs(de_40, 20) and differs(de_40, 60) and not differs(de_40, 40)
     np.testing.assert_allclose(de_40[40:60], de_both[40:60], rtol=1e-3, atol=1e-9)
+    config = ex.with_overrides(FastOnly(), TRUNCATION)
     with pytest.raises(ValueError, match="truncate_law_ticks"):
         dataclasses.replace(config.loop(), truncate_law_ticks=-1)
 
@@ -193,22 +216,28 @@ def test_gradient_through_the_slow_updates_matches_finite_differences():
     assert grad[-1] != 0
 
 
-def test_reverse_mode_gives_the_forward_mode_gradient():
+def test_reverse_mode_gives_the_forward_mode_gradient(fast_loop):
     """Reverse mode runs without MuJoCo's constraint rows (the joint limit is never
-    reached here), each tick under ``jax.checkpoint``: the same gradient."""
-    config = ex.with_overrides(FastOnly(), {**BASE, "duration_s": 1.0})
-    params = ["controller.lam", "controller.ks"]
-    v_f, g_f, _, _ = _check(config, params, "forward", n=0)
-    v_r, g_r, _, _ = _check(config, params, "reverse", n=0)
+    reached here), each tick under ``jax.checkpoint``: the same gradient (the forward
+    mode's is the finite-difference test's, the same program)."""
+    config, (v_f, g_f, _, _) = fast_loop
+    v_r, g_r, _, _ = _check(config, FAST_PARAMS, "reverse", n=0)
     assert v_r == pytest.approx(v_f, rel=1e-5)
     np.testing.assert_allclose(g_r, g_f, rtol=1e-3)
 
 
+def _tune_argv(out, iterations):
+    """The command tests' tuning run: the same fields, trajectories and horizon in each,
+    so that its full-horizon gradient step and its held-out evaluation are the same
+    programs (compiled once: the persistent cache)."""
+    argv = ["tune", "--scenario", "pendulum-friction", "--params", "lam", "ks", "--out", str(out)]
+    argv += ["--iterations", str(iterations), "--train", "2", "--heldout", "2", "--grad-check", "1"]
+    return argv + [a for k, v in {**BASE, "duration_s": 2.0}.items() for a in ("--set", f"{k}={v}")]
+
+
 def test_tune_command_writes_its_files_and_its_gains_run(tmp_path, capsys):
     out = tmp_path / "tune"
-    argv = ["tune", "--scenario", "pendulum-friction", "--params", "lam", "ks", "--out", str(out)]
-    argv += ["--iterations", "3", "--train", "2", "--heldout", "2", "--grad-check", "1"]
-    argv += [a for k, v in {**BASE, "duration_s": 2.0}.items() for a in ("--set", f"{k}={v}")]
+    argv = _tune_argv(out, iterations=3)
     assert cli_main(argv) == 0
     report = json.loads((out / "report.json").read_text())
     for key in ("params", "initial", "final", "loss", "train", "heldout", "grad_check", "wall_s"):
@@ -248,9 +277,7 @@ def test_a_failed_full_horizon_check_truncates_by_itself_and_says_so(tmp_path, c
 
     monkeypatch.setattr(tune_module, "GRAD_CHECK_WARNING", -1.0)
     out = tmp_path / "tune"
-    argv = ["tune", "--scenario", "pendulum-friction", "--params", "ks", "--out", str(out)]
-    argv += ["--iterations", "1", "--train", "1", "--heldout", "1", "--grad-check", "1"]
-    argv += [a for k, v in {**BASE, "duration_s": 1.0}.items() for a in ("--set", f"{k}={v}")]
+    argv = _tune_argv(out, iterations=1)
     assert cli_main(argv) == 0
     report = json.loads((out / "report.json").read_text())
     window = tune_module.FALLBACK_TRUNCATE_S
