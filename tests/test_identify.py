@@ -31,7 +31,10 @@ def log_path(tmp_path_factory, pendulum):
     excitation = SinusoidExcitation(n_traj=1, n_samples=800, freq_range=(0.3, 2.0), seed=3)
     cmd = sinusoid_commands(np.asarray(pendulum.joint_range), 0.01, excitation)[0]
     path = tmp_path_factory.mktemp("log") / "log.npz"
-    record_log(pendulum, truth, cmd, key=jax.random.PRNGKey(1)).save(path)
+    # logged by MuJoCo C: a simulator apart from the MJX rollouts the fit runs (and no
+    # MJX program to compile for it)
+    logged = plants.with_physics(pendulum, "c")
+    record_log(logged, truth, cmd, key=jax.random.PRNGKey(1)).save(path)
     return path
 
 
