@@ -200,9 +200,11 @@ class Problem:
         scale = None
         if self.loss == "per-joint":
             # each joint's error on each training rollout with the starting weights,
-            # from the same compiled step
-            ones = jnp.ones(np.shape(self.train[0].q0))  # (rollouts, joints)
-            scale = jnp.maximum(step(self.z0, ones, *self.train)[0][1].per_joint, 1e-6)
+            # from the same compiled step; a host array both times (the step's output is
+            # placed on a device: passed back as it is, the program would compile again)
+            ones = np.ones(np.shape(self.train[0].q0), np.float32)  # (rollouts, joints)
+            per_joint = step(self.z0, ones, *self.train)[0][1].per_joint
+            scale = np.maximum(np.asarray(per_joint), np.float32(1e-6))
         self.step = lambda z, inputs, schedule: step(z, scale, inputs, schedule)
         self.truncate_s = truncate_s
 
