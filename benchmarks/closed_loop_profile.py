@@ -167,13 +167,14 @@ def _plant_inputs(cfg, batch: int):
 
 
 def profile_batch(
-    batch: int, workload, repeats: int, trace: bool, row: dict, save, loop_only=False
+    batch: int, workload, repeats: int, trace: bool, row: dict, save, loop_only=False, sets=None
 ) -> dict:
     """Fill ``row`` part by part, calling ``save()`` after each (a run cut short keeps
     the parts it finished); ``loop_only``: the learning program and its no-update
-    schedule only. ``workload``: the stress workload's overrides, or ``'paper'``."""
+    schedule only. ``workload``: the stress workload's overrides, or ``'paper'`` (with
+    the field values ``sets`` on it)."""
     if workload == "paper":
-        cfg = workload_config("paper")
+        cfg = workload_config("paper", sets)
     else:
         cfg = workload_config("learning", workload)
     plant, _, fn = program(cfg, log="blocks")
@@ -281,14 +282,25 @@ def main(argv=None) -> int:
         help="time the learning program and its no-update schedule only (no update alone, "
         "no plant alone, no trace)",
     )
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="with --paper: a field of the workload changed (repeatable), "
+        "e.g. update.precision=tensorfloat32",
+    )
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = ap.parse_args(argv)
+    if args.set and not args.paper:
+        ap.error("--set needs --paper")
+    sets = dict(kv.split("=", 1) for kv in args.set)
     full_float32_by_default()  # as nacjax bench runs
     workload = QUICK_EXP2 if args.quick else SHORT_EXP2
     result = {
         **result_header("benchmarks/closed_loop_profile.py", argv),
         "scenario": "baxter-exp2" if args.paper else "baxter-exp2-ideal",
-        "workload": {**PAPER_EXP2, **PAPER_UPDATE} if args.paper else dict(workload),
+        "workload": {**PAPER_EXP2, **PAPER_UPDATE, **sets} if args.paper else dict(workload),
         "rows": [],
     }
 
@@ -300,7 +312,7 @@ def main(argv=None) -> int:
         row: dict = {}
         result["rows"].append(row)
         kind = "paper" if args.paper else workload
-        profile_batch(b, kind, args.repeats, trace, row, save, args.loop_only)
+        profile_batch(b, kind, args.repeats, trace, row, save, args.loop_only, sets)
     print(markdown(result))
     return 0
 

@@ -7,7 +7,7 @@
 #                              [plant] [plant-skip] [rollouts-4096] [rollouts-4096-tf32]
 #                              [exp1] [profile-B[-tf32][-untraced]] [baselines-B]
 #                              [paper-B] [memory-paper-B] [exp2-update-options]
-#                              [profile-paper-B]
+#                              [profile-paper-B] [exp2-update-tf32] [paper-precision-B]
 #
 # Default: inputs rollouts baselines (one call of under 10 minutes); then
 # 'experiments sweep' in a second call.
@@ -58,6 +58,10 @@
 # exp2-update-options: baxter-exp2 on MJX with the paper workload's update options
 #            (update.eval_batch 256, update.rollouts_at_once 4096) against the committed
 #            CPU results, per window (scripts/reproduce.py)
+# exp2-update-tf32: the same with the update's products in TF32 (update.precision)
+# paper-precision-B: the paper workload's program at batch B with and without updates
+#            (closed_loop_profile.py --paper --loop-only), its update in full float32
+#            and in TF32 (update.precision), one process each, one timed call a part
 #
 # Each part runs under its own time limit, so one that hangs leaves the others' files.
 set -uo pipefail
@@ -153,6 +157,17 @@ for part in $parts; do
       timeout 400 python3 scripts/reproduce.py --only baxter-exp2 --set run.physics=mjx \
         --set update.eval_batch=256 --set update.rollouts_at_once=4096 \
         --out "$out/exp2-update-options" --keep "$out/exp2-update-options/metrics" ;;
+    exp2-update-tf32)
+      timeout 400 python3 scripts/reproduce.py --only baxter-exp2 --set run.physics=mjx \
+        --set update.eval_batch=256 --set update.rollouts_at_once=4096 \
+        --set update.precision=tensorfloat32 \
+        --out "$out/exp2-update-tf32" --keep "$out/exp2-update-tf32/metrics" ;;
+    paper-precision-[0-9]*)
+      b=${part#paper-precision-}
+      for p in highest tensorfloat32; do
+        timeout 280 python3 benchmarks/closed_loop_profile.py --paper --loop-only \
+          --batches "$b" --repeats 1 --set update.precision=$p --out "$out/$part-$p"
+      done ;;
     baselines-[0-9]*)
       timeout 90 python3 -m nacjax bench --quick --sections baselines \
         --baseline-batch "${part#baselines-}" --repeats 1 --out "$out/$part" ;;

@@ -623,3 +623,55 @@ def test_the_buffer_error_in_batches_is_the_whole_buffers(pendulum_net):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
     with pytest.raises(ValueError, match="eval_batch"):
         SlowUpdateConfig(eval_batch=-1)
+
+
+def _dot_precisions(jaxpr) -> set:
+    """Every ``dot_general``'s precision in ``jaxpr`` and its sub-jaxprs."""
+    out = set()
+    for eqn in jaxpr.eqns:
+        if eqn.primitive.name == "dot_general":
+            out.add(str(eqn.params["precision"]))
+        for v in eqn.params.values():
+            for sub in v if isinstance(v, tuple | list) else (v,):
+                sub = getattr(sub, "jaxpr", sub)  # a ClosedJaxpr's jaxpr
+                if hasattr(sub, "eqns"):
+                    out |= _dot_precisions(sub)
+    return out
+
+
+def test_the_update_precision_reaches_every_product_of_the_update_alone(pendulum_net):
+    """``update.precision``: every matrix product the update traces (Adam's gradient
+    steps, the buffer's error before and after) carries it; a bad name is a
+    ConfigError, not JAX's. The fast loop's network is not inside the update, so it
+    keeps the process's precision (the CPU computes every precision alike: only the
+    traced program can show it)."""
+    from nacjax.bench.workloads import random_full_buffer
+    from nacjax.loops.slow_update import SlowUpdateConfig, slow_update_gains
+    from nacjax.scenario.common import ConfigError
+    from nacjax.scenario.sections import UpdateSection
+
+    net, params, _ = pendulum_net
+    buf = random_full_buffer(61, 1, seed=3)
+
+    def traced(precision):
+        cfg = SlowUpdateConfig(steps=2, batch_size=8, precision=precision)
+        fn = lambda b: loops.slow_update(  # noqa: E731
+            net,
+            cfg,
+            params.regressor,
+            params.a,
+            b,
+            0.01,
+            jax.random.PRNGKey(0),
+            slow_update_gains(),
+        )
+        return _dot_precisions(jax.make_jaxpr(fn)(buf).jaxpr)
+
+    tf32 = traced("tensorfloat32")
+    # JAX's 'tensorfloat32' is XLA's HIGH
+    assert tf32 == {"(Precision.HIGH, Precision.HIGH)"}, tf32
+    assert traced("highest") == {"(Precision.HIGHEST, Precision.HIGHEST)"}
+    fast = _dot_precisions(jax.make_jaxpr(lambda p: net.apply(p, *jnp.ones((4, 1))))(params).jaxpr)
+    assert fast and not any("Precision.HIGH," in p for p in fast), fast
+    with pytest.raises(ConfigError, match="update.precision"):
+        UpdateSection(precision="half")

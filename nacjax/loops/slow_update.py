@@ -30,6 +30,9 @@ from flax import struct
 from nacjax._tree import safe_norm, tree_where
 from nacjax.loops.buffer import TARGETS, Buffer, buffer_samples
 
+# the slow update's matrix-product precisions (SlowUpdateConfig.precision), JAX's names
+PRECISIONS = ("highest", "tensorfloat32")
+
 
 @dataclasses.dataclass(frozen=True)
 class SlowUpdateConfig:
@@ -60,6 +63,11 @@ class SlowUpdateConfig:
         batch's in turn in groups of so many (``0``: the whole batch at once). Each
         rollout's update is the same computation either way; a group of a few thousand
         bounds the update's device memory whatever the batch.
+      precision: the float32 matrix products of the update (its Adam steps and the
+        buffer's error before and after), one of :data:`PRECISIONS`: ``'highest'``,
+        full float32 (the default), or ``'tensorfloat32'`` (XLA's ``HIGH``: TF32 on a
+        GPU that has it). The fast loop and the physics stay in full float32 whatever
+        this says; a CPU computes both alike.
     """
 
     steps: int = 50
@@ -72,8 +80,13 @@ class SlowUpdateConfig:
     eval_batch: int = 0
     rollouts_at_once: int = 0
     target: str = "command"
+    precision: str = "highest"
 
     def __post_init__(self):
+        if self.precision not in PRECISIONS:
+            raise ValueError(
+                f"SlowUpdateConfig.precision must be one of {PRECISIONS}, got {self.precision!r}"
+            )
         if self.target not in TARGETS:
             raise ValueError(
                 f"SlowUpdateConfig.target must be one of {TARGETS}, got {self.target!r}"
@@ -228,6 +241,11 @@ def slow_update(
     Returns:
       ``(new_regressor_params, UpdateInfo)``.
     """
+    with jax.default_matmul_precision(cfg.precision):
+        return _slow_update(network, cfg, regressor_params, a, buf, dt, key, gains)
+
+
+def _slow_update(network, cfg, regressor_params, a, buf, dt, key, gains):
     x, y, usable = buffer_samples(buf, dt, cfg.edge, cfg.target)
     train = judge = usable
     if cfg.holdout:

@@ -108,6 +108,7 @@ def slow(config) -> SlowConfig:
             target=upd.target,
             eval_batch=upd.eval_batch,
             rollouts_at_once=upd.rollouts_at_once,
+            precision=upd.precision,
         ),
     )
 

@@ -22,7 +22,7 @@ from nacjax.adaptation.registry import default_gain, gain_fields
 from nacjax.controllers import adaptive_gains, pd_gains
 from nacjax.loops.buffer import TARGETS
 from nacjax.loops.slow import slow_schedule
-from nacjax.loops.slow_update import SlowUpdateConfig, slow_update_gains
+from nacjax.loops.slow_update import PRECISIONS, SlowUpdateConfig, slow_update_gains
 from nacjax.scenario.common import (
     ConfigError,
     check_multiple,
@@ -283,7 +283,9 @@ class UpdateSection:
     whole batch at once; a few thousand bound the update's memory whatever the batch).
     ``target``: what the update fits, ``'command'`` (the applied command: the paper's
     online backpropagation) or ``'adaptive'`` (the adaptive element's output ``Y â`` at
-    the regressor's inputs, recorded each sample: DMRAC's targets)."""
+    the regressor's inputs, recorded each sample: DMRAC's targets). ``precision``: the
+    update's float32 matrix products (``'highest'`` or ``'tensorfloat32'``; the fast
+    loop and the physics stay in full float32)."""
 
     section: ClassVar[str] = "update"
 
@@ -299,8 +301,13 @@ class UpdateSection:
     eval_batch: int = default_of(SlowUpdateConfig, "eval_batch")
     rollouts_at_once: int = default_of(SlowUpdateConfig, "rollouts_at_once")
     target: str = default_of(SlowUpdateConfig, "target")
+    precision: str = default_of(SlowUpdateConfig, "precision")
 
     def __post_init__(self):
+        if self.precision not in PRECISIONS:
+            raise ConfigError(
+                f"update.precision must be one of {PRECISIONS}, got {self.precision!r}"
+            )
         if self.target not in TARGETS:
             raise ConfigError(f"update.target must be one of {TARGETS}, got {self.target!r}")
         check_positive(self, "learning_rate")
