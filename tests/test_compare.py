@@ -40,6 +40,7 @@ def own_run(tmp_path_factory):
                 "run.window_s": 1.0,
                 "compare.methods": "pd,paper-sigma",
                 "compare.conditions": "nominal,gap,springs-40",
+                "compare.unseen": "gap-7",
                 "compare.ilc": "ilc-p",
                 "compare.train_seeds": [301],
                 "compare.heldout_seeds": [401],
@@ -90,10 +91,20 @@ def test_own_condition_runs_as_its_fields_say(own_run):
     assert m["conditions"]["springs-40"] == OWN_CONDITION[1]
     pd = m["methods"]["pd"]["conditions"]
     assert pd["springs-40"]["default"]["frobenius"] != pd["nominal"]["default"]["frobenius"]
-    for group in ("methods", "ilc"):
-        for r in m[group].values():
-            assert set(r["conditions"]) == {"nominal", "gap", "springs-40"}
-    assert "## springs-40" in (out / "table.md").read_text()
+    tuned_on = {"nominal", "gap", "springs-40"}
+    for r in m["ilc"].values():
+        assert set(r["conditions"]) == tuned_on
+    for r in m["methods"].values():  # the unseen condition on the held-out runs alone
+        assert set(r["conditions"]) == tuned_on | {"gap-7"}
+    assert m["unseen"] == {"gap-7": compare.UNSEEN["gap-7"]}
+    assert m["rule"]["unseen"] == ["gap-7"] and m["rule"]["conditions"] == sorted(
+        tuned_on, key=["nominal", "gap", "springs-40"].index
+    )
+    # another draw of the gap: another arm than the nominal and the tuned-on gap
+    for cond in ("nominal", "gap"):
+        assert pd["gap-7"]["default"]["frobenius"] != pd[cond]["default"]["frobenius"]
+    table = (out / "table.md").read_text()
+    assert "## springs-40" in table and "## gap-7" in table and "Unseen" in table
 
 
 def test_ilc_is_a_registered_method_of_its_own_runner():
@@ -390,3 +401,44 @@ def test_the_rule_is_written_before_any_held_out_run(own_run):
             for cond in r["conditions"].values():
                 e = cond["tuned"]["effort"]
                 assert e["command_rms"] > 0 and e["rate_rms"] > 0 and 0 <= e["at_limit"] <= 1
+
+
+def _row(last, command_rms, diverged=None):
+    n = len(last)
+    x = {
+        "last_window": list(last),
+        "diverged": list(diverged or [False] * n),
+        "effort": {"command_rms": command_rms},
+    }
+    return {"conditions": {"c": {"tuned": x, "default": x}}}
+
+
+def test_the_verdict_names_who_is_lowest_and_the_effort_ratio_by_hand():
+    """The recommended method's verdict: lowest by the median of its held-out last
+    windows (a diverged reference left out, as in the tables), its effort against the
+    lowest adaptive row's (PD's not counted), each part's error as the method that lacks
+    it against the recommended one's."""
+    from nacjax.compare import verdict
+
+    rec = verdict.RECOMMENDED
+    results = {
+        "pd": _row([9.0, 9.0, 9.0], 0.10),  # lowest effort, not adaptive
+        rec: _row([0.2, 0.3, 0.25], 0.42),
+        "slotine-li": _row([0.5, 0.4, 0.6], 0.38),
+        "slotine-li-desired": _row([0.3, 0.1, 0.2, 5.0], 0.37, [False, False, False, True]),
+    }
+    v = verdict.verdict(results, ["c"])
+    c = v["conditions"]["c"]
+    # slotine-li-desired: median of 0.3, 0.1, 0.2 (its diverged 5.0 left out) = 0.2 < 0.25
+    assert not c["is_lowest"] and c["lowest"] == "slotine-li-desired"
+    assert c["lowest_error"] == pytest.approx(0.2) and c["error"] == pytest.approx(0.25)
+    assert c["effort_ratio"] == pytest.approx(0.42 / 0.37) and not c["effort_within"]
+    assert v["parts"]["c"]["form and friction"] == pytest.approx(100 * (0.5 / 0.25 - 1))
+    assert v["parts"]["c"]["friction"] == pytest.approx(100 * (0.2 / 0.25 - 1))
+    assert "form" not in v["parts"]["c"]  # rigid-friction did not run
+    assert not v["lowest_everywhere"] and not v["effort_within"]
+    results[rec] = _row([0.1, 0.15, 0.12], 0.39)
+    v = verdict.verdict(results, ["c"])
+    assert v["lowest_everywhere"] and v["effort_within"]  # 0.39 / 0.37 = 1.054
+    assert any("yes" in line for line in verdict.lines(v))
+    assert verdict.verdict({"pd": results["pd"]}, ["c"]) is None

@@ -119,6 +119,44 @@ def test_regressor_is_linear_and_slotine_li(arm):
     assert np.abs(N + N.T).max() < 1e-6 * np.abs(N).max()
 
 
+def test_friction_columns_are_mujocos_joint_damping_and_a_coulomb_sign(arm):
+    """``'rigid-body-friction'``: the rigid-body columns unchanged, then per joint a
+    viscous column whose unit parameter adds the joint's own damping once more
+    (``Y_v 1`` is MuJoCo C's ``qfrc_passive`` of the arm with its damping doubled, less
+    the nominal's) and a Coulomb column ``0.1 N·m · tanh(θ̇_r / 0.05)`` (Baxter's drive
+    has no Coulomb loss: the floor); at its starting parameters (friction's 0) the
+    command is Slotine-Li's."""
+    plant, net, params, _, _, _ = arm
+    fnet, fparams = networks.rigid_body_model(plant, friction=True)
+    q, qd, qdd_r = _states(6)
+    qd_r = np.random.default_rng(7).normal(size=7)
+    f = jnp.float32
+    at = tuple(jnp.asarray(x, f) for x in (qd_r, q, qd, qdd_r))
+    Y = np.asarray(fnet.law_regressor({}, *at), np.float64)
+    R = net.n_features
+    assert Y.shape == (7, R + 14) and fnet.n_features == R + 14
+    np.testing.assert_allclose(
+        Y[:, :R], np.asarray(net.law_regressor({}, *at)), rtol=1e-6, atol=1e-7
+    )
+
+    def damping_force(m):
+        d = mujoco.MjData(m)
+        d.qpos[:], d.qvel[:] = q, qd_r
+        mujoco.mj_forward(m, d)
+        return d.qfrc_passive.copy()  # springs and damping: the difference is the damping
+
+    m = _mj_model(plant)
+    doubled = _mj_model(plant)
+    doubled.dof_damping[:] *= 2
+    want = -(damping_force(doubled) - damping_force(m))
+    np.testing.assert_allclose(Y[:, R : R + 7] @ np.ones(7), want, rtol=1e-5)
+    assert np.allclose(np.diag(np.diag(Y[:, R : R + 7])), Y[:, R : R + 7])  # per joint
+    np.testing.assert_allclose(Y[:, R + 7 :] @ np.ones(7), 0.1 * np.tanh(qd_r / 0.05), rtol=1e-5)
+    np.testing.assert_array_equal(np.asarray(fparams.a[R:]), 0.0)
+    cmd = lambda n, p: np.asarray(n.apply(p, *at))  # noqa: E731
+    np.testing.assert_allclose(cmd(fnet, fparams), cmd(net, params), rtol=1e-6, atol=1e-6)
+
+
 def test_slotine_li_law_is_in_the_torque_units(arm):
     """One jitted step of Slotine-Li's controller on Baxter: the law is
     ``â̇ = −P Y_rᵀ s`` with ``Y_r = K Y`` the torque's regressor (``K Y â`` is MuJoCo C's

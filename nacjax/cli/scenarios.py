@@ -125,6 +125,8 @@ def compare(args) -> int:
             print(f"method {m.name}: {m.about}" + (f" (tuned: {m.tuned})" if m.tuned else ""))
         for name, fields in cmp.CONDITIONS.items():
             print(f"condition {name}: {fields or 'the arm as modelled'}")
+        for name, fields in cmp.UNSEEN.items():
+            print(f"unseen condition {name} (held-out references only): {fields}")
         return 0
     for flag, field in ((args.methods, "compare.methods"), (args.conditions, "compare.conditions")):
         if flag:

@@ -25,7 +25,7 @@ after which ``nacjax compare --plugin MODULE --methods paper-sigma,pd`` runs it 
 the others (``docs/compare.md``).
 """
 
-from nacjax.compare.conditions import CONDITIONS, GAP_SEED, GAP_SIZE, register_condition
+from nacjax.compare.conditions import CONDITIONS, GAP_SEED, GAP_SIZE, UNSEEN, register_condition
 from nacjax.compare.effort import command_effort
 from nacjax.compare.grid import (
     GRID_POINTS,
@@ -51,6 +51,7 @@ from nacjax.compare.scenario import (
 __all__ = [
     "COMPARE_DEVIATIONS",
     "CONDITIONS",
+    "UNSEEN",
     "GAP_SEED",
     "GAP_SIZE",
     "GRID_POINTS",

@@ -198,6 +198,29 @@ SHIPPED = (
         "law.P",
         default=20.0,
     ),
+    # nacjax's own (compare.verdict.RECOMMENDED): Slotine-Li's regressor with two more
+    # columns per joint, its viscous and Coulomb friction, in units of their nominal
+    # levels and starting at 0 (networks.rigid_body), along the reference; and the same
+    # at the measured motion, so that the form and the friction are measured apart
+    Method(
+        "rigid-friction-desired",
+        "nacjax's: the rigid-body regressor and each joint's friction adapted, along the "
+        "reference (desired compensation)",
+        {
+            "controller.network": networks.RIGID_BODY_FRICTION,
+            "law.modifications": "",
+            "controller.form": "desired",
+        },
+        "law.P",
+        default=20.0,
+    ),
+    Method(
+        "rigid-friction",
+        "the rigid-body regressor and each joint's friction adapted, at the measured motion",
+        {"controller.network": networks.RIGID_BODY_FRICTION, "law.modifications": ""},
+        "law.P",
+        default=20.0,
+    ),
     # the nominal arm's model (MuJoCo's, the Christoffel C): one column, its scale
     # adapted; the exact command only where the arm is nominal, not a bound elsewhere
     Method(

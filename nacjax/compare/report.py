@@ -274,10 +274,19 @@ def tuning_lines(groups: dict) -> list[str]:
     return lines
 
 
-def lines(config, results, learned, left_out, conditions, budget: int) -> list[str]:
+def lines(config, results, learned, left_out, conditions, budget: int, tuned_on=None) -> list[str]:
     """``table.md``: the one-run methods' tables, the methods left out on this arm, the
-    attribution, and the ILC methods' table (``budget`` runs per reference and gain)."""
+    attribution, and the ILC methods' table (``budget`` runs per reference and gain);
+    ``tuned_on``: the conditions the tuning saw (``None``: all), the rest unseen."""
+    tuned_on = list(conditions) if tuned_on is None else list(tuned_on)
     out = tables(config, results, conditions)
+    unseen = [c for c in conditions if c not in tuned_on]
+    if unseen:
+        out += [
+            "",
+            f"Unseen conditions (held-out references only, at the values tuned on the "
+            f"others; no tuning or training saw them): {', '.join(unseen)}.",
+        ]
     for m in left_out:
         out += [
             "",
@@ -285,7 +294,7 @@ def lines(config, results, learned, left_out, conditions, budget: int) -> list[s
             f"is {config.controller.network}).",
         ]
     out += attribution_lines(config, results, conditions)
-    out += ilc_lines(config, learned, conditions, budget) if learned else []
+    out += ilc_lines(config, learned, tuned_on, budget) if learned else []
     return out + tuning_lines({**results, **learned})
 
 

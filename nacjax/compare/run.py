@@ -18,8 +18,8 @@ import jax
 import numpy as np
 
 from nacjax import storage
-from nacjax.compare import effort, report
-from nacjax.compare.conditions import CONDITIONS, GAP_SEED, GAP_SIZE
+from nacjax.compare import effort, report, verdict
+from nacjax.compare.conditions import CONDITIONS, GAP_SEED, GAP_SIZE, UNSEEN
 from nacjax.compare.grid import GRID_POINTS, Knob, tune, tuned_values
 from nacjax.compare.learned import ILC, ILC_BOUND, run_ilc, trial_diverged
 from nacjax.compare.methods import ILC_GAIN, Method
@@ -67,7 +67,8 @@ def configs(config, method: Method, points, conditions, seeds):
         p = p if isinstance(p, dict) else {knobs[0].field: p}
         for cond in conditions:
             for s in seeds:
-                out.append(with_overrides(base, {**CONDITIONS[cond], "reference.seed": s, **p}))
+                fields = CONDITIONS[cond] if cond in CONDITIONS else UNSEEN[cond]
+                out.append(with_overrides(base, {**fields, "reference.seed": s, **p}))
                 keys.append((i, cond, s))
     return out, keys
 
@@ -114,9 +115,11 @@ class Batches:
         self.compile_s = self.run_s = 0.0
         self.rollouts = self.ticks = 0
 
-    def run(self, points, seeds) -> list:
-        """``[(key, row), …]`` of ``points`` × conditions × ``seeds`` (:func:`configs`)."""
-        batch, keys = configs(self.config, self.method, points, self.conditions, seeds)
+    def run(self, points, seeds, conditions=None) -> list:
+        """``[(key, row), …]`` of ``points`` × conditions (``None``: the runner's) ×
+        ``seeds`` (:func:`configs`)."""
+        conditions = self.conditions if conditions is None else conditions
+        batch, keys = configs(self.config, self.method, points, conditions, seeds)
         n = len(batch)
         self.width = n if self.width is None else self.width
         batch = batch + batch[-1:] * (self.width - n if n < self.width else 0)
@@ -149,11 +152,14 @@ def _held_out(rows, i, cond):
     return out
 
 
-def run_method(config, method: Method, conditions, out: Path | None = None, runner=None) -> dict:
+def run_method(
+    config, method: Method, conditions, out: Path | None = None, runner=None, unseen=()
+) -> dict:
     """One method: its tuning on the training references by the rule of
     ``config.compare`` (its output saved first), then the default and the chosen values
-    on the held-out references: each condition's errors and effort (``runner``: the
-    :class:`Batches` to run them with, a new one by default)."""
+    on the held-out references, under ``conditions`` and the ``unseen`` ones: each
+    condition's errors and effort (``runner``: the :class:`Batches` to run them with, a
+    new one by default)."""
     c = config.compare
     knobs = knobs_of(base_config(config, method), method)
     runner = Batches(config, method, conditions) if runner is None else runner
@@ -170,7 +176,8 @@ def run_method(config, method: Method, conditions, out: Path | None = None, runn
     tuning = tuned_values(tuning, out, method.name)
     train_rollouts, heldout_wall = runner.rollouts, time.time()
     points = [tuning["default"], tuning["chosen"]] if knobs else [{}]
-    rows = runner.run(points, list(c.heldout_seeds))
+    heldout = [*conditions, *unseen]
+    rows = runner.run(points, list(c.heldout_seeds), heldout)
     result = {
         "about": method.about,
         "knobs": [k.describe() for k in knobs],
@@ -188,7 +195,7 @@ def run_method(config, method: Method, conditions, out: Path | None = None, runn
                 "default": _held_out(rows, 0, cond),
                 "tuned": _held_out(rows, len(points) - 1, cond),
             }
-            for cond in conditions
+            for cond in heldout
         },
     }
     chosen = ", ".join(f"{f} = {v:g}" for f, v in tuning["chosen"].items())
@@ -197,9 +204,6 @@ def run_method(config, method: Method, conditions, out: Path | None = None, runn
         f"{runner.run_s:.1f} s" + (f"; {chosen} chosen" if chosen else "")
     )
     return result
-
-
-RUNNERS = {"rollout": run_method, "ilc": run_ilc}  # Method.runner -> its runner
 
 
 def rule_record(config, methods, conditions) -> dict:
@@ -217,6 +221,7 @@ def rule_record(config, methods, conditions) -> dict:
         "train_seeds": [int(s) for s in c.train_seeds],
         "heldout_seeds": [int(s) for s in c.heldout_seeds],
         "conditions": list(conditions),
+        "unseen": c.unseen_list(),
         "rollouts_per_batch": per_batch,
         "budget_rollouts": rule.budget * per_batch,
         "ilc_budget_runs": ILC.budget,
@@ -252,7 +257,10 @@ def measure(config, out: Path) -> tuple[dict, dict]:
         if path.exists():
             say(f"{m.name}: kept from {path}")
             return json.loads(path.read_text())
-        result = RUNNERS[m.runner](config, m, conditions, out)
+        if m.runner == "ilc":  # trials of the repeated reference: the tuned conditions
+            result = run_ilc(config, m, conditions, out)
+        else:
+            result = run_method(config, m, conditions, out, unseen=config.compare.unseen_list())
         parts.mkdir(parents=True, exist_ok=True)
         storage.write_json(path, result)
         return result
@@ -266,16 +274,21 @@ def baxter_compare(config, out: Path):
     """Every method over every condition (:data:`~nacjax.compare.methods.METHODS`,
     :data:`~nacjax.compare.conditions.CONDITIONS`)."""
     results, learned = measure(config, out)
-    conditions = config.compare.condition_list()
+    tuned_on = config.compare.condition_list()
+    conditions = [*tuned_on, *config.compare.unseen_list()]
     left_out = [m for m in config.compare.method_list() if not m.applies(config)]
-    lines = report.lines(config, results, learned, left_out, conditions, ILC.budget)
+    recommended = verdict.verdict(results, conditions)
+    lines = report.lines(config, results, learned, left_out, conditions, ILC.budget, tuned_on)
+    lines += verdict.lines(recommended)
     for cond in conditions:
         report.figure(out / f"error-{cond}.png", results, cond)
     metrics = {
         "rule": json.loads((out / "rule.json").read_text()),
         "methods": results,
         "ilc": learned,
-        "conditions": {c: CONDITIONS[c] for c in conditions},
+        "recommended": recommended,
+        "conditions": {c: CONDITIONS[c] for c in tuned_on},
+        "unseen": {c: UNSEEN[c] for c in conditions if c not in tuned_on},
         "gap": {"size": GAP_SIZE, "seed": GAP_SEED},
     }
     return ProtocolResult(metrics, lines, (), tuple(report.diverged_runs(results, learned)))

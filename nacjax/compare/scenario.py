@@ -8,7 +8,7 @@ from __future__ import annotations
 import dataclasses
 from typing import ClassVar
 
-from nacjax.compare.conditions import CONDITIONS
+from nacjax.compare.conditions import CONDITIONS, UNSEEN
 from nacjax.compare.grid import Rule
 from nacjax.compare.methods import METHODS, Method, named
 from nacjax.compare.run import baxter_compare
@@ -24,7 +24,9 @@ class CompareSection:
     """What the comparison runs: ``methods`` (comma-separated names of :data:`METHODS`,
     of either runner; empty: every method of one run per reference), ``ilc`` (names of
     the ILC methods, run on the repeated reference, besides any ``methods`` names;
-    ``none``: none), ``conditions`` (names of :data:`CONDITIONS`; empty: all), the
+    ``none``: none), ``conditions`` (names of :data:`CONDITIONS`; empty: all), ``unseen``
+    (names of :data:`UNSEEN`, run on the held-out references only, at the tuned values;
+    empty: all; ``none``: none), the
     ``train_seeds`` its tuning chooses on and the ``heldout_seeds`` it reports, and the
     tuning rule's ``tune_budget`` (batches of training rollouts per method, each
     :data:`~nacjax.compare.grid.GRID_POINTS` values × conditions × training references)
@@ -35,6 +37,7 @@ class CompareSection:
     methods: str = ""
     ilc: str = "ilc-p,ilc-gradient"
     conditions: str = ""
+    unseen: str = ""
     train_seeds: tuple[int, ...] = (301, 302, 303)
     heldout_seeds: tuple[int, ...] = (401, 402, 403, 404, 405)
     tune_budget: int = 12
@@ -49,7 +52,7 @@ class CompareSection:
             raise ConfigError(f"compare.tune_budget, tune_sweeps: {exc}") from None
         if set(self.train_seeds) & set(self.heldout_seeds):
             raise ConfigError("compare.train_seeds and heldout_seeds must not share a seed")
-        self.method_list(), self.condition_list()  # names checked
+        self.method_list(), self.condition_list(), self.unseen_list()  # names checked
 
     def rule(self) -> Rule:
         """The tuning rule these settings make (the rest is :mod:`~nacjax.compare.grid`'s)."""
@@ -66,13 +69,21 @@ class CompareSection:
         return [*chosen, *extra]
 
     def condition_list(self) -> list[str]:
-        names = [c.strip() for c in self.conditions.split(",") if c.strip()] or list(CONDITIONS)
-        unknown = [c for c in names if c not in CONDITIONS]
-        if unknown:
-            raise ConfigError(
-                f"compare.conditions: unknown {unknown}; choose from {list(CONDITIONS)}"
-            )
-        return names
+        return _names(self.conditions, CONDITIONS, "compare.conditions")
+
+    def unseen_list(self) -> list[str]:
+        return (
+            [] if self.unseen.strip() == "none" else _names(self.unseen, UNSEEN, "compare.unseen")
+        )
+
+
+def _names(text: str, registry: dict, field: str) -> list[str]:
+    """The comma-separated names ``text`` gives (empty: every one of ``registry``)."""
+    names = [c.strip() for c in text.split(",") if c.strip()] or list(registry)
+    unknown = [c for c in names if c not in registry]
+    if unknown:
+        raise ConfigError(f"{field}: unknown {unknown}; choose from {list(registry)}")
+    return names
 
 
 @dataclasses.dataclass(frozen=True)

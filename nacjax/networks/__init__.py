@@ -10,7 +10,12 @@ from nacjax.networks.regressor import (
     RegressorNetwork,
     count_parameters,
 )
-from nacjax.networks.rigid_body import RIGID_BODY, RigidBodyRegressor, rigid_body_model
+from nacjax.networks.rigid_body import (
+    RIGID_BODY,
+    RIGID_BODY_FRICTION,
+    RigidBodyRegressor,
+    rigid_body_model,
+)
 from nacjax.networks.true_regressor import pendulum_true_regressor
 
 __all__ = [
@@ -18,6 +23,7 @@ __all__ = [
     "EXACT",
     "NOMINAL",
     "RIGID_BODY",
+    "RIGID_BODY_FRICTION",
     "RigidBodyRegressor",
     "ExactModel",
     "exact_model",

@@ -45,6 +45,14 @@ mass and an inertia, and ``â = 1`` (0 for a massless payload) is the nominal ar
 ``π̂̇ = S â̇ = −P S² Y_rᵀ s``: Slotine-Li's law with the diagonal gain ``Γ = P S²``
 (each parameter's rate in proportion to its nominal size squared), whose ``½ π̃ᵀ Γ⁻¹ π̃``
 is ``½ ãᵀ P⁻¹ ã``; the scale changes the gain, not the cancellation.
+
+With ``friction`` (``'rigid-body-friction'``) each joint's friction is adapted too:
+two more columns per joint, viscous ``θ̇_r`` and Coulomb ``tanh(θ̇_r / v_ε)`` (the
+drive's smoothing velocity), each in units of the joint's nominal level (its damping,
+its Coulomb loss; at least 0.1 N·m·s/rad and 0.1 N·m), their parameters starting at 0:
+the nominal friction stays in the known part and ``â`` is its change (1: doubled).
+The joint friction is linear in those two, so the regressor stays linear and the law
+and its proof are unchanged (Slotine & Li 1991, §9.2, friction among the parameters).
 """
 
 from __future__ import annotations
@@ -61,6 +69,7 @@ from nacjax.plants.joints import actuated_dofs
 from nacjax.precision import full_precision
 
 RIGID_BODY = "rigid-body"  # what ``controller.network`` names it
+RIGID_BODY_FRICTION = "rigid-body-friction"  # the same with each joint's friction adapted
 # the smallest scale of a mass, a first moment and an inertia entry
 _FLOORS = (0.1, 0.01, 0.001)
 
@@ -74,7 +83,7 @@ class RigidBodyRegressor:
     uses_mjx = True  # its program compiles with the MJX settings of nacjax.jit
     learnable = False  # no internal weights: the slow loop has nothing to update
 
-    def __init__(self, plant):
+    def __init__(self, plant, friction: bool = False):
         m = plant.model
         if bool(m.flg_gravcomp) or bool(np.any(np.asarray(m.body_gravcomp) > 0)):
             raise ValueError(
@@ -98,6 +107,24 @@ class RigidBodyRegressor:
         floors = np.repeat(np.asarray(_FLOORS), (1, 3, 6))
         self.scale = np.maximum(np.abs(nominal), floors).astype(np.float32)  # (B, 10)
         self.a_nominal = (nominal / self.scale).reshape(-1).astype(np.float32)
+        self.n_rigid = self.a_nominal.size
+        self.friction = friction
+        if friction:  # viscous and Coulomb per joint, in units of their nominal levels
+            losses = plant.drive.losses if plant.drive is not None else None
+            n = plant.n_joints
+            viscous = np.asarray(m.dof_damping)[self._dofs]  # the joint's, not the servo's
+            coulomb = np.zeros(n)
+            if losses is not None:
+                viscous = viscous + np.asarray(losses.viscous)
+                coulomb = np.asarray(losses.coulomb)
+            self._eps = 0.05 if losses is None else np.asarray(losses.smoothing_velocity)
+            self._eps = jnp.asarray(np.broadcast_to(self._eps, (n,)), jnp.float32)
+            self._friction_scale = jnp.asarray(
+                np.stack([np.maximum(viscous, 0.1), np.maximum(coulomb, 0.1)]),
+                jnp.float32,
+            )  # (2, n)
+            self.a_nominal = np.concatenate([self.a_nominal, np.zeros(2 * n)])
+            self.a_nominal = self.a_nominal.astype(np.float32)
         self.n_features = self.a_nominal.size
 
     def _at(self, q):
@@ -132,8 +159,13 @@ class RigidBodyRegressor:
         """``Y_r(θ = q, θ̇ = qd2, θ̇_r = qd1, θ̈_r = qdd)`` with scaled columns, ``(n, N)``,
         N·m: the regressor Slotine-Li's law takes."""
         del regressor_params
-        a0 = jnp.zeros(self.n_features, jnp.float32)
-        return jax.jacrev(lambda a: self.slotine_li_torque(a, q, qd2, qd1, qdd))(a0)
+        a0 = jnp.zeros(self.n_rigid, jnp.float32)
+        Y = jax.jacrev(lambda a: self.slotine_li_torque(a, q, qd2, qd1, qdd))(a0)
+        if not self.friction:
+            return Y
+        viscous, coulomb = self._friction_scale
+        shapes = (viscous * qd1, coulomb * jnp.tanh(qd1 / self._eps))
+        return jnp.concatenate([Y, *(jnp.diag(x) for x in shapes)], axis=1)
 
     def regressor(self, regressor_params, qd1, q, qd2, qdd):
         """``K⁻¹ Y_r(θ = q, θ̇ = qd2, θ̇_r = qd1, θ̈_r = qdd)`` with scaled columns, ``(n, N)``:
@@ -165,8 +197,8 @@ class RigidBodyRegressor:
         return Y @ params.a + self.known(params.regressor, qd1, q, qd2, qdd)
 
 
-def rigid_body_model(plant) -> tuple[RigidBodyRegressor, NetworkParams]:
-    """``(network, params)`` of Slotine-Li's regressor on ``plant``, ``â`` the nominal
-    arm's parameters."""
-    net = RigidBodyRegressor(plant)
+def rigid_body_model(plant, friction: bool = False) -> tuple[RigidBodyRegressor, NetworkParams]:
+    """``(network, params)`` of Slotine-Li's regressor on ``plant`` (``friction``: each
+    joint's friction adapted too), ``â`` the nominal arm's parameters."""
+    net = RigidBodyRegressor(plant, friction)
     return net, NetworkParams(regressor={}, a=jnp.asarray(net.a_nominal))

@@ -72,9 +72,12 @@ def network_and_params(config, plant=None):
         return networks.exact_model(config.make_plant() if plant is None else plant)
     if c.network == networks.NOMINAL:
         return networks.nominal_model(config.make_plant() if plant is None else plant)
-    if c.network == networks.RIGID_BODY:
+    if c.network in (networks.RIGID_BODY, networks.RIGID_BODY_FRICTION):
         try:
-            return networks.rigid_body_model(config.make_plant() if plant is None else plant)
+            return networks.rigid_body_model(
+                config.make_plant() if plant is None else plant,
+                friction=c.network == networks.RIGID_BODY_FRICTION,
+            )
         except ValueError as err:
             raise ConfigError(f"{config.name}: controller.network: {err}") from None
     if not c.network:
