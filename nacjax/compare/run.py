@@ -113,7 +113,7 @@ class Batches:
         self.compiled: dict = {}
         self.width: int | None = None
         self.compile_s = self.run_s = 0.0
-        self.rollouts = self.ticks = 0
+        self.rollouts = self.ticks = self.batches = 0
 
     def run(self, points, seeds, conditions=None) -> list:
         """``[(key, row), …]`` of ``points`` × conditions (``None``: the runner's) ×
@@ -135,6 +135,11 @@ class Batches:
         self.logs = logs if self.keep_logs else None
         self.compile_s += t1 - t0
         self.run_s += time.perf_counter() - t1
+        self.batches += 1
+        say(
+            f"{self.method.name}: batch {self.batches} ({n} rollouts) ran in "
+            f"{time.perf_counter() - t1:.0f} s"
+        )
         self.rollouts += len(batch)
         self.ticks = len(np.asarray(logs.t[0]))
         limits = effort.command_limits(controller, np.asarray(logs.theta_m).shape[-1])
