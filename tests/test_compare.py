@@ -433,12 +433,34 @@ def test_the_verdict_names_who_is_lowest_and_the_effort_ratio_by_hand():
     assert not c["is_lowest"] and c["lowest"] == "slotine-li-desired"
     assert c["lowest_error"] == pytest.approx(0.2) and c["error"] == pytest.approx(0.25)
     assert c["effort_ratio"] == pytest.approx(0.42 / 0.37) and not c["effort_within"]
-    assert v["parts"]["c"]["form and friction"] == pytest.approx(100 * (0.5 / 0.25 - 1))
-    assert v["parts"]["c"]["friction"] == pytest.approx(100 * (0.2 / 0.25 - 1))
-    assert "form" not in v["parts"]["c"]  # rigid-friction did not run
+    assert v["parts"]["c"]["springs, friction, form"] == pytest.approx(100 * (0.5 / 0.25 - 1))
+    assert v["parts"]["c"]["springs, friction"] == pytest.approx(100 * (0.2 / 0.25 - 1))
+    assert "springs" not in v["parts"]["c"]  # rigid-friction-desired did not run
     assert not v["lowest_everywhere"] and not v["effort_within"]
     results[rec] = _row([0.1, 0.15, 0.12], 0.39)
     v = verdict.verdict(results, ["c"])
     assert v["lowest_everywhere"] and v["effort_within"]  # 0.39 / 0.37 = 1.054
     assert any("yes" in line for line in verdict.lines(v))
     assert verdict.verdict({"pd": results["pd"]}, ["c"]) is None
+
+
+def test_a_rerun_may_add_methods_to_the_rule_but_not_change_it(tmp_path):
+    """``rule.json``: a rerun in the same folder keeps the rule; it may add a method
+    (its knobs recorded with the time) or leave one out, never change a method's knobs,
+    the references or the conditions."""
+    from nacjax.compare.run import write_rule
+    from nacjax.scenario.common import ConfigError
+
+    base = {"rule": {"budget": 12}, "train_seeds": [301], "conditions": ["nominal"]}
+    write_rule(tmp_path, {**base, "knobs": {"a": [1], "b": [2]}})
+    write_rule(tmp_path, {**base, "knobs": {"a": [1]}})  # one left out
+    write_rule(tmp_path, {**base, "knobs": {"a": [1], "c": [3]}})  # one added
+    rule = json.loads((tmp_path / "rule.json").read_text())
+    assert rule["knobs"] == {"a": [1], "b": [2], "c": [3]} and set(rule["added_wall"]) == {"c"}
+    for other in (
+        {**base, "knobs": {"a": [9]}},
+        {**base, "train_seeds": [302], "knobs": {"a": [1]}},
+        {**base, "conditions": ["gap"], "knobs": {"d": [1]}},
+    ):
+        with pytest.raises(ConfigError, match="another tuning rule"):
+            write_rule(tmp_path, other)

@@ -157,6 +157,29 @@ def test_friction_columns_are_mujocos_joint_damping_and_a_coulomb_sign(arm):
     np.testing.assert_allclose(cmd(fnet, fparams), cmd(net, params), rtol=1e-6, atol=1e-6)
 
 
+def test_a_spring_column_gives_the_command_of_the_softer_spring(arm):
+    """``'rigid-body-plus'``: one more column per joint, ``SPRING_UNIT`` of its known
+    torque (the part the inertial parameters do not enter) in the law's units. Every
+    spring softer, ``K' = 0.85 K``: the inertial parameters times ``K/K'`` and each spring
+    parameter ``(K/K' − 1) / SPRING_UNIT`` give the command Slotine-Li's regressor gives on the softer
+    arm, to float32 rounding: the springs' error is in the basis, linearly."""
+    plant = arm[0]
+    plus, pp = networks.rigid_body_model(plant, friction=True, springs=True)
+    assert plus.n_features == networks.rigid_body_model(plant, friction=True)[0].n_features + 7
+    q, qd, qdd_r = _states(8)
+    qd_r = np.random.default_rng(9).normal(size=7)
+    at = tuple(jnp.asarray(x, jnp.float32) for x in (qd_r, q, qd, qdd_r))
+    soft, sp = networks.rigid_body_model(plant.replace(stiffness=plant.stiffness * 0.85), True)
+    a = np.asarray(pp.a).copy()
+    a[: plus.n_rigid] /= 0.85
+    a[-7:] = (1 / 0.85 - 1) / networks.rigid_body.SPRING_UNIT
+    want = np.asarray(soft.apply(sp, *at), np.float64)
+    got = np.asarray(plus.apply(pp.replace(a=jnp.asarray(a)), *at), np.float64)
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6)
+    nominal = np.asarray(plus.apply(pp, *at), np.float64)
+    assert np.abs(nominal - want).min() > 100 * np.abs(got - want).max()
+
+
 def test_slotine_li_law_is_in_the_torque_units(arm):
     """One jitted step of Slotine-Li's controller on Baxter: the law is
     ``â̇ = −P Y_rᵀ s`` with ``Y_r = K Y`` the torque's regressor (``K Y â`` is MuJoCo C's

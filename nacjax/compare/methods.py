@@ -198,14 +198,26 @@ SHIPPED = (
         "law.P",
         default=20.0,
     ),
-    # nacjax's own (compare.verdict.RECOMMENDED): Slotine-Li's regressor with two more
-    # columns per joint, its viscous and Coulomb friction, in units of their nominal
-    # levels and starting at 0 (networks.rigid_body), along the reference; and the same
-    # at the measured motion, so that the form and the friction are measured apart
+    # nacjax's own (compare.verdict.RECOMMENDED): Slotine-Li's regressor with three more
+    # columns per joint, its viscous and Coulomb friction (in units of their nominal
+    # levels) and its spring's error (3 % of its known torque), all starting at 0
+    # (networks.rigid_body), along the reference; and without the springs' columns,
+    # along the reference and at the measured motion, so that each part is measured apart
+    Method(
+        "rigid-plus-desired",
+        "nacjax's: the rigid-body regressor, each joint's friction and its spring's error "
+        "adapted, along the reference (desired compensation)",
+        {
+            "controller.network": networks.RIGID_BODY_PLUS,
+            "law.modifications": "",
+            "controller.form": "desired",
+        },
+        "law.P",
+        default=20.0,
+    ),
     Method(
         "rigid-friction-desired",
-        "nacjax's: the rigid-body regressor and each joint's friction adapted, along the "
-        "reference (desired compensation)",
+        "the rigid-body regressor and each joint's friction adapted, along the reference",
         {
             "controller.network": networks.RIGID_BODY_FRICTION,
             "law.modifications": "",

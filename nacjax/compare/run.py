@@ -236,15 +236,27 @@ def rule_record(config, methods, conditions) -> dict:
 
 def write_rule(out: Path, record: dict) -> None:
     """``out/rule.json`` with its time (``written_wall``); on a rerun in the same folder
-    the recorded rule must be this one (a rule is not changed after runs were made)."""
+    the recorded rule must be this one (a rule is not changed after runs were made): the
+    same rule, references and conditions, and every method both name with the same
+    knobs. A rerun may add methods (their knobs recorded with the time they were added,
+    ``added_wall``) or leave some out."""
     path = Path(out) / "rule.json"
-    if path.exists():
-        old = json.loads(path.read_text())
-        old.pop("written_wall", None)
-        if old != json.loads(json.dumps(record)):
-            raise ConfigError(f"{path} holds another tuning rule: run it in a fresh --out")
+    new = json.loads(json.dumps(record))
+    if not path.exists():
+        storage.write_json(path, {**new, "written_wall": time.time()})
         return
-    storage.write_json(path, {**record, "written_wall": time.time()})
+    old = json.loads(path.read_text())
+    shared = set(old["knobs"]) & set(new["knobs"])
+    rest = ("knobs", "written_wall", "added_wall")
+    same = {k: v for k, v in old.items() if k not in rest} == {
+        k: v for k, v in new.items() if k not in rest
+    }
+    if not same or any(old["knobs"][m] != new["knobs"][m] for m in shared):
+        raise ConfigError(f"{path} holds another tuning rule: run it in a fresh --out")
+    added = {m: k for m, k in new["knobs"].items() if m not in old["knobs"]}
+    if added:
+        wall = {**old.get("added_wall", {}), **dict.fromkeys(added, time.time())}
+        storage.write_json(path, {**old, "knobs": {**old["knobs"], **added}, "added_wall": wall})
 
 
 def measure(config, out: Path) -> tuple[dict, dict]:

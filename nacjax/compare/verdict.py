@@ -11,13 +11,15 @@ import math
 
 from nacjax.compare.report import final
 
-RECOMMENDED = "rigid-friction-desired"
+RECOMMENDED = "rigid-plus-desired"
 EFFORT_MARGIN = 0.10  # its effort at most 10 % above the lowest adaptive row's
-# the recommended method's parts, each as the method that lacks it: (part, method, what)
+# the recommended method's parts, each as the method that lacks them alone:
+# (parts, method, what)
 PARTS = (
-    ("form", "rigid-friction", "at the measured motion, not along the reference"),
-    ("friction", "slotine-li-desired", "no friction columns"),
-    ("form and friction", "slotine-li", "Slotine-Li as published"),
+    ("springs", "rigid-friction-desired", "no spring columns"),
+    ("springs, friction", "slotine-li-desired", "the rigid-body columns alone"),
+    ("springs, form", "rigid-friction", "no spring columns, at the measured motion"),
+    ("springs, friction, form", "slotine-li", "Slotine-Li as published"),
 )
 
 

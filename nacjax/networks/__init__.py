@@ -13,6 +13,7 @@ from nacjax.networks.regressor import (
 from nacjax.networks.rigid_body import (
     RIGID_BODY,
     RIGID_BODY_FRICTION,
+    RIGID_BODY_PLUS,
     RigidBodyRegressor,
     rigid_body_model,
 )
@@ -24,6 +25,7 @@ __all__ = [
     "NOMINAL",
     "RIGID_BODY",
     "RIGID_BODY_FRICTION",
+    "RIGID_BODY_PLUS",
     "RigidBodyRegressor",
     "ExactModel",
     "exact_model",

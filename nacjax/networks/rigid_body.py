@@ -53,6 +53,13 @@ its Coulomb loss; at least 0.1 N·m·s/rad and 0.1 N·m), their parameters start
 the nominal friction stays in the known part and ``â`` is its change (1: doubled).
 The joint friction is linear in those two, so the regressor stays linear and the law
 and its proof are unchanged (Slotine & Li 1991, §9.2, friction among the parameters).
+
+With ``springs`` as well (``'rigid-body-plus'``) one more column per joint takes its
+spring's error: a spring ``K' = K / (1 + δ)`` needs the command's torque part times
+``1 + δ``, which the inertial parameters give for the rigid-body torque (times ``1 +
+δ``) but not for the known torque. The column is that known torque (in units of
+:data:`SPRING_UNIT` of it), its parameter ``δ / SPRING_UNIT`` starting at 0: where
+every spring is softer alike, the basis holds the softer arm's command exactly.
 """
 
 from __future__ import annotations
@@ -70,6 +77,10 @@ from nacjax.precision import full_precision
 
 RIGID_BODY = "rigid-body"  # what ``controller.network`` names it
 RIGID_BODY_FRICTION = "rigid-body-friction"  # the same with each joint's friction adapted
+RIGID_BODY_PLUS = "rigid-body-plus"  # friction and each joint's spring error adapted too
+# a spring column's unit: 3 % of the joint's known torque (of 0.01, 0.03 and 0.1 on a
+# training reference of the servo arm, the one lowest under softer springs and nominally)
+SPRING_UNIT = 0.03
 # the smallest scale of a mass, a first moment and an inertia entry
 _FLOORS = (0.1, 0.01, 0.001)
 
@@ -83,7 +94,7 @@ class RigidBodyRegressor:
     uses_mjx = True  # its program compiles with the MJX settings of nacjax.jit
     learnable = False  # no internal weights: the slow loop has nothing to update
 
-    def __init__(self, plant, friction: bool = False):
+    def __init__(self, plant, friction: bool = False, springs: bool = False):
         m = plant.model
         if bool(m.flg_gravcomp) or bool(np.any(np.asarray(m.body_gravcomp) > 0)):
             raise ValueError(
@@ -125,6 +136,10 @@ class RigidBodyRegressor:
             )  # (2, n)
             self.a_nominal = np.concatenate([self.a_nominal, np.zeros(2 * n)])
             self.a_nominal = self.a_nominal.astype(np.float32)
+        self._a_rigid = jnp.asarray(self.a_nominal[: self.n_rigid])
+        self.springs = springs
+        if springs:  # a compliance error per joint, starting at 0
+            self.a_nominal = np.concatenate([self.a_nominal, np.zeros(plant.n_joints, np.float32)])
         self.n_features = self.a_nominal.size
 
     def _at(self, q):
@@ -161,11 +176,14 @@ class RigidBodyRegressor:
         del regressor_params
         a0 = jnp.zeros(self.n_rigid, jnp.float32)
         Y = jax.jacrev(lambda a: self.slotine_li_torque(a, q, qd2, qd1, qdd))(a0)
-        if not self.friction:
-            return Y
-        viscous, coulomb = self._friction_scale
-        shapes = (viscous * qd1, coulomb * jnp.tanh(qd1 / self._eps))
-        return jnp.concatenate([Y, *(jnp.diag(x) for x in shapes)], axis=1)
+        columns = [Y]
+        if self.friction:
+            viscous, coulomb = self._friction_scale
+            columns += [jnp.diag(viscous * qd1), jnp.diag(coulomb * jnp.tanh(qd1 / self._eps))]
+        if self.springs:  # each joint's known torque, in units of SPRING_UNIT of it
+            tau, _ = self._known_parts(qd1, q, qd2, qdd)
+            columns.append(jnp.diag(SPRING_UNIT * tau))
+        return jnp.concatenate(columns, axis=1) if len(columns) > 1 else Y
 
     def regressor(self, regressor_params, qd1, q, qd2, qdd):
         """``K⁻¹ Y_r(θ = q, θ̇ = qd2, θ̇_r = qd1, θ̈_r = qdd)`` with scaled columns, ``(n, N)``:
@@ -177,6 +195,11 @@ class RigidBodyRegressor:
     def known(self, regressor_params, qd1, q, qd2, qdd):
         """The command's part that the inertial parameters do not enter, ``(n,)``."""
         del regressor_params
+        tau, cmd = self._known_parts(qd1, q, qd2, qdd)
+        return cmd + tau / self._stiffness
+
+    def _known_parts(self, qd1, q, qd2, qdd):
+        """``(τ, θ + lead)``: the known torque (N·m) and the command's known positions."""
         tau = self._damping * qd1 + self._armature * qdd
         m = self._model
         if self._springs:
@@ -190,15 +213,18 @@ class RigidBodyRegressor:
             d = mjx.com_vel(m, self._at(q).replace(qvel=self._vector(qd2)))
             tau = tau - dr.gravity_ff * mjx.rne(m, d).qfrc_bias[self._dofs]
             cmd = cmd + (dr.servo_tau + dr.latency_steps * self._timestep) * qd1
-        return cmd + tau / self._stiffness
+        return tau, cmd
 
     def apply(self, params: NetworkParams, qd1, q, qd2, qdd):
         Y = self.regressor(params.regressor, qd1, q, qd2, qdd)
         return Y @ params.a + self.known(params.regressor, qd1, q, qd2, qdd)
 
 
-def rigid_body_model(plant, friction: bool = False) -> tuple[RigidBodyRegressor, NetworkParams]:
+def rigid_body_model(
+    plant, friction: bool = False, springs: bool = False
+) -> tuple[RigidBodyRegressor, NetworkParams]:
     """``(network, params)`` of Slotine-Li's regressor on ``plant`` (``friction``: each
-    joint's friction adapted too), ``â`` the nominal arm's parameters."""
-    net = RigidBodyRegressor(plant, friction)
+    joint's friction adapted too; ``springs``: each joint's spring error), ``â`` the
+    nominal arm's parameters."""
+    net = RigidBodyRegressor(plant, friction, springs)
     return net, NetworkParams(regressor={}, a=jnp.asarray(net.a_nominal))

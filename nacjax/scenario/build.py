@@ -72,11 +72,13 @@ def network_and_params(config, plant=None):
         return networks.exact_model(config.make_plant() if plant is None else plant)
     if c.network == networks.NOMINAL:
         return networks.nominal_model(config.make_plant() if plant is None else plant)
-    if c.network in (networks.RIGID_BODY, networks.RIGID_BODY_FRICTION):
+    rigid = (networks.RIGID_BODY, networks.RIGID_BODY_FRICTION, networks.RIGID_BODY_PLUS)
+    if c.network in rigid:
         try:
             return networks.rigid_body_model(
                 config.make_plant() if plant is None else plant,
-                friction=c.network == networks.RIGID_BODY_FRICTION,
+                friction=c.network != networks.RIGID_BODY,
+                springs=c.network == networks.RIGID_BODY_PLUS,
             )
         except ValueError as err:
             raise ConfigError(f"{config.name}: controller.network: {err}") from None
