@@ -167,7 +167,15 @@ def _plant_inputs(cfg, batch: int):
 
 
 def profile_batch(
-    batch: int, workload, repeats: int, trace: bool, row: dict, save, loop_only=False, sets=None
+    batch: int,
+    workload,
+    repeats: int,
+    trace: bool,
+    row: dict,
+    save,
+    loop_only=False,
+    sets=None,
+    plant_only=False,
 ) -> dict:
     """Fill ``row`` part by part, calling ``save()`` after each (a run cut short keeps
     the parts it finished); ``loop_only``: the learning program and its no-update
@@ -182,6 +190,13 @@ def profile_batch(
     inputs, schedule = batch_inputs([cfg] * batch)
     never = schedule.replace(first_update_time=jnp.full_like(schedule.first_update_time, jnp.inf))
     row.update(batch=batch, sim_s=cfg.run.duration_s, env_steps=steps, n_updates=n_updates(cfg))
+    if plant_only:
+        pfn, pargs = _plant_inputs(cfg, batch)
+        cp, rp, sp, _ = timed(pfn, *pargs, repeats=repeats)
+        row["plant"] = {"compile_s": cp, "run_s": rp, "spread_s": sp, "env_steps_per_s": steps / rp}
+        save()
+        print(json.dumps(row), flush=True)
+        return row
     c, r, s, compiled = timed(fn, inputs, schedule, repeats=repeats)
     row["learning"] = {"compile_s": c, "run_s": r, "spread_s": s, "env_steps_per_s": steps / r}
     save()
@@ -283,6 +298,9 @@ def main(argv=None) -> int:
         "no plant alone, no trace)",
     )
     ap.add_argument(
+        "--plant-only", action="store_true", help="time the plant alone (fixed commands) only"
+    )
+    ap.add_argument(
         "--set",
         action="append",
         default=[],
@@ -312,7 +330,9 @@ def main(argv=None) -> int:
         row: dict = {}
         result["rows"].append(row)
         kind = "paper" if args.paper else workload
-        profile_batch(b, kind, args.repeats, trace, row, save, args.loop_only, sets)
+        profile_batch(
+            b, kind, args.repeats, trace, row, save, args.loop_only, sets, args.plant_only
+        )
     print(markdown(result))
     return 0
 
