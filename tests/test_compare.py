@@ -403,41 +403,49 @@ def test_the_rule_is_written_before_any_held_out_run(own_run):
                 assert e["command_rms"] > 0 and e["rate_rms"] > 0 and 0 <= e["at_limit"] <= 1
 
 
-def _row(last, command_rms, diverged=None):
+def _row(last, command_rms, diverged=None, train=None):
     n = len(last)
     x = {
         "last_window": list(last),
         "diverged": list(diverged or [False] * n),
         "effort": {"command_rms": command_rms},
     }
-    return {"conditions": {"c": {"tuned": x, "default": x}}}
+    r = {"conditions": {"c": {"tuned": x, "default": x}}, "tuned": {"law.P": 2.0}}
+    if train is not None:  # its tuning's last line, the chosen value 2.0 scoring ``train``
+        r["tuning"] = {
+            "batches": [{"knob": "law.P", "values": [1.0, 2.0, 4.0], "scores": [9, train, 9]}]
+        }
+    return r
 
 
 def test_the_verdict_names_who_is_lowest_and_the_effort_ratio_by_hand():
-    """The recommended method's verdict: lowest by the median of its held-out last
-    windows (a diverged reference left out, as in the tables), its effort against the
-    lowest adaptive row's (PD's not counted), each part's error as the method that lacks
-    it against the recommended one's."""
+    """The recommended method: the candidate with the lowest training score at its tuned
+    value; its verdict: lowest by the median of its held-out last windows (a diverged
+    reference left out, as in the tables), its effort against the lowest adaptive row's
+    (PD's not counted), each part's error as the method that lacks it against its own."""
     from nacjax.compare import verdict
 
-    rec = verdict.RECOMMENDED
+    rec, other = verdict.CANDIDATES
     results = {
         "pd": _row([9.0, 9.0, 9.0], 0.10),  # lowest effort, not adaptive
-        rec: _row([0.2, 0.3, 0.25], 0.42),
+        rec: _row([0.2, 0.3, 0.25], 0.42, train=0.5),
+        other: _row([0.1, 0.1, 0.1], 0.40, train=0.6),  # lower held out, higher training
         "slotine-li": _row([0.5, 0.4, 0.6], 0.38),
-        "slotine-li-desired": _row([0.3, 0.1, 0.2, 5.0], 0.37, [False, False, False, True]),
+        "rigid-friction": _row([0.3, 0.1, 0.2, 5.0], 0.37, [False, False, False, True]),
     }
+    assert verdict.recommended(results) == (rec, {rec: 0.5, other: 0.6})
     v = verdict.verdict(results, ["c"])
     c = v["conditions"]["c"]
-    # slotine-li-desired: median of 0.3, 0.1, 0.2 (its diverged 5.0 left out) = 0.2 < 0.25
-    assert not c["is_lowest"] and c["lowest"] == "slotine-li-desired"
-    assert c["lowest_error"] == pytest.approx(0.2) and c["error"] == pytest.approx(0.25)
+    assert v["method"] == rec and not c["is_lowest"] and c["lowest"] == other
+    assert c["lowest_error"] == pytest.approx(0.1) and c["error"] == pytest.approx(0.25)
     assert c["effort_ratio"] == pytest.approx(0.42 / 0.37) and not c["effort_within"]
-    assert v["parts"]["c"]["springs, friction, form"] == pytest.approx(100 * (0.5 / 0.25 - 1))
-    assert v["parts"]["c"]["springs, friction"] == pytest.approx(100 * (0.2 / 0.25 - 1))
-    assert "springs" not in v["parts"]["c"]  # rigid-friction-desired did not run
+    parts = v["parts"]["c"]
+    assert parts["springs, friction"] == pytest.approx(100 * (0.5 / 0.25 - 1))  # slotine-li
+    # rigid-friction: median of 0.3, 0.1, 0.2 (its diverged 5.0 left out) = 0.2
+    assert parts["springs"] == pytest.approx(100 * (0.2 / 0.25 - 1))
+    assert parts["form"] == pytest.approx(100 * (0.1 / 0.25 - 1))
     assert not v["lowest_everywhere"] and not v["effort_within"]
-    results[rec] = _row([0.1, 0.15, 0.12], 0.39)
+    results[rec] = _row([0.05, 0.08, 0.06], 0.39, train=0.5)
     v = verdict.verdict(results, ["c"])
     assert v["lowest_everywhere"] and v["effort_within"]  # 0.39 / 0.37 = 1.054
     assert any("yes" in line for line in verdict.lines(v))

@@ -198,11 +198,11 @@ SHIPPED = (
         "law.P",
         default=20.0,
     ),
-    # nacjax's own (compare.verdict.RECOMMENDED): Slotine-Li's regressor with three more
+    # nacjax's own (compare.verdict.CANDIDATES): Slotine-Li's regressor with three more
     # columns per joint, its viscous and Coulomb friction (in units of their nominal
     # levels) and its spring's error (3 % of its known torque), all starting at 0
-    # (networks.rigid_body), along the reference; and without the springs' columns,
-    # along the reference and at the measured motion, so that each part is measured apart
+    # (networks.rigid_body), along the reference and at the measured motion; and without
+    # the springs' columns in both forms, so that each part is measured apart
     Method(
         "rigid-plus-desired",
         "nacjax's: the rigid-body regressor, each joint's friction and its spring's error "
@@ -212,6 +212,14 @@ SHIPPED = (
             "law.modifications": "",
             "controller.form": "desired",
         },
+        "law.P",
+        default=20.0,
+    ),
+    Method(
+        "rigid-plus",
+        "nacjax's: the rigid-body regressor, each joint's friction and its spring's error "
+        "adapted, at the measured motion (the paper's form)",
+        {"controller.network": networks.RIGID_BODY_PLUS, "law.modifications": ""},
         "law.P",
         default=20.0,
     ),

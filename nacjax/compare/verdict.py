@@ -1,4 +1,5 @@
-"""The comparison's verdict on nacjax's recommended method (:data:`RECOMMENDED`): in each
+"""The comparison's verdict on nacjax's recommended method (:func:`recommended`, one of
+:data:`CANDIDATES`, chosen on the training references alone): in each
 condition whether it ends lowest (the last window, tuned, median over the held-out
 references, :func:`nacjax.compare.report.final`) among the one-run methods, and whether
 its effort (the command − reference RMS, median over the held-out references) is within
@@ -11,16 +12,45 @@ import math
 
 from nacjax.compare.report import final
 
-RECOMMENDED = "rigid-plus-desired"
+# nacjax's own methods; the recommended one is the candidate with the lowest training
+# score (:func:`training_score`): chosen on the training references alone
+CANDIDATES = ("rigid-plus", "rigid-plus-desired")
 EFFORT_MARGIN = 0.10  # its effort at most 10 % above the lowest adaptive row's
-# the recommended method's parts, each as the method that lacks them alone:
-# (parts, method, what)
-PARTS = (
-    ("springs", "rigid-friction-desired", "no spring columns"),
-    ("springs, friction", "slotine-li-desired", "the rigid-body columns alone"),
-    ("springs, form", "rigid-friction", "no spring columns, at the measured motion"),
-    ("springs, friction, form", "slotine-li", "Slotine-Li as published"),
-)
+# each candidate's parts, each as the method that lacks them alone: (parts, method, what)
+PARTS = {
+    "rigid-plus": (
+        ("springs", "rigid-friction", "no spring columns"),
+        ("springs, friction", "slotine-li", "Slotine-Li as published"),
+        ("form", "rigid-plus-desired", "along the reference"),
+    ),
+    "rigid-plus-desired": (
+        ("springs", "rigid-friction-desired", "no spring columns"),
+        ("springs, friction", "slotine-li-desired", "the rigid-body columns alone"),
+        ("form", "rigid-plus", "at the measured motion"),
+    ),
+}
+
+
+def training_score(r) -> float | None:
+    """A method's median whole-run training error at its tuned values (the score its
+    tuning chose them by: the last batch's, at the chosen value of that batch's knob)."""
+    batches = r.get("tuning", {}).get("batches") or []
+    if not batches:
+        return None
+    last = batches[-1]
+    value = r["tuned"].get(last["knob"]) if last.get("knob") else next(iter(r["tuned"].values()))
+    for v, score in zip(last["values"], last["scores"], strict=True):
+        if value is not None and math.isclose(v, value, rel_tol=1e-9):
+            return float(score)
+    return None
+
+
+def recommended(results: dict) -> tuple[str | None, dict]:
+    """``(name, scores)``: the candidate with the lowest :func:`training_score` among
+    those that ran (``None``: none), and every candidate's score."""
+    scores = {n: training_score(results[n]) for n in CANDIDATES if n in results}
+    known = {n: s for n, s in scores.items() if s is not None and math.isfinite(s)}
+    return (min(known, key=known.get) if known else None), scores
 
 
 def _command_rms(r, cond):
@@ -28,11 +58,15 @@ def _command_rms(r, cond):
     return effort.get("command_rms")
 
 
-def verdict(results: dict, conditions, name: str = RECOMMENDED) -> dict | None:
-    """``{"method", "conditions": {cond: ...}, "lowest_everywhere", "effort_within",
-    "parts"}`` for method ``name`` among ``results`` (``None`` where it did not run)."""
+def verdict(results: dict, conditions, name: str | None = None) -> dict | None:
+    """``{"method", "chosen_by", "conditions": {cond: ...}, "lowest_everywhere",
+    "effort_within", "parts"}`` for method ``name`` (``None``: :func:`recommended`'s)
+    among ``results`` (``None`` where it did not run)."""
+    chosen, scores = recommended(results)
+    name = chosen if name is None else name
     if name not in results:
         return None
+    parts_of = PARTS.get(name, ())
     per, parts = {}, {}
     for cond in conditions:
         finals = {n: final(r, cond) for n, r in results.items()}
@@ -54,11 +88,16 @@ def verdict(results: dict, conditions, name: str = RECOMMENDED) -> dict | None:
         }
         parts[cond] = {
             part: 100 * (finals[peer] / mine - 1) if math.isfinite(finals[peer]) else None
-            for part, peer, _ in PARTS
+            for part, peer, _ in parts_of
             if peer in finals
         }
     return {
         "method": name,
+        "chosen_by": {
+            "rule": "the lowest median whole-run training error at its tuned values among "
+            + ", ".join(CANDIDATES),
+            "training_scores": scores,
+        },
         "conditions": per,
         "lowest_everywhere": all(x["is_lowest"] for x in per.values()),
         "effort_within": all(x["effort_within"] for x in per.values()),
@@ -71,27 +110,34 @@ def lines(v: dict | None) -> list[str]:
     if v is None:
         return []
     name = v["method"]
+    parts_of = PARTS.get(name, ())
+    scores = ", ".join(
+        f"{n} {s:.3f}" for n, s in v["chosen_by"]["training_scores"].items() if s is not None
+    )
     out = [
         "",
         f"## The recommended method: {name}",
+        "",
+        f"Chosen by {v['chosen_by']['rule']} (training scores: {scores}), before the "
+        "held-out results are read.",
         "",
         f"Lowest in every condition: **{'yes' if v['lowest_everywhere'] else 'no'}**; effort "
         f"(command − reference RMS) within {100 * EFFORT_MARGIN:.0f} % of the lowest adaptive "
         f"row's in every condition: **{'yes' if v['effort_within'] else 'no'}**. Each part as "
         "the method without it, its error against the recommended one's (+50 %: 50 % "
         "higher without the part): "
-        + "; ".join(f"{part}: {peer} ({what})" for part, peer, what in PARTS)
+        + "; ".join(f"{part}: {peer} ({what})" for part, peer, what in parts_of)
         + ".",
         "",
         "| condition | error (rad) | lowest | effort ratio | "
-        + " | ".join(f"without {p[0]} %" for p in PARTS)
+        + " | ".join(f"without {p[0]} %" for p in parts_of)
         + " |",
-        "|---|---|---|---|" + "---|" * len(PARTS),
+        "|---|---|---|---|" + "---|" * len(parts_of),
     ]
     for cond, x in v["conditions"].items():
         lowest = "itself" if x["is_lowest"] else f"{x['lowest']} ({x['lowest_error']:.3f})"
         ratio = "" if x["effort_ratio"] is None else f"{x['effort_ratio']:.3f}"
-        parts = [v["parts"][cond].get(p[0]) for p in PARTS]
+        parts = [v["parts"][cond].get(p[0]) for p in parts_of]
         cells = " | ".join("" if d is None else f"{d:+.0f}" for d in parts)
         out.append(f"| {cond} | {x['error']:.3f} | {lowest} | {ratio} | {cells} |")
     return out
