@@ -439,6 +439,10 @@ def test_the_verdict_names_who_is_lowest_and_the_effort_ratio_by_hand():
     assert v["method"] == rec and not c["is_lowest"] and c["lowest"] == other
     assert c["lowest_error"] == pytest.approx(0.1) and c["error"] == pytest.approx(0.25)
     assert c["effort_ratio"] == pytest.approx(0.42 / 0.37) and not c["effort_within"]
+    # its worst reference 0.3; the lowest worst the other candidate's 0.1 (a method with
+    # a diverged reference is at infinity)
+    assert c["worst"] == pytest.approx(0.3) and not c["is_lowest_worst"]
+    assert c["lowest_worst"] == other and c["lowest_worst_error"] == pytest.approx(0.1)
     parts = v["parts"]["c"]
     assert parts["springs, friction"] == pytest.approx(100 * (0.5 / 0.25 - 1))  # slotine-li
     # rigid-friction: median of 0.3, 0.1, 0.2 (its diverged 5.0 left out) = 0.2
@@ -448,6 +452,10 @@ def test_the_verdict_names_who_is_lowest_and_the_effort_ratio_by_hand():
     results[rec] = _row([0.05, 0.08, 0.06], 0.39, train=0.5)
     v = verdict.verdict(results, ["c"])
     assert v["lowest_everywhere"] and v["effort_within"]  # 0.39 / 0.37 = 1.054
+    assert v["lowest_worst_everywhere"]  # its worst 0.08 below the other's 0.1
+    results[other] = _row([0.07, 0.07, 0.07], 0.40, train=0.6)  # median 0.07 > 0.06
+    v = verdict.verdict(results, ["c"])
+    assert v["lowest_everywhere"] and not v["lowest_worst_everywhere"]
     assert any("yes" in line for line in verdict.lines(v))
     assert verdict.verdict({"pd": results["pd"]}, ["c"]) is None
 

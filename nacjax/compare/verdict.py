@@ -58,6 +58,15 @@ def _command_rms(r, cond):
     return effort.get("command_rms")
 
 
+def worst(r, cond, label="tuned") -> float:
+    """The largest last-window error over the held-out references (``inf``: one
+    diverged): what the median does not show, a reference on which a rate runs away."""
+    x = r["conditions"][cond][label]
+    if any(x["diverged"]):
+        return math.inf
+    return float(max(x["last_window"]))
+
+
 def verdict(results: dict, conditions, name: str | None = None) -> dict | None:
     """``{"method", "chosen_by", "conditions": {cond: ...}, "lowest_everywhere",
     "effort_within", "parts"}`` for method ``name`` (``None``: :func:`recommended`'s)
@@ -76,7 +85,13 @@ def verdict(results: dict, conditions, name: str | None = None) -> dict | None:
         known = [v for v in efforts.values() if v is not None]
         low = min(known) if known else None
         ratio = efforts[name] / low if low and efforts[name] is not None else None
+        worsts = {n: worst(r, cond) for n, r in results.items()}
+        rival = min((n for n in worsts if n != name), key=worsts.get, default=None)
         per[cond] = {
+            "worst": worsts[name],
+            "lowest_worst": rival if rival and worsts[rival] < worsts[name] else name,
+            "lowest_worst_error": min(worsts.values()),
+            "is_lowest_worst": bool(rival is None or worsts[name] <= worsts[rival]),
             "error": mine,
             "lowest": best if finals[best] < mine else name,
             "lowest_error": min(finals[best], mine),
@@ -100,6 +115,7 @@ def verdict(results: dict, conditions, name: str | None = None) -> dict | None:
         },
         "conditions": per,
         "lowest_everywhere": all(x["is_lowest"] for x in per.values()),
+        "lowest_worst_everywhere": all(x["is_lowest_worst"] for x in per.values()),
         "effort_within": all(x["effort_within"] for x in per.values()),
         "parts": parts,
     }
@@ -118,10 +134,12 @@ def lines(v: dict | None) -> list[str]:
         "",
         f"## The recommended method: {name}",
         "",
-        f"Chosen by {v['chosen_by']['rule']} (training scores: {scores}), before the "
-        "held-out results are read.",
+        f"Chosen by {v['chosen_by']['rule']} (training scores: {scores}): on the "
+        "training references alone.",
         "",
-        f"Lowest in every condition: **{'yes' if v['lowest_everywhere'] else 'no'}**; effort "
+        f"Lowest in every condition (median over the held-out references): "
+        f"**{'yes' if v['lowest_everywhere'] else 'no'}**; on its worst held-out reference "
+        f"too: **{'yes' if v['lowest_worst_everywhere'] else 'no'}**; effort "
         f"(command − reference RMS) within {100 * EFFORT_MARGIN:.0f} % of the lowest adaptive "
         f"row's in every condition: **{'yes' if v['effort_within'] else 'no'}**. Each part as "
         "the method without it, its error against the recommended one's (+50 %: 50 % "
@@ -129,15 +147,22 @@ def lines(v: dict | None) -> list[str]:
         + "; ".join(f"{part}: {peer} ({what})" for part, peer, what in parts_of)
         + ".",
         "",
-        "| condition | error (rad) | lowest | effort ratio | "
-        + " | ".join(f"without {p[0]} %" for p in parts_of)
-        + " |",
-        "|---|---|---|---|" + "---|" * len(parts_of),
+        "| condition | error (rad) | lowest | worst reference (rad) | lowest worst | "
+        "effort ratio | " + " | ".join(f"without {p[0]} %" for p in parts_of) + " |",
+        "|---|---|---|---|---|---|" + "---|" * len(parts_of),
     ]
     for cond, x in v["conditions"].items():
         lowest = "itself" if x["is_lowest"] else f"{x['lowest']} ({x['lowest_error']:.3f})"
         ratio = "" if x["effort_ratio"] is None else f"{x['effort_ratio']:.3f}"
         parts = [v["parts"][cond].get(p[0]) for p in parts_of]
         cells = " | ".join("" if d is None else f"{d:+.0f}" for d in parts)
-        out.append(f"| {cond} | {x['error']:.3f} | {lowest} | {ratio} | {cells} |")
+        low_w = (
+            "itself"
+            if x["is_lowest_worst"]
+            else f"{x['lowest_worst']} ({x['lowest_worst_error']:.3f})"
+        )
+        out.append(
+            f"| {cond} | {x['error']:.3f} | {lowest} | {x['worst']:.3f} | {low_w} | {ratio} | "
+            f"{cells} |"
+        )
     return out
