@@ -104,6 +104,25 @@ def register_method(method: Method) -> Method:
     return method
 
 
+def _both_forms(name: str, network: str, what: str) -> tuple[Method, Method]:
+    """``name`` (the regressor at the measured motion, the paper's form) and
+    ``name-desired`` (along the reference) on ``network``, under Slotine-Li's law at its
+    rate 20, as ``slotine-li``."""
+    overrides = {"controller.network": network, "law.modifications": ""}
+    return (
+        Method(
+            name, f"{what}, at the measured motion (the paper's form)", overrides, "law.P", 20.0
+        ),
+        Method(
+            f"{name}-desired",
+            f"{what}, along the reference (desired compensation)",
+            {**overrides, "controller.form": "desired"},
+            "law.P",
+            20.0,
+        ),
+    )
+
+
 SHIPPED = (
     Method("pd", "the paper's PD baseline (eq. 4)", {"controller.kind": "pd"}),
     Method("paper", "the paper's controller (eq. 6-7), â adapted, Y fixed", {}, "law.P"),
@@ -203,43 +222,15 @@ SHIPPED = (
     # levels) and its spring's error (3 % of its known torque), all starting at 0
     # (networks.rigid_body), along the reference and at the measured motion; and without
     # the springs' columns in both forms, so that each part is measured apart
-    Method(
-        "rigid-plus-desired",
-        "nacjax's: the rigid-body regressor, each joint's friction and its spring's error "
-        "adapted, along the reference (desired compensation)",
-        {
-            "controller.network": networks.RIGID_BODY_PLUS,
-            "law.modifications": "",
-            "controller.form": "desired",
-        },
-        "law.P",
-        default=20.0,
-    ),
-    Method(
+    *_both_forms(
         "rigid-plus",
-        "nacjax's: the rigid-body regressor, each joint's friction and its spring's error "
-        "adapted, at the measured motion (the paper's form)",
-        {"controller.network": networks.RIGID_BODY_PLUS, "law.modifications": ""},
-        "law.P",
-        default=20.0,
+        networks.RIGID_BODY_PLUS,
+        "nacjax's: the rigid-body regressor, each joint's friction and its spring's error adapted",
     ),
-    Method(
-        "rigid-friction-desired",
-        "the rigid-body regressor and each joint's friction adapted, along the reference",
-        {
-            "controller.network": networks.RIGID_BODY_FRICTION,
-            "law.modifications": "",
-            "controller.form": "desired",
-        },
-        "law.P",
-        default=20.0,
-    ),
-    Method(
+    *_both_forms(
         "rigid-friction",
-        "the rigid-body regressor and each joint's friction adapted, at the measured motion",
-        {"controller.network": networks.RIGID_BODY_FRICTION, "law.modifications": ""},
-        "law.P",
-        default=20.0,
+        networks.RIGID_BODY_FRICTION,
+        "the rigid-body regressor and each joint's friction adapted",
     ),
     # the nominal arm's model (MuJoCo's, the Christoffel C): one column, its scale
     # adapted; the exact command only where the arm is nominal, not a bound elsewhere

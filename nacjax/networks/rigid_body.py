@@ -136,7 +136,6 @@ class RigidBodyRegressor:
             )  # (2, n)
             self.a_nominal = np.concatenate([self.a_nominal, np.zeros(2 * n)])
             self.a_nominal = self.a_nominal.astype(np.float32)
-        self._a_rigid = jnp.asarray(self.a_nominal[: self.n_rigid])
         self.springs = springs
         if springs:  # a compliance error per joint, starting at 0
             self.a_nominal = np.concatenate([self.a_nominal, np.zeros(plant.n_joints, np.float32)])
@@ -191,13 +190,13 @@ class RigidBodyRegressor:
         Y = self.law_regressor(regressor_params, qd1, q, qd2, qdd)
         return Y / self._stiffness[:, None]
 
-    @full_precision
     def known(self, regressor_params, qd1, q, qd2, qdd):
         """The command's part that the inertial parameters do not enter, ``(n,)``."""
         del regressor_params
         tau, cmd = self._known_parts(qd1, q, qd2, qdd)
         return cmd + tau / self._stiffness
 
+    @full_precision
     def _known_parts(self, qd1, q, qd2, qdd):
         """``(τ, θ + lead)``: the known torque (N·m) and the command's known positions."""
         tau = self._damping * qd1 + self._armature * qdd
