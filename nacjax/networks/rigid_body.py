@@ -78,8 +78,9 @@ from nacjax.precision import full_precision
 RIGID_BODY = "rigid-body"  # what ``controller.network`` names it
 RIGID_BODY_FRICTION = "rigid-body-friction"  # the same with each joint's friction adapted
 RIGID_BODY_PLUS = "rigid-body-plus"  # friction and each joint's spring error adapted too
-# a spring column's unit: 3 % of the joint's known torque (of 0.01, 0.03 and 0.1 on a
-# training reference of the servo arm, the one lowest under softer springs and nominally)
+# a spring column's unit: 3 % of the joint's known torque, set by hand (of 0.01, 0.03
+# and 0.1, tried on the servo arm's training reference 301 alone; those trial runs are not
+# kept as a record)
 SPRING_UNIT = 0.03
 # the smallest scale of a mass, a first moment and an inertia entry
 _FLOORS = (0.1, 0.01, 0.001)
