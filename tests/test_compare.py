@@ -244,6 +244,29 @@ def test_the_search_is_coordinate_wise_and_avoids_diverging_values():
     assert out["batches"][0]["diverged"] == [0, 1, 1, 1, 1]
 
 
+def test_the_choice_keeps_a_gain_margin_from_a_cliff():
+    """A score that falls with the rate up to a cliff at 30 (above it every run ends far
+    worse, none past the divergence bound): without the margin the choice is the last
+    value before the cliff; with it, a factor 2 below the first value that ran away."""
+
+    def evaluate(points):
+        return [((1.0 + 1.0 / p["law.P"]) if p["law.P"] <= 30 else 100.0, 0) for p in points]
+
+    knob = [compare.Knob("law.P", 1.0)]
+    none = compare.search(knob, evaluate, compare.Rule(margin=1.0, budget=12))
+    kept = compare.search(knob, evaluate, compare.Rule(budget=12))
+    assert none["holds"] and kept["holds"]
+    assert 20 < none["chosen"]["law.P"] <= 30  # at the cliff's foot
+    runaway = min(
+        v
+        for b in kept["batches"]
+        for v, s in zip(b["values"], b["scores"], strict=True)
+        if s >= 100
+    )
+    assert kept["chosen"]["law.P"] <= runaway / compare.Rule().margin
+    assert kept["chosen"]["law.P"] >= 5  # still the best the margin allows, near it
+
+
 def test_a_choice_still_at_the_edge_after_the_cap_is_a_failure_of_the_rule():
     """A score that keeps falling (least at 1e30, beyond the growth cap): the rule says
     it failed for that knob, and the table's cell for the method says so."""

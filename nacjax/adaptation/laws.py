@@ -264,6 +264,38 @@ def composite(P, weight) -> AdaptationLaw:
 register_law("composite", CompositeGains, lambda g: composite(g.P, g.composite), predicts=True)
 
 
+@struct.dataclass
+class TailRateGains:
+    """The last columns' rate as a multiple of the rest's (:func:`tail_rate`)."""
+
+    tail_rate: jnp.ndarray = gain(1.0, positive=True, what="tail rate")
+
+
+def tail_rate(rate) -> AdaptationLaw:
+    """The last ``n`` parameters (one per joint, ``n`` the joints: the spring columns of
+    ``'rigid-body-plus'``) adapted at ``rate`` times the rest's: ``â̇_i ← rate · â̇_i``
+    for those. The law's gain becomes ``P diag(1, …, 1, rate, …, rate)``, still a
+    positive diagonal, so a Lyapunov function ``½ ãᵀ Γ⁻¹ ã`` of the base law with that
+    ``Γ`` holds as before.
+
+    Args:
+      rate: > 0 (1: the law unchanged).
+    """
+    check_gains(TailRateGains(tail_rate=rate))
+
+    def init(a0):
+        return EmptyState()
+
+    def update(a_dot, state, a_hat, signals, dt):
+        n = signals.s.shape[-1]
+        return a_dot.at[-n:].multiply(rate), state
+
+    return AdaptationLaw(init, update)
+
+
+register_law("tail_rate", TailRateGains, lambda g: tail_rate(g.tail_rate))
+
+
 def chain(*laws: AdaptationLaw) -> AdaptationLaw:
     """Compose laws left to right, as ``optax.chain``."""
 

@@ -8,7 +8,10 @@ line of ×:data:`GRID_SPAN`), the other knobs at their current best. A value is 
 where none of its training runs diverged; the choice is the eligible value with the
 lowest median whole-run training error over the conditions and training references
 (scores within :data:`TIE` of the lowest tied, the tied value nearest the line's centre
-chosen: a flat knob stays put).
+chosen: a flat knob stays put). A value also keeps a **gain margin**: it is not eligible
+where a value on its line within a factor :data:`MARGIN` of it on the knob's unsafe side
+ran away (a diverged run, or a score above :data:`RUNAWAY` times the line's lowest), so
+that the choice is not the last value before a cliff that another reference falls off.
 Where the choice is the line's smallest or largest value, the line grows that way by
 :data:`GRID_POINTS` more values (where none is eligible, toward the knob's safe side),
 at most :data:`GROWTH_CAP` times per visit; a choice still at an edge then is a failure
@@ -36,8 +39,15 @@ GROWTH_CAP = 4  # batches a knob's line may grow by at one visit before the rule
 # scores within this fraction of the lowest on a line are tied: the tied value nearest
 # the line's centre (the knob's current best) is chosen
 TIE = 1e-3
+# the gain margin (a factor, 6 dB): a value within MARGIN of one that ran away on the
+# knob's unsafe side is not eligible; a value ran away where one of its training runs
+# diverged or its score is above RUNAWAY times the line's lowest
+MARGIN = 2.0
+RUNAWAY = 1.5
 SELECTION = (
-    "the eligible value (no diverged training run) with the lowest median whole-run "
+    "the eligible value (no diverged training run, and no value within a factor `margin` "
+    "of it on the knob's unsafe side that ran away: a diverged run or a score above "
+    "`runaway` times the line's lowest) with the lowest median whole-run "
     "training error (Frobenius norm) over the conditions and training references; "
     "values within `tie` (relative) of the lowest are tied, and the tied value nearest "
     "the line's centre (the knob's current best) is chosen"
@@ -100,12 +110,16 @@ class Rule:
     sweeps: int = 3
     budget: int = 12
     tie: float = TIE
+    margin: float = MARGIN
+    runaway: float = RUNAWAY
 
     def __post_init__(self):
         if self.points < 3 or self.points % 2 == 0:
             raise ValueError(f"tuning lines need an odd number >= 3 of points, got {self.points}")
         if self.budget < 1 or self.sweeps < 1 or self.growth_cap < 0:
             raise ValueError("the tuning budget and sweeps are >= 1, the growth cap >= 0")
+        if not (self.margin >= 1 and self.runaway > 1):
+            raise ValueError("the gain margin is >= 1 and the runaway factor > 1")
 
     def as_dict(self) -> dict:
         return {**dataclasses.asdict(self), "selection": SELECTION}
@@ -137,14 +151,47 @@ def score(runs) -> tuple[float, int]:
     return _median([e for e, gone in runs if not gone]), int(sum(bool(g) for _, g in runs))
 
 
-def pick(line: dict, centre: float | None = None, tie: float = 0.0, log: bool = True):
+def ran_away(line: dict, runaway: float) -> set:
+    """The values of ``line`` (value -> ``(score, diverged)``) that ran away: a diverged
+    run, no finite score, or a score above ``runaway`` times the lowest finite one."""
+    finite = [s for s, _ in line.values() if np.isfinite(s)]
+    lowest = min(finite) if finite else math.inf
+    return {
+        v for v, (s, gone) in line.items() if gone or not np.isfinite(s) or s > runaway * lowest
+    }
+
+
+def within_margin(v: float, bad: set, margin: float, safe: int) -> bool:
+    """Whether a value of ``bad`` lies within a factor ``margin`` of ``v`` on the unsafe
+    side (above ``v`` for ``safe = -1``, below for ``+1``)."""
+    if safe < 0:
+        return any(v < b <= v * margin for b in bad)
+    return any(v / margin <= b < v for b in bad)
+
+
+def pick(
+    line: dict,
+    centre: float | None = None,
+    tie: float = 0.0,
+    log: bool = True,
+    margin: float = 1.0,
+    runaway: float = math.inf,
+    safe: int = -1,
+):
     """``(choice, where)`` on ``line`` (value -> ``(score, diverged)``): among the eligible
     values whose score is within ``tie`` (relative) of the lowest, the one nearest
     ``centre`` (in log for a ``log`` knob; ``None``: the lowest's own), and
     ``'interior'``, ``'low'`` or ``'high'`` (the line's edge it sits on); ``(None,
     'none')`` where no value is eligible. A difference below ``tie`` is not one: a knob
-    whose score is flat past the centre stays where it is instead of walking off."""
-    ok = {v: s for v, (s, gone) in line.items() if not gone and np.isfinite(s)}
+    whose score is flat past the centre stays where it is instead of walking off.
+    Eligible: no diverged run, and (a ``log`` knob) no value that ran away
+    (:func:`ran_away`) within a factor ``margin`` on the ``safe`` side's opposite."""
+    bad = ran_away(line, runaway) if log and margin > 1 else set()
+    ok = {
+        v: s
+        for v, (s, gone) in line.items()
+        if not gone and np.isfinite(s) and not within_margin(v, bad, margin, safe)
+    }
     if not ok:
         return None, "none"
     lowest = min(sorted(ok), key=ok.get)
@@ -185,7 +232,9 @@ def _visit(knob, best, step, evaluate, rule, left, sweep, log):
                 "diverged": [g for _, g in results],
             }
         )
-        chosen, where = pick(line, best[knob.field], rule.tie, knob.log)
+        chosen, where = pick(
+            line, best[knob.field], rule.tie, knob.log, rule.margin, rule.runaway, knob.safe
+        )
         if where == "interior":
             return chosen, "interior", used
         if used > rule.growth_cap or used >= left:

@@ -104,21 +104,28 @@ def register_method(method: Method) -> Method:
     return method
 
 
-def _both_forms(name: str, network: str, what: str) -> tuple[Method, Method]:
+_SLOTINE_LI_RATE = (Knob("law.P", 20.0),)
+
+
+def _both_forms(
+    name: str, network: str, what: str, modifications: str = "", knobs=_SLOTINE_LI_RATE
+) -> tuple[Method, Method]:
     """``name`` (the regressor at the measured motion, the paper's form) and
     ``name-desired`` (along the reference) on ``network``, under Slotine-Li's law at its
-    rate 20, as ``slotine-li``."""
-    overrides = {"controller.network": network, "law.modifications": ""}
+    rate 20, as ``slotine-li`` (with ``modifications`` and ``knobs``)."""
+    overrides = {"controller.network": network, "law.modifications": modifications}
     return (
         Method(
-            name, f"{what}, at the measured motion (the paper's form)", overrides, "law.P", 20.0
+            name,
+            f"{what}, at the measured motion (the paper's form)",
+            overrides,
+            knobs=tuple(knobs),
         ),
         Method(
             f"{name}-desired",
             f"{what}, along the reference (desired compensation)",
             {**overrides, "controller.form": "desired"},
-            "law.P",
-            20.0,
+            knobs=tuple(knobs),
         ),
     )
 
@@ -220,12 +227,15 @@ SHIPPED = (
     # nacjax's own (compare.verdict.CANDIDATES): Slotine-Li's regressor with three more
     # columns per joint, its viscous and Coulomb friction (in units of their nominal
     # levels) and its spring's error (3 % of its known torque), all starting at 0
-    # (networks.rigid_body), along the reference and at the measured motion; and without
-    # the springs' columns in both forms, so that each part is measured apart
+    # (networks.rigid_body), along the reference and at the measured motion, the spring
+    # columns' rate a knob of its own (law.tail_rate, a multiple of P); and without the
+    # springs' columns in both forms, so that each part is measured apart
     *_both_forms(
         "rigid-plus",
         networks.RIGID_BODY_PLUS,
         "nacjax's: the rigid-body regressor, each joint's friction and its spring's error adapted",
+        "tail_rate",
+        (Knob("law.P", 20.0), Knob("law.tail_rate", 1.0)),
     ),
     *_both_forms(
         "rigid-friction",
