@@ -217,3 +217,27 @@ def test_the_rate_a_hint_names_is_one_the_scenario_takes():
     assert rate_check.accepted_rate(cfg, plant, 200.0)
     assert not rate_check.accepted_rate(cfg, plant, 250.0)
     assert all(rate_check.accepted_rate(cfg, plant, r) for r in rate_check.faster_rates(cfg, plant))
+
+
+def test_an_arm_given_no_network_runs_nacjax_rigid_plus_where_it_applies(tmp_path):
+    """``--model`` without ``--network``: the comparison's recommended controller
+    (``rigid-plus``: the rigid-body regressor with friction and spring columns, Slotine-Li's
+    rate) where the protocol learns no regressor online and the arm has no gravity
+    compensation; a network given, online learning, or gravity compensation leave the
+    scenario's network (whose mismatch with the arm is then the error)."""
+    from nacjax import networks
+    from nacjax.scenario.own_arm import RIGID_PLUS
+
+    model = tmp_path / "arm.xml"
+    model.write_text(TWO_LINK)
+    cfg = ex.get_config("baxter-exp1", model=model)
+    assert cfg.controller.network == networks.RIGID_BODY_PLUS
+    assert (cfg.law.P, cfg.law.modifications) == (RIGID_PLUS["law.P"], "tail_rate")
+    baxter = ex.get_config("baxter-exp1")
+    given = ex.get_config("baxter-exp1", model=model, network="servo-arm")
+    assert given.controller.network == "servo-arm" and given.law == baxter.law
+    learning = ex.get_config("baxter-exp2", model=model)
+    assert learning.controller.network == ex.get_config("baxter-exp2").controller.network
+    held = tmp_path / "held.xml"
+    held.write_text(TWO_LINK.replace('<body name="l1">', '<body name="l1" gravcomp="1">'))
+    assert ex.get_config("baxter-exp1", model=held).controller.network == baxter.controller.network

@@ -5,6 +5,7 @@ scenario's reference and its other seeds. Measured (:func:`measure_exp1`), warne
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import NamedTuple
 
@@ -23,6 +24,7 @@ from nacjax.metrics import per_joint_norms
 from nacjax.scenario import rate_check
 from nacjax.scenario.common import diverged
 from nacjax.scenario.fields import with_overrides
+from nacjax.scenario.registry import registered
 from nacjax.scenario.results import ProtocolResult
 
 LABELS = {"pd": "PD", "exact": "exact model"}  # a controller's name in the warnings
@@ -57,6 +59,13 @@ def _kinds(config) -> dict:
     if config.plant.model and config.controller.network != networks.EXACT:
         # on an arm of one's own, the bound of any network beside the network's row
         kinds["exact"] = {"controller.kind": "adaptive", "controller.network": networks.EXACT}
+        if config.controller.network in networks.RIGID_BODIES:
+            # the rigid-body regressor's law (Slotine-Li's rate) is not the exact
+            # model's: its row keeps the scenario's law
+            law = registered()[config.name].config().law
+            kinds["exact"].update(
+                {f"law.{f.name}": getattr(law, f.name) for f in dataclasses.fields(law)}
+            )
     return kinds
 
 

@@ -11,6 +11,7 @@ from nacjax.networks.regressor import (
     count_parameters,
 )
 from nacjax.networks.rigid_body import (
+    RIGID_BODIES,
     RIGID_BODY,
     RIGID_BODY_FRICTION,
     RIGID_BODY_PLUS,
@@ -23,6 +24,7 @@ __all__ = [
     "ACTIVATIONS",
     "EXACT",
     "NOMINAL",
+    "RIGID_BODIES",
     "RIGID_BODY",
     "RIGID_BODY_FRICTION",
     "RIGID_BODY_PLUS",

@@ -78,6 +78,7 @@ from nacjax.precision import full_precision
 RIGID_BODY = "rigid-body"  # what ``controller.network`` names it
 RIGID_BODY_FRICTION = "rigid-body-friction"  # the same with each joint's friction adapted
 RIGID_BODY_PLUS = "rigid-body-plus"  # friction and each joint's spring error adapted too
+RIGID_BODIES = (RIGID_BODY, RIGID_BODY_FRICTION, RIGID_BODY_PLUS)
 # a spring column's unit: 3 % of the joint's known torque, set by hand (of 0.01, 0.03
 # and 0.1, tried on the servo arm's training reference 301 alone; those trial runs are not
 # kept as a record)

@@ -72,8 +72,7 @@ def network_and_params(config, plant=None):
         return networks.exact_model(config.make_plant() if plant is None else plant)
     if c.network == networks.NOMINAL:
         return networks.nominal_model(config.make_plant() if plant is None else plant)
-    rigid = (networks.RIGID_BODY, networks.RIGID_BODY_FRICTION, networks.RIGID_BODY_PLUS)
-    if c.network in rigid:
+    if c.network in networks.RIGID_BODIES:
         try:
             return networks.rigid_body_model(
                 config.make_plant() if plant is None else plant,

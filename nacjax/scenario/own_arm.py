@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nacjax import plants
+from nacjax import networks, plants
 from nacjax.adaptation import sampled
 from nacjax.scenario import rate_check
 from nacjax.scenario.fields import with_overrides
@@ -55,3 +55,36 @@ def on_model(config, path):
             v = np.minimum(v, caps[f])
         overrides[f"controller.{f}"] = tuple(float(x) for x in v)
     return with_overrides(config, overrides)
+
+
+# nacjax's recommended controller on an arm without a network of its own (``rigid-plus``
+# of nacjax compare: Slotine-Li's regressor on the MJCF's inertial parameters, each
+# joint's friction and spring error adapted; its law at Slotine-Li's rate)
+RIGID_PLUS = {
+    "controller.network": networks.RIGID_BODY_PLUS,
+    "law.base": "gradient",
+    "law.modifications": "tail_rate",
+    "law.P": 20.0,
+    "law.tail_rate": 1.0,
+}
+
+
+def rigid_body_applies(path) -> bool:
+    """Whether the rigid-body regressor can run on the MJCF at ``path`` (no gravity
+    compensation, which depends on the inertial parameters it adapts)."""
+    m = plants.load_plant(path).model
+    return not (bool(m.flg_gravcomp) or bool(np.any(np.asarray(m.body_gravcomp) > 0)))
+
+
+def without_network(config, path):
+    """``config`` on an arm given no network: nacjax's ``rigid-plus``
+    (:data:`RIGID_PLUS`) where the arm's protocol learns no regressor online and the
+    rigid-body regressor applies (:func:`rigid_body_applies`); else ``config`` as it is
+    (its network is then checked against the arm, and the error says to train one)."""
+    if config.controller.kind != "adaptive" or (
+        config.slow_loop and config.schedule.online_learning
+    ):
+        return config
+    if not rigid_body_applies(path):
+        return config
+    return with_overrides(config, RIGID_PLUS)

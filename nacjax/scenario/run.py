@@ -12,7 +12,7 @@ from pathlib import Path
 
 from nacjax import runs
 from nacjax.progress import showing
-from nacjax.scenario import rate_check
+from nacjax.scenario import own_arm, rate_check
 from nacjax.scenario.common import ConfigError
 from nacjax.scenario.fields import config_dict, get, paths, with_overrides
 from nacjax.scenario.registry import registered
@@ -25,14 +25,18 @@ def get_config(
     network: str | Path | None = None,
 ):
     """The config of scenario ``name``: on ``model`` (an MJCF of your own, see
-    :meth:`Scenario.on_model`) with ``network`` (a checkpoint) where given, then
-    ``overrides`` (field path or name -> value)."""
+    :meth:`Scenario.on_model`) with ``network`` (a checkpoint) where given (on a model
+    without one, nacjax's ``rigid-plus`` where it applies,
+    :func:`~nacjax.scenario.own_arm.without_network`), then ``overrides`` (field path or
+    name -> value)."""
     scenarios = registered()
     if name not in scenarios:
         raise ValueError(f"unknown scenario {name!r}; choose from {', '.join(scenarios)}")
     config = scenarios[name].config()
     if model is not None:
         config = config.on_model(model)
+        if network is None:  # nacjax's rigid-plus, where it applies
+            config = own_arm.without_network(config, model)
     if network is not None:
         config = with_overrides(config, {"controller.network": str(network)})
     return with_overrides(config, overrides or {})
