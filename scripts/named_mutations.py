@@ -127,9 +127,9 @@ PEERS = [
         "tests/test_ilc.py",
     ),
     (
-        "tail_rate: the last columns at the others' rate",
+        "tail_gain: the last columns at the others' gain",
         "nacjax/adaptation/laws.py",
-        "return a_dot.at[-n:].multiply(rate), state",
+        "return a_dot.at[-n:].set(tail), state",
         "return a_dot, state",
         CONTROL,
     ),

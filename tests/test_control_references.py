@@ -258,25 +258,18 @@ def test_normalised_law_divides_by_the_regressor_size_and_bounds_the_rate():
         adaptation_gains(gamma=-1.0)
 
 
-def test_tail_rate_scales_the_last_parameter_per_joint_alone():
-    """``tail_rate``: the gradient law with gain ``P diag(1, …, 1, ρ, …, ρ)``, the last
-    ``n`` (the joints) entries at ``ρ``: the same as the plain law in the coordinates
-    whose last columns are scaled by ``√ρ``."""
+def test_tail_gain_gives_the_last_parameter_per_joint_its_own_gain():
+    """``tail_gain`` after the gradient law: ``â̇ = −diag(P, …, P, P_tail, …, P_tail) Yᵀ s``,
+    the last ``n`` (the joints) entries at ``P_tail``, the rest as the gradient law's."""
     n = S_LAW.shape[0]
-    rate = 7.0
-    _, a_dot = _one_step(("tail_rate",), A0_LAW, P=0.2, tail_rate=rate)
+    _, a_dot = _one_step(("tail_gain",), A0_LAW, P=0.2, P_tail=3.0)
     gain = np.full(Y_LAW.shape[1], 0.2)
-    gain[-n:] *= rate
+    gain[-n:] = 3.0
     np.testing.assert_allclose(a_dot, -gain * (Y_LAW.T @ S_LAW), rtol=1e-5, atol=1e-7)
-    scaled = Y_LAW.copy()
-    scaled[:, -n:] *= np.sqrt(rate)
-    theta_dot = -0.2 * scaled.T @ S_LAW  # the plain law on the scaled columns
-    theta_dot[-n:] *= np.sqrt(rate)  # back in the unscaled parameters
-    np.testing.assert_allclose(a_dot, theta_dot, rtol=1e-5, atol=1e-7)
-    _, plain = _one_step(("tail_rate",), A0_LAW, P=0.2, tail_rate=1.0)
-    np.testing.assert_allclose(plain, _gradient_np(0.2), rtol=1e-6)
-    with pytest.raises(ValueError, match="tail rate must be finite and > 0"):
-        adaptation_gains(tail_rate=0.0)
+    _, same = _one_step(("tail_gain",), A0_LAW, P=0.2, P_tail=0.2)
+    np.testing.assert_allclose(same, _gradient_np(0.2), rtol=1e-5, atol=1e-7)
+    with pytest.raises(ValueError, match="tail gain P_tail must be finite and > 0"):
+        adaptation_gains(P_tail=0.0)
 
 
 @pytest.mark.parametrize("width, adapts", [(0.2, True), (2.0, False)])

@@ -232,7 +232,7 @@ def test_an_arm_given_no_network_runs_nacjax_rigid_plus_where_it_applies(tmp_pat
     model.write_text(TWO_LINK)
     cfg = ex.get_config("baxter-exp1", model=model)
     assert cfg.controller.network == networks.RIGID_BODY_PLUS
-    assert (cfg.law.P, cfg.law.modifications) == (RIGID_PLUS["law.P"], "tail_rate")
+    assert (cfg.law.P, cfg.law.modifications) == (RIGID_PLUS["law.P"], "tail_gain")
     baxter = ex.get_config("baxter-exp1")
     given = ex.get_config("baxter-exp1", model=model, network="servo-arm")
     assert given.controller.network == "servo-arm" and given.law == baxter.law

@@ -23,7 +23,7 @@ from nacjax.adaptation.laws import (
     prediction_error,
     projection,
     sigma_modification,
-    tail_rate,
+    tail_gain,
 )
 from nacjax.adaptation.least_squares import composite_ls_law
 from nacjax.adaptation.registry import PredictionGains, Registration, register_law
@@ -65,5 +65,5 @@ __all__ = [
     "projection",
     "register_law",
     "sigma_modification",
-    "tail_rate",
+    "tail_gain",
 ]

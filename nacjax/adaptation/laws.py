@@ -265,35 +265,38 @@ register_law("composite", CompositeGains, lambda g: composite(g.P, g.composite),
 
 
 @struct.dataclass
-class TailRateGains:
-    """The last columns' rate as a multiple of the rest's (:func:`tail_rate`)."""
+class TailGainGains:
+    """The last columns' own gain (:func:`tail_gain`)."""
 
-    tail_rate: jnp.ndarray = gain(1.0, positive=True, what="tail rate")
+    P_tail: jnp.ndarray = gain(PAPER_P, positive=True, what="tail gain P_tail")
 
 
-def tail_rate(rate) -> AdaptationLaw:
+def tail_gain(P_tail) -> AdaptationLaw:
     """The last ``n`` parameters (one per joint, ``n`` the joints: the spring columns of
-    ``'rigid-body-plus'``) adapted at ``rate`` times the rest's: ``â̇_i ← rate · â̇_i``
-    for those. The law's gain becomes ``P diag(1, …, 1, rate, …, rate)``, still a
-    positive diagonal, so a Lyapunov function ``½ ãᵀ Γ⁻¹ ã`` of the base law with that
-    ``Γ`` holds as before.
+    ``'rigid-body-plus'``) adapted by the gradient law at a gain of their own:
+    ``â̇_i = −P_tail (Yᵀ s)_i`` for those, whatever the law before gave them. After the
+    gradient law the gain is ``diag(P, …, P, P_tail, …, P_tail)``, a positive diagonal,
+    so the Lyapunov function ``½ sᵀ M s + ½ ãᵀ Γ⁻¹ ã`` of the gradient law with that
+    ``Γ`` holds as before. A gain of its own, not a multiple of ``P``: tuned one knob at a
+    time, the two rates then do not move each other.
 
     Args:
-      rate: > 0 (1: the law unchanged).
+      P_tail: > 0.
     """
-    check_gains(TailRateGains(tail_rate=rate))
+    check_gains(TailGainGains(P_tail=P_tail))
 
     def init(a0):
         return EmptyState()
 
     def update(a_dot, state, a_hat, signals, dt):
         n = signals.s.shape[-1]
-        return a_dot.at[-n:].multiply(rate), state
+        tail = -P_tail * (signals.Y[:, -n:].T @ signals.s)
+        return a_dot.at[-n:].set(tail), state
 
     return AdaptationLaw(init, update)
 
 
-register_law("tail_rate", TailRateGains, lambda g: tail_rate(g.tail_rate))
+register_law("tail_gain", TailGainGains, lambda g: tail_gain(g.P_tail))
 
 
 def chain(*laws: AdaptationLaw) -> AdaptationLaw:

@@ -228,14 +228,14 @@ SHIPPED = (
     # columns per joint, its viscous and Coulomb friction (in units of their nominal
     # levels) and its spring's error (3 % of its known torque), all starting at 0
     # (networks.rigid_body), along the reference and at the measured motion, the spring
-    # columns' rate a knob of its own (law.tail_rate, a multiple of P); and without the
+    # columns' gain a knob of its own (law.P_tail, modification tail_gain); and without the
     # springs' columns in both forms, so that each part is measured apart
     *_both_forms(
         "rigid-plus",
         networks.RIGID_BODY_PLUS,
         "nacjax's: the rigid-body regressor, each joint's friction and its spring's error adapted",
-        "tail_rate",
-        (Knob("law.P", 20.0), Knob("law.tail_rate", 1.0)),
+        "tail_gain",
+        (Knob("law.P", 20.0), Knob("law.P_tail", 20.0)),
     ),
     *_both_forms(
         "rigid-friction",

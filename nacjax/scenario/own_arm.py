@@ -63,9 +63,9 @@ def on_model(config, path):
 RIGID_PLUS = {
     "controller.network": networks.RIGID_BODY_PLUS,
     "law.base": "gradient",
-    "law.modifications": "tail_rate",
+    "law.modifications": "tail_gain",
     "law.P": 20.0,
-    "law.tail_rate": 1.0,
+    "law.P_tail": 20.0,
 }
 
 

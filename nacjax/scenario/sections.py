@@ -174,8 +174,8 @@ class LawSection:
     (projection), ``gamma`` (normalisation: the rate at most ``P / gamma``),
     ``composite`` (the prediction error's weight ``κ``), ``R``, ``Q``, ``forget`` (the
     covariance law's), ``composite_R``, ``lambda0`` (``λ₀``, 1/s) and ``k0`` (``k₀`` as a
-    multiple of ``‖P(0)‖_F``: the composite law's), ``tail_rate`` (the last ``n``
-    parameters' rate as a multiple of the rest's, modification ``tail_rate``), ``accel_hz`` (the filter of the
+    multiple of ``‖P(0)‖_F``: the composite law's), ``P_tail`` (the last ``n``
+    parameters' own gain, modification ``tail_gain``), ``accel_hz`` (the filter of the
     prediction's acceleration), ``adapt_on_s`` (â adapts from then). Each gain's default
     and range are its law's declaration (:func:`nacjax.adaptation.register_law`); a law
     registered elsewhere is a ``modifications`` name, and its gains take their defaults
@@ -204,9 +204,7 @@ class LawSection:
         default_gain("lambda0"), at="inputs.gains.adaptation.lambda0", tune=True
     )
     k0: float = traced(default_gain("k0"), at="inputs.gains.adaptation.k0", tune=True)
-    tail_rate: float = traced(
-        default_gain("tail_rate"), at="inputs.gains.adaptation.tail_rate", tune=True
-    )
+    P_tail: float = traced(default_gain("P_tail"), at="inputs.gains.adaptation.P_tail", tune=True)
     accel_hz: float = traced(default_gain("accel_hz"), at="inputs.gains.adaptation.accel_hz")
     adapt_on_s: float = traced(0.0, at="inputs.adapt_on_time")
 
