@@ -83,6 +83,32 @@ def test_covariance_law_forgets_and_tracks():
         adaptation.covariance_law(1.0, 0.0, 0.0, 0.0)
 
 
+def test_covariance_gain_follows_its_riccati_equation_with_forgetting_and_noise():
+    """One tick of the gain: ``P ← P + Δt (−2λ P + Q I − P Wᵀ R⁻¹ W P)`` (O'Connell et
+    al. 2022, eq. 8), each term by hand; and with nothing measured, ``P`` settles where
+    the forgetting and the noise balance, ``Q / 2λ``."""
+    rng = np.random.default_rng(3)
+    N, dt, R, Q, lam = 4, 0.01, 0.5, 0.3, 0.7
+    P0 = np.diag(rng.uniform(0.5, 2.0, N))
+    W = rng.normal(size=(2, N)).astype(np.float32)
+    law = adaptation.covariance_law(jnp.asarray(P0, jnp.float32), R, Q, lam)
+    st = law.init(jnp.zeros(N))
+    _, st = law.update(jnp.zeros(N), st, jnp.zeros(N), _signals(W, jnp.zeros(2)), dt)
+    W64 = W.astype(np.float64)
+    P_dot = -2 * lam * P0 + Q * np.eye(N) - P0 @ W64.T @ W64 @ P0 / R
+    got = np.asarray(adaptation.covariance.covariance(st, jnp.asarray(P0, jnp.float32)))
+    np.testing.assert_allclose(got, P0 + dt * P_dot, rtol=1e-5, atol=1e-6)
+    zero = jnp.zeros((2, N))
+
+    def tick(st, _):
+        _, st = law.update(jnp.zeros(N), st, jnp.zeros(N), _signals(zero, jnp.zeros(2)), dt)
+        return st, None
+
+    st, _ = jax.lax.scan(tick, law.init(jnp.zeros(N)), None, length=3000)
+    settled = np.asarray(adaptation.covariance.covariance(st, jnp.asarray(P0, jnp.float32)))
+    np.testing.assert_allclose(settled, Q / (2 * lam) * np.eye(N), atol=1e-4)
+
+
 def test_composite_term_descends_to_the_least_squares_fit():
     """``â̇ = −κ P Wᵀ (W â − y)`` on a fixed ``W`` converges to ``lstsq(W, y)``."""
     rng = np.random.default_rng(2)
