@@ -3,6 +3,7 @@ tests that should catch it.
 
     python scripts/named_mutations.py              # the control laws' (the audit's six)
     python scripts/named_mutations.py --group peers  # each peer's terms and the tuning rule's
+    python scripts/named_mutations.py --group peers --only Neural-Fly  # those named so
 
 Prints, per mutation, whether the tests caught it, in how long, and which tests
 failed (results: ``benchmarks/results/*named_mutations*.md``).
@@ -143,6 +144,8 @@ PEERS = [
 ]
 GROUPS = {"control": MUT, "peers": PEERS}
 group = sys.argv[sys.argv.index("--group") + 1] if "--group" in sys.argv else "control"
+# --only TEXT: the mutations whose name holds TEXT (repeatable)
+only = [sys.argv[i + 1] for i, a in enumerate(sys.argv) if a == "--only"]
 dst = os.path.join(tempfile.mkdtemp(), "tree")
 shutil.copytree(
     ROOT,
@@ -153,6 +156,8 @@ shutil.copytree(
 )
 env = dict(os.environ, PYTHONPATH=dst)
 for name, path, old, new, tests in GROUPS[group]:
+    if only and not any(o in name for o in only):
+        continue
     p = os.path.join(dst, path)
     src = open(p).read()
     assert old in src, (name, old)
