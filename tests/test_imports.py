@@ -16,7 +16,7 @@ ROOT = Path(nacjax.__file__).parent
 # nacjax's packages and top-level modules, lowest first: a package imports only from
 # its own layer's package itself and from the layers below
 LAYERS = (
-    {"_host", "_mjx", "_native", "_tree", "_xla", "precision", "storage"},
+    {"_host", "_mjx", "_native", "_tree", "_xla", "memory", "precision", "storage"},
     {"compile_cache", "progress", "stopping", "runs", "metrics", "acceleration", "plotting"},
     {"plants"},
     {"networks", "adaptation"},

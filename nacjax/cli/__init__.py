@@ -60,6 +60,13 @@ def main(argv=None) -> int:
             # OutputExistsError; ConnectionError: a robot that does not answer
             print(f"nacjax {args.command}: error: {err}", file=sys.stderr)
             return 2
+        except Exception as err:
+            from nacjax import memory
+
+            if not memory.is_out_of_memory(err):
+                raise
+            print(f"nacjax {args.command}: error: {memory.out_of_memory(err)}", file=sys.stderr)
+            return 2
         except KeyboardInterrupt:  # outside the main thread, where signals stay Python's
             print(stopped(signal.SIGINT), file=sys.stderr)
             return 130
