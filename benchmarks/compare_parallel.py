@@ -8,7 +8,7 @@ process (the rule, references and conditions are the same for all, from the argu
 after ``--``): ``--gpu`` of them at a time on the accelerator (each allocating as it
 needs, none preallocating), ``--cpu`` more on the host's cores (``JAX_PLATFORMS=cpu``,
 pinned to their share of the cores), the longest-running methods first (those with the
-most knobs). At ``--deadline`` seconds the unfinished ones are stopped: a method's part
+most knobs; ``--given-order``: as listed). At ``--deadline`` seconds the unfinished ones are stopped: a method's part
 is written when it ends, so a method still running is lost and reruns from its start on
 the next call (``--resume``: finished methods are kept from ``OUT/methods``).
 
@@ -71,12 +71,16 @@ def main(argv=None) -> int:
     p.add_argument("--gpu", type=int, default=4, help="processes on the accelerator")
     p.add_argument("--cpu", type=int, default=0, help="processes on the host's cores")
     p.add_argument("--deadline", type=float, default=540.0, help="seconds, then stop")
+    p.add_argument(
+        "--given-order",
+        action="store_true",
+        help="start them as listed (default: most knobs first)",
+    )
     a = p.parse_args(argv)
     names = [n.strip() for n in a.methods.split(",") if n.strip()]
-    todo = sorted(
-        (n for n in names if not (a.out / "methods" / n / "parts" / f"{n}.json").exists()),
-        key=lambda n: -_knobs(n),
-    )
+    todo = [n for n in names if not (a.out / "methods" / n / "parts" / f"{n}.json").exists()]
+    if not a.given_order:
+        todo.sort(key=lambda n: -_knobs(n))
     cores = os.cpu_count() or 2
     per = max(1, cores // (a.cpu + 1)) if a.cpu else 0  # the accelerator's share: one more
     host = f"{a.cpu * per}-{cores - 1}" if a.cpu else None
