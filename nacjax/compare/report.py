@@ -10,7 +10,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from nacjax.compare.grid import GRID_POINTS, GRID_SPAN, GROWTH_CAP, TIE
+from nacjax.compare.grid import GRID_POINTS, GRID_SPAN, GROWTH_CAP, MARGIN, RUNAWAY, TIE
 
 # the peers that differ from the paper's controller in one part, for the attribution
 PARTS = (
@@ -90,7 +90,9 @@ def _head(config, conditions, results, whole, last) -> list[str]:
         f"{c.tune_sweeps} sweeps within {c.tune_budget} batches of training rollouts; "
         "the choice the lowest median whole-run error over the conditions on training "
         f"references {', '.join(str(int(s)) for s in c.train_seeds)} among the values "
-        f"that diverge on none of them (within {100 * TIE:g} % of the lowest: tied, the "
+        f"that diverge on none of them and keep a gain margin of {MARGIN:g} (no value within "
+        f"×{MARGIN:g} on the knob's unsafe side ran away: diverged, or scored above "
+        f"{RUNAWAY:g}× the line's lowest; within {100 * TIE:g} % of the lowest: tied, the "
         "one nearest the current best chosen).",
         "",
         f"## Summary: the {last}, tuned (median over the held-out references, rad)",
