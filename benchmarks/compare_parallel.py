@@ -40,7 +40,8 @@ def _knobs(name: str) -> int:
 def _merge(out: Path, names: list[str], rest: list[str]) -> int:
     """``out/merged``: the union of the methods' rules and parts, then the report."""
     merged = out / "merged"
-    (merged / "parts").mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(merged, ignore_errors=True)  # written from the parts alone, afresh
+    (merged / "parts").mkdir(parents=True)
     rules = [json.loads((out / "methods" / n / "rule.json").read_text()) for n in names]
     skip = ("knobs", "written_wall", "added_wall")
     first = {k: v for k, v in rules[0].items() if k not in skip}
