@@ -137,7 +137,9 @@ def test_what_does_not_fit_is_one_message_before_anything_runs(arm, tmp_path, ca
     base = ["experiment", "baxter-exp1", "--out", str(out), "--model", str(model)]
     # a network for another joint count (the shipped pendulum's; the scenario's own Baxter one)
     _refused(capsys, [*base, "--network", "pendulum"], "is for 1 joint(s)")
-    _refused(capsys, base, "nacjax train --model")
+    # no network where the protocol learns one online (exp1 runs rigid-plus instead)
+    learning = ["experiment", "baxter-exp2", "--out", str(out), "--model", str(model)]
+    _refused(capsys, learning, "nacjax train --model")
     # a payload and no body to carry it
     bare = tmp_path / "bare.xml"
     bare.write_text(TWO_LINK.replace('<body name="payload" pos="0 0 -0.3"/>', ""))
