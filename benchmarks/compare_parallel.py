@@ -84,7 +84,7 @@ def main(argv=None) -> int:
         todo.sort(key=lambda n: -_knobs(n))
     cores = os.cpu_count() or 2
     per = max(1, cores // (a.cpu + 1)) if a.cpu else 0  # the accelerator's share: one more
-    host = f"{a.cpu * per}-{cores - 1}" if a.cpu else None
+    host = f"{a.cpu * per}-{cores - 1}" if a.cpu and a.cpu * per < cores else None
     slots = [("gpu", host)] * a.gpu + [
         ("cpu", f"{i * per}-{(i + 1) * per - 1}") for i in range(a.cpu)
     ]

@@ -25,6 +25,7 @@ import dataclasses
 from nacjax import ilc, networks
 from nacjax.compare.grid import Knob
 from nacjax.scenario.common import ConfigError
+from nacjax.scenario.own_arm import RIGID_PLUS
 
 ILC_GAIN = "ilc.gain"  # an ILC method's knob: its learning gain, not a config field
 
@@ -228,14 +229,15 @@ SHIPPED = (
     # columns per joint, its viscous and Coulomb friction (in units of their nominal
     # levels) and its spring's error (3 % of its known torque), all starting at 0
     # (networks.rigid_body), along the reference and at the measured motion, the spring
-    # columns' gain a knob of its own (law.P_tail, modification tail_gain); and without the
+    # columns' gain a knob of its own (law.P_tail, modification tail_gain), from the hand-set
+    # values an arm with no network runs (scenario.own_arm.RIGID_PLUS); and without the
     # springs' columns in both forms, so that each part is measured apart
     *_both_forms(
         "rigid-plus",
         networks.RIGID_BODY_PLUS,
         "nacjax's: the rigid-body regressor, each joint's friction and its spring's error adapted",
-        "tail_gain",
-        (Knob("law.P", 20.0), Knob("law.P_tail", 20.0)),
+        RIGID_PLUS["law.modifications"],
+        (Knob("law.P", RIGID_PLUS["law.P"]), Knob("law.P_tail", RIGID_PLUS["law.P_tail"])),
     ),
     *_both_forms(
         "rigid-friction",

@@ -87,6 +87,13 @@ SPRING_UNIT = 0.03
 _FLOORS = (0.1, 0.01, 0.001)
 
 
+def gravity_compensated(model) -> bool:
+    """Whether the MuJoCo ``model`` compensates gravity (``gravcomp``): its torque then
+    depends on the inertial parameters this regressor adapts, so the regressor does not
+    apply."""
+    return bool(model.flg_gravcomp) or bool(np.any(np.asarray(model.body_gravcomp) > 0))
+
+
 class RigidBodyRegressor:
     """``Y = K⁻¹ Y_r(θ, θ̇₂, θ̇₁, θ̈) diag(scale)`` ``(n, 10 B)`` and the known part of
     the command, over the ``B`` moving bodies of ``plant`` (its payload among them); the
@@ -98,7 +105,7 @@ class RigidBodyRegressor:
 
     def __init__(self, plant, friction: bool = False, springs: bool = False):
         m = plant.model
-        if bool(m.flg_gravcomp) or bool(np.any(np.asarray(m.body_gravcomp) > 0)):
+        if gravity_compensated(m):
             raise ValueError(
                 f"{plant.path}: gravity compensation depends on the inertial parameters; "
                 "the rigid-body regressor needs a model without gravcomp"

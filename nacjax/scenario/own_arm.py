@@ -7,6 +7,7 @@ import numpy as np
 
 from nacjax import networks, plants
 from nacjax.adaptation import sampled
+from nacjax.networks.rigid_body import gravity_compensated
 from nacjax.scenario import rate_check
 from nacjax.scenario.fields import with_overrides
 
@@ -69,22 +70,16 @@ RIGID_PLUS = {
 }
 
 
-def rigid_body_applies(path) -> bool:
-    """Whether the rigid-body regressor can run on the MJCF at ``path`` (no gravity
-    compensation, which depends on the inertial parameters it adapts)."""
-    m = plants.load_plant(path).model
-    return not (bool(m.flg_gravcomp) or bool(np.any(np.asarray(m.body_gravcomp) > 0)))
-
-
 def without_network(config, path):
     """``config`` on an arm given no network: nacjax's ``rigid-plus``
     (:data:`RIGID_PLUS`) where the arm's protocol learns no regressor online and the
-    rigid-body regressor applies (:func:`rigid_body_applies`); else ``config`` as it is
+    rigid-body regressor applies (no gravity compensation,
+    :func:`~nacjax.networks.rigid_body.gravity_compensated`); else ``config`` as it is
     (its network is then checked against the arm, and the error says to train one)."""
     if config.controller.kind != "adaptive" or (
         config.slow_loop and config.schedule.online_learning
     ):
         return config
-    if not rigid_body_applies(path):
+    if gravity_compensated(plants.load_plant(path).model):
         return config
     return with_overrides(config, RIGID_PLUS)
